@@ -1,0 +1,75 @@
+"""What every arm model offers to the CLI, the nodes and the controller.
+
+Frames and units: SI throughout; base frame with z along the undeformed arm (the seed
+paper's plane of motion is x-z); pressures are gauge, Pa, one per bellows in the order of
+`BELLOWS_NAMES` (section 1 at the base first).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+# Full channel order of the six bending bellows: section 1 (base) then section 2.
+BELLOWS_NAMES: tuple[str, ...] = ("s1_b1", "s1_b2", "s1_b3", "s2_b1", "s2_b2", "s2_b3")
+
+
+@dataclass
+class ArmSnapshot:
+    """The arm's configuration at one instant (or a static equilibrium).
+
+    Attributes:
+        time_s: simulated time, s (0 for a static solution).
+        pressures_pa: (6,) gauge pressure of each bellows, Pa.
+        node_positions_m: one (n_i, 3) array per bellows, FE node positions from the
+            bellows' base to its tip, m, base frame.
+        bellows_lengths_m: (6,) arc length of each bellows backbone, m.
+        plate_poses: (2, 7) pose of each section's end plate: x, y, z (m), then a unit
+            quaternion qx, qy, qz, qw.
+        tip_velocity: (6,) linear (m/s) then angular (rad/s) velocity of the tip plate.
+        extra: model-specific results, JSON-serialisable (e.g. the `full` model's fitted
+            arc parameters per section); the CLI adds them to its JSON output.
+    """
+
+    time_s: float
+    pressures_pa: np.ndarray
+    node_positions_m: list[np.ndarray]
+    bellows_lengths_m: np.ndarray
+    plate_poses: np.ndarray
+    tip_velocity: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def tip_position_m(self) -> np.ndarray:
+        """(3,) position of the tip (centre of the last plate), m."""
+        return self.plate_poses[-1, :3]
+
+    @property
+    def tip_quaternion(self) -> np.ndarray:
+        """(4,) orientation of the tip plate as qx, qy, qz, qw."""
+        return self.plate_poses[-1, 3:]
+
+
+@runtime_checkable
+class ArmModel(Protocol):
+    """A model of the arm that can be solved statically, modally and in time."""
+
+    bellows_names: tuple[str, ...]
+    dt_s: float
+
+    def static(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
+        """Equilibrium under the given pressures (Pa, (6,)) plus the configured loads and
+        an optional extra tip wrench (6,: force N then moment N m, base frame)."""
+
+    def modes(self, count: int, pressures_pa: np.ndarray | None = None) -> np.ndarray:
+        """The lowest `count` natural frequencies, Hz, ascending (about the equilibrium)."""
+
+    def reset(self, pressures_pa: np.ndarray | None = None) -> ArmSnapshot:
+        """Return to rest at t = 0 (undeformed, or the static equilibrium if given)."""
+
+    def step(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
+        """Advance the dynamics by one fixed step `dt_s` with these pressures and loads."""
+
+    def snapshot(self) -> ArmSnapshot:
+        """The current dynamic state."""

@@ -1,0 +1,30 @@
+"""ament_python package `bha_ros`: nodes, model, CAN codec, bags and the `bha` command."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "bha_ros"
+
+# ROS executables: `ros2 run bha_ros <name>` finds them in lib/bha_ros (see setup.cfg).
+NODE_EXECUTABLES: list[str] = []
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="bha_ros developers",
+    maintainer_email="bha-ros@example.org",
+    description="Simulator, pressure gateway, controller and bag tools for the Festo BHA trunk.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": ["bha = bha_ros.cli:main"] + NODE_EXECUTABLES,
+    },
+)

@@ -1,0 +1,22 @@
+"""Test-wide settings: localhost-only DDS and a distinct ROS domain per test process."""
+from __future__ import annotations
+
+import itertools
+import os
+
+import pytest
+
+# Never let a test's DDS traffic leave the machine, and keep parallel test processes
+# (two CI runs, a developer's shell) from seeing each other: the domain id is derived
+# from the process id unless the caller pinned one.
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+_BASE_DOMAIN = int(os.environ.get("BHA_TEST_DOMAIN_BASE", 10 + (os.getpid() % 40) * 2))
+os.environ["ROS_DOMAIN_ID"] = str(_BASE_DOMAIN)
+_domains = itertools.count(0)
+
+
+@pytest.fixture
+def ros_domain_id() -> int:
+    """A ROS domain id for child processes of one test (domain ids 10..229)."""
+    return 10 + (_BASE_DOMAIN - 10 + next(_domains) * 80 + 1) % 220
