@@ -6,7 +6,10 @@ from setuptools import find_packages, setup
 PACKAGE = "bha_ros"
 
 # ROS executables: `ros2 run bha_ros <name>` finds them in lib/bha_ros (see setup.cfg).
-NODE_EXECUTABLES: list[str] = []
+NODE_EXECUTABLES = [
+    f"{name} = {PACKAGE}.nodes.{name}:main"
+    for name in ("simulator", "pressure_command", "controller", "recorder")
+]
 
 setup(
     name=PACKAGE,

@@ -17,6 +17,9 @@ from bha_ros.errors import BhaError
 # and a missing optional dependency only breaks the command that needs it.
 _GROUPS: tuple[str, ...] = (
     "bha_ros.model.cli",
+    "bha_ros.bag.cli",
+    "bha_ros.bringup",
+    "bha_ros.ros_cli",
 )
 
 

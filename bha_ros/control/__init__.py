@@ -1,0 +1,1 @@
+"""Pure control laws for the tip (no ROS)."""

@@ -1,0 +1,1 @@
+"""Thin rclpy nodes: they translate topics, services and parameters to the pure packages."""

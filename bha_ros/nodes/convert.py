@@ -1,0 +1,85 @@
+"""Model results to ROS messages (and back for pressures). No logic, only field mapping."""
+from __future__ import annotations
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, PoseStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from bha_msgs.msg import ArmState, BellowsPressures
+from bha_ros.model.interface import ArmSnapshot
+
+# One colour per section so the two are told apart in RViz / Foxglove.
+_SECTION_COLOURS = (ColorRGBA(r=0.1, g=0.45, b=0.85, a=1.0), ColorRGBA(r=0.9, g=0.45, b=0.1, a=1.0))
+_PLATE_COLOUR = ColorRGBA(r=0.6, g=0.6, b=0.6, a=0.8)
+
+
+def pose_from_array(pose7: np.ndarray) -> Pose:
+    """x, y, z, qx, qy, qz, qw -> geometry_msgs/Pose."""
+    p = Pose()
+    p.position.x, p.position.y, p.position.z = (float(v) for v in pose7[:3])
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (float(v) for v in pose7[3:])
+    return p
+
+
+def pressures_msg(header: Header, names: tuple[str, ...], pressures_pa: np.ndarray) -> BellowsPressures:
+    msg = BellowsPressures()
+    msg.header = header
+    msg.names = list(names)
+    msg.pressures = [float(v) for v in pressures_pa]
+    return msg
+
+
+def arm_state_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot) -> ArmState:
+    msg = ArmState()
+    msg.header = header
+    msg.bellows_names = list(names)
+    msg.pressures = [float(v) for v in snap.pressures_pa]
+    msg.bellows_lengths = [float(v) for v in snap.bellows_lengths_m]
+    msg.node_counts = [int(len(n)) for n in snap.node_positions_m]
+    msg.node_positions = [Point(x=float(x), y=float(y), z=float(z))
+                          for nodes in snap.node_positions_m for x, y, z in nodes]
+    msg.plate_poses = [pose_from_array(p) for p in snap.plate_poses]
+    msg.tip_pose = pose_from_array(snap.plate_poses[-1])
+    v = snap.tip_velocity
+    msg.tip_velocity.linear.x, msg.tip_velocity.linear.y, msg.tip_velocity.linear.z = (float(x) for x in v[:3])
+    msg.tip_velocity.angular.x, msg.tip_velocity.angular.y, msg.tip_velocity.angular.z = (float(x) for x in v[3:])
+    return msg
+
+
+def tip_pose_msg(header: Header, snap: ArmSnapshot) -> PoseStamped:
+    return PoseStamped(header=header, pose=pose_from_array(snap.plate_poses[-1]))
+
+
+def joint_state_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot) -> JointState:
+    """Bellows lengths as prismatic joint positions (m), so generic tools can plot them."""
+    return JointState(header=header, name=[f"{n}_length" for n in names],
+                      position=[float(v) for v in snap.bellows_lengths_m])
+
+
+def markers_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot,
+                bellows_radius_m: float, plate_radius_m: float) -> MarkerArray:
+    """Each bellows as a line strip through its FE nodes, each plate as a flat cylinder."""
+    markers = []
+    for i, (name, nodes) in enumerate(zip(names, snap.node_positions_m)):
+        m = Marker(header=header, ns="bellows", id=i, type=Marker.LINE_STRIP, action=Marker.ADD)
+        m.pose.orientation.w = 1.0
+        m.scale.x = 2.0 * bellows_radius_m
+        m.color = _SECTION_COLOURS[0 if name.startswith("s1") else 1]
+        m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in nodes]
+        markers.append(m)
+    for j, pose in enumerate(snap.plate_poses):
+        m = Marker(header=header, ns="plates", id=j, type=Marker.CYLINDER, action=Marker.ADD)
+        m.pose = pose_from_array(pose)
+        m.scale.x = m.scale.y = 2.0 * plate_radius_m
+        m.scale.z = 0.005
+        m.color = _PLATE_COLOUR
+        markers.append(m)
+    return MarkerArray(markers=markers)
+
+
+def stamp(seconds: float) -> Time:
+    sec = int(np.floor(seconds))
+    return Time(sec=sec, nanosec=int(round((seconds - sec) * 1e9)) % 1_000_000_000)

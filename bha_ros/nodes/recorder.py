@@ -1,0 +1,126 @@
+"""recorder node: writes topics to a rosbag2 bag (MCAP), as `ros2 bag record` would.
+
+By default it records every topic under its namespace, discovered as they appear; the
+`topics` parameter names them instead. Each topic is subscribed raw (CDR bytes, no
+deserialisation) with the QoS its publishers offer; the bag is written by
+bha_ros.bag.writer, which closes a chunk at least every `chunk_duration` seconds, so a
+killed recorder loses no more than that. SIGINT/SIGTERM close the bag completely.
+"""
+from __future__ import annotations
+
+import importlib
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from bha_ros.bag.qos import qos_profile
+from bha_ros.bag.writer import BagWriter
+from bha_ros.errors import BhaError
+from bha_ros.nodes.parameters import ParamSpec, declare_all
+from bha_ros.nodes.runner import run_node
+
+PARAMS = (
+    ParamSpec("output", "", "Bag directory to create (must not exist); empty = bha_<date>_<time> here",
+              read_only=True),
+    ParamSpec("topics", [""], "Topics to record (absolute or relative); [''] = every topic under the namespace",
+              read_only=True),
+    ParamSpec("chunk_duration", 0.5, "Longest time a message waits in memory before it is on disk, s",
+              minimum=0.05, maximum=10.0, read_only=True),
+    ParamSpec("discovery_period", 0.5, "How often new topics are looked for, s", minimum=0.05, maximum=10.0,
+              read_only=True),
+    ParamSpec("compression", "none", "Chunk compression", read_only=True, choices=("none", "zstd", "lz4")),
+)
+
+
+class RecorderNode(Node):
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        self.p = declare_all(self, PARAMS)
+        out = self.p["output"] or time.strftime("bha_%Y%m%d_%H%M%S")
+        wanted = [t for t in self.p["topics"] if t]
+        self.wanted = {self.resolve_topic_name(t) for t in wanted} if wanted else None
+        self.prefix = self.get_namespace().rstrip("/") + "/"
+        self.bag = BagWriter(Path(out), chunk_duration_s=self.p["chunk_duration"],
+                             compression=self.p["compression"])
+        self.bag.open()
+        self.subscriptions_by_topic: dict[str, object] = {}
+        self.create_timer(self.p["discovery_period"], self._discover)
+        self.create_timer(min(0.1, self.p["chunk_duration"] / 2), self.bag.flush_if_due)
+        self.get_logger().info(f"recording to {out}: "
+                               + (" ".join(sorted(self.wanted)) if self.wanted else f"every topic under {self.prefix}"))
+        self._discover()
+
+    def _selected(self, topic: str) -> bool:
+        if self.wanted is not None:
+            return topic in self.wanted
+        return topic.startswith(self.prefix) or self.prefix == "/"
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subscriptions_by_topic or not self._selected(topic) or len(types) != 1:
+                continue
+            msgtype = types[0]
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue
+            try:
+                cls = _message_class(msgtype)
+            except BhaError as exc:
+                self.get_logger().warning(f"not recording {topic}: {exc}", once=True)
+                continue
+            offered = [p.qos_profile for p in publishers]
+            self.bag.add_topic(topic, msgtype, [_bag_qos(q) for q in offered])
+            self.subscriptions_by_topic[topic] = self.create_subscription(
+                cls, topic, self._writer_for(topic, msgtype), _matching_qos(offered), raw=True)
+            self.get_logger().info(f"recording {topic} [{msgtype}]")
+
+    def _writer_for(self, topic: str, msgtype: str):
+        clock = self.get_clock()
+
+        def write(data: bytes) -> None:
+            self.bag.write(topic, msgtype, data, clock.now().nanoseconds)
+
+        return write
+
+    def close(self) -> None:
+        self.bag.close()
+        self.get_logger().info(f"bag closed: {self.bag.message_count} messages")
+
+
+def _message_class(msgtype: str):
+    try:
+        pkg, kind, name = msgtype.split("/")
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ValueError, ImportError, AttributeError):
+        raise BhaError(f"message type {msgtype} is not importable") from None
+
+
+def _matching_qos(offered: list[QoSProfile]) -> QoSProfile:
+    """Subscribe so every publisher matches: best effort if any offers it, transient local
+    only if all do (as rosbag2 adapts its QoS)."""
+    qos = QoSProfile(depth=100)
+    if any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered):
+        qos.reliability = ReliabilityPolicy.BEST_EFFORT
+    if offered and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered):
+        qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+    return qos
+
+
+def _bag_qos(q: QoSProfile):
+    return qos_profile(
+        reliability="best_effort" if q.reliability == ReliabilityPolicy.BEST_EFFORT else "reliable",
+        durability="transient_local" if q.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile",
+        history="keep_all" if q.history.name.lower() == "keep_all" else "keep_last",
+        depth=int(q.depth),
+    )
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node("recorder", RecorderNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

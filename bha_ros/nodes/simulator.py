@@ -1,0 +1,258 @@
+"""simulator node: steps an arm model at a fixed dt, paced to the wall clock.
+
+Subscribes `sim/pressure_command` (BellowsPressures) and `tip_wrench` (WrenchStamped);
+publishes `pressure` (measured, after the valve model), `arm_state`, `tip_pose`,
+`joint_states`, `markers`, optionally `/clock`, and `/diagnostics`; services `reset`
+(std_srvs/Trigger) and `pause` (std_srvs/SetBool).
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+from std_srvs.srv import SetBool, Trigger
+from visualization_msgs.msg import MarkerArray
+
+from bha_msgs.msg import ArmState, BellowsPressures
+from bha_ros.errors import BhaError
+from bha_ros.model.build import MODEL_KINDS, build_model
+from bha_ros.model.interface import ArmSnapshot
+from bha_ros.model.valves import ValveModel
+from bha_ros.nodes import convert
+from bha_ros.nodes.model_files import model_config_path
+from bha_ros.nodes.parameters import ParamSpec, declare_all
+from bha_ros.nodes.runner import run_node
+
+PARAMS = (
+    ParamSpec("model", "full", "Arm model: full (3-D, pressure-driven) or paper (the seed's planar model)",
+              read_only=True, choices=MODEL_KINDS),
+    ParamSpec("model_config", "", "Model config YAML; empty = share/bha_ros/config/arm.yaml or paper.yaml",
+              read_only=True),
+    ParamSpec("dt", 0.0, "Integration step, s; 0 = the model config's default", minimum=0.0, maximum=0.05,
+              read_only=True),
+    ParamSpec("real_time_factor", 1.0, "Simulated seconds per wall second; 0 = as fast as possible",
+              minimum=0.0, maximum=1000.0),
+    ParamSpec("publish_rate", 100.0, "Rate of arm_state, tip_pose, pressure, joint_states, Hz (simulated time)",
+              minimum=1.0, maximum=1000.0, read_only=True),
+    ParamSpec("markers_rate", 20.0, "Rate of the RViz/Foxglove markers, Hz (0 = off)", minimum=0.0,
+              maximum=1000.0, read_only=True),
+    ParamSpec("publish_clock", False, "Publish simulated time on /clock", read_only=True),
+    ParamSpec("publish_on_command", False,
+              "Also publish pressure and arm_state as soon as a command arrives (lowest latency)"),
+    ParamSpec("valve_time_constant", 0.05, "Valve terminal pressure lag, s (0 = none; estimate)",
+              minimum=0.0, maximum=5.0),
+    ParamSpec("valve_rate_limit", 1.5e6, "Largest pressure slope of the valve terminal, Pa/s (0 = none; estimate)",
+              minimum=0.0, maximum=1e9),
+    ParamSpec("frame_id", "bha_base", "Frame of every published pose and point", read_only=True),
+    ParamSpec("start_paused", False, "Start with the simulation paused", read_only=True),
+)
+
+# How many publish periods the simulation may lag before it stops catching up and
+# re-anchors to the wall clock (so a stall never turns into a burst of steps).
+_MAX_CATCH_UP_PERIODS = 5
+
+
+class SimulatorNode(Node):
+    def __init__(self) -> None:
+        super().__init__("simulator")
+        self.p = declare_all(self, PARAMS)
+        config = model_config_path(self.p["model"], self.p["model_config"])
+        overrides = {"dt_s": self.p["dt"]} if self.p["dt"] > 0 else {}
+        self.model = build_model(config, **overrides)
+        self.names = tuple(self.model.bellows_names)
+        self.dt = float(self.model.dt_s)
+        self.valves = ValveModel(len(self.names), self.p["valve_time_constant"], self.p["valve_rate_limit"])
+        self.command_pa = np.zeros(len(self.names))
+        self.wrench = np.zeros(6)
+        self.paused = bool(self.p["start_paused"])
+        self.failed: str | None = None
+        self.counts = {"commands": 0, "rejected": 0, "steps": 0, "overruns": 0}
+        self.snap: ArmSnapshot = self.model.reset()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        qos = QoSProfile(depth=10)
+        self.pub_pressure = self.create_publisher(BellowsPressures, "pressure", qos)
+        self.pub_state = self.create_publisher(ArmState, "arm_state", qos)
+        self.pub_tip = self.create_publisher(PoseStamped, "tip_pose", qos)
+        self.pub_joints = self.create_publisher(JointState, "joint_states", qos)
+        self.pub_markers = self.create_publisher(MarkerArray, "markers", qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
+        self.pub_clock = self.create_publisher(Clock, "/clock", qos) if self.p["publish_clock"] else None
+        self.create_subscription(BellowsPressures, "sim/pressure_command", self._on_command, qos)
+        self.create_subscription(WrenchStamped, "tip_wrench", self._on_wrench, qos)
+        self.create_service(Trigger, "reset", self._on_reset)
+        self.create_service(SetBool, "pause", self._on_pause)
+
+        self.publish_period = 1.0 / self.p["publish_rate"]
+        self.steps_per_publish = max(1, int(round(self.publish_period / self.dt)))
+        mr = self.p["markers_rate"]
+        self.steps_per_markers = max(1, int(round(1.0 / (mr * self.dt)))) if mr > 0 else 0
+        self._anchor()
+        rtf = self.p["real_time_factor"]
+        self.timer = self.create_timer(self.publish_period / rtf if rtf > 0 else 0.0, self._tick)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self._publish_all(markers=True)
+        self.get_logger().info(
+            f"model {self.p['model']} from {config}, dt {self.dt * 1e3:g} ms, "
+            f"real-time factor {rtf:g}, publishing at {self.p['publish_rate']:g} Hz")
+
+    # --- time keeping -----------------------------------------------------------------
+    def _anchor(self) -> None:
+        self.wall0 = time.monotonic()
+        self.sim0 = self.snap.time_s
+
+    def _tick(self) -> None:
+        if self.paused or self.failed:
+            self._publish_all(markers=False)
+            return
+        rtf = self.p["real_time_factor"]
+        if rtf > 0:
+            behind = self.sim0 + rtf * (time.monotonic() - self.wall0) - self.snap.time_s
+            steps = int(behind / self.dt + 1e-9)
+            if steps > _MAX_CATCH_UP_PERIODS * self.steps_per_publish:
+                self.counts["overruns"] += 1
+                self.get_logger().warning("simulation cannot keep up with real_time_factor; re-anchoring",
+                                          throttle_duration_sec=5.0)
+                steps = self.steps_per_publish
+                self._anchor()
+        else:
+            steps = self.steps_per_publish
+        for _ in range(steps):
+            if not self._step():
+                break
+            if self.counts["steps"] % self.steps_per_publish == 0:
+                markers = bool(self.steps_per_markers) and self.counts["steps"] % self.steps_per_markers == 0
+                self._publish_all(markers=markers)
+
+    def _step(self) -> bool:
+        pressures = self.valves.step(self.command_pa, self.dt)
+        try:
+            self.snap = self.model.step(pressures, self.wrench)
+        except BhaError as exc:
+            self.failed = str(exc)
+            self.get_logger().error(f"model step failed, simulation stopped (call reset): {exc}")
+            return False
+        self.counts["steps"] += 1
+        return True
+
+    # --- inputs ------------------------------------------------------------------------
+    def _on_command(self, msg: BellowsPressures) -> None:
+        values, reason = _full_order(self.names, list(msg.names), list(msg.pressures))
+        if reason:
+            self.counts["rejected"] += 1
+            self.get_logger().warning(f"sim/pressure_command rejected: {reason}", throttle_duration_sec=1.0)
+            return
+        self.counts["commands"] += 1
+        self.command_pa = values
+        if self.p["publish_on_command"]:
+            if self.p["valve_time_constant"] == 0 and self.p["valve_rate_limit"] == 0:
+                self.valves.reset(values)
+            self._publish_all(markers=False)
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        f, t = msg.wrench.force, msg.wrench.torque
+        w = np.array([f.x, f.y, f.z, t.x, t.y, t.z], float)
+        if not np.all(np.isfinite(w)):
+            self.get_logger().warning("tip_wrench rejected: non-finite value")
+            return
+        self.wrench = w
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.snap = self.model.reset()
+        self.valves.reset()
+        self.command_pa = np.zeros(len(self.names))
+        self.wrench = np.zeros(6)
+        self.failed = None
+        self.counts["steps"] = 0
+        self._anchor()
+        self._publish_all(markers=True)
+        response.success, response.message = True, "arm at rest, t = 0, pressures and tip wrench zero"
+        return response
+
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        self.paused = bool(request.data)
+        if not self.paused:
+            self._anchor()
+        response.success, response.message = True, "paused" if self.paused else "running"
+        return response
+
+    def _on_set_parameters(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        for prm in params:
+            if prm.name == "real_time_factor":
+                new = float(prm.value)
+                if (new > 0) != (self.p["real_time_factor"] > 0):
+                    return SetParametersResult(successful=False, reason="switching between paced and "
+                                               "as-fast-as-possible needs a restart")
+                self.p["real_time_factor"] = new
+                self.timer.timer_period_ns = int(self.publish_period / new * 1e9)
+                self._anchor()
+            elif prm.name in ("valve_time_constant", "valve_rate_limit", "publish_on_command"):
+                self.p[prm.name] = prm.value
+                self.valves.time_constant_s = self.p["valve_time_constant"]
+                self.valves.rate_limit_pa_s = self.p["valve_rate_limit"]
+        return SetParametersResult(successful=True)
+
+    # --- outputs -----------------------------------------------------------------------
+    def _header(self) -> Header:
+        return Header(stamp=convert.stamp(self.snap.time_s) if self.pub_clock else self.get_clock().now().to_msg(),
+                      frame_id=self.p["frame_id"])
+
+    def _publish_all(self, markers: bool) -> None:
+        header = self._header()
+        snap = self.snap
+        snap.pressures_pa = self.valves.pressure_pa.copy()
+        self.pub_pressure.publish(convert.pressures_msg(header, self.names, snap.pressures_pa))
+        self.pub_state.publish(convert.arm_state_msg(header, self.names, snap))
+        self.pub_tip.publish(convert.tip_pose_msg(header, snap))
+        self.pub_joints.publish(convert.joint_state_msg(header, self.names, snap))
+        if markers:
+            self.pub_markers.publish(convert.markers_msg(header, self.names, snap, 0.0341, 0.06))
+        if self.pub_clock:
+            self.pub_clock.publish(Clock(clock=convert.stamp(snap.time_s)))
+
+    def _publish_diagnostics(self) -> None:
+        level = DiagnosticStatus.ERROR if self.failed else DiagnosticStatus.OK
+        message = self.failed or ("paused" if self.paused else "running")
+        status = DiagnosticStatus(level=level, name=f"{self.get_namespace().rstrip('/')}/simulator",
+                                  message=message, hardware_id="simulation")
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in self.counts.items()]
+        status.values.append(KeyValue(key="sim_time_s", value=f"{self.snap.time_s:.3f}"))
+        self.pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))
+
+
+def _full_order(names: tuple[str, ...], given: list[str], values: list[float]) -> tuple[np.ndarray, str]:
+    """Command in the model's channel order, or a reason to reject it."""
+    arr = np.asarray(values, float)
+    if not np.all(np.isfinite(arr)):
+        return arr, "non-finite pressure"
+    if not given:
+        if len(arr) != len(names):
+            return arr, f"{len(arr)} pressures without names; expected {len(names)} in order {' '.join(names)}"
+        return arr, ""
+    if len(given) != len(arr):
+        return arr, f"{len(given)} names but {len(arr)} pressures"
+    out = np.zeros(len(names))
+    index = {n: i for i, n in enumerate(names)}
+    if len(set(given)) != len(given) or set(given) != set(names):
+        return arr, f"names must be each of {' '.join(names)} once, got {' '.join(given)}"
+    for n, v in zip(given, arr):
+        out[index[n]] = v
+    return out, ""
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node("simulator", SimulatorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,13 @@
+# ros__parameters of the controller node.
+/**:
+  ros__parameters:
+    model: full
+    model_config: ""           # the controller's own model; it may differ from the plant
+    rate: 50.0                 # Hz
+    kp: 0.3                    # fraction of the tip error corrected at once
+    ki: 2.0                    # 1/s
+    max_pressure: 120000.0     # Pa; the gateway's limit (at most 1.5 bar) still applies after this
+    nominal_pressure: 30000.0  # Pa; redundant inputs are pulled towards it
+    reach_tolerance: 0.001     # m
+    feedback_timeout: 0.5      # s
+    start_enabled: true

@@ -1,0 +1,126 @@
+"""Helpers for integration tests: nodes as separate processes, a probe node in the test.
+
+Executables are found exactly as `ros2 run` finds them (bha_ros.bringup.find_executable:
+the ament index), and every test gets its own ROS domain so runs never cross-talk.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+from bha_ros.bringup import find_executable
+
+
+def node_env(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+class NodeProcesses:
+    """Start installed executables in one domain; always stopped (SIGINT, then kill)."""
+
+    def __init__(self, domain_id: int, log_dir: Path) -> None:
+        self.domain_id = domain_id
+        self.log_dir = log_dir
+        self.procs: dict[str, subprocess.Popen] = {}
+
+    def start(self, executable: str, *ros_args: str, namespace: str = "bha", name: str | None = None) -> subprocess.Popen:
+        cmd = [str(find_executable(executable)), "--ros-args", "-r", f"__ns:=/{namespace}", *ros_args]
+        log = open(self.log_dir / f"{name or executable}.log", "w")
+        proc = subprocess.Popen(cmd, env=node_env(self.domain_id), stdout=log, stderr=subprocess.STDOUT)
+        self.procs[name or executable] = proc
+        return proc
+
+    def log(self, name: str) -> str:
+        return (self.log_dir / f"{name}.log").read_text()
+
+    def stop(self, name: str, timeout_s: float = 10.0) -> int:
+        proc = self.procs[name]
+        if proc.poll() is None:
+            proc.send_signal(2)
+            try:
+                proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        return proc.returncode
+
+    def stop_all(self) -> None:
+        for name in list(self.procs):
+            self.stop(name)
+
+
+class Probe:
+    """An rclpy node inside the test, spun in a background thread, in the test's domain."""
+
+    def __init__(self, domain_id: int, name: str = "probe") -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.lock = threading.Lock()
+        self.received: dict[str, list] = {}
+        self._stop = False
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def subscribe(self, msg_type, topic: str, depth: int = 200) -> None:
+        self.received[topic] = []
+
+        def cb(msg, topic=topic):
+            with self.lock:
+                self.received[topic].append((time.monotonic(), msg))
+
+        self.node.create_subscription(msg_type, topic, cb, depth)
+
+    def messages(self, topic: str) -> list:
+        with self.lock:
+            return [m for _, m in self.received[topic]]
+
+    def last(self, topic: str):
+        with self.lock:
+            return self.received[topic][-1][1] if self.received[topic] else None
+
+    def clear(self, topic: str) -> None:
+        with self.lock:
+            self.received[topic].clear()
+
+    def call(self, srv_type, name: str, request, timeout_s: float = 10.0):
+        client = self.node.create_client(srv_type, name)
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            raise AssertionError(f"service {name} not available within {timeout_s} s")
+        future = client.call_async(request)
+        wait_until(future.done, timeout_s, f"reply from {name}")
+        return future.result()
+
+    def close(self) -> None:
+        self._stop = True
+        self.thread.join(2.0)
+        self.node.destroy_node()
+        self.executor.shutdown()
+        rclpy.shutdown(context=self.context)
+
+
+def wait_until(condition: Callable[[], bool], timeout_s: float, what: str, period_s: float = 0.01) -> None:
+    """Poll `condition` until true; fail the test naming `what` after `timeout_s`."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return
+        time.sleep(period_s)
+    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")

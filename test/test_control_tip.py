@@ -1,0 +1,108 @@
+"""Tip controller on a toy linear arm: exact and wrong models, saturation, no wind-up."""
+import numpy as np
+import pytest
+
+from bha_ros.control.tip_controller import ControllerGains, TipController
+from bha_ros.errors import BhaError
+
+ANGLES = np.deg2rad([0, 120, 240])
+
+
+class LinearArm:
+    """tip = rest + B u: each bellows pushes the tip away from its side (m per Pa)."""
+
+    def __init__(self, gain_m_per_bar: float = 0.1, axial_m_per_bar: float = 0.03):
+        cols = []
+        for section in (1.0, 0.6):
+            for a in ANGLES:
+                cols.append([-section * gain_m_per_bar * np.cos(a), -section * gain_m_per_bar * np.sin(a),
+                             axial_m_per_bar])
+        self.B = np.array(cols).T / 1e5
+        self.rest = np.array([0.0, 0.0, 0.4])
+
+    def static_tip(self, pressures_pa):
+        return self.rest + self.B @ np.asarray(pressures_pa)
+
+    def tip_jacobian(self, pressures_pa):
+        return self.B.copy()
+
+
+class LaggedPlant:
+    """The 'real' arm: a different static gain and a first-order lag (time constant tau)."""
+
+    def __init__(self, arm: LinearArm, tau_s: float = 0.15):
+        self.arm, self.tau = arm, tau_s
+        self.tip = arm.static_tip(np.zeros(6))
+
+    def step(self, u, dt, disturbance=np.zeros(3)):
+        target = self.arm.static_tip(u) + disturbance
+        self.tip = target + (self.tip - target) * np.exp(-dt / self.tau)
+        return self.tip
+
+
+def run(controller, plant, target, seconds, dt=0.02, disturbance=np.zeros(3)):
+    controller.set_target(np.asarray(target))
+    errors, outputs = [], []
+    tip = plant.tip
+    for _ in range(int(round(seconds / dt))):
+        u = controller.update(tip, dt)
+        tip = plant.step(u, dt, disturbance)
+        errors.append(np.linalg.norm(tip - target))
+        outputs.append(u)
+    return np.array(errors), np.array(outputs)
+
+
+def test_exact_model_feedforward_hits_target():
+    arm = LinearArm()
+    ctl = TipController(arm, 6)
+    target = arm.static_tip(np.array([0.8, 0.1, 0.2, 0.5, 0.3, 0.1]) * 1e5)
+    ff = ctl.set_target(target)
+    assert ff.reachable
+    np.testing.assert_allclose(arm.static_tip(ff.pressures_pa), target, atol=1e-6)
+    assert np.all(ff.pressures_pa >= 0) and np.all(ff.pressures_pa <= ctl.gains.max_pressure_pa)
+
+
+def test_wrong_model_converges_within_2mm_in_3s():
+    true_arm = LinearArm(gain_m_per_bar=0.1, axial_m_per_bar=0.03)
+    wrong = LinearArm(gain_m_per_bar=0.13, axial_m_per_bar=0.02)  # 30 % and -33 % off
+    ctl = TipController(wrong, 6)
+    plant = LaggedPlant(true_arm)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        target = true_arm.static_tip(rng.uniform(0.1, 1.0, 6) * 1e5)
+        errors, _ = run(ctl, plant, target, seconds=3.0)
+        assert errors[-1] < 2e-3, f"final error {errors[-1] * 1e3:.2f} mm"
+
+
+def test_unreachable_target_goes_to_nearest_point_without_windup():
+    arm = LinearArm()
+    ctl = TipController(LinearArm(gain_m_per_bar=0.12), 6)
+    plant = LaggedPlant(arm)
+    far = np.array([0.5, 0.0, 0.4])  # half a metre sideways: far outside the reachable set
+    ff = ctl.set_target(far)
+    assert not ff.reachable and ff.distance_m > 0.1
+    errors, outputs = run(ctl, plant, far, seconds=5.0)
+    assert np.all(outputs >= 0) and np.all(outputs <= ctl.gains.max_pressure_pa)
+    # No wind-up: the integral stays bounded by the pressure range.
+    assert np.all(np.abs(ctl.integral_pa) <= ctl.gains.max_pressure_pa + 1e-6)
+    reachable = arm.static_tip(np.array([0.2, 0.6, 0.4, 0.2, 0.5, 0.3]) * 1e5)
+    errors, _ = run(ctl, plant, reachable, seconds=3.0)
+    assert errors[-1] < 2e-3
+
+
+def test_disturbance_rejected():
+    arm = LinearArm()
+    ctl = TipController(LinearArm(gain_m_per_bar=0.08), 6)
+    plant = LaggedPlant(arm)
+    target = arm.static_tip(np.full(6, 0.5e5))
+    run(ctl, plant, target, seconds=3.0)
+    errors, _ = run(ctl, plant, target, seconds=3.0, disturbance=np.array([0.01, 0.0, 0.0]))
+    assert errors.max() > 5e-3  # the 10 mm push is felt ...
+    assert errors[-1] < 2e-3  # ... and rejected
+
+
+def test_bad_gains_rejected():
+    with pytest.raises(BhaError, match="max_pressure_pa"):
+        TipController(LinearArm(), 6, ControllerGains(max_pressure_pa=2e5))
+    with pytest.raises(BhaError, match="tip target"):
+        TipController(LinearArm(), 6).set_target(np.array([np.nan, 0, 0]))

@@ -1,0 +1,129 @@
+"""pressure_command with the CAN backend against the valve-terminal emulator (virtual bus).
+
+Both nodes run in this process (python-can's virtual bus is in-process); the expected
+frames are worked out by hand from the protocol (docs/hardware.md), not by the codec.
+"""
+from __future__ import annotations
+
+import threading
+import uuid
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from bha_msgs.msg import BellowsPressures
+from bha_ros.can.emulator import Fault, ValveTerminalEmulator
+from bha_ros.nodes.pressure_command import PressureCommandNode
+from diagnostic_msgs.msg import DiagnosticArray
+from ros_harness import wait_until
+
+pytestmark = pytest.mark.ros
+
+REPLY_ID = 0x581
+
+# Set-point 1.0, 0.5, 0.2, 0.0 | 1.2, 0.8 bar with the default channel map (channels 1..6;
+# 7, 8 unmapped = 0). Packing (sign bit, 11-bit magnitude in mbar):
+#   1000 = 0x3E8 -> b1 = 0x3E, b2 hi = 0x8 | 500 = 0x1F4 -> b2 lo = 0x1, b3 = 0xF4
+#   200 = 0x0C8 -> b4 = 0x0C, b5 hi = 0x8   | 0 -> b5 lo = 0, b6 = 0x00
+#   sum(3D 3E 81 F4 0C 80 00) = 636 = 0x27C -> b7 = 0xFF - 0x7C = 0x83
+#   1200 = 0x4B0 -> b1 = 0x4B, b2 hi = 0    | 800 = 0x320 -> b2 lo = 0x3, b3 = 0x20
+#   sum(3E 4B 03 20 00 00 00) = 172 = 0xAC -> b7 = 0x53
+SETPOINT_BAR = [1.0, 0.5, 0.2, 0.0, 1.2, 0.8]
+FRAME_1_4 = bytes.fromhex("3D3E81F40C800083")
+FRAME_5_8 = bytes.fromhex("3E4B032000000053")
+VENT_1_4 = bytes.fromhex("3D000000000000C2")  # 0xFF - 0x3D
+VENT_5_8 = bytes.fromhex("3E000000000000C1")
+STOP_CLOSED_LOOP = bytes([0x2F, 0xD0])  # simple frame [b0, 0xFF - b0], b0 = 0x2 | all (0xF)
+
+
+@pytest.fixture
+def can_graph(ros_domain_id):
+    channel = f"bha-test-{uuid.uuid4().hex[:8]}"
+    emulator = ValveTerminalEmulator(channel, reply_id=REPLY_ID, time_constant_s=0.02).start()
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain_id)
+    overrides = [Parameter("backend", value="can"), Parameter("interface", value="virtual"),
+                 Parameter("channel", value=channel), Parameter("reply_id", value=REPLY_ID),
+                 Parameter("slew_rate", value=1e9), Parameter("poll_rate", value=50.0),
+                 Parameter("watchdog_timeout", value=30.0)]
+    gateway = PressureCommandNode(context=context, namespace="bha", parameter_overrides=overrides)
+    probe = rclpy.create_node("probe", context=context)
+    readback, diags = [], []
+    probe.create_subscription(BellowsPressures, "/bha/pressure", readback.append, 100)
+    probe.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 100)
+    pub = probe.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 10)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(gateway)
+    executor.add_node(probe)
+    stop = threading.Event()
+    thread = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.02) for _ in iter(stop.is_set, True)],
+                              daemon=True)
+    thread.start()
+    closed = {"done": False}
+
+    def shutdown():
+        if not closed["done"]:
+            stop.set()
+            thread.join(5)
+            gateway.close()
+            closed["done"] = True
+
+    try:
+        yield emulator, gateway, pub, readback, diags, shutdown
+    finally:
+        shutdown()
+        executor.shutdown()
+        gateway.destroy_node()
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
+        emulator.stop()
+
+
+def _counter(diags, key):
+    for msg in reversed(diags):
+        for st in msg.status:
+            if st.name.endswith("pressure_command"):
+                values = {kv.key: kv.value for kv in st.values}
+                if key in values:
+                    return int(values[key])
+    return 0
+
+
+def test_closed_loop_started_and_exact_frames_on_the_wire(can_graph):
+    emulator, _, pub, readback, _, _ = can_graph
+    assert emulator.closed_loop
+    pub.publish(BellowsPressures(pressures=[v * 1e5 for v in SETPOINT_BAR]))
+    wait_until(lambda: FRAME_5_8 in emulator.requests, 10, "group set frames on the bus")
+    frames = emulator.requests
+    i = frames.index(FRAME_1_4)
+    assert frames[i + 1] == FRAME_5_8
+    # Read-back reaches the set-point through the emulated closed loop.
+    expected = np.array(SETPOINT_BAR) * 1e5
+    wait_until(lambda: readback and np.allclose(readback[-1].pressures, expected, atol=150.0), 10,
+               "read-back near the set-point")
+    assert list(readback[-1].names) == ["s1_b1", "s1_b2", "s1_b3", "s2_b1", "s2_b2", "s2_b3"]
+
+
+def test_timeouts_and_error_replies_counted(can_graph):
+    emulator, _, _, _, diags, _ = can_graph
+    wait_until(lambda: _counter(diags, "frames_sent") > 0, 10, "link counters in diagnostics")
+    emulator.inject(Fault.DROP, count=2, command=None)
+    wait_until(lambda: _counter(diags, "timeouts") >= 2, 10, "time-outs counted")
+    emulator.inject(Fault.ERROR_REPLY, count=1)
+    wait_until(lambda: _counter(diags, "error_replies") >= 1, 10, "error reply counted")
+    emulator.inject(Fault.CORRUPT_CHECKSUM, count=1)
+    wait_until(lambda: _counter(diags, "checksum_errors") >= 1, 10, "checksum error counted")
+
+
+def test_vents_then_stops_closed_loop_on_shutdown(can_graph):
+    emulator, _, pub, _, _, shutdown = can_graph
+    pub.publish(BellowsPressures(pressures=[v * 1e5 for v in SETPOINT_BAR]))
+    wait_until(lambda: FRAME_5_8 in emulator.requests, 10, "set-point on the bus")
+    shutdown()
+    frames = emulator.requests
+    assert frames[-3:] == [VENT_1_4, VENT_5_8, STOP_CLOSED_LOOP]
+    assert not emulator.closed_loop
+    assert emulator.setpoints_mbar == [0] * 8

@@ -1,0 +1,99 @@
+"""pressure_command (sim backend) as a separate process over DDS: validation, slew, watchdog."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ros_harness import NodeProcesses, Probe, wait_until
+
+pytestmark = pytest.mark.ros
+
+from bha_msgs.msg import BellowsPressures  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+
+NAMES = ["s1_b1", "s1_b2", "s1_b3", "s2_b1", "s2_b2", "s2_b3"]
+
+
+@pytest.fixture
+def gateway(ros_domain_id, tmp_path):
+    nodes = NodeProcesses(ros_domain_id, tmp_path)
+    nodes.start("pressure_command", "-p", "watchdog_timeout:=0.6", "-p", "slew_rate:=1000000.0")
+    probe = Probe(ros_domain_id)
+    probe.subscribe(BellowsPressures, "/bha/sim/pressure_command")
+    probe.subscribe(DiagnosticArray, "/diagnostics")
+    pub = probe.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 10)
+    try:
+        wait_until(lambda: pub.get_subscription_count() > 0, 20, "pressure_command to subscribe")
+        wait_until(lambda: probe.messages("/bha/sim/pressure_command"), 20, "first (keep-alive) command")
+        yield probe, pub, nodes
+    finally:
+        probe.close()
+        code = nodes.stop("pressure_command")
+        assert code == 0, nodes.log("pressure_command")
+
+
+def _send(pub, pressures, names=()):
+    pub.publish(BellowsPressures(names=list(names), pressures=[float(v) for v in pressures]))
+
+
+def _last_command(probe):
+    return np.array(probe.last("/bha/sim/pressure_command").pressures)
+
+
+def _diag_value(probe, key):
+    for msg in reversed(probe.messages("/diagnostics")):
+        for st in msg.status:
+            if st.name.endswith("pressure_command"):
+                return {kv.key: kv.value for kv in st.values}.get(key)
+    return None
+
+
+def test_valid_setpoint_is_slew_limited_then_reached(gateway):
+    probe, pub, _ = gateway
+    target = np.array([1.0, 0.5, 0.2, 0.0, 1.2, 0.8]) * 1e5
+    probe.clear("/bha/sim/pressure_command")
+    _send(pub, target)
+    wait_until(lambda: probe.messages("/bha/sim/pressure_command")
+               and np.allclose(_last_command(probe), target), 5, "command to reach the set-point")
+    seen = [np.array(m.pressures) for m in probe.messages("/bha/sim/pressure_command")]
+    # 1.2 bar at 1e6 Pa/s takes 0.12 s at 100 Hz: several intermediate commands, each step
+    # at most rate * period (with slack for timer jitter: one period late at most doubles it).
+    assert len(seen) >= 5
+    steps = np.abs(np.diff(np.array(seen), axis=0)).max()
+    assert steps <= 1e6 * 0.02 + 1.0
+
+
+def test_named_setpoint_in_any_order(gateway):
+    probe, pub, _ = gateway
+    values = {"s2_b3": 30000.0, "s1_b1": 10000.0, "s1_b2": 0.0, "s1_b3": 5000.0, "s2_b1": 0.0, "s2_b2": 20000.0}
+    _send(pub, values.values(), values.keys())
+    expected = np.array([values[n] for n in NAMES])
+    wait_until(lambda: np.allclose(_last_command(probe), expected), 5, "named set-point applied")
+
+
+@pytest.mark.parametrize("bad", [
+    ([np.nan, 0, 0, 0, 0, 0], ()),
+    ([-1.0, 0, 0, 0, 0, 0], ()),
+    ([150001.0, 0, 0, 0, 0, 0], ()),
+    ([1000.0] * 5, ()),
+    ([1000.0] * 6, ["s1_b1", "s1_b2", "s1_b3", "s2_b1", "s2_b2", "nope"]),
+])
+def test_invalid_setpoints_rejected_last_valid_kept(gateway, bad):
+    probe, pub, _ = gateway
+    good = np.full(6, 20000.0)
+    _send(pub, good)
+    wait_until(lambda: np.allclose(_last_command(probe), good), 5, "valid set-point applied")
+    before = int(_diag_value(probe, "rejected") or 0)
+    _send(pub, *bad)
+    wait_until(lambda: int(_diag_value(probe, "rejected") or 0) > before, 5, "rejection counted in diagnostics")
+    assert np.allclose(_last_command(probe), good)
+
+
+def test_watchdog_vents_when_setpoints_stop(gateway):
+    probe, pub, _ = gateway
+    good = np.full(6, 40000.0)
+    _send(pub, good)
+    wait_until(lambda: np.allclose(_last_command(probe), good), 5, "set-point applied")
+    # Nothing more is sent: after 0.6 s the watchdog vents (slew-limited to 0).
+    wait_until(lambda: np.allclose(_last_command(probe), 0.0), 5, "watchdog to vent")
+    wait_until(lambda: (_diag_value(probe, "watchdog_trips") or "0") != "0", 5, "trip counted")
