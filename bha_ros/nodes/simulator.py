@@ -76,6 +76,7 @@ class SimulatorNode(Node):
         self.failed: str | None = None
         self.counts = {"commands": 0, "rejected": 0, "steps": 0, "overruns": 0}
         self.snap: ArmSnapshot = self.model.reset()
+        self._state_msg: ArmState | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         qos = QoSProfile(depth=10)
@@ -153,9 +154,7 @@ class SimulatorNode(Node):
         self.counts["commands"] += 1
         self.command_pa = values
         if self.p["publish_on_command"]:
-            if self.p["valve_time_constant"] == 0 and self.p["valve_rate_limit"] == 0:
-                self.valves.reset(values)
-            self._publish_all(markers=False)
+            self._publish_state_now(values)
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
         f, t = msg.wrench.force, msg.wrench.torque
@@ -207,12 +206,33 @@ class SimulatorNode(Node):
         return Header(stamp=convert.stamp(self.snap.time_s) if self.pub_clock else self.get_clock().now().to_msg(),
                       frame_id=self.p["frame_id"])
 
+    def _publish_state_now(self, command_pa: np.ndarray) -> None:
+        """The low-latency path of publish_on_command: arm_state, then pressure, now.
+
+        The shape is the last published one (shared with that message, which is not
+        changed); the pressure is the command itself when the valve model is off (it then
+        passes commands through unchanged), else the valves' current output.
+        """
+        last = self._state_msg
+        if last is None:
+            return
+        lag_off = self.p["valve_time_constant"] == 0 and self.p["valve_rate_limit"] == 0
+        pressures = [float(v) for v in (command_pa if lag_off else self.valves.pressure_pa)]
+        header = self._header()
+        msg = ArmState(header=header, bellows_names=last.bellows_names, pressures=pressures,
+                       bellows_lengths=last.bellows_lengths, node_counts=last.node_counts,
+                       node_positions=last.node_positions, plate_poses=last.plate_poses,
+                       tip_pose=last.tip_pose, tip_velocity=last.tip_velocity)
+        self.pub_state.publish(msg)
+        self.pub_pressure.publish(convert.pressures_msg(header, self.names, np.asarray(pressures)))
+
     def _publish_all(self, markers: bool) -> None:
         header = self._header()
         snap = self.snap
         snap.pressures_pa = self.valves.pressure_pa.copy()
+        self._state_msg = convert.arm_state_msg(header, self.names, snap)
+        self.pub_state.publish(self._state_msg)
         self.pub_pressure.publish(convert.pressures_msg(header, self.names, snap.pressures_pa))
-        self.pub_state.publish(convert.arm_state_msg(header, self.names, snap))
         self.pub_tip.publish(convert.tip_pose_msg(header, snap))
         self.pub_joints.publish(convert.joint_state_msg(header, self.names, snap))
         if markers:

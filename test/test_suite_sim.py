@@ -1,0 +1,73 @@
+"""simulator + pressure_command as separate processes over DDS: set-points reach the arm.
+
+A probe node plays the user's own node: it publishes set-points on pressure_setpoint and
+watches the measured pressure, arm_state and tip_pose the simulator publishes.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped
+
+from bha_msgs.msg import ArmState, BellowsPressures
+from bha_ros.model.build import build_model
+from ros_harness import NodeProcesses, Probe, wait_until
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def suite(request, ros_domain_id, tmp_path):
+    model = request.param
+    nodes = NodeProcesses(ros_domain_id, tmp_path)
+    nodes.start("simulator", "-p", f"model:={model}")
+    nodes.start("pressure_command")
+    probe = Probe(ros_domain_id)
+    for topic, kind in (("pressure", BellowsPressures), ("arm_state", ArmState), ("tip_pose", PoseStamped)):
+        probe.subscribe(kind, f"/bha/{topic}")
+    pub = probe.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 10)
+    try:
+        wait_until(lambda: pub.get_subscription_count() > 0 and probe.messages("/bha/arm_state"), 60,
+                   "simulator and gateway up")
+        yield model, probe, pub, nodes
+    finally:
+        probe.close()
+        for name in ("pressure_command", "simulator"):
+            assert nodes.stop(name) == 0, nodes.log(name)
+
+
+def _measured(probe):
+    return np.array(probe.last("/bha/pressure").pressures)
+
+
+@pytest.mark.parametrize("suite", ["paper"], indirect=True)
+def test_setpoints_reach_the_simulated_arm(suite):
+    model, probe, pub, _ = suite
+    target = np.array([500.0, 600.0, 800.0, 500.0, 700.0, 900.0])  # the seed's Table 1, Pa
+    pub.publish(BellowsPressures(pressures=list(target)))
+    wait_until(lambda: np.allclose(_measured(probe), target, rtol=1e-3), 10,
+               "measured pressure to converge to the set-point")
+    state = probe.last("/bha/arm_state")
+    assert np.allclose(state.pressures, target, rtol=1e-3)
+    assert list(state.bellows_names) == ["s1_b1", "s1_b2", "s1_b3", "s2_b1", "s2_b2", "s2_b3"]
+    assert len(state.node_positions) == sum(state.node_counts)
+    tip = probe.last("/bha/tip_pose").pose.position
+    # The undamped paper model oscillates about its static equilibrium: the tip stays within
+    # the static deflection's swing (twice the deflection, plus 1 mm).
+    static = build_model("config/paper.yaml").static(target).tip_position_m
+    assert abs(tip.x) <= 2 * abs(static[0]) + 1e-3
+    assert tip.z == pytest.approx(static[2], abs=1e-3)
+
+
+@pytest.mark.parametrize("suite", ["paper"], indirect=True)
+@pytest.mark.parametrize("bad", [[np.nan] * 6, [-5.0] * 6, [2e5] * 6, [100.0] * 4])
+def test_invalid_setpoint_leaves_the_arm_unchanged(suite, bad):
+    _, probe, pub, _ = suite
+    good = np.full(6, 700.0)
+    pub.publish(BellowsPressures(pressures=list(good)))
+    wait_until(lambda: np.allclose(_measured(probe), good, rtol=1e-3), 10, "valid set-point applied")
+    pub.publish(BellowsPressures(pressures=[float(v) for v in bad]))
+    probe.clear("/bha/arm_state")
+    wait_until(lambda: len(probe.messages("/bha/arm_state")) >= 30, 10, "0.3 s of arm_state after the bad input")
+    for msg in probe.messages("/bha/arm_state"):
+        assert np.allclose(msg.pressures, good, rtol=1e-3)
