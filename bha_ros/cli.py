@@ -18,6 +18,7 @@ from bha_ros.errors import BhaError
 _GROUPS: tuple[str, ...] = (
     "bha_ros.model.cli",
     "bha_ros.bag.cli",
+    "bha_ros.can.cli",
     "bha_ros.bringup",
     "bha_ros.ros_cli",
 )

@@ -1,0 +1,278 @@
+"""`bha can`: encode, decode and watch valve-terminal frames, for people debugging hardware.
+
+Frames are written candump style, ``ID#HEX`` (e.g. ``601#1FE0``); ``encode`` works on
+terminal channels 1..8 directly (no channel map), ``decode`` and ``monitor`` print the
+command and values each frame carries.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import TextIO
+
+import can
+
+from bha_ros.can.codec import (
+    ChannelCode,
+    CodecError,
+    Command,
+    decode_reply,
+    decode_request,
+    encode_get_pressures,
+    encode_set_pressures,
+    encode_simple,
+    split_command_byte,
+)
+from bha_ros.can.settings import DEFAULT_BITRATE, DEFAULT_REQUEST_ID, MAX_STANDARD_ID
+from bha_ros.can.transport import open_bus
+from bha_ros.errors import BhaError
+
+_RECV_POLL_S = 0.2  # how often the monitor loop looks at its stop conditions
+
+
+def format_frame(arbitration_id: int, data: bytes) -> str:
+    """Candump style ``ID#HEX``: three hex digits of id, upper-case data bytes."""
+    return f"{arbitration_id:03X}#{bytes(data).hex().upper()}"
+
+
+def parse_frame(text: str) -> tuple[int, bytes]:
+    """Parse ``ID#HEX`` (standard id, up to 8 data bytes, optional '.' between bytes).
+
+    Raises:
+        BhaError: naming what is wrong with ``text``.
+    """
+    ident, sep, payload = text.strip().partition("#")
+    if not sep:
+        raise BhaError(f"frame {text!r}: expected ID#HEX, e.g. 601#1FE0")
+    if len(ident) > 3:
+        raise BhaError(f"frame {text!r}: id {ident!r} is not a standard 11-bit id (1-3 hex "
+                       f"digits); the valve terminal uses standard ids")
+    try:
+        arbitration_id = int(ident, 16)
+    except ValueError:
+        raise BhaError(f"frame {text!r}: id {ident!r} is not hexadecimal") from None
+    if arbitration_id > MAX_STANDARD_ID:
+        raise BhaError(f"frame {text!r}: id 0x{arbitration_id:X} above 0x7FF")
+    digits = payload.replace(".", "")
+    if digits.upper().startswith("R"):
+        raise BhaError(f"frame {text!r}: remote frames carry no data to decode")
+    if len(digits) % 2:
+        raise BhaError(f"frame {text!r}: data {payload!r} has an odd number of hex digits")
+    try:
+        data = bytes.fromhex(digits)
+    except ValueError:
+        raise BhaError(f"frame {text!r}: data {payload!r} is not hexadecimal bytes") from None
+    if len(data) > 8:
+        raise BhaError(f"frame {text!r}: {len(data)} data bytes; a CAN frame has at most 8")
+    return arbitration_id, data
+
+
+def _parse_id(text: str) -> int:
+    try:
+        value = int(text, 0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an id (e.g. 0x601)") from None
+    if not 0 <= value <= MAX_STANDARD_ID:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a standard id (0..0x7FF)")
+    return value
+
+
+def _parse_byte(text: str) -> int:
+    try:
+        value = int(text, 16)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a hex byte (e.g. 3D)") from None
+    if not 0 <= value <= 0xFF:
+        raise argparse.ArgumentTypeError(f"{text!r} is not one byte (00..FF)")
+    return value
+
+
+def _parse_mbar(texts: Sequence[str]) -> list[int]:
+    values = []
+    for channel, text in enumerate(texts, start=1):
+        try:
+            values.append(int(text))
+        except ValueError:
+            raise BhaError(f"--mbar value for terminal channel {channel} is {text!r}: "
+                           f"must be an integer number of mbar") from None
+    return values
+
+
+def describe_reply_candidates(data: bytes) -> list[str]:
+    """Every reading of a reply frame when the request is not known: as an echo of its own
+    byte 0, and as an error reply to ``0xFF - byte 0``.
+
+    Raises:
+        CodecError: neither reading is a valid reply (the echo reading's problem is given).
+    """
+    if not data:
+        raise CodecError("frame has no data bytes")
+    readings, first_error = [], None
+    for request_byte in (data[0], 0xFF - data[0]):
+        try:
+            readings.append(decode_reply(request_byte, data).describe())
+        except CodecError as exc:
+            first_error = first_error or exc
+    if not readings:
+        assert first_error is not None
+        raise first_error
+    return readings
+
+
+class TrafficDecoder:
+    """Describes bus traffic frame by frame, matching replies to the last request seen.
+
+    Args:
+        request_id: id of host requests.
+        reply_id: id of terminal replies, or None for any other id.
+    """
+
+    def __init__(self, request_id: int = DEFAULT_REQUEST_ID, reply_id: int | None = None) -> None:
+        self.request_id = request_id
+        self.reply_id = reply_id
+        self._last_request: int | None = None
+
+    def describe(self, arbitration_id: int, data: bytes) -> str:
+        """One line for the frame: ``ID#HEX  <what it is>``, never raising for bad frames."""
+        head = format_frame(arbitration_id, data)
+        try:
+            if arbitration_id == self.request_id:
+                request = decode_request(data)
+                self._last_request = request.byte0
+                return f"{head}  request: {request.describe()}"
+            if self.reply_id is not None and arbitration_id != self.reply_id:
+                return f"{head}  (not a valve-terminal id)"
+            if self._last_request is not None:
+                try:
+                    return f"{head}  {decode_reply(self._last_request, data).describe()}"
+                except CodecError:
+                    pass  # not an answer to the last request: fall back to every reading
+            return f"{head}  " + " | or: ".join(describe_reply_candidates(data))
+        except CodecError as exc:
+            return f"{head}  invalid: {exc}"
+
+
+def _encode(args: argparse.Namespace) -> int:
+    if args.what == "set-pressure":
+        frames = encode_set_pressures(_parse_mbar(args.mbar))
+    elif args.what == "get-pressure":
+        frames = encode_get_pressures()
+    elif args.what == "start-closed-loop":
+        frames = (encode_simple(Command.START_CLOSED_LOOP, ChannelCode.ALL),)
+    else:
+        frames = (encode_simple(Command.STOP_CLOSED_LOOP, ChannelCode.ALL),)
+    for frame in frames:
+        print(format_frame(args.request_id, frame))
+    return 0
+
+
+def _decode(args: argparse.Namespace) -> int:
+    arbitration_id, data = parse_frame(args.frame)
+    head = format_frame(arbitration_id, data)
+    if arbitration_id == args.request_id:
+        print(f"{head}  request: {decode_request(data).describe()}")
+    elif args.reply_to is not None:
+        split_command_byte(args.reply_to)
+        print(f"{head}  {decode_reply(args.reply_to, data).describe()}")
+    else:
+        readings = describe_reply_candidates(data)
+        for reading in readings:
+            print(f"{head}  {reading}")
+        if len(readings) > 1:
+            print("(ambiguous without the request: pass --reply-to BYTE0 of the request)")
+    return 0
+
+
+def run_monitor(bus: can.BusABC, decoder: TrafficDecoder, out: TextIO,
+                duration_s: float | None = None, count: int | None = None) -> int:
+    """Print every frame on ``bus`` until ``duration_s`` passes or ``count`` frames were
+    shown (either None: no limit). Returns the number of frames shown."""
+    start = time.monotonic()
+    shown = 0
+    while count is None or shown < count:
+        if duration_s is not None and time.monotonic() - start >= duration_s:
+            break
+        msg = bus.recv(timeout=_RECV_POLL_S)
+        if msg is None or msg.is_error_frame:
+            continue
+        if msg.is_extended_id:
+            out.write(f"{msg.timestamp:.6f}  {msg.arbitration_id:08X}#{bytes(msg.data).hex().upper()}"
+                      f"  (extended id, not valve-terminal traffic)\n")
+        else:
+            out.write(f"{msg.timestamp:.6f}  {decoder.describe(msg.arbitration_id, bytes(msg.data))}\n")
+        out.flush()
+        shown += 1
+    return shown
+
+
+def _monitor(args: argparse.Namespace) -> int:
+    bus = open_bus(args.interface, args.channel, args.bitrate)
+    try:
+        print(f"bha can monitor: listening on {args.interface} {args.channel} "
+              f"(Ctrl-C stops)", file=sys.stderr, flush=True)
+        run_monitor(bus, TrafficDecoder(args.request_id, args.reply_id), sys.stdout,
+                    duration_s=args.duration, count=args.count)
+    except KeyboardInterrupt:
+        pass  # Ctrl-C is the normal way to stop watching
+    finally:
+        bus.shutdown()
+    return 0
+
+
+def _show_help(parser: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]:
+    """Handler for a command given without its action: print that command's help."""
+    def handler(_args: argparse.Namespace) -> int:
+        parser.print_help()
+        return 2
+    return handler
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``bha can`` and its subcommands."""
+    can_parser = subparsers.add_parser(
+        "can", help="encode, decode and watch valve-terminal CAN frames",
+        description="Encode, decode and watch frames of the Festo valve terminal (candump "
+                    "style ID#HEX). Terminal channels 1..8, pressures in integer mbar.")
+    can_parser.set_defaults(handler=_show_help(can_parser))
+    actions = can_parser.add_subparsers(dest="can_command", metavar="ACTION")
+
+    encode = actions.add_parser("encode", help="print the request frames of a command")
+    encode.set_defaults(handler=_show_help(encode))
+    kinds = encode.add_subparsers(dest="what", metavar="REQUEST")
+    set_p = kinds.add_parser("set-pressure", help="group set frames for terminal channels 1..8")
+    set_p.add_argument("--mbar", nargs=8, required=True, metavar="V",
+                       help="set-points of terminal channels 1..8, integer mbar (-2047..2047)")
+    for name, text in (("start-closed-loop", "start the terminal's closed loop (all channels)"),
+                       ("stop-closed-loop", "stop the terminal's closed loop (all channels)"),
+                       ("get-pressure", "group get frames for terminal channels 1..8")):
+        kinds.add_parser(name, help=text)
+    for sub in kinds.choices.values():
+        sub.add_argument("--request-id", type=_parse_id, default=DEFAULT_REQUEST_ID,
+                         help="request id to print (default 0x601)")
+        sub.set_defaults(handler=_encode)
+
+    decode = actions.add_parser("decode", help="print what a frame carries")
+    decode.add_argument("frame", help="candump-style frame ID#HEX, e.g. 601#1FE0")
+    decode.add_argument("--request-id", type=_parse_id, default=DEFAULT_REQUEST_ID,
+                        help="id of host requests (default 0x601); other ids decode as replies")
+    decode.add_argument("--reply-to", type=_parse_byte, metavar="BYTE0",
+                        help="byte 0 of the request a reply answers, hex (e.g. 3D)")
+    decode.set_defaults(handler=_decode)
+
+    monitor = actions.add_parser("monitor", help="print decoded traffic on a bus (Ctrl-C stops)")
+    monitor.add_argument("--interface", required=True,
+                         help="python-can interface: socketcan, pcan, virtual, ...")
+    monitor.add_argument("--channel", required=True, help="e.g. can0 or PCAN_USBBUS1")
+    monitor.add_argument("--bitrate", type=int, default=DEFAULT_BITRATE,
+                         help="bit/s (default 1000000; socketcan takes it from `ip link`)")
+    monitor.add_argument("--request-id", type=_parse_id, default=DEFAULT_REQUEST_ID,
+                         help="id of host requests (default 0x601)")
+    monitor.add_argument("--reply-id", type=_parse_id, default=None,
+                         help="id of terminal replies (default: any other id)")
+    monitor.add_argument("--duration", type=float, default=None, metavar="S",
+                         help="stop after S seconds (default: run until Ctrl-C)")
+    monitor.add_argument("--count", type=int, default=None, metavar="N",
+                         help="stop after N frames (default: no limit)")
+    monitor.set_defaults(handler=_monitor)
