@@ -5,6 +5,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
@@ -30,6 +31,11 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
                 rclpy.spin(node)
             except (KeyboardInterrupt, ExternalShutdownException):
                 pass
+            except RCLError:
+                # A signal shut the context down while a callback was publishing: that is
+                # a normal stop. Anything else is a real error.
+                if node.context.ok():
+                    raise
             finally:
                 close = getattr(node, "close", None)
                 if close is not None:

@@ -112,8 +112,7 @@ class SimulatorNode(Node):
 
     def _tick(self) -> None:
         if self.paused or self.failed:
-            self._publish_all(markers=False)
-            return
+            return  # frozen: the last published state still holds (and bags stay clean)
         rtf = self.p["real_time_factor"]
         if rtf > 0:
             behind = self.sim0 + rtf * (time.monotonic() - self.wall0) - self.snap.time_s
@@ -180,6 +179,7 @@ class SimulatorNode(Node):
         self.paused = bool(request.data)
         if not self.paused:
             self._anchor()
+        self._publish_all(markers=True)
         response.success, response.message = True, "paused" if self.paused else "running"
         return response
 

@@ -1,0 +1,202 @@
+"""`bha demo`, the main job: the whole system, as separate processes, in two scenarios.
+
+(a) the seed paper's scenario: Table 1 pressures and tip loads on the `paper` model, 1 s
+    from rest, recorded and plotted (the seed's Fig. 4 and Fig. 5);
+(b) the `full` model steered by the controller through a short sequence of tip targets,
+    with a lateral load step on the tip, recorded and plotted with the tracking error.
+Each scenario starts simulator, pressure_command, (controller,) recorder as the installed
+executables, drives them from a small rclpy node here, stops them, then runs `bha plot`
+on the bag. Outputs under --out (default out/demo/). Exit status 1 if any step failed.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bha_ros.bringup import NodeProcess, Suite, node_args, share_file
+from bha_ros.errors import BhaError
+
+NAMESPACE = "demo"
+
+
+def _say(text: str) -> None:
+    print(f"[demo] {text}", file=sys.stderr, flush=True)
+
+
+class _Driver:
+    """The user's side: a node that publishes commands and watches the arm."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from geometry_msgs.msg import PointStamped, WrenchStamped
+        from std_srvs.srv import SetBool
+
+        from bha_msgs.msg import ArmState, BellowsPressures
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("demo_driver", namespace=NAMESPACE, context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.state = None
+        self.pressure = None
+        self.node.create_subscription(ArmState, "arm_state", self._on_state, 10)
+        self.node.create_subscription(BellowsPressures, "pressure", self._on_pressure, 10)
+        self.forwarded = None
+        self.node.create_subscription(BellowsPressures, "sim/pressure_command",
+                                      lambda m: setattr(self, "forwarded", np.array(m.pressures)), 10)
+        self.setpoint = self.node.create_publisher(BellowsPressures, "pressure_setpoint", 10)
+        self.target = self.node.create_publisher(PointStamped, "tip_target", 10)
+        self.wrench = self.node.create_publisher(WrenchStamped, "tip_wrench", 10)
+        self.types = {"BellowsPressures": BellowsPressures, "PointStamped": PointStamped,
+                      "WrenchStamped": WrenchStamped, "SetBool": SetBool}
+
+    def _on_state(self, msg) -> None:
+        self.state = msg
+
+    def _on_pressure(self, msg) -> None:
+        self.pressure = np.array(msg.pressures)
+
+    def spin_until(self, condition, timeout_s: float, what: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not condition():
+            if time.monotonic() > deadline:
+                raise BhaError(f"demo: timed out after {timeout_s:g} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def recorder_ready(self, topics: list[str]) -> bool:
+        return all(any(i.node_name == "recorder" for i in self.node.get_subscriptions_info_by_topic(
+            f"/{NAMESPACE}/{t}")) for t in topics)
+
+    def sim_time(self) -> float:
+        if self.state is None:
+            return -1.0
+        return self.state.header.stamp.sec + self.state.header.stamp.nanosec * 1e-9
+
+    def send_pressures(self, pressures_pa) -> None:
+        self.setpoint.publish(self.types["BellowsPressures"](pressures=[float(v) for v in pressures_pa]))
+
+    def send_target(self, xyz) -> None:
+        msg = self.types["PointStamped"]()
+        msg.header.frame_id = "bha_base"
+        msg.point.x, msg.point.y, msg.point.z = (float(v) for v in xyz)
+        self.target.publish(msg)
+
+    def send_wrench(self, force_n) -> None:
+        msg = self.types["WrenchStamped"]()
+        msg.header.frame_id = "bha_base"
+        msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(v) for v in force_n)
+        self.wrench.publish(msg)
+
+    def pause(self, paused: bool) -> None:
+        client = self.node.create_client(self.types["SetBool"], "pause")
+        if not client.wait_for_service(timeout_sec=10.0):
+            raise BhaError("demo: simulator pause service not available")
+        future = client.call_async(self.types["SetBool"].Request(data=paused))
+        self.spin_until(future.done, 10.0, "pause service reply")
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.executor.shutdown()
+        self.rclpy.shutdown(context=self.context)
+
+
+def _suite(out: Path, nodes: dict[str, dict[str, object]]) -> Suite:
+    processes = []
+    for exe, overrides in nodes.items():
+        params = share_file(f"config/{exe}.yaml")
+        processes.append(NodeProcess(exe, node_args(NAMESPACE, params, overrides)))
+    return Suite(processes, log_dir=out / "logs")
+
+
+def _plot(bag: Path, out: Path) -> dict:
+    from bha_ros.cli import main as bha
+
+    code = bha(["plot", str(bag), "--out", str(out)])
+    if code != 0:
+        raise BhaError(f"demo: bha plot {bag} failed with status {code}")
+    return json.loads((out / "summary.json").read_text())
+
+
+def scenario_paper(out: Path) -> dict:
+    """The seed's Table 1 run: 1 s from rest under its pressures and plate loads."""
+    from bha_ros.model.build import build_model
+
+    model = build_model(share_file("config/paper.yaml"))
+    pressures = model.params.pressures_pa
+    bag = out / "bag"
+    nodes = {
+        "simulator": {"model": "paper", "start_paused": True, "publish_clock": True,
+                      "valve_time_constant": 0.0, "valve_rate_limit": 0.0, "markers_rate": 10.0},
+        "pressure_command": {},
+        "recorder": {"output": str(bag)},
+    }
+    with _suite(out, nodes) as suite:
+        driver = _Driver()
+        try:
+            _say("(a) waiting for simulator, pressure_command and recorder")
+            driver.spin_until(lambda: driver.setpoint.get_subscription_count() >= 2 and driver.state is not None
+                              and driver.recorder_ready(["arm_state", "tip_pose", "pressure", "pressure_setpoint"]),
+                              60, "the nodes to come up")
+            _say(f"(a) Table 1 pressures {np.round(pressures).astype(int).tolist()} Pa -> pressure_setpoint")
+            driver.send_pressures(pressures)
+            # Paused, the valves hold still; the command must have reached the simulator.
+            driver.spin_until(lambda: driver.forwarded is not None and np.allclose(driver.forwarded, pressures),
+                              10, "pressure_command to forward the set-point")
+            _say("(a) running 1.0 s of simulated time from rest")
+            driver.pause(False)
+            driver.spin_until(lambda: driver.sim_time() >= 1.0, 60, "1 s of simulated time")
+            driver.pause(True)
+            driver.spin_for(1.0)  # let the recorder's last chunk close
+            dead = suite.failed()
+            if dead:
+                raise BhaError(f"demo: {dead[0][0]} exited with status {dead[0][1]}")
+        finally:
+            driver.close()
+    _say(f"(a) bag written: {bag}; plotting")
+    return _plot(bag, out)
+
+
+def run(out: Path, scenarios: list[str]) -> int:
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    results = {}
+    started = time.monotonic()
+    runners = {"paper": scenario_paper}
+    for name in scenarios:
+        t0 = time.monotonic()
+        results[name] = runners[name](out / name)
+        _say(f"({name}) done in {time.monotonic() - t0:.1f} s")
+    (out / "summary.json").write_text(json.dumps(results, indent=2))
+    print(f"\nbha demo: finished in {time.monotonic() - started:.0f} s; everything is under {out}/")
+    for name, summary in results.items():
+        print(f"  {name}: {out / name}/  (bag, *.png, summary.json, logs/)")
+        print("    " + ", ".join(f"{k} = {v}" for k, v in _headline(summary).items()))
+    return 0
+
+
+def _headline(summary: dict) -> dict:
+    keys = ("duration_s", "dominant_period_s", "tracking_rms_m", "tracking_max_m")
+    return {k: summary[k] for k in keys if summary.get(k) is not None}
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("demo", help="the main job: both scenarios, bags and plots under out/demo/",
+                              description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory (replaced)")
+    p.add_argument("--only", choices=("paper", "full"), help="run one scenario only")
+    p.set_defaults(handler=lambda a: run(a.out, [a.only] if a.only else ["paper"]))
