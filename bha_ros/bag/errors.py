@@ -1,0 +1,7 @@
+"""The bag package's error type."""
+from bha_ros.errors import BhaError
+
+
+class BagError(BhaError):
+    """A bag cannot be written or read: it exists already, is missing, is damaged, or a
+    topic/type asked for is not in it. The message says which bag and what was wrong."""
