@@ -1,0 +1,101 @@
+"""Real-time factor of the paper model at dt = 1 ms, headless, on one core. Prints one JSON object.
+
+Three ways to advance the Table 1 scenario (config/paper.yaml, 9 elements per bellows):
+- run_constant: the constant-input fast path (modal form of the same HHT steps, tip at
+  every step); timed from a freshly built model, so its one-off set-up is included;
+- step: `ArmModel.step` once per 1 ms with constant pressures (what `bha simulate` does);
+- step, changing pressures: every step a new pressure set (valves slewing), so the matrices
+  are rebuilt and refactored every step: the worst case for the simulator node.
+Each figure is the median of three repeats. Usage: python bench/model_paper.py [--config PATH]
+"""
+from __future__ import annotations
+
+import os
+
+# One core: keep BLAS single-threaded (set before numpy loads).
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import scipy  # noqa: E402
+
+from bha_ros.model.build import build_model  # noqa: E402
+
+REPEATS = 3
+
+
+def timed(fn) -> float:
+    """Median wall time (s) of REPEATS calls."""
+    walls = []
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        fn()
+        walls.append(time.perf_counter() - start)
+    return statistics.median(walls)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default=str(Path(__file__).resolve().parents[1] / "config" / "paper.yaml"))
+    parser.add_argument("--run-seconds", type=float, default=100.0, help="simulated time of the run_constant case")
+    parser.add_argument("--step-seconds", type=float, default=5.0, help="simulated time of the step cases")
+    args = parser.parse_args()
+
+    probe = build_model(args.config)
+    dt = probe.dt_s
+    pressures = probe.params.pressures_pa
+    run_steps = int(round(args.run_seconds / dt))
+    step_steps = int(round(args.step_seconds / dt))
+
+    def run_constant() -> None:
+        build_model(args.config).run_constant(run_steps, pressures)
+
+    def build_only() -> None:
+        build_model(args.config)
+
+    def stepping() -> None:
+        model = build_model(args.config)
+        for _ in range(step_steps):
+            model.step(pressures)
+
+    ramp = pressures[None, :] * (1.0 + np.linspace(0.0, 1.0, step_steps))[:, None]
+
+    def stepping_changing() -> None:
+        model = build_model(args.config)
+        for p in ramp:
+            model.step(p)
+
+    build_wall = timed(build_only)
+    run_wall = timed(run_constant) - build_wall
+    step_wall = timed(stepping) - build_wall
+    changing_wall = timed(stepping_changing) - build_wall
+    print(json.dumps({
+        "benchmark": "model_paper",
+        "real_time_factor": run_steps * dt / run_wall,
+        "real_time_factor_step": step_steps * dt / step_wall,
+        "real_time_factor_step_changing_pressures": step_steps * dt / changing_wall,
+        "dt_s": dt,
+        "dofs": probe.structure.ndof,
+        "steps": run_steps,
+        "wall_s": run_wall,
+        "step_steps": step_steps,
+        "step_wall_s": step_wall,
+        "step_us": 1e6 * step_wall / step_steps,
+        "step_changing_pressures_us": 1e6 * changing_wall / step_steps,
+        "model_build_s": build_wall,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "machine": platform.machine(),
+    }))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,423 @@
+"""The seed paper's planar model of the BHA trunk (Behl et al., IMAACA 2012).
+
+Six bellows, each a straight Hermite beam of `elements_per_bellows` elements, bend in the
+x-z plane (z along the undeformed arm). Three bellows form a section: they start at the base
+(section 1) or at section 1's plate (section 2) and end at their section's plate. A plate is
+rigid and the bellows sit at zero offset, so a plate is one node shared by its bellows' end
+nodes (same w, same slope; no parallel-axis stiffness). The base is clamped.
+
+Pressure only changes stiffness, through each bellows' axial force
+    N_i = p_i pi R^2 - rho_f A_f V_i^2   (N; pressure stiffens, flow softens, as in the paper)
+entering the geometric stiffness. The paper drops the gyroscopic flow term and damping; so
+does this model (optional Rayleigh damping defaults to zero). Loads: the configured
+transverse forces on the two plates, always on, plus an optional in-plane tip wrench.
+"""
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from bha_ros.config_file import Section
+from bha_ros.errors import BhaError
+from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot
+from bha_ros.model.modal import eigenvalues_rad2_s2, frequencies_hz
+from bha_ros.model.newmark import HHTIntegrator, ModalRunner
+from bha_ros.model.planar import MASS_MATRICES, BeamSpec, PlanarStructure
+
+# Joints of the arm: the clamped base and the two section plates.
+BASE, PLATE_1, PLATE_2 = 0, 1, 2
+# Components of a tip wrench (Fx, Fy, Fz, Mx, My, Mz) this planar, inextensible model can take.
+_IN_PLANE = (0, 4)
+_PRESSURE_CACHE_SIZE = 8
+
+
+@dataclass(frozen=True)
+class PaperParameters:
+    """Everything the paper model needs, in SI units (Table 1 of the paper plus assumptions).
+
+    Attributes:
+        youngs_modulus_pa: E of the equivalent pipe, Pa.
+        second_moment_m4: I of the equivalent pipe, m^4.
+        mean_radius_m: R, m; the pressure acts on pi R^2.
+        mass_per_length_kg_m: mass per length of one bellows, kg/m.
+        bellows_length_m: L of one bellows, m.
+        flow_area_m2: A_f, m^2.
+        fluid_density_kg_m3: rho_f, kg/m^3.
+        pressures_pa: (6,) gauge pressure per bellows, Pa (BELLOWS_NAMES order).
+        flow_velocities_m_s: (6,) flow velocity per bellows, m/s.
+        plate_forces_n: (2,) transverse force (+x) on section 1's and section 2's plate, N.
+        elements_per_bellows: FE elements per bellows.
+        mass_matrix: "lumped" (the paper's) or "consistent".
+        dt_s: time step, s.
+        rho_inf: HHT spectral radius at infinity (1 = Newmark average acceleration).
+        rayleigh_mass_1_s, rayleigh_stiffness_s: Rayleigh damping C = a M + b K.
+    """
+
+    youngs_modulus_pa: float
+    second_moment_m4: float
+    mean_radius_m: float
+    mass_per_length_kg_m: float
+    bellows_length_m: float
+    flow_area_m2: float
+    fluid_density_kg_m3: float
+    pressures_pa: np.ndarray
+    flow_velocities_m_s: np.ndarray
+    plate_forces_n: np.ndarray
+    elements_per_bellows: int = 9
+    mass_matrix: str = "lumped"
+    dt_s: float = 1e-3
+    rho_inf: float = 1.0
+    rayleigh_mass_1_s: float = 0.0
+    rayleigh_stiffness_s: float = 0.0
+
+    @property
+    def bending_stiffness_nm2(self) -> float:
+        return self.youngs_modulus_pa * self.second_moment_m4
+
+    def axial_forces_n(self, pressures_pa: np.ndarray) -> np.ndarray:
+        """(6,) axial force per bellows, N (> 0 tension), for these pressures and the flows."""
+        return axial_force_n(pressures_pa, self.flow_velocities_m_s, self.mean_radius_m,
+                             self.fluid_density_kg_m3, self.flow_area_m2)
+
+
+def axial_force_n(pressure_pa, flow_velocity_m_s, mean_radius_m: float, fluid_density_kg_m3: float,
+                  flow_area_m2: float):
+    """The paper's axial term p pi R^2 - rho_f A_f V^2, N (arrays broadcast)."""
+    return (np.asarray(pressure_pa) * math.pi * mean_radius_m**2
+            - fluid_density_kg_m3 * flow_area_m2 * np.asarray(flow_velocity_m_s) ** 2)
+
+
+def build_arm_structure(params: PaperParameters) -> PlanarStructure:
+    """Base clamped, three bellows base -> plate 1, three bellows plate 1 -> plate 2."""
+    length = params.bellows_length_m
+    beams = [BeamSpec(start, end, params.elements_per_bellows, params.bending_stiffness_nm2,
+                      params.mass_per_length_kg_m)
+             for start, end in [(BASE, PLATE_1)] * 3 + [(PLATE_1, PLATE_2)] * 3]
+    return PlanarStructure([0.0, length, 2.0 * length], beams,
+                           fixed=[(BASE, "w"), (BASE, "theta")], mass_matrix=params.mass_matrix)
+
+
+class _PressureState:
+    """Matrices and integrator for one set of pressures (cached, so held pressures reuse them)."""
+
+    def __init__(self, model: "PaperModel", pressures_pa: np.ndarray) -> None:
+        p = model.params
+        self.axial_forces_n = p.axial_forces_n(pressures_pa)
+        self.stiffness = model.structure.stiffness(self.axial_forces_n)
+        mass = model.structure.mass
+        damping = None
+        if p.rayleigh_mass_1_s or p.rayleigh_stiffness_s:
+            damping = p.rayleigh_mass_1_s * mass + p.rayleigh_stiffness_s * self.stiffness
+        self.integrator = HHTIntegrator(mass, damping, self.stiffness, p.dt_s, p.rho_inf)
+        self._runner: ModalRunner | None = None
+        self.extra = {"axial_forces_n": [float(v) for v in self.axial_forces_n],
+                      "flow_velocities_m_s": [float(v) for v in p.flow_velocities_m_s],
+                      "elements_per_bellows": p.elements_per_bellows, "mass_matrix": p.mass_matrix}
+
+    def runner(self, model: "PaperModel") -> ModalRunner:
+        if self._runner is None:
+            p = model.params
+            self._runner = ModalRunner(model.structure.mass, self.stiffness, p.rayleigh_mass_1_s,
+                                       p.rayleigh_stiffness_s, p.dt_s, p.rho_inf)
+        return self._runner
+
+
+@dataclass
+class TipTrace:
+    """Tip (section 2 plate centre) position after each step of `PaperModel.run_constant`.
+
+    Attributes:
+        time_s: (steps,) time after each step, s.
+        tip_position_m: (steps, 3) x, y, z, m, base frame.
+    """
+
+    time_s: np.ndarray
+    tip_position_m: np.ndarray
+
+
+class PaperModel:
+    """The paper model as an `ArmModel` (see interface.py), plus a fast constant-input run.
+
+    Args:
+        params: the model's parameters.
+    """
+
+    bellows_names: tuple[str, ...] = BELLOWS_NAMES
+
+    def __init__(self, params: PaperParameters) -> None:
+        self.params = params
+        self.dt_s = params.dt_s
+        self.structure = build_arm_structure(params)
+        s = self.structure
+        self._tip_w, self._tip_theta = s.dof(PLATE_2, "w"), s.dof(PLATE_2, "theta")
+        # Gather indices into [u, 0] (a fixed DOF reads the appended zero) of every bellows'
+        # node w and of the plates' w and slope, for snapshots.
+        reduced = np.full(s.n_full, s.ndof)
+        reduced[s.free] = np.arange(s.ndof)
+        self._node_w = np.stack([reduced[2 * nodes] for nodes in s.beam_nodes])
+        self._node_z = np.stack([s.node_z_m[nodes] for nodes in s.beam_nodes])
+        self._plate_w = reduced[[2 * PLATE_1, 2 * PLATE_2]]
+        self._plate_theta = reduced[[2 * PLATE_1 + 1, 2 * PLATE_2 + 1]]
+        self._plate_z = s.joint_z_m[[PLATE_1, PLATE_2]]
+        self._lengths = np.full(len(BELLOWS_NAMES), params.bellows_length_m)
+        self._configured_load = s.load_vector({PLATE_1: (params.plate_forces_n[0], 0.0),
+                                              PLATE_2: (params.plate_forces_n[1], 0.0)})
+        self._cache: OrderedDict[bytes, _PressureState] = OrderedDict()
+        self.reset()
+
+    # ---- inputs -------------------------------------------------------------------------
+    def _pressures(self, pressures_pa: np.ndarray | None) -> np.ndarray:
+        if pressures_pa is None:
+            return self.params.pressures_pa
+        p = np.array(pressures_pa, dtype=float)  # a copy: the model keeps it as its state
+        if p.shape != (len(BELLOWS_NAMES),):
+            raise BhaError(f"pressures must be {len(BELLOWS_NAMES)} values (Pa, order "
+                           f"{', '.join(BELLOWS_NAMES)}), got shape {p.shape}")
+        # min() is NaN if any value is NaN, so one comparison rejects NaN and negatives.
+        if not (p.min() >= 0.0 and math.isfinite(p.max())):
+            raise BhaError(f"pressures must be finite gauge pressures >= 0 Pa, got {p.tolist()}")
+        return p
+
+    def _state_for(self, pressures_pa: np.ndarray) -> _PressureState:
+        key = pressures_pa.tobytes()
+        state = self._cache.get(key)
+        if state is None:
+            state = _PressureState(self, pressures_pa)
+            self._cache[key] = state
+            if len(self._cache) > _PRESSURE_CACHE_SIZE:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(key)
+        return state
+
+    def load(self, tip_wrench: np.ndarray | None) -> np.ndarray:
+        """Free-DOF load vector: the configured plate forces plus an in-plane tip wrench.
+
+        Raises:
+            BhaError: the wrench is not 6 finite values or has a non-zero component the
+                planar, inextensible model cannot take (Fy, Fz, Mx, Mz).
+        """
+        if tip_wrench is None:
+            return self._configured_load
+        w = np.asarray(tip_wrench, dtype=float)
+        if w.shape != (6,) or not np.all(np.isfinite(w)):
+            raise BhaError(f"tip wrench must be 6 finite values (Fx, Fy, Fz in N, Mx, My, Mz in N m), got {w.tolist()}")
+        outside = [name for i, name in enumerate(("Fx", "Fy", "Fz", "Mx", "My", "Mz"))
+                   if i not in _IN_PLANE and w[i] != 0.0]
+        if outside:
+            raise BhaError(f"the paper model is planar (x-z) and inextensible: it takes only Fx and My "
+                           f"at the tip; {', '.join(outside)} must be 0, got {w.tolist()}")
+        if not (w[0] or w[4]):
+            return self._configured_load
+        f = self._configured_load.copy()
+        f[self._tip_w] += w[0]
+        f[self._tip_theta] += w[4]
+        return f
+
+    # ---- ArmModel -----------------------------------------------------------------------
+    def static(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
+        """Linear equilibrium K u = f under these pressures, the plate forces and the wrench.
+
+        Raises:
+            BhaError: bad input, or the arm is unstable here (K not positive definite:
+                flow softening beats bending and pressure stiffness).
+        """
+        p = self._pressures(pressures_pa)
+        u = self._static_displacement(self._state_for(p), self.load(tip_wrench))
+        zeros = np.zeros_like(u)
+        return self._make_snapshot(0.0, p, u, zeros, self._state_for(p).extra)
+
+    def _static_displacement(self, state: _PressureState, f: np.ndarray) -> np.ndarray:
+        try:
+            factor = scipy.linalg.cho_factor(state.stiffness, check_finite=False)
+        except np.linalg.LinAlgError:
+            raise BhaError("no stable equilibrium: at these pressures and flow velocities the axial "
+                           "compression from the flow exceeds the arm's stiffness (raise the pressures "
+                           "or lower the flow velocities)") from None
+        return scipy.linalg.cho_solve(factor, f, check_finite=False)
+
+    def modes(self, count: int, pressures_pa: np.ndarray | None = None) -> np.ndarray:
+        """Lowest `count` natural frequencies, Hz (configured pressures if None).
+
+        Raises:
+            BhaError: count out of range, or a mode is unstable (omega^2 <= 0).
+        """
+        if not 1 <= count <= self.structure.ndof:
+            raise BhaError(f"mode count must be between 1 and {self.structure.ndof} (the model's "
+                           f"degrees of freedom), got {count}")
+        state = self._state_for(self._pressures(pressures_pa))
+        lam = self.eigenvalues(count, pressures_pa)
+        if lam[0] <= 0.0:
+            raise BhaError(f"the arm is unstable at these pressures and flow velocities (lowest "
+                           f"omega^2 = {lam[0]:.4g} rad^2/s^2 <= 0; axial forces "
+                           f"{[round(v, 4) for v in state.axial_forces_n]} N)")
+        return frequencies_hz(lam)
+
+    def eigenvalues(self, count: int, pressures_pa: np.ndarray | None = None) -> np.ndarray:
+        """Lowest `count` omega^2, rad^2/s^2 (may be <= 0 where the arm is unstable)."""
+        state = self._state_for(self._pressures(pressures_pa))
+        return eigenvalues_rad2_s2(state.stiffness, self.structure.mass, count)
+
+    def reset(self, pressures_pa: np.ndarray | None = None) -> ArmSnapshot:
+        """Back to t = 0 at rest: undeformed with the configured pressures (None), or the
+        static equilibrium under the given pressures and the configured plate forces."""
+        self._time_s = 0.0
+        self._steps = 0
+        self._p = self._pressures(pressures_pa)
+        n = self.structure.ndof
+        if pressures_pa is None:
+            self._u = np.zeros(n)
+        else:
+            self._u = self._static_displacement(self._state_for(self._p), self._configured_load)
+        self._v = np.zeros(n)
+        self._a: np.ndarray | None = None  # set from the equation of motion at the first step
+        self._f = self._configured_load
+        return self.snapshot()
+
+    def step(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
+        """One HHT step of `dt_s`; the matrices follow the pressures (cached per pressure set)."""
+        p = self._pressures(pressures_pa)
+        f = self.load(tip_wrench)
+        state = self._state_for(p)
+        integ = state.integrator
+        if self._a is None:
+            self._a = integ.initial_acceleration(self._u, self._v, f)
+            self._f = f
+        self._u, self._v, self._a = integ.step(self._u, self._v, self._a, self._f, f)
+        self._f, self._p = f, p
+        self._steps += 1
+        self._time_s = self._steps * self.dt_s
+        return self._make_snapshot(self._time_s, p, self._u, self._v, state.extra)
+
+    def snapshot(self) -> ArmSnapshot:
+        return self._make_snapshot(self._time_s, self._p, self._u, self._v, self._state_for(self._p).extra)
+
+    # ---- beyond the protocol ------------------------------------------------------------
+    def run_constant(self, steps: int, pressures_pa: np.ndarray | None = None,
+                     tip_wrench: np.ndarray | None = None) -> TipTrace:
+        """`steps` steps with constant pressures and wrench, computed in modal coordinates.
+
+        The same HHT steps as calling `step` `steps` times (equal to round-off), at a small
+        fraction of the cost; only the tip is recorded at every step. The model's state then
+        is the state after the last step.
+        """
+        if steps < 1:
+            raise BhaError(f"steps must be >= 1, got {steps}")
+        p = self._pressures(pressures_pa)
+        f = self.load(tip_wrench)
+        state = self._state_for(p)
+        head: list[ArmSnapshot] = []
+        if self._a is not None and state.integrator.c.alpha and not np.array_equal(f, self._f):
+            # HHT weights the previous step's load: take that one step the ordinary way.
+            head.append(self.step(p, tip_wrench))
+        if self._a is None:
+            self._a = state.integrator.initial_acceleration(self._u, self._v, f)
+        remaining = steps - len(head)
+        rows = np.zeros((1, self.structure.ndof))
+        rows[0, self._tip_w] = 1.0
+        run = state.runner(self).run(self._u, self._v, self._a, f, remaining, rows)
+        self._u, self._v, self._a, self._f, self._p = run.u, run.v, run.a, f, p
+        time_s = (self._steps + 1 + np.arange(remaining)) * self.dt_s
+        self._steps += remaining
+        self._time_s = self._steps * self.dt_s
+        tip = np.zeros((remaining, 3))
+        tip[:, 0] = run.outputs[:, 0]
+        tip[:, 2] = self._plate_z[-1]
+        if head:
+            time_s = np.concatenate([[head[0].time_s], time_s])
+            tip = np.vstack([head[0].tip_position_m, tip])
+        return TipTrace(time_s=time_s, tip_position_m=tip)
+
+    def _make_snapshot(self, time_s: float, p: np.ndarray, u: np.ndarray, v: np.ndarray,
+                       extra: dict) -> ArmSnapshot:
+        u0 = np.append(u, 0.0)
+        nodes = np.zeros(self._node_w.shape + (3,))
+        nodes[..., 0] = u0[self._node_w]
+        nodes[..., 2] = self._node_z
+        slope = u0[self._plate_theta]
+        half = 0.5 * np.arctan(slope)
+        # Planar rotation about +y by the backbone tangent's angle from +z.
+        plates = np.zeros((2, 7))
+        plates[:, 0] = u0[self._plate_w]
+        plates[:, 2] = self._plate_z
+        plates[:, 4] = np.sin(half)
+        plates[:, 6] = np.cos(half)
+        velocity = np.zeros(6)
+        velocity[0] = v[self._tip_w]
+        velocity[4] = v[self._tip_theta] / (1.0 + slope[-1] ** 2)
+        return ArmSnapshot(time_s=float(time_s), pressures_pa=p.copy(), node_positions_m=list(nodes),
+                           bellows_lengths_m=self._lengths.copy(), plate_poses=plates,
+                           tip_velocity=velocity, extra=dict(extra))
+
+def from_config(root: Section, *, elements_per_bellows: int | None = None, mass: str | None = None,
+                pressure_pa: float | None = None, flow_velocity_m_s: float | None = None,
+                dt_s: float | None = None, gravity: bool | None = None) -> PaperModel:
+    """Build the paper model from a config file's root section (see config/paper.yaml).
+
+    Overrides (None keeps the file's value): `elements_per_bellows`; `mass` "lumped" or
+    "consistent"; `pressure_pa` and `flow_velocity_m_s` replace every bellows' value;
+    `dt_s`. `gravity`: the paper model has none, so only None or False are accepted.
+
+    Raises:
+        ConfigError: a key is missing, unknown, mistyped or out of range.
+        BhaError: an override is out of range.
+    """
+    if gravity:
+        raise BhaError("the paper model has no gravity (the seed paper's equations have none); "
+                       "use the full model for gravity")
+    n = len(BELLOWS_NAMES)
+    bellows = root.section("bellows")
+    youngs = bellows.quantity("youngs_modulus", "Pa", minimum=0.0, exclusive_minimum=True)
+    inertia = bellows.quantity("second_moment_of_area", "m^4", minimum=0.0, exclusive_minimum=True)
+    radius = bellows.quantity("mean_radius", "m", minimum=0.0, exclusive_minimum=True)
+    mass_per_length = bellows.quantity("mass_per_length", "kg/m", minimum=0.0, exclusive_minimum=True)
+    length = bellows.quantity("length", "m", minimum=0.0, exclusive_minimum=True)
+    flow_area = bellows.quantity("flow_area", "m^2", minimum=0.0)
+    bellows.finish()
+    fluid_density = root.quantity("fluid_density", "kg/m^3", minimum=0.0)
+    pressures = root.quantity("pressures", "Pa", minimum=0.0, length=n)
+    flows = root.quantity("flow_velocities", "m/s", minimum=0.0, length=n)
+    plate_forces = root.quantity("plate_forces", "N", length=2)
+    mesh = root.section("mesh")
+    elements = mesh.integer("elements_per_bellows", minimum=1, maximum=200)
+    mass_kind = mesh.string("mass_matrix", allowed=MASS_MATRICES)
+    mesh.finish()
+    integ = root.section("time_integration")
+    dt = integ.quantity("dt", "s", minimum=0.0, exclusive_minimum=True, maximum=1.0)
+    rho_inf = integ.quantity("spectral_radius_infinity", "1", minimum=0.5, maximum=1.0)
+    ray_m = integ.quantity("rayleigh_mass", "1/s", minimum=0.0)
+    ray_k = integ.quantity("rayleigh_stiffness", "s", minimum=0.0)
+    integ.finish()
+    root.finish()
+
+    if elements_per_bellows is not None:
+        if not 1 <= elements_per_bellows <= 200:
+            raise BhaError(f"elements per bellows must be between 1 and 200, got {elements_per_bellows}")
+        elements = elements_per_bellows
+    if mass is not None:
+        if mass not in MASS_MATRICES:
+            raise BhaError(f"mass matrix must be one of {', '.join(MASS_MATRICES)}, got {mass!r}")
+        mass_kind = mass
+    if pressure_pa is not None:
+        pressures = np.full(n, _override(pressure_pa, "pressure", "Pa", 0.0))
+    if flow_velocity_m_s is not None:
+        flows = np.full(n, _override(flow_velocity_m_s, "flow velocity", "m/s", 0.0))
+    if dt_s is not None:
+        dt = _override(dt_s, "time step", "s", 0.0, exclusive=True)
+    return PaperModel(PaperParameters(
+        youngs_modulus_pa=youngs, second_moment_m4=inertia, mean_radius_m=radius,
+        mass_per_length_kg_m=mass_per_length, bellows_length_m=length, flow_area_m2=flow_area,
+        fluid_density_kg_m3=fluid_density, pressures_pa=pressures, flow_velocities_m_s=flows,
+        plate_forces_n=plate_forces, elements_per_bellows=elements, mass_matrix=mass_kind,
+        dt_s=dt, rho_inf=rho_inf, rayleigh_mass_1_s=ray_m, rayleigh_stiffness_s=ray_k))
+
+
+def _override(value: float, what: str, unit: str, minimum: float, exclusive: bool = False) -> float:
+    v = float(value)
+    if not math.isfinite(v) or v < minimum or (exclusive and v == minimum):
+        raise BhaError(f"{what} must be a finite number {'>' if exclusive else '>='} {minimum:g} {unit}, got {value}")
+    return v
