@@ -17,6 +17,7 @@ from bha_ros.errors import BhaError
 # and a missing optional dependency only breaks the command that needs it.
 _GROUPS: tuple[str, ...] = (
     "bha_ros.model.cli",
+    "bha_ros.model.full.cli",
     "bha_ros.bag.cli",
     "bha_ros.can.cli",
     "bha_ros.bringup",
@@ -57,3 +58,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("bha: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader went away (`bha ... | head`): stop quietly, as shell tools do.
+        sys.stderr.close()
+        return 141

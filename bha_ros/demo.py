@@ -169,6 +169,63 @@ def scenario_paper(out: Path) -> dict:
     return _plot(bag, out)
 
 
+# Tip targets of scenario (b): the full model's own tips at these pressures (bar, order
+# s1_b1..s2_b3), so each is reachable; then a 1 N push along +x at the last one.
+_TARGET_PRESSURES_BAR = ([0.2, 0.6, 0.6, 0.3, 0.5, 0.5], [0.7, 0.2, 0.5, 0.6, 0.3, 0.4],
+                         [0.4, 0.5, 0.1, 0.2, 0.6, 0.3], [0.4, 0.4, 0.4, 0.4, 0.4, 0.4])
+_HOLD_S = 3.0
+_PUSH_N = (1.0, 0.0, 0.0)
+
+
+def scenario_full(out: Path) -> dict:
+    """The controller steers the full model through reachable targets, then holds one
+    against a lateral load step (simulated time from /clock)."""
+    from bha_ros.model.build import build_model
+
+    model = build_model(share_file("config/arm.yaml"))
+    targets = [model.static(np.array(p) * 1e5).tip_position_m.copy() for p in _TARGET_PRESSURES_BAR]
+    bag = out / "bag"
+    nodes = {
+        "simulator": {"model": "full", "publish_clock": True},
+        "pressure_command": {"use_sim_time": True},
+        "controller": {"use_sim_time": True},
+        "recorder": {"output": str(bag)},
+    }
+    with _suite(out, nodes) as suite:
+        driver = _Driver()
+        try:
+            _say("(b) waiting for simulator, pressure_command, controller and recorder")
+            driver.spin_until(lambda: driver.target.get_subscription_count() >= 2 and driver.state is not None
+                              and driver.recorder_ready(["arm_state", "tip_pose", "tip_target", "tip_wrench"]),
+                              90, "the nodes to come up")
+
+            def hold(seconds: float) -> float:
+                start = driver.sim_time()
+                driver.spin_until(lambda: driver.sim_time() >= start + seconds, 30 * seconds + 30,
+                                  f"{seconds:g} s of simulated time")
+                if suite.failed():
+                    raise BhaError(f"demo: {suite.failed()[0][0]} exited with status {suite.failed()[0][1]}")
+                tip = driver.state.tip_pose.position
+                return float(np.linalg.norm(np.array([tip.x, tip.y, tip.z]) - target))
+
+            for i, target in enumerate(targets, 1):
+                driver.send_target(target)
+                error = hold(_HOLD_S)
+                _say(f"(b) target {i}/{len(targets)} {np.round(target * 1e3).astype(int).tolist()} mm: "
+                     f"error after {_HOLD_S:g} s = {error * 1e3:.2f} mm")
+            driver.send_wrench(_PUSH_N)
+            error = hold(_HOLD_S)
+            _say(f"(b) 1 N push on the tip: error after {_HOLD_S:g} s = {error * 1e3:.2f} mm")
+            driver.send_wrench((0.0, 0.0, 0.0))
+            error = hold(_HOLD_S)
+            _say(f"(b) push released: error after {_HOLD_S:g} s = {error * 1e3:.2f} mm")
+            driver.spin_for(1.0)  # let the recorder's last chunk close
+        finally:
+            driver.close()
+    _say(f"(b) bag written: {bag}; plotting")
+    return _plot(bag, out)
+
+
 def run(out: Path, scenarios: list[str]) -> int:
     if out.exists():
         shutil.rmtree(out)
@@ -176,7 +233,7 @@ def run(out: Path, scenarios: list[str]) -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     results = {}
     started = time.monotonic()
-    runners = {"paper": scenario_paper}
+    runners = {"paper": scenario_paper, "full": scenario_full}
     for name in scenarios:
         t0 = time.monotonic()
         results[name] = runners[name](out / name)
@@ -199,4 +256,4 @@ def register(subparsers) -> None:
                               description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory (replaced)")
     p.add_argument("--only", choices=("paper", "full"), help="run one scenario only")
-    p.set_defaults(handler=lambda a: run(a.out, [a.only] if a.only else ["paper"]))
+    p.set_defaults(handler=lambda a: run(a.out, [a.only] if a.only else ["paper", "full"]))

@@ -16,7 +16,17 @@ os.environ["ROS_DOMAIN_ID"] = str(_BASE_DOMAIN)
 _domains = itertools.count(0)
 
 
+def _next_domain() -> int:
+    return 10 + (_BASE_DOMAIN - 10 + next(_domains) * 80 + 1) % 220
+
+
 @pytest.fixture
 def ros_domain_id() -> int:
-    """A ROS domain id for child processes of one test (domain ids 10..229)."""
-    return 10 + (_BASE_DOMAIN - 10 + next(_domains) * 80 + 1) % 220
+    """A ROS domain id of its own for one test and its child processes (10..229)."""
+    return _next_domain()
+
+
+@pytest.fixture(scope="module")
+def module_domain_id() -> int:
+    """A ROS domain id shared by the tests of one module (a graph kept up between them)."""
+    return _next_domain()

@@ -6,6 +6,9 @@ from bha_ros.control.tip_controller import ControllerGains, TipController
 from bha_ros.errors import BhaError
 
 ANGLES = np.deg2rad([0, 120, 240])
+# The toy plant is a first-order lag without resonance: a short transition and a light
+# filter are enough; the gains are stated here so the tests check the law, not a tuning.
+TOY_GAINS = dict(ki=3.0, transition_s=0.5, filter_s=0.05)
 
 
 class LinearArm:
@@ -65,7 +68,7 @@ def test_exact_model_feedforward_hits_target():
 def test_wrong_model_converges_within_2mm_in_3s():
     true_arm = LinearArm(gain_m_per_bar=0.1, axial_m_per_bar=0.03)
     wrong = LinearArm(gain_m_per_bar=0.13, axial_m_per_bar=0.02)  # 30 % and -33 % off
-    ctl = TipController(wrong, 6)
+    ctl = TipController(wrong, 6, ControllerGains(**TOY_GAINS))
     plant = LaggedPlant(true_arm)
     rng = np.random.default_rng(7)
     for _ in range(5):
@@ -76,7 +79,7 @@ def test_wrong_model_converges_within_2mm_in_3s():
 
 def test_unreachable_target_goes_to_nearest_point_without_windup():
     arm = LinearArm()
-    ctl = TipController(LinearArm(gain_m_per_bar=0.12), 6)
+    ctl = TipController(LinearArm(gain_m_per_bar=0.12), 6, ControllerGains(**TOY_GAINS))
     plant = LaggedPlant(arm)
     far = np.array([0.5, 0.0, 0.4])  # half a metre sideways: far outside the reachable set
     ff = ctl.set_target(far)
@@ -92,7 +95,7 @@ def test_unreachable_target_goes_to_nearest_point_without_windup():
 
 def test_disturbance_rejected():
     arm = LinearArm()
-    ctl = TipController(LinearArm(gain_m_per_bar=0.08), 6)
+    ctl = TipController(LinearArm(gain_m_per_bar=0.08), 6, ControllerGains(**TOY_GAINS))
     plant = LaggedPlant(arm)
     target = arm.static_tip(np.full(6, 0.5e5))
     run(ctl, plant, target, seconds=3.0)

@@ -6,7 +6,13 @@ a nominal pressure (the problem has 6 inputs for 3 outputs; the pull picks a wel
 solution and makes it unique). If the best tip is farther than `reach_tolerance_m` from
 the target, the target is unreachable and the controller goes to that nearest point instead.
 
-Feedback, every period: e = reference - measured tip;
+A new target does not step the pressures: the feedforward and the reference move from the
+old to the new one along a minimum-jerk profile over `transition_s`, because a pressure
+step makes the lightly damped trunk swing by many centimetres (and, under gravity, can
+fold it over).
+
+Feedback, every period, on the tip measurement low-pass filtered with `filter_s` (the
+trunk's first modes, 3-6 Hz, must not be fed back at full gain): e = reference - tip_f,
     z <- z + ki dt J+ e,   u = clip(u_ff + kp J+ e + z, 0, u_max),
 with J+ the pseudo-inverse of the model's pressure-to-tip Jacobian restricted to the
 channels that are not pinned at a limit in the direction the correction pushes
@@ -41,15 +47,17 @@ class ControllerGains:
     """Gains and limits. kp is dimensionless (fraction of the error corrected at once),
     ki in 1/s; pressures in Pa."""
 
-    kp: float = 0.3
-    ki: float = 2.0
+    kp: float = 0.0
+    ki: float = 3.0
     max_pressure_pa: float = 1.2e5
     nominal_pressure_pa: float = 0.3e5
     nominal_weight_m_per_bar: float = 1e-4
     reach_tolerance_m: float = 1e-3
+    transition_s: float = 1.5
+    filter_s: float = 0.15
 
     def validate(self) -> None:
-        for name in ("kp", "ki", "nominal_weight_m_per_bar", "reach_tolerance_m"):
+        for name in ("kp", "ki", "nominal_weight_m_per_bar", "reach_tolerance_m", "transition_s", "filter_s"):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise BhaError(f"controller gain {name}: {v} not allowed: must be finite and >= 0")
@@ -84,6 +92,11 @@ class TipController:
         self.integral_pa = np.zeros(channels)
         self.output_pa = np.zeros(channels)
         self.saturated = np.zeros(channels, bool)
+        self.filtered_tip_m: np.ndarray | None = None
+        # Transition from the previous feedforward/reference to the current one.
+        self._from_pa = np.zeros(channels)
+        self._from_ref_m: np.ndarray | None = None
+        self._elapsed_s = 0.0
 
     # --- feedforward --------------------------------------------------------------------
     def inverse_statics(self, target_m: np.ndarray, start_pa: np.ndarray | None = None) -> Feedforward:
@@ -105,7 +118,7 @@ class TipController:
 
         x0 = nominal_bar if start_pa is None else np.clip(np.asarray(start_pa) / PA_PER_BAR, 0, u_max_bar)
         sol = least_squares(residual, x0, jac=jac, bounds=(0.0, u_max_bar), method="trf",
-                            xtol=1e-10, ftol=1e-12, gtol=1e-12, max_nfev=60)
+                            xtol=1e-6, ftol=1e-6, gtol=1e-8, max_nfev=60)
         u = sol.x * PA_PER_BAR
         tip = self.model.static_tip(u)
         dist = float(np.linalg.norm(tip - target))
@@ -115,10 +128,31 @@ class TipController:
     def set_target(self, target_m: np.ndarray) -> Feedforward:
         """New target: recompute the feedforward and the Jacobian there; keep the integral
         (it holds the learnt model error, which changes little between nearby targets)."""
-        start = self.ff.pressures_pa if self.ff is not None else None
-        self.ff = self.inverse_statics(target_m, start)
-        self.jacobian = self.model.tip_jacobian(self.ff.pressures_pa)
-        return self.ff
+        previous = self.ff
+        start = previous.pressures_pa if previous is not None else None
+        ff = self.inverse_statics(target_m, start)
+        if previous is None:
+            # First target: start from the pressures last sent (vented at start-up) and
+            # from where the tip is, once it has been measured.
+            self._from_pa = self.output_pa.copy()
+            self._from_ref_m = None if self.filtered_tip_m is None else self.filtered_tip_m.copy()
+        else:
+            blend = _min_jerk(self._elapsed_s / self.gains.transition_s if self.gains.transition_s > 0 else 1.0)
+            self._from_pa = self._from_pa + blend * (previous.pressures_pa - self._from_pa)
+            from_ref = previous.reference_m if self._from_ref_m is None else self._from_ref_m
+            self._from_ref_m = from_ref + blend * (previous.reference_m - from_ref)
+        self._elapsed_s = 0.0
+        self.ff = ff
+        self.jacobian = self.model.tip_jacobian(ff.pressures_pa)
+        return ff
+
+    def _profile(self) -> tuple[np.ndarray, np.ndarray]:
+        """Feedforward pressures and reference tip at this point of the transition."""
+        ff = self.ff
+        s = _min_jerk(self._elapsed_s / self.gains.transition_s if self.gains.transition_s > 0 else 1.0)
+        u = self._from_pa + s * (ff.pressures_pa - self._from_pa)
+        from_ref = ff.reference_m if self._from_ref_m is None else self._from_ref_m
+        return u, from_ref + s * (ff.reference_m - from_ref)
 
     # --- feedback -----------------------------------------------------------------------
     def reset(self) -> None:
@@ -129,8 +163,18 @@ class TipController:
         if self.ff is None:
             raise BhaError("controller has no target yet")
         g = self.gains
-        error = self.ff.reference_m - np.asarray(measured_tip_m, float)
-        base = self.ff.pressures_pa + self.integral_pa
+        tip = np.asarray(measured_tip_m, float)
+        if self.filtered_tip_m is None:
+            self.filtered_tip_m = tip.copy()
+        else:
+            a = 1.0 - np.exp(-dt_s / g.filter_s) if g.filter_s > 0 else 1.0
+            self.filtered_tip_m += a * (tip - self.filtered_tip_m)
+        if self._from_ref_m is None:
+            self._from_ref_m = self.filtered_tip_m.copy()
+        self._elapsed_s += dt_s
+        u_ff, reference = self._profile()
+        error = reference - self.filtered_tip_m
+        base = u_ff + self.integral_pa
         # Channels pinned at a limit stay out of the correction if it pushes them further.
         free = np.ones(self.channels, bool)
         for _ in range(self.channels):
@@ -140,13 +184,19 @@ class TipController:
                 break
             free &= ~pinned
         self.integral_pa = self.integral_pa + g.ki * dt_s * step
-        raw = self.ff.pressures_pa + g.kp * step + self.integral_pa
+        raw = u_ff + g.kp * step + self.integral_pa
         out = np.clip(raw, 0.0, g.max_pressure_pa)
         # Back-calculation: the integral absorbs whatever the limits cut off.
         self.integral_pa += out - raw
         self.saturated = (out <= 0.0) | (out >= g.max_pressure_pa)
         self.output_pa = out
         return out.copy()
+
+
+def _min_jerk(s: float) -> float:
+    """0 -> 1 with zero velocity and acceleration at both ends (s clipped to [0, 1])."""
+    s = min(max(s, 0.0), 1.0)
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
 
 
 def _restricted_pinv(jacobian: np.ndarray, free: np.ndarray) -> np.ndarray:

@@ -73,3 +73,7 @@ class ArmModel(Protocol):
 
     def snapshot(self) -> ArmSnapshot:
         """The current dynamic state."""
+
+    def check_tip_wrench(self, tip_wrench: np.ndarray) -> None:
+        """Raise BhaError (saying which component and why) if the model cannot take this
+        tip wrench (6,: force N then moment N m, base frame); return None if it can."""

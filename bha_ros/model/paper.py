@@ -219,6 +219,10 @@ class PaperModel:
         return f
 
     # ---- ArmModel -----------------------------------------------------------------------
+    def check_tip_wrench(self, tip_wrench: np.ndarray) -> None:
+        """Raise BhaError unless the wrench is in-plane (Fx, My); see `load`."""
+        self.load(tip_wrench)
+
     def static(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
         """Linear equilibrium K u = f under these pressures, the plate forces and the wrench.
 

@@ -31,9 +31,13 @@ PARAMS = (
               read_only=True, choices=MODEL_KINDS),
     ParamSpec("model_config", "", "Model config YAML; empty = share/bha_ros/config/arm.yaml", read_only=True),
     ParamSpec("rate", 50.0, "Control and publish rate, Hz", minimum=1.0, maximum=500.0, read_only=True),
-    ParamSpec("kp", 0.3, "Proportional gain (fraction of the tip error corrected at once), 1", minimum=0.0,
+    ParamSpec("kp", 0.0, "Proportional gain (fraction of the tip error corrected at once), 1", minimum=0.0,
               maximum=5.0, read_only=True),
-    ParamSpec("ki", 2.0, "Integral gain, 1/s", minimum=0.0, maximum=50.0, read_only=True),
+    ParamSpec("ki", 3.0, "Integral gain, 1/s", minimum=0.0, maximum=50.0, read_only=True),
+    ParamSpec("transition", 1.5, "Time over which a new target's pressures are blended in (minimum jerk), s",
+              minimum=0.0, maximum=10.0, read_only=True),
+    ParamSpec("feedback_filter", 0.15, "Time constant of the low-pass filter on the measured tip, s",
+              minimum=0.0, maximum=2.0, read_only=True),
     ParamSpec("max_pressure", 1.2e5, "Largest pressure the controller asks for, Pa (<= 1.5 bar)",
               minimum=0.0, maximum=1.5e5, read_only=True),
     ParamSpec("nominal_pressure", 0.3e5, "Pressure the redundant inputs are pulled towards, Pa",
@@ -54,7 +58,8 @@ class ControllerNode(Node):
         self.names = tuple(model.bellows_names)
         gains = ControllerGains(kp=self.p["kp"], ki=self.p["ki"], max_pressure_pa=self.p["max_pressure"],
                                 nominal_pressure_pa=self.p["nominal_pressure"],
-                                reach_tolerance_m=self.p["reach_tolerance"])
+                                reach_tolerance_m=self.p["reach_tolerance"], transition_s=self.p["transition"],
+                                filter_s=self.p["feedback_filter"])
         self.law = TipController(ArmTipModel(model), len(self.names), gains)
         self.enabled = bool(self.p["start_enabled"])
         self.tip: np.ndarray | None = None

@@ -158,8 +158,10 @@ class SimulatorNode(Node):
     def _on_wrench(self, msg: WrenchStamped) -> None:
         f, t = msg.wrench.force, msg.wrench.torque
         w = np.array([f.x, f.y, f.z, t.x, t.y, t.z], float)
-        if not np.all(np.isfinite(w)):
-            self.get_logger().warning("tip_wrench rejected: non-finite value")
+        try:
+            self.model.check_tip_wrench(w)
+        except BhaError as exc:
+            self.get_logger().warning(f"tip_wrench rejected, previous one stays: {exc}", throttle_duration_sec=1.0)
             return
         self.wrench = w
 
