@@ -55,8 +55,8 @@ PARAMS = (
     ParamSpec("start_paused", False, "Start with the simulation paused", read_only=True),
 )
 
-# How many publish periods the simulation may lag before it stops catching up and
-# re-anchors to the wall clock (so a stall never turns into a burst of steps).
+# How many publish periods the simulation may lag behind the wall clock before it gives up
+# catching up and re-anchors (a stall must not turn into a long burst of steps).
 _MAX_CATCH_UP_PERIODS = 5
 
 
@@ -114,17 +114,17 @@ class SimulatorNode(Node):
         if self.paused or self.failed:
             return  # frozen: the last published state still holds (and bags stay clean)
         rtf = self.p["real_time_factor"]
+        steps = self.steps_per_publish
         if rtf > 0:
             behind = self.sim0 + rtf * (time.monotonic() - self.wall0) - self.snap.time_s
-            steps = int(behind / self.dt + 1e-9)
-            if steps > _MAX_CATCH_UP_PERIODS * self.steps_per_publish:
+            if behind > _MAX_CATCH_UP_PERIODS * self.publish_period * rtf:
                 self.counts["overruns"] += 1
                 self.get_logger().warning("simulation cannot keep up with real_time_factor; re-anchoring",
                                           throttle_duration_sec=5.0)
-                steps = self.steps_per_publish
                 self._anchor()
-        else:
-            steps = self.steps_per_publish
+            # At most one publish period per call, so commands are taken in between; a
+            # simulation that is behind is called again at once by the timer.
+            steps = min(steps, int(behind / self.dt + 1e-9))
         for _ in range(steps):
             if not self._step():
                 break
