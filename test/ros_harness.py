@@ -34,8 +34,11 @@ class NodeProcesses:
         self.log_dir = log_dir
         self.procs: dict[str, subprocess.Popen] = {}
 
-    def start(self, executable: str, *ros_args: str, namespace: str = "bha", name: str | None = None) -> subprocess.Popen:
-        cmd = [str(find_executable(executable)), "--ros-args", "-r", f"__ns:=/{namespace}", *ros_args]
+    def start(self, executable: str, *ros_args: str, namespace: str | None = "bha",
+              name: str | None = None) -> subprocess.Popen:
+        """Start `executable`; namespace None leaves it at the node's own default."""
+        remap = ["-r", f"__ns:=/{namespace}"] if namespace is not None else []
+        cmd = [str(find_executable(executable)), "--ros-args", *remap, *ros_args]
         log = open(self.log_dir / f"{name or executable}.log", "w")
         proc = subprocess.Popen(cmd, env=node_env(self.domain_id), stdout=log, stderr=subprocess.STDOUT)
         self.procs[name or executable] = proc

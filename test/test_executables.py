@@ -54,6 +54,20 @@ def test_started_executable_comes_up_on_the_graph(name, args, ros_domain_id, tmp
     assert code == 0, nodes.log(name)
 
 
+@pytest.mark.ros
+@pytest.mark.parametrize("remap,expected", [(None, "/bha"), ("arm2", "/arm2")])
+def test_default_namespace_is_bha_and_remappable(remap, expected, ros_domain_id, tmp_path):
+    nodes = NodeProcesses(ros_domain_id, tmp_path)
+    nodes.start("pressure_command", namespace=remap)
+    probe = Probe(ros_domain_id)
+    try:
+        wait_until(lambda: ("pressure_command", expected) in probe.node.get_node_names_and_namespaces(),
+                   60, f"pressure_command in {expected}")
+    finally:
+        probe.close()
+        assert nodes.stop("pressure_command") == 0
+
+
 # --- the launch file -----------------------------------------------------------------------
 class _Recorded:
     def __init__(self, *args, **kwargs):

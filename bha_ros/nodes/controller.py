@@ -22,6 +22,7 @@ from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.control.tip_controller import ControllerGains, TipController
 from bha_ros.errors import BhaError
 from bha_ros.model.build import MODEL_KINDS, build_model
+from bha_ros.nodes import DEFAULT_NAMESPACE
 from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
@@ -52,7 +53,7 @@ PARAMS = (
 
 class ControllerNode(Node):
     def __init__(self) -> None:
-        super().__init__("controller")
+        super().__init__("controller", namespace=DEFAULT_NAMESPACE)
         self.p = declare_all(self, PARAMS)
         model = build_model(model_config_path(self.p["model"], self.p["model_config"]))
         self.names = tuple(model.bellows_names)

@@ -81,5 +81,10 @@ def markers_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot,
 
 
 def stamp(seconds: float) -> Time:
-    sec = int(np.floor(seconds))
-    return Time(sec=sec, nanosec=int(round((seconds - sec) * 1e9)) % 1_000_000_000)
+    """Seconds (simulated time) as builtin_interfaces/Time, rounded to the nanosecond.
+
+    Rounding the total first matters: 3.9999999999 s must give 4 s, not 3 s + 1e9 ns
+    wrapped to 0 (a stamp that jumps back by a second).
+    """
+    sec, nanosec = divmod(int(round(seconds * 1e9)), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)

@@ -28,6 +28,7 @@ from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA, Rejection, Setpoi
 from bha_ros.command.watchdog import Watchdog, WatchdogAction
 from bha_ros.errors import BhaError
 from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.nodes import DEFAULT_NAMESPACE
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
 
@@ -68,6 +69,7 @@ class PressureCommandNode(Node):
         """`can_settings` (bha_ros.can.settings.CanSettings) replaces can_config, and
         `node_kwargs` go to rclpy's Node (context, parameter_overrides, namespace): for
         tests and embedding in one process; `ros2 run` passes neither."""
+        node_kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
         super().__init__("pressure_command", **node_kwargs)
         self.p = declare_all(self, PARAMS)
         self.names = BELLOWS_NAMES

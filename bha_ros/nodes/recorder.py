@@ -5,22 +5,41 @@ By default it records every topic under its namespace, discovered as they appear
 deserialisation) with the QoS its publishers offer; the bag is written by
 bha_ros.bag.writer, which closes a chunk at least every `chunk_duration` seconds, so a
 killed recorder loses no more than that. SIGINT/SIGTERM close the bag completely.
+
+It is spun by rclpy's events executor, which costs a fraction of the default executor's time
+per message (docs/performance.md, "Recorder"), and it handles SIGINT/SIGTERM itself: the
+signal only sets a flag, so no write is interrupted halfway, and messages that have already
+arrived are written before the bag is closed.
 """
 from __future__ import annotations
 
 import importlib
+import signal
+import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import Executor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from bha_ros.bag.qos import qos_profile
 from bha_ros.bag.writer import BagWriter
 from bha_ros.errors import BhaError
 from bha_ros.nodes.parameters import ParamSpec, declare_all
-from bha_ros.nodes.runner import run_node
+
+# How often the spin loop looks at the stop flag, s.
+_STOP_POLL_S = 0.1
+# After a stop signal: keep taking messages until none arrived for this long, s, but
+# at most _DRAIN_MAX_S.
+_DRAIN_QUIET_S = 0.1
+_DRAIN_MAX_S = 1.0
 
 PARAMS = (
     ParamSpec("output", "", "Bag directory to create (must not exist); empty = bha_<date>_<time> here",
@@ -36,8 +55,8 @@ PARAMS = (
 
 
 class RecorderNode(Node):
-    def __init__(self) -> None:
-        super().__init__("recorder")
+    def __init__(self, context: Context | None = None) -> None:
+        super().__init__("recorder", context=context)
         self.p = declare_all(self, PARAMS)
         out = self.p["output"] or time.strftime("bha_%Y%m%d_%H%M%S")
         wanted = [t for t in self.p["topics"] if t]
@@ -47,6 +66,7 @@ class RecorderNode(Node):
                              compression=self.p["compression"])
         self.bag.open()
         self.subscriptions_by_topic: dict[str, object] = {}
+        self.skipped: set[str] = set()  # topics found unrecordable, warned about once
         self.create_timer(self.p["discovery_period"], self._discover)
         self.create_timer(min(0.1, self.p["chunk_duration"] / 2), self.bag.flush_if_due)
         self.get_logger().info(f"recording to {out}: "
@@ -60,19 +80,22 @@ class RecorderNode(Node):
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic in self.subscriptions_by_topic or not self._selected(topic) or len(types) != 1:
+            if (topic in self.subscriptions_by_topic or topic in self.skipped or not self._selected(topic)
+                    or len(types) != 1):
                 continue
             msgtype = types[0]
             publishers = self.get_publishers_info_by_topic(topic)
             if not publishers:
                 continue
+            offered = [p.qos_profile for p in publishers]
             try:
                 cls = _message_class(msgtype)
+                self.bag.add_topic(topic, msgtype, [_bag_qos(q) for q in offered])
             except BhaError as exc:
-                self.get_logger().warning(f"not recording {topic}: {exc}", once=True)
+                # One topic the bag cannot describe must not stop the recording of the rest.
+                self.skipped.add(topic)
+                self.get_logger().warning(f"not recording {topic}: {exc}")
                 continue
-            offered = [p.qos_profile for p in publishers]
-            self.bag.add_topic(topic, msgtype, [_bag_qos(q) for q in offered])
             self.subscriptions_by_topic[topic] = self.create_subscription(
                 cls, topic, self._writer_for(topic, msgtype), _matching_qos(offered), raw=True)
             self.get_logger().info(f"recording {topic} [{msgtype}]")
@@ -100,8 +123,9 @@ def _message_class(msgtype: str):
 
 def _matching_qos(offered: list[QoSProfile]) -> QoSProfile:
     """Subscribe so every publisher matches: best effort if any offers it, transient local
-    only if all do (as rosbag2 adapts its QoS)."""
-    qos = QoSProfile(depth=100)
+    only if all do (as rosbag2 adapts its QoS). Keep all: a burst that arrives faster than
+    the node takes it waits in the reader instead of pushing older messages out."""
+    qos = QoSProfile(history=HistoryPolicy.KEEP_ALL)
     if any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered):
         qos.reliability = ReliabilityPolicy.BEST_EFFORT
     if offered and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered):
@@ -119,7 +143,44 @@ def _bag_qos(q: QoSProfile):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    return run_node("recorder", RecorderNode, args)
+    """Record until SIGINT/SIGTERM, then close the bag; 2 (and one line) for a bad parameter.
+
+    The same contract as the other nodes' `run_node`, with the events executor and the
+    recorder's own signal handling (see the module docstring).
+    """
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    with rclpy.init(args=list(args) if args is not None else None,
+                    signal_handler_options=SignalHandlerOptions.NO):
+        try:
+            node = RecorderNode()
+        except BhaError as exc:
+            print(f"[recorder] error: {exc}", file=sys.stderr)
+            return 2
+        executor = EventsExecutor()
+        executor.add_node(node)
+        try:
+            while not stop.is_set():
+                executor.spin_once(timeout_sec=_STOP_POLL_S)
+            _drain(executor, node)
+        finally:
+            node.close()
+            executor.shutdown()
+            node.destroy_node()
+    return 0
+
+
+def _drain(executor: Executor, node: RecorderNode) -> None:
+    """Write what DDS has already delivered: spin until no message arrived for
+    _DRAIN_QUIET_S (one spin may serve only a timer), at most _DRAIN_MAX_S."""
+    now = time.monotonic()
+    deadline, count, last_arrival = now + _DRAIN_MAX_S, node.bag.message_count, now
+    while now < deadline and now - last_arrival < _DRAIN_QUIET_S:
+        executor.spin_once(timeout_sec=_DRAIN_QUIET_S / 4)
+        now = time.monotonic()
+        if node.bag.message_count != count:
+            count, last_arrival = node.bag.message_count, now
 
 
 if __name__ == "__main__":

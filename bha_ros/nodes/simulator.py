@@ -26,7 +26,7 @@ from bha_ros.errors import BhaError
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.model.interface import ArmSnapshot
 from bha_ros.model.valves import ValveModel
-from bha_ros.nodes import convert
+from bha_ros.nodes import DEFAULT_NAMESPACE, convert
 from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
@@ -62,7 +62,7 @@ _MAX_CATCH_UP_PERIODS = 5
 
 class SimulatorNode(Node):
     def __init__(self) -> None:
-        super().__init__("simulator")
+        super().__init__("simulator", namespace=DEFAULT_NAMESPACE)
         self.p = declare_all(self, PARAMS)
         config = model_config_path(self.p["model"], self.p["model_config"])
         overrides = {"dt_s": self.p["dt"]} if self.p["dt"] > 0 else {}

@@ -1,0 +1,47 @@
+"""`bha bringup` starts the suite as processes and Ctrl-C (SIGINT) stops every one of them."""
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from bha_ros.bringup import suite_nodes
+from bha_ros.cli import main as bha
+from ros_harness import Probe, node_env, wait_until
+
+pytestmark = pytest.mark.ros
+
+
+def test_bringup_starts_the_suite_and_ctrl_c_stops_all(ros_domain_id, tmp_path):
+    proc = subprocess.Popen([sys.executable, "-m", "bha_ros", "bringup", "--model", "paper", "--no-controller",
+                             "--log-dir", str(tmp_path)], env=node_env(ros_domain_id),
+                            stderr=subprocess.PIPE, text=True)
+    probe = Probe(ros_domain_id)
+    try:
+        up = {("simulator", "/bha"), ("pressure_command", "/bha")}
+        wait_until(lambda: up <= set(probe.node.get_node_names_and_namespaces()), 60, "the suite on the graph")
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+        assert proc.returncode == 0, err
+        assert "did not stop" not in err, err
+        wait_until(lambda: not (up & set(probe.node.get_node_names_and_namespaces())), 30,
+                   "every node gone from the graph")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        probe.close()
+
+
+def test_bringup_suite_composition():
+    names = lambda nodes: [n.executable for n in nodes]  # noqa: E731
+    assert names(suite_nodes("sim", "full", "bha", True, None)) == ["simulator", "pressure_command", "controller"]
+    assert names(suite_nodes("can", "full", "bha", False, "bag")) == ["pressure_command", "recorder"]
+    can = suite_nodes("can", "full", "bha", False, None)[0]
+    assert "backend:=can" in can.ros_args and "__ns:=/bha" in can.ros_args
+
+
+def test_paper_model_with_controller_is_refused(capsys):
+    assert bha(["bringup", "--model", "paper"]) == 2
+    assert "controller needs the full model" in capsys.readouterr().err

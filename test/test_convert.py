@@ -1,0 +1,36 @@
+"""Model results to messages: stamps and field mapping."""
+import numpy as np
+import pytest
+
+from bha_ros.model.interface import ArmSnapshot
+from bha_ros.nodes import convert
+from std_msgs.msg import Header
+
+
+@pytest.mark.parametrize("seconds,sec,nanosec", [
+    (0.0, 0, 0), (3.9999999999999587, 4, 0), (2.9999999999, 3, 0), (1.25, 1, 250_000_000),
+    (0.0109999999, 0, 11_000_000), (12.000000001, 12, 1)])
+def test_stamp_rounds_to_the_nanosecond_without_wrapping(seconds, sec, nanosec):
+    t = convert.stamp(seconds)
+    assert (t.sec, t.nanosec) == (sec, nanosec)
+
+
+def test_stamps_of_accumulated_time_never_go_back():
+    t, last = 0.0, -1
+    for _ in range(5000):
+        t += 0.001  # the way a simulation clock sums its steps
+        st = convert.stamp(t)
+        ns = st.sec * 1_000_000_000 + st.nanosec
+        assert ns > last
+        last = ns
+
+
+def test_arm_state_carries_every_node_in_bellows_order():
+    nodes = [np.column_stack([np.full(3, i), np.zeros(3), np.arange(3)]) for i in range(6)]
+    poses = np.array([[0, 0, 0.1, 0, 0, 0, 1.0], [0.01, 0, 0.2, 0, 0, 0, 1.0]])
+    snap = ArmSnapshot(1.0, np.arange(6.0), nodes, np.full(6, 0.1), poses, np.arange(6.0))
+    msg = convert.arm_state_msg(Header(frame_id="bha_base"), tuple(f"b{i}" for i in range(6)), snap)
+    assert list(msg.node_counts) == [3] * 6
+    assert [p.x for p in msg.node_positions] == [float(i) for i in range(6) for _ in range(3)]
+    assert msg.tip_pose.position.x == 0.01 and msg.plate_poses[0].position.z == 0.1
+    assert msg.tip_velocity.angular.z == 5.0
