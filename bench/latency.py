@@ -43,12 +43,15 @@ def main() -> int:
         probe = Probe(args.domain)
         arrived: dict[float, float] = {}
         lock = threading.Lock()
+        wanted = {"key": None, "event": threading.Event()}
 
         def on_state(msg: ArmState) -> None:
             now = time.perf_counter()
             key = round(msg.pressures[0], 3) if msg.pressures else None
             with lock:
                 arrived.setdefault(key, now)
+                if key == wanted["key"]:
+                    wanted["event"].set()
 
         probe.node.create_subscription(ArmState, "/bha/arm_state", on_state, 100)
         pub = probe.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 10)
@@ -57,17 +60,15 @@ def main() -> int:
             latencies = []
             for i in range(args.count + 20):
                 value = 1000.0 + i  # distinct first channel identifies the command
-                sent = time.perf_counter()
-                pub.publish(BellowsPressures(pressures=[value] + [500.0] * 5))
-                key = round(value, 3)
-                deadline = sent + 1.0
-                while time.perf_counter() < deadline:
-                    with lock:
-                        if key in arrived:
-                            break
-                    time.sleep(0.0002)
+                msg = BellowsPressures(pressures=[value] + [500.0] * 5)
                 with lock:
-                    got = arrived.get(key)
+                    wanted["key"] = round(value, 3)
+                    wanted["event"].clear()
+                sent = time.perf_counter()
+                pub.publish(msg)
+                wanted["event"].wait(1.0)  # set by the subscription callback: no polling
+                with lock:
+                    got = arrived.get(round(value, 3))
                 if i >= 20:  # first 20: warm-up (discovery, caches)
                     latencies.append(np.nan if got is None else got - sent)
                 time.sleep(0.005)

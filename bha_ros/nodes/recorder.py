@@ -6,17 +6,13 @@ deserialisation) with the QoS its publishers offer; the bag is written by
 bha_ros.bag.writer, which closes a chunk at least every `chunk_duration` seconds, so a
 killed recorder loses no more than that. SIGINT/SIGTERM close the bag completely.
 
-It is spun by rclpy's events executor, which costs a fraction of the default executor's time
-per message (docs/performance.md, "Recorder"), and it handles SIGINT/SIGTERM itself: the
-signal only sets a flag, so no write is interrupted halfway, and messages that have already
-arrived are written before the bag is closed.
+Like every node it is spun by rclpy's events executor (bha_ros.nodes.runner: a fraction of
+the default executor's time per message, docs/performance.md "Recorder"); on SIGINT/SIGTERM
+messages that have already arrived are still written before the bag is closed.
 """
 from __future__ import annotations
 
 import importlib
-import signal
-import sys
-import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,18 +20,15 @@ from pathlib import Path
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from bha_ros.bag.qos import qos_profile
 from bha_ros.bag.writer import BagWriter
 from bha_ros.errors import BhaError
 from bha_ros.nodes.parameters import ParamSpec, declare_all
+from bha_ros.nodes.runner import run_node
 
-# How often the spin loop looks at the stop flag, s.
-_STOP_POLL_S = 0.1
 # After a stop signal: keep taking messages until none arrived for this long, s, but
 # at most _DRAIN_MAX_S.
 _DRAIN_QUIET_S = 0.1
@@ -143,32 +136,7 @@ def _bag_qos(q: QoSProfile):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    """Record until SIGINT/SIGTERM, then close the bag; 2 (and one line) for a bad parameter.
-
-    The same contract as the other nodes' `run_node`, with the events executor and the
-    recorder's own signal handling (see the module docstring).
-    """
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
-    with rclpy.init(args=list(args) if args is not None else None,
-                    signal_handler_options=SignalHandlerOptions.NO):
-        try:
-            node = RecorderNode()
-        except BhaError as exc:
-            print(f"[recorder] error: {exc}", file=sys.stderr)
-            return 2
-        executor = EventsExecutor()
-        executor.add_node(node)
-        try:
-            while not stop.is_set():
-                executor.spin_once(timeout_sec=_STOP_POLL_S)
-            _drain(executor, node)
-        finally:
-            node.close()
-            executor.shutdown()
-            node.destroy_node()
-    return 0
+    return run_node("recorder", RecorderNode, args, on_stop=_drain)
 
 
 def _drain(executor: Executor, node: RecorderNode) -> None:
