@@ -5,9 +5,13 @@ watches the measured pressure, arm_state and tip_pose the simulator publishes.
 """
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
+
+from std_srvs.srv import SetBool, Trigger
 
 from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros.model.build import build_model
@@ -20,7 +24,7 @@ pytestmark = pytest.mark.ros
 def suite(request, ros_domain_id, tmp_path):
     model = request.param
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    nodes.start("simulator", "-p", f"model:={model}")
+    nodes.start("simulator", "-p", f"model:={model}", "-p", "publish_clock:=true")
     nodes.start("pressure_command")
     probe = Probe(ros_domain_id)
     for topic, kind in (("pressure", BellowsPressures), ("arm_state", ArmState), ("tip_pose", PoseStamped)):
@@ -71,3 +75,44 @@ def test_invalid_setpoint_leaves_the_arm_unchanged(suite, bad):
     wait_until(lambda: len(probe.messages("/bha/arm_state")) >= 30, 10, "0.3 s of arm_state after the bad input")
     for msg in probe.messages("/bha/arm_state"):
         assert np.allclose(msg.pressures, good, rtol=1e-3)
+
+
+@pytest.mark.parametrize("suite", ["full"], indirect=True)
+def test_full_model_tip_settles_where_its_statics_put_it(suite):
+    _, probe, pub, _ = suite
+    target = np.array([0.6, 0.2, 0.2, 0.3, 0.3, 0.3]) * 1e5
+    static = build_model("config/arm.yaml").static(target).tip_position_m
+
+    def tip_error():
+        p = probe.last("/bha/tip_pose").pose.position
+        return np.linalg.norm(np.array([p.x, p.y, p.z]) - static)
+
+    def keep_commanding_and_check():
+        pub.publish(BellowsPressures(pressures=list(target)))  # within the 1 s watchdog
+        return tip_error() < 1e-3
+
+    wait_until(keep_commanding_and_check, 90, "the tip to settle within 1 mm of the static equilibrium",
+               period_s=0.2)
+    assert np.allclose(probe.last("/bha/arm_state").pressures, target, rtol=1e-3)
+    assert np.linalg.norm(static[:2]) > 0.05  # the set-point really bends the arm
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+@pytest.mark.parametrize("suite", ["paper"], indirect=True)
+def test_pause_freezes_and_reset_returns_to_time_zero(suite):
+    _, probe, _, _ = suite
+    wait_until(lambda: _stamp(probe.last("/bha/arm_state")) > 0.5, 20, "0.5 s of simulated time")
+    assert probe.call(SetBool, "/bha/pause", SetBool.Request(data=True)).success
+    frozen = _stamp(probe.last("/bha/arm_state"))
+    probe.clear("/bha/arm_state")
+    time.sleep(0.5)  # an observation window, not a synchronisation: nothing may move in it
+    assert all(_stamp(m) == frozen for m in probe.messages("/bha/arm_state"))
+    assert probe.call(Trigger, "/bha/reset", Trigger.Request()).success
+    assert probe.call(SetBool, "/bha/pause", SetBool.Request(data=False)).success
+    wait_until(lambda: probe.messages("/bha/arm_state"), 5, "arm_state after the reset")
+    restarted = [_stamp(m) for m in probe.messages("/bha/arm_state")]
+    assert min(restarted) < 0.1 < frozen
+
