@@ -1,0 +1,59 @@
+"""`bha workspace`: sample the bellows pressure box and plot the `full` model's reachable
+tip set (CSV, PNG and a JSON summary)."""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from bha_ros.errors import BhaError
+
+_MAX_SAMPLES = 20000
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "workspace", help="reachable tip set of the full model over 0 to the maximum pressure",
+        description="Solve the static tip position of the full model at samples of the six-bellows "
+                    "pressure box [0, pressure_max]^6 (its 64 corners, then a scrambled Sobol "
+                    "sequence), each from the rest pose, with gravity; write workspace.csv and "
+                    "workspace.png to --out and print a JSON summary.")
+    parser.add_argument("--config", required=True, metavar="PATH", help="a `model: full` config, e.g. config/arm.yaml")
+    parser.add_argument("--samples", type=int, default=256, metavar="N", help="pressure samples (default 256)")
+    parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the Sobol sequence (default 0)")
+    parser.add_argument("--no-gravity", action="store_true", help="switch gravity off")
+    parser.add_argument("--out", default="out/workspace", metavar="DIR", help="output folder (default out/workspace)")
+    parser.set_defaults(handler=run_workspace)
+
+
+def run_workspace(args: argparse.Namespace) -> int:
+    from bha_ros.config_file import Section
+    from bha_ros.model.full import FullArmModel, from_config
+    from bha_ros.model.full import workspace
+
+    if not 1 <= args.samples <= _MAX_SAMPLES:
+        raise BhaError(f"--samples {args.samples} not allowed: must be 1 to {_MAX_SAMPLES}")
+    root = Section.from_file(args.config)
+    kind = root.string("model")
+    if kind != "full":
+        raise BhaError(f"{args.config}: model is {kind!r}; `bha workspace` needs a `model: full` config")
+    model: FullArmModel = from_config(root, gravity=False if args.no_gravity else None)
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BhaError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
+    start = time.perf_counter()
+    ws = workspace.sample_workspace(model, args.samples, args.seed)
+    elapsed = time.perf_counter() - start
+    csv_path = out / "workspace.csv"
+    workspace.write_csv(ws, csv_path)
+    png = workspace.plot(ws, out / "workspace.png",
+                         f"Reachable tip set, {Path(args.config).name}, {args.samples} samples of 0-"
+                         f"{model.params.max_pressure_pa / 1e5:g} bar")
+    summary = {"config": str(args.config), "seed": args.seed, "gravity": not args.no_gravity,
+               "wall_s": round(elapsed, 3), **ws.summary(),
+               "files": {"csv": str(csv_path), "plot": str(png)}}
+    print(json.dumps(summary, indent=2))
+    return 0

@@ -1,0 +1,350 @@
+"""The `full` arm model: 3-D, pressure-driven, geometrically nonlinear (see docs/model.md).
+
+Pressure acts on each bellows through an active (rest-length) strain from its elongation
+law and through the seed paper's stiffening tension; statics by safeguarded Newton with
+adaptive load stepping, warm-started from the last equilibrium; dynamics by HHT-alpha.
+Frames: base frame with z along the undeformed arm; outputs are in the base frame.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg as sla
+
+from bha_ros.errors import BhaError
+from bha_ros.model.full.corotational import ElementMaterial, element_backbone
+from bha_ros.model.full.dynamics import DynamicState, StepLoads, hht_step
+from bha_ros.model.full.kinematics import Arc, fit_arc
+from bha_ros.model.full.newton import ConvergenceError, NewtonOptions, Tangent, solve
+from bha_ros.model.full.params import FullParams
+from bha_ros.model.full.rotations import exp_so3, matrix_to_quaternion, quaternion_to_rotvec
+from bha_ros.model.full.topology import arm_structure
+from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot
+
+_MIN_LOAD_STEP = 1.0 / 256.0
+_MAX_SUBSTEPS = 8
+_BACKBONE_SAMPLES = 4  # points per element for the arc fit
+
+
+class FullArmModel:
+    """The arm as FE model; implements bha_ros.model.interface.ArmModel.
+
+    Beyond the protocol: `tip_jacobian(pressures)` (d tip / d pressure, m/Pa) and
+    `params` (the FullParams it was built from; build a variant with
+    `FullArmModel(params.scaled(...))`).
+    """
+
+    bellows_names: tuple[str, ...] = BELLOWS_NAMES
+
+    def __init__(self, params: FullParams, gravity: bool = True) -> None:
+        self.params = params
+        self.dt_s = params.dt_s
+        self.structure, self.layout = arm_structure(params)
+        world_g = np.array([0.0, 0.0, -params.gravity_m_s2 if gravity else 0.0])
+        self.gravity_base = exp_so3(np.array(params.base_rotation_vector_rad)).T @ world_g
+        n_e = params.elements_per_bellows
+        section_of = self.layout.element_bellows // 3
+        self._l0 = np.array(params.section_lengths_m)[section_of] / n_e
+        self._flow_tension = (params.air_density_kg_m3 * params.flow_area_m2
+                              * np.asarray(params.flow_velocity_m_s) ** 2)
+        self._tip = int(self.layout.plate_masters[-1])
+        self._tip_dof = 6 * int(self.structure.dof_of_master[self._tip])
+        weight = float(self.structure.mass.sum()) * params.gravity_m_s2
+        self._force_scale = max(1.0, weight, params.max_pressure_pa * params.effective_area_m2)
+        self._options = NewtonOptions(max_translation_m=0.25 * sum(params.section_lengths_m))
+        # time steps: a residual of 1e-6 of the largest pressure force (0.5 mN, a position
+        # error of about 10 um in the softest mode) is plenty
+        self._dyn_options = NewtonOptions(max_translation_m=0.25 * sum(params.section_lengths_m),
+                                          force_tolerance=1e-6)
+        x, q = self.structure.reference()
+        zero = np.zeros(self.structure.ndof)
+        k = self._evaluate(np.zeros(6), np.zeros(6), 0.0)(x, q, True)[2]
+        # last static equilibrium: loads (p, w, gravity factor g), and the tangent used last
+        self._eq = {"x": x, "q": q, "p": np.zeros(6), "w": np.zeros(6), "g": 0.0,
+                    "tangent": Tangent(k), "fresh": True, "iterations": 0}
+        self._time = 0.0
+        self._dyn = DynamicState(x, q, zero.copy(), zero.copy(), zero.copy(), k)
+        self._dyn_p, self._dyn_w = np.zeros(6), np.zeros(6)
+
+    # ---- loads ---------------------------------------------------------------------
+    def material(self, pressures_pa: np.ndarray) -> ElementMaterial:
+        """Element constants at these bellows pressures (Pa, (6,))."""
+        p = np.asarray(pressures_pa, dtype=float)
+        prm = self.params
+        eps = np.empty(6)
+        ea = np.empty(6)
+        for s in range(2):
+            eps[3 * s:3 * s + 3], ea[3 * s:3 * s + 3] = prm.axial_law(p[3 * s:3 * s + 3], prm.section_lengths_m[s])
+        eb = self.layout.element_bellows
+        n_stiff = p * prm.stiffening_area_m2 - self._flow_tension
+        n_el = len(eb)
+        return ElementMaterial(
+            l0=self._l0, ei=np.full(n_el, prm.bending_stiffness_nm2),
+            gj=np.full(n_el, prm.torsional_stiffness_nm2), ea=ea[eb], eps_rest=eps[eb],
+            n_stiff=n_stiff[eb])
+
+    def _evaluate(self, p: np.ndarray, wrench: np.ndarray, g_scale: float):
+        """Static residual closure: (x, q, tangent) -> (energy or None, residual, tangent)."""
+        mat = self.material(p)
+        g_vec = g_scale * self.gravity_base
+        conservative = not np.any(wrench[3:])
+        ext = np.zeros(self.structure.ndof)
+        ext[self._tip_dof:self._tip_dof + 6] = wrench
+        st = self.structure
+
+        def evaluate(x, q, tangent):
+            e_int, f_int, k = st.internal(x, q, mat, tangent)
+            e_g, f_g, k_g = st.gravity(x, q, g_vec)
+            r = f_int - f_g - ext
+            if k is not None:
+                k = k + k_g
+            energy = e_int + e_g - float(wrench[:3] @ x[self._tip]) if conservative else None
+            return energy, r, k
+
+        return evaluate
+
+    # ---- statics -------------------------------------------------------------------
+    def static(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
+        """Equilibrium at these pressures (Pa, (6,)) plus gravity and an optional tip wrench
+        (6,: force N, moment N m, base frame, applied at the last plate's centre).
+        Warm-started from the previous equilibrium.
+
+        Raises:
+            BhaError: a pressure or wrench value is not allowed.
+            ConvergenceError: no equilibrium found (names the pressures).
+        """
+        p = self._check_pressures(pressures_pa)
+        w = self._check_wrench(tip_wrench)
+        self._equilibrium(p, w)
+        eq = self._eq
+        return self._snapshot(eq["x"], eq["q"], p, np.zeros(self.structure.ndof), 0.0,
+                              {"newton_iterations": eq["iterations"], "stable": self._eq_stable()})
+
+    def _eq_stable(self) -> bool:
+        """Whether the last equilibrium is a local energy minimum (the symmetric part of
+        its tangent is positive definite); False marks an unstable, physically unreachable
+        equilibrium."""
+        k = self._eq_stiffness()
+        try:
+            np.linalg.cholesky(0.5 * (k + k.T))
+        except np.linalg.LinAlgError:
+            return False
+        return True
+
+    def _equilibrium(self, p: np.ndarray, w: np.ndarray) -> None:
+        eq = self._eq
+        if np.array_equal(p, eq["p"]) and np.array_equal(w, eq["w"]) and eq["g"] == 1.0:
+            return
+        p0, w0, g0 = eq["p"], eq["w"], eq["g"]
+        x, q, tangent, fresh = eq["x"], eq["q"], eq["tangent"], eq["fresh"]
+        lam, step, iterations = 0.0, 1.0, 0
+        while lam < 1.0:
+            trial = min(1.0, lam + step)
+            evaluate = self._evaluate(p0 + trial * (p - p0), w0 + trial * (w - w0), g0 + trial * (1.0 - g0))
+            try:
+                res = solve((x, q), self._update, lambda z, t: evaluate(z[0], z[1], t),
+                            self._force_scale, self._describe("static solve", p), self._options,
+                            reuse=tangent)
+            except ConvergenceError:
+                step /= 2.0
+                if step < _MIN_LOAD_STEP:
+                    raise ConvergenceError(
+                        f"{self._describe('static solve', p)}: no equilibrium found even with "
+                        f"load steps of {_MIN_LOAD_STEP:g} (stuck at load factor {lam:.4f})") from None
+                continue
+            (x, q), tangent, fresh = res.state, res.tangent, res.fresh
+            iterations += res.iterations
+            lam = trial
+            step = min(2.0 * step, 1.0)
+        self._eq = {"x": x, "q": q, "p": p.copy(), "w": w.copy(), "g": 1.0, "tangent": tangent,
+                    "fresh": fresh, "iterations": iterations}
+
+    def _eq_stiffness(self) -> np.ndarray:
+        """The tangent stiffness exactly at the last equilibrium (recomputed if stale)."""
+        eq = self._eq
+        if not eq["fresh"]:
+            k = self._evaluate(eq["p"], eq["w"], eq["g"])(eq["x"], eq["q"], True)[2]
+            eq["tangent"], eq["fresh"] = Tangent(k), True
+        return eq["tangent"].matrix
+
+    def _update(self, z, delta):
+        return self.structure.update(z[0], z[1], delta)
+
+    def tip_jacobian(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> np.ndarray:
+        """d tip position / d pressure at the equilibrium, (3, 6), m/Pa.
+
+        Implicit differentiation of the equilibrium r(q, p) = 0: dq/dp = -K^-1 dr/dp, with
+        dr/dp by central differences of the residual (no extra Newton solves).
+        """
+        p = self._check_pressures(pressures_pa)
+        w = self._check_wrench(tip_wrench)
+        self._equilibrium(p, w)
+        x, q, k = self._eq["x"], self._eq["q"], self._eq_stiffness()
+        h = 50.0  # Pa; the residual is near-linear in p, so this is far below its scale
+        dr = np.empty((self.structure.ndof, 6))
+        for j in range(6):
+            dp = np.zeros(6)
+            dp[j] = h
+            r_plus = self._evaluate(p + dp, w, 1.0)(x, q, False)[1]
+            r_minus = self._evaluate(p - dp, w, 1.0)(x, q, False)[1]
+            dr[:, j] = (r_plus - r_minus) / (2.0 * h)
+        dq = -np.linalg.solve(k, dr)
+        return dq[self._tip_dof:self._tip_dof + 3]
+
+    def modes(self, count: int, pressures_pa: np.ndarray | None = None) -> np.ndarray:
+        """Lowest `count` natural frequencies (Hz) about the equilibrium at these pressures
+        (zero if None), from the symmetric part of the tangent and the mass matrix."""
+        if not isinstance(count, int) or not 1 <= count <= self.structure.ndof:
+            raise BhaError(f"mode count {count!r} not allowed: must be 1..{self.structure.ndof}")
+        p = self._check_pressures(np.zeros(6) if pressures_pa is None else pressures_pa)
+        self._equilibrium(p, np.zeros(6))
+        k = self._eq_stiffness()
+        m = self.structure.mass_matrix(self._eq["x"], self._eq["q"])
+        lam = sla.eigh(0.5 * (k + k.T), m, eigvals_only=True, subset_by_index=[0, count - 1])
+        return np.sign(lam) * np.sqrt(np.abs(lam)) / (2.0 * math.pi)
+
+    # ---- dynamics ------------------------------------------------------------------
+    def reset(self, pressures_pa: np.ndarray | None = None) -> ArmSnapshot:
+        """Return to rest at t = 0: the static equilibrium (with gravity) at these pressures,
+        zero pressures if None."""
+        p = self._check_pressures(np.zeros(6) if pressures_pa is None else pressures_pa)
+        self._equilibrium(p, np.zeros(6))
+        eq = self._eq
+        r0 = self._evaluate(p, np.zeros(6), 1.0)(eq["x"], eq["q"], False)[1]
+        zero = np.zeros(self.structure.ndof)
+        self._dyn = DynamicState(eq["x"], eq["q"], zero.copy(), zero.copy(), r0, self._eq_stiffness())
+        self._dyn_p, self._dyn_w = p.copy(), np.zeros(6)
+        self._time = 0.0
+        return self.snapshot()
+
+    def step(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
+        """Advance by dt_s; pressures and wrench ramp linearly over the step from their
+        previous values. A step whose Newton fails is split into up to 8 substeps.
+
+        Raises:
+            ConvergenceError: even the substeps failed (names the time and pressures).
+        """
+        p = self._check_pressures(pressures_pa)
+        w = self._check_wrench(tip_wrench)
+        p0, w0 = self._dyn_p, self._dyn_w
+        pieces = 1
+        while True:
+            try:
+                state = self._dyn
+                for i in range(1, pieces + 1):
+                    f = i / pieces
+                    state = self._substep(state, p0 + f * (p - p0), w0 + f * (w - w0), self.dt_s / pieces)
+                break
+            except ConvergenceError:
+                pieces *= 2
+                if pieces > _MAX_SUBSTEPS:
+                    raise ConvergenceError(
+                        f"{self._describe(f'time step at t = {self._time:.4f} s', p)}: Newton failed "
+                        f"even with {_MAX_SUBSTEPS} substeps") from None
+        self._dyn = state
+        self._dyn_p, self._dyn_w = p.copy(), w.copy()
+        self._time += self.dt_s
+        return self.snapshot()
+
+    def _substep(self, state: DynamicState, p: np.ndarray, w: np.ndarray, dt: float) -> DynamicState:
+        evaluate = self._evaluate(p, w, 1.0)
+        ext = np.zeros(self.structure.ndof)
+        ext[self._tip_dof:self._tip_dof + 6] = w
+        loads = StepLoads(self.material(p), self.gravity_base, ext)
+
+        def static(x, q, tangent):
+            _, r, k = evaluate(x, q, tangent)
+            return r, k
+
+        return hht_step(self.structure, state, dt, self.params.hht_alpha,
+                        (self.params.damping_mass_1_s, self.params.damping_stiffness_s), static,
+                        self._force_scale, self._describe(f"time step at t = {self._time:.4f} s", p),
+                        self._dyn_options, loads)
+
+    def snapshot(self) -> ArmSnapshot:
+        """The current dynamic state (without the arc fit; see `fitted_arcs`)."""
+        d = self._dyn
+        return self._snapshot(d.x, d.q, self._dyn_p, d.v, self._time, {}, arcs=False)
+
+    def fitted_arcs(self) -> list[Arc]:
+        """Constant-curvature arcs fitted to the current dynamic state's sections."""
+        return self._arcs(self._dyn.x, self._dyn.q)
+
+    # ---- output --------------------------------------------------------------------
+    def _arcs(self, x: np.ndarray, q: np.ndarray) -> list[Arc]:
+        """Per section, the arc fitted to the mean of its three bellows' Hermite backbones,
+        in the frame of the section's base plate."""
+        st, lay = self.structure, self.layout
+        x1, r1, x2, r2 = st.element_ends(x, q)
+        curve = np.transpose(element_backbone(x1, r1, x2, r2, _BACKBONE_SAMPLES), (2, 1, 0))
+        x2 = x2.T
+        arcs = []
+        for s in range(2):
+            pts = np.mean([np.vstack([curve[e].reshape(-1, 3), x2[e[-1]][None]])
+                           for e in lay.bellows_elements[3 * s:3 * s + 3]], axis=0)
+            base = lay.plate_masters[s]
+            arcs.append(fit_arc((pts - x[base]) @ q[base]))
+        return arcs
+
+    def _snapshot(self, x, q, p, v, time_s, extra, arcs: bool = True) -> ArmSnapshot:
+        st, lay = self.structure, self.layout
+        ends, arc_len = st.end_points(x, q)
+        be = lay.bellows_elements
+        nodes = list(np.concatenate([ends[be, 0], ends[be[:, -1:], 1]], axis=1))
+        plates = lay.plate_masters[1:]
+        poses = np.concatenate([x[plates], matrix_to_quaternion(q[plates])], axis=1)
+        tip_q = q[self._tip]
+        info: dict = {
+            "tip_orientation": {
+                "quaternion_xyzw": poses[-1, 3:].tolist(),
+                "rotation_vector_rad": quaternion_to_rotvec(poses[-1, 3:]).tolist(),
+                "approach_vector": tip_q[:, 2].tolist(),
+            },
+        }
+        if arcs:
+            info["sections"] = [a.as_dict() for a in self._arcs(x, q)]
+        info.update(extra)
+        dof = self._tip_dof
+        return ArmSnapshot(
+            time_s=time_s, pressures_pa=np.array(p, dtype=float), node_positions_m=nodes,
+            bellows_lengths_m=arc_len[be].sum(axis=1),
+            plate_poses=poses, tip_velocity=np.array(v[dof:dof + 6]), extra=info)
+
+    @staticmethod
+    def section_arcs(snapshot: ArmSnapshot) -> list[Arc]:
+        """The fitted arcs in a static snapshot's `extra` as Arc objects (section 1 first)."""
+        return [Arc(s["length_m"], s["curvature_1_m"], s["bending_plane_rad"], s["max_deviation_m"])
+                for s in snapshot.extra["sections"]]
+
+    # ---- checks --------------------------------------------------------------------
+    def _check_pressures(self, pressures_pa) -> np.ndarray:
+        try:
+            p = np.asarray(pressures_pa, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise BhaError(f"pressures must be 6 numbers in Pa, got {pressures_pa!r}") from None
+        if p.shape != (6,):
+            raise BhaError(f"pressures must be 6 values (order {', '.join(BELLOWS_NAMES)}), got {p.size}")
+        for name, value in zip(BELLOWS_NAMES, p):
+            if not (math.isfinite(value) and 0.0 <= value <= self.params.max_pressure_pa):
+                raise BhaError(f"pressure of {name} is {value:g} Pa; allowed: 0 to "
+                               f"{self.params.max_pressure_pa:g} Pa gauge")
+        return p
+
+    def check_tip_wrench(self, tip_wrench: np.ndarray) -> None:
+        """Raise BhaError unless the wrench is 6 finite values (any direction is fine)."""
+        self._check_wrench(tip_wrench)
+
+    @staticmethod
+    def _check_wrench(tip_wrench) -> np.ndarray:
+        if tip_wrench is None:
+            return np.zeros(6)
+        w = np.asarray(tip_wrench, dtype=float).reshape(-1)
+        if w.shape != (6,) or not np.all(np.isfinite(w)):
+            raise BhaError(f"tip wrench must be 6 finite numbers (force N, moment N m), got {tip_wrench!r}")
+        return w
+
+    @staticmethod
+    def _describe(what: str, p: np.ndarray) -> str:
+        bars = ", ".join(f"{v / 1e5:.3f}" for v in p)
+        return f"{what} at pressures [{bars}] bar"

@@ -1,0 +1,111 @@
+"""The `full` model's parameters: one typed structure, SI units, so that an identification
+step can fit them and a controller test can build a deliberately wrong model with `scaled`.
+
+Geometry: two bending sections in series, each of three bellows at radius
+`bellows_offset_m[s]` from the section axis, bellows i (i = 0, 1, 2) at angle i * 120 deg
+around the base z axis, bellows 0 on +x. A rigid plate closes each section; the end body
+(rotation section and gripper) is a rigid mass on the last plate.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from bha_ros.errors import BhaError
+
+MASS_MATRICES = ("lumped", "consistent")
+
+# Names accepted by FullParams.scaled and the fields they multiply.
+SCALABLE = {
+    "axial_stiffness": ("axial_stiffness_n_m",),
+    "effective_area": ("effective_area_m2",),
+    "bending_stiffness": ("bending_stiffness_nm2",),
+    "torsional_stiffness": ("torsional_stiffness_nm2",),
+    "mass": ("mass_per_length_kg_m", "plate_mass_kg", "end_body_mass_kg"),
+    "damping": ("damping_mass_1_s", "damping_stiffness_s"),
+}
+
+
+@dataclass(frozen=True)
+class FullParams:
+    """All parameters of the `full` arm model (see config/arm.yaml for values and sources)."""
+
+    # bellows (the same in both sections)
+    section_lengths_m: tuple[float, float]     # unpressurised bellows length of each section
+    bellows_offset_m: tuple[float, float]      # radius of the bellows axes in each section
+    tied_by_rings: bool                        # rigid rings join the bellows at every node level
+    bending_stiffness_nm2: float               # EI of one bellows
+    torsional_stiffness_nm2: float             # GJ of one bellows
+    mass_per_length_kg_m: float                # of one bellows
+    axial_stiffness_n_m: float                 # k_axial of one unpressurised bellows, N/m
+    effective_area_m2: float                   # pressure force = p * A_eff
+    axial_stiffening_strain: float | None      # None: linear elongation law (see axial_law)
+    stiffening_area_m2: float                  # paper's stiffening tension p * this area
+    flow_area_m2: float                        # area of the air flow, for rho A V^2
+    air_density_kg_m3: float
+    flow_velocity_m_s: tuple[float, ...]       # (6,) through-flow per bellows
+    # rigid bodies
+    plate_mass_kg: tuple[float, float]         # end plate of each section
+    plate_radius_m: float                      # plates as thin discs, for their inertia
+    end_body_mass_kg: float                    # rotation section + gripper, on plate 2
+    end_body_com_offset_m: float               # its centre of mass along the plate normal
+    end_body_gyration_radius_m: float          # its inertia = m k^2 (isotropic)
+    # loads, base, damping
+    base_rotation_vector_rad: tuple[float, float, float]  # base frame in the world frame
+    gravity_m_s2: float                        # world gravity is (0, 0, -g)
+    damping_mass_1_s: float                    # Rayleigh C = a M + b K: a
+    damping_stiffness_s: float                 # b
+    # numerics
+    mass_matrix: str                           # "lumped" (the seed paper's) or "consistent"
+    elements_per_bellows: int
+    dt_s: float
+    hht_alpha: float                           # HHT-alpha in [-1/3, 0]; 0 = trapezoidal rule
+    max_pressure_pa: float
+
+    def __post_init__(self) -> None:
+        if len(self.flow_velocity_m_s) != 6:
+            raise BhaError(f"flow velocity needs 6 values (one per bellows), got {len(self.flow_velocity_m_s)}")
+        if not -1.0 / 3.0 <= self.hht_alpha <= 0.0:
+            raise BhaError(f"hht_alpha {self.hht_alpha:g} not allowed: must be in [-1/3, 0]")
+        if self.mass_matrix not in MASS_MATRICES:
+            raise BhaError(f"mass matrix {self.mass_matrix!r} not allowed; allowed: {', '.join(MASS_MATRICES)}")
+        if self.elements_per_bellows < 1:
+            raise BhaError(f"elements per bellows {self.elements_per_bellows} not allowed: must be >= 1")
+        if not self.dt_s > 0:
+            raise BhaError(f"time step {self.dt_s:g} s not allowed: must be > 0")
+
+    def scaled(self, **factors: float) -> "FullParams":
+        """A copy with some parameters multiplied, e.g. ``scaled(axial_stiffness=1.2)``.
+
+        Allowed names: the keys of SCALABLE. Raises BhaError for an unknown name or a
+        factor that is not a positive finite number.
+        """
+        changes: dict = {}
+        for name, factor in factors.items():
+            if name not in SCALABLE:
+                raise BhaError(f"cannot scale {name!r}; allowed: {', '.join(SCALABLE)}")
+            if not (isinstance(factor, (int, float)) and math.isfinite(factor) and factor > 0):
+                raise BhaError(f"scale factor for {name!r} must be a positive number, got {factor!r}")
+            for attr in SCALABLE[name]:
+                value = changes.get(attr, getattr(self, attr))
+                changes[attr] = tuple(v * factor for v in value) if isinstance(value, tuple) else value * factor
+        return replace(self, **changes)
+
+    def axial_law(self, pressure_pa: np.ndarray, length_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """Free axial strain eps_a (-) and axial stiffness EA (N) of bellows of reference
+        length `length_m` at these pressures (Pa).
+
+        Force balance p A_eff = k0 L0 (eps + eps^2 / (2 eps_s)): the convolutions stiffen
+        linearly with strain, EA = k0 L0 (1 + eps / eps_s). With eps_s = None the law is
+        linear, eps = p A_eff / (k0 L0), EA = k0 L0.
+        """
+        p = np.asarray(pressure_pa, dtype=float)
+        ea0 = self.axial_stiffness_n_m * length_m
+        q = p * self.effective_area_m2 / ea0  # linear strain
+        if self.axial_stiffening_strain is None:
+            return q, np.full_like(p, ea0)
+        es = self.axial_stiffening_strain
+        eps = 2.0 * q / (1.0 + np.sqrt(1.0 + 2.0 * q / es))  # root of eps + eps^2/(2 es) = q
+        return eps, ea0 * (1.0 + eps / es)

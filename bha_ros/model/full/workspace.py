@@ -1,0 +1,100 @@
+"""The arm's reachable tip set: static equilibria over the box of bellows pressures.
+
+Every sample is solved from the zero-pressure rest pose (as if the pressures were ramped up
+together from zero), so the result does not depend on the order of the samples.
+"""
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import qmc
+
+from bha_ros.model.full.model import FullArmModel
+from bha_ros.model.full.newton import ConvergenceError
+from bha_ros.model.interface import BELLOWS_NAMES
+
+
+@dataclass
+class Workspace:
+    """pressures_pa (n, 6) and tip_m (n, 3) of the solved samples, stable (n,) whether each
+    equilibrium is a local energy minimum; failed: the pressures Newton could not solve."""
+
+    pressures_pa: np.ndarray
+    tip_m: np.ndarray
+    stable: np.ndarray
+    failed: list[np.ndarray] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        tips = self.tip_m[self.stable]
+        return {
+            "samples": int(len(self.tip_m) + len(self.failed)),
+            "solved": int(len(self.tip_m)),
+            "unstable": int((~self.stable).sum()),
+            "failed": [(p / 1e5).round(4).tolist() for p in self.failed],
+            "tip_min_m": tips.min(axis=0).tolist() if len(tips) else None,
+            "tip_max_m": tips.max(axis=0).tolist() if len(tips) else None,
+            "max_reach_from_axis_m": float(np.hypot(tips[:, 0], tips[:, 1]).max()) if len(tips) else None,
+        }
+
+
+def sample_pressures(count: int, max_pressure_pa: float, seed: int = 0) -> np.ndarray:
+    """`count` points of the box [0, max]^6 (scrambled Sobol sequence, reproducible by seed),
+    the 64 corners first so that the extremes are always in."""
+    corners = np.array(np.meshgrid(*[[0.0, 1.0]] * 6, indexing="ij")).reshape(6, -1).T
+    rest = max(0, count - len(corners))
+    inner = qmc.Sobol(d=6, scramble=True, seed=seed).random(rest) if rest else np.empty((0, 6))
+    return max_pressure_pa * np.vstack([corners, inner])[:count]
+
+
+def sample_workspace(model: FullArmModel, count: int, seed: int = 0) -> Workspace:
+    """Solve the static tip position at `count` pressure samples (see sample_pressures)."""
+    solved, tips, stable, failed = [], [], [], []
+    for p in sample_pressures(count, model.params.max_pressure_pa, seed):
+        model.static(np.zeros(6))
+        try:
+            snap = model.static(p)
+        except ConvergenceError:
+            failed.append(p)
+            continue
+        solved.append(p)
+        tips.append(snap.tip_position_m)
+        stable.append(bool(snap.extra["stable"]))
+    return Workspace(np.array(solved).reshape(-1, 6), np.array(tips).reshape(-1, 3),
+                     np.array(stable, dtype=bool), failed)
+
+
+def write_csv(ws: Workspace, path: Path) -> None:
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow([f"{n}_bar" for n in BELLOWS_NAMES] + ["tip_x_m", "tip_y_m", "tip_z_m", "stable"])
+        for p, tip, ok in zip(ws.pressures_pa, ws.tip_m, ws.stable):
+            writer.writerow([f"{v / 1e5:.5f}" for v in p] + [f"{v:.6e}" for v in tip] + [int(ok)])
+
+
+def plot(ws: Workspace, path: Path, title: str) -> Path:
+    """Top view, side view and a 3-D view of the reachable tip set (stable equilibria)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tips = ws.tip_m[ws.stable]
+    fig = plt.figure(figsize=(13, 4.4))
+    ax1 = fig.add_subplot(1, 3, 1)
+    sc = ax1.scatter(tips[:, 0], tips[:, 1], c=tips[:, 2], s=6, cmap="viridis")
+    ax1.set(xlabel="x (m)", ylabel="y (m)", title="top view (colour: z)", aspect="equal")
+    fig.colorbar(sc, ax=ax1, label="z (m)")
+    ax2 = fig.add_subplot(1, 3, 2)
+    ax2.scatter(np.hypot(tips[:, 0], tips[:, 1]), tips[:, 2], s=6, c="tab:blue")
+    ax2.set(xlabel="distance from the base axis (m)", ylabel="z (m)", title="side view (all azimuths)",
+            aspect="equal")
+    ax3 = fig.add_subplot(1, 3, 3, projection="3d")
+    ax3.scatter(tips[:, 0], tips[:, 1], tips[:, 2], s=3, c=tips[:, 2], cmap="viridis")
+    ax3.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)", title="reachable tip set")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -1,0 +1,118 @@
+"""The corotational element and the structure assembly: forces are the exact gradient of
+the energy, the energy is objective (unchanged by rigid motions), the compiled kernel
+reproduces the numpy implementation, and the tangent is the derivative of the residual."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bha_ros.model.build import build_model
+from bha_ros.model.full import kernel
+from bha_ros.model.full.corotational import ElementMaterial, element_energy_forces
+from bha_ros.model.full.rotations import exp_so3, log_so3, matrix_to_quaternion, quaternion_to_matrix
+
+RNG = np.random.default_rng(7)
+N = 6
+
+
+def _random_elements():
+    x1 = RNG.normal(size=(3, N)) * 0.01
+    x2 = x1 + np.array([[0.0], [0.0], [0.03]]) + RNG.normal(size=(3, N)) * 0.01
+    r1 = np.transpose(exp_so3(RNG.normal(size=(N, 3)) * 0.6), (1, 2, 0))
+    r2 = np.transpose(exp_so3(RNG.normal(size=(N, 3)) * 0.6), (1, 2, 0))
+    mat = ElementMaterial(l0=np.full(N, 0.03), ei=np.full(N, 0.0135), gj=np.full(N, 0.0097),
+                          ea=np.full(N, 557.0), eps_rest=np.linspace(0.0, 0.9, N), n_stiff=np.linspace(0, 5, N))
+    return x1, r1, x2, r2, mat
+
+
+def test_forces_are_the_gradient_of_the_energy():
+    x1, r1, x2, r2, mat = _random_elements()
+    energy, forces = element_energy_forces(x1, r1, x2, r2, mat)
+    h = 1e-6
+    for k in range(12):
+        end, comp = divmod(k, 6)
+        num = 0.0
+        for sign in (1.0, -1.0):
+            d = np.zeros(3)
+            d[comp % 3] = sign * h
+            a = [x1, r1, x2, r2]
+            if comp < 3:
+                a[2 * end] = a[2 * end] + d[:, None]
+            else:
+                a[2 * end + 1] = np.einsum("ij,jkn->ikn", exp_so3(d), a[2 * end + 1])
+            num = num + sign * element_energy_forces(*a, mat)[0] / (2 * h)
+        assert np.abs(forces[k] - num).max() < 1e-7 * np.abs(forces).max()
+
+
+def test_energy_is_unchanged_by_a_rigid_motion():
+    x1, r1, x2, r2, mat = _random_elements()
+    # the paper's stiffening term is measured against the fixed base axis on purpose (as in
+    # the paper), so objectivity holds for the elastic part: switch that term off
+    mat.n_stiff = np.zeros(N)
+    energy, forces = element_energy_forces(x1, r1, x2, r2, mat)
+    rot = exp_so3(np.array([0.4, -1.1, 2.0]))
+    shift = np.array([[0.3], [-0.2], [0.5]])
+    moved = element_energy_forces(rot @ x1 + shift, np.einsum("ij,jkn->ikn", rot, r1),
+                                  rot @ x2 + shift, np.einsum("ij,jkn->ikn", rot, r2), mat)
+    assert np.allclose(moved[0], energy, rtol=1e-12, atol=1e-15)
+    for block in range(4):  # forces and moments rotate with the body
+        assert np.allclose(moved[1][3 * block:3 * block + 3], rot @ forces[3 * block:3 * block + 3],
+                           rtol=1e-10, atol=1e-12 * np.abs(forces).max())
+    total_force = forces[0:3] + forces[6:9]
+    assert np.abs(total_force).max() < 1e-10 * np.abs(forces).max()  # self-equilibrated
+
+
+def _arm_state(model):
+    st = model.structure
+    x, q = st.reference()
+    return st.update(x, q, RNG.normal(size=st.ndof) * 0.02)
+
+
+@pytest.mark.skipif(not kernel.AVAILABLE, reason="numba not installed: only the numpy path exists")
+def test_compiled_kernel_reproduces_the_numpy_implementation():
+    model = build_model("config/arm.yaml")
+    st = model.structure
+    x, q = _arm_state(model)
+    mat = model.material(np.array([1.0, 0.3, 0.0, 0.5, 0.0, 1.2]) * 1e5)
+    fast = st.internal(x, q, mat, True)
+    st.compiled = False
+    try:
+        slow = st.internal(x, q, mat, True)
+        slow_update = st.update(x, q, np.full(st.ndof, 0.1))
+        slow_mass = st.mass_matrix(x, q)
+    finally:
+        st.compiled = True
+    assert fast[0] == pytest.approx(slow[0], rel=1e-12)
+    assert np.abs(fast[1] - slow[1]).max() < 1e-12 * np.abs(slow[1]).max()
+    assert np.abs(fast[2] - slow[2]).max() < 1e-7 * np.abs(slow[2]).max()
+    fast_update = st.update(x, q, np.full(st.ndof, 0.1))
+    assert np.abs(fast_update[1] - slow_update[1]).max() < 1e-14
+    assert np.abs(st.mass_matrix(x, q) - slow_mass).max() < 1e-15
+
+
+def test_tangent_is_the_derivative_of_the_residual_with_gravity_and_end_body():
+    model = build_model("config/arm.yaml")
+    x, q = _arm_state(model)
+    wrench = np.array([0.4, -0.2, 0.3, 0.0, 0.0, 0.0])
+    evaluate = model._evaluate(np.array([0.8, 0.0, 0.2, 0.0, 1.1, 0.4]) * 1e5, wrench, 1.0)
+    _, r0, k = evaluate(x, q, True)
+    n = model.structure.ndof
+    numeric = np.empty((n, n))
+    h = 1e-6
+    for j in range(n):
+        d = np.zeros(n)
+        d[j] = h
+        plus = evaluate(*model.structure.update(x, q, d), False)[1]
+        minus = evaluate(*model.structure.update(x, q, -d), False)[1]
+        numeric[:, j] = (plus - minus) / (2 * h)
+    assert np.abs(k - numeric).max() < 1e-5 * np.abs(k).max()
+
+
+def test_rotation_maps_round_trip_including_near_zero_and_near_pi():
+    vectors = np.vstack([RNG.normal(size=(50, 3)) * 1.5, [[1e-10, 0, 0], [0, 0, 0], [np.pi - 1e-9, 0, 0]]])
+    rot = exp_so3(vectors)
+    assert np.abs(np.einsum("nij,nkj->nik", rot, rot) - np.eye(3)).max() < 1e-14
+    assert np.abs(quaternion_to_matrix(matrix_to_quaternion(rot)) - rot).max() < 1e-14
+    assert np.abs(exp_so3(log_so3(rot)) - rot).max() < 1e-12
+    small = log_so3(exp_so3(np.array([1e-9, -2e-9, 3e-9])))
+    assert np.allclose(small, [1e-9, -2e-9, 3e-9], rtol=1e-6, atol=0)
