@@ -63,4 +63,12 @@ if [ "$(cat install/.source-hash 2>/dev/null)" != "$src_hash" ]; then
   ) > log/colcon-build.txt 2>&1 || { mkdir -p log; tail -40 log/colcon-build.txt >&2; die "colcon build failed (full log: log/colcon-build.txt)"; }
   echo "$src_hash" > install/.source-hash
 fi
+# --- numba cache of the full model's kernels (compiled once here, not by every process) --
+kernel_hash=$(hash_of bha_ros/model/full/kernel.py requirements.txt)
+stamp=bha_ros/model/full/__pycache__/.warm-$kernel_hash
+if [ ! -f "$stamp" ]; then
+  say "compiling the full model's kernels (first run: about 20 s)"
+  "$VENV/bin/python" scripts/warm_kernels.py
+  touch "$stamp"
+fi
 say "ready: . scripts/env.sh to use it in a shell"

@@ -1,0 +1,31 @@
+"""Compile (and cache on disk) the full model's numba kernels once, at set-up.
+
+A fresh checkout has no numba cache: the first process to solve the full model compiles
+for about 20 s, and processes started together (simulator and controller) would each do
+it. Set-up does it once instead, so nodes and tests start in about a second.
+"""
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bha_ros.model.build import build_model
+
+
+def main() -> int:
+    start = time.monotonic()
+    model = build_model(Path(__file__).resolve().parents[1] / "config" / "arm.yaml")
+    pressures = np.array([0.5, 0.1, 0.1, 0.2, 0.2, 0.2]) * 1e5
+    model.static(pressures)
+    model.tip_jacobian(pressures)
+    model.modes(3, pressures)
+    model.reset()
+    for _ in range(3):
+        model.step(pressures)
+    print(f"[setup] full model kernels compiled and cached ({time.monotonic() - start:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
