@@ -55,12 +55,13 @@ fi
 src_hash=$( { find msg_defs -type f | sort | xargs cat; cat package.xml setup.py setup.cfg; ls config launch 2>/dev/null; } | sha256sum | cut -c1-16)
 if [ "$(cat install/.source-hash 2>/dev/null)" != "$src_hash" ]; then
   say "colcon build (bha_msgs, bha_ros)"
+  mkdir -p log
   (
     export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV PATH=$VENV/bin:$PATH
     "$VENV/bin/colcon" --log-base log build --base-paths . msg_defs --symlink-install \
       --event-handlers console_cohesion- status- summary+ \
       --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF
-  ) > log/colcon-build.txt 2>&1 || { mkdir -p log; tail -40 log/colcon-build.txt >&2; die "colcon build failed (full log: log/colcon-build.txt)"; }
+  ) > log/colcon-build.txt 2>&1 || { tail -40 log/colcon-build.txt >&2; die "colcon build failed (full log: log/colcon-build.txt)"; }
   echo "$src_hash" > install/.source-hash
 fi
 # --- numba cache of the full model's kernels (compiled once here, not by every process) --
