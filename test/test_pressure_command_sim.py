@@ -37,7 +37,8 @@ def _send(pub, pressures, names=()):
 
 
 def _last_command(probe):
-    return np.array(probe.last("/bha/sim/pressure_command").pressures)
+    msg = probe.last("/bha/sim/pressure_command")
+    return np.full(6, np.nan) if msg is None else np.array(msg.pressures)
 
 
 def _diag_value(probe, key):
@@ -97,3 +98,27 @@ def test_watchdog_vents_when_setpoints_stop(gateway):
     # Nothing more is sent: after 0.6 s the watchdog vents (slew-limited to 0).
     wait_until(lambda: np.allclose(_last_command(probe), 0.0), 5, "watchdog to vent")
     wait_until(lambda: (_diag_value(probe, "watchdog_trips") or "0") != "0", 5, "trip counted")
+
+
+def test_bha_send_reaches_the_gateway(gateway, ros_domain_id):
+    import subprocess
+    import sys
+
+    from ros_harness import node_env
+
+    probe = gateway[0]  # the fixture's domain is this test's ros_domain_id
+    out = subprocess.run([sys.executable, "-m", "bha_ros", "send", "--bar", "0.5", "0", "0", "0", "0.25", "0"],
+                         env=node_env(ros_domain_id), capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    expected = np.array([0.5, 0, 0, 0, 0.25, 0]) * 1e5
+    wait_until(lambda: np.allclose(_last_command(probe), expected), 5, "the sent set-point forwarded")
+
+
+def test_bha_send_refuses_bad_values_before_sending():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "bha_ros", "send", "--bar", "2.0", "0", "0", "0", "0", "0"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert out.stderr.strip() == "bha: error: --bar value 1: 2.0 not allowed: must be within 0..1.5 bar"

@@ -41,7 +41,9 @@ def suite(request, ros_domain_id, tmp_path):
 
 
 def _measured(probe):
-    return np.array(probe.last("/bha/pressure").pressures)
+    """Last measured pressures, or NaNs before the first message (compares unequal)."""
+    msg = probe.last("/bha/pressure")
+    return np.full(6, np.nan) if msg is None else np.array(msg.pressures)
 
 
 @pytest.mark.parametrize("suite", ["paper"], indirect=True)
