@@ -57,6 +57,8 @@ class _Driver:
         self.wrench = self.node.create_publisher(WrenchStamped, "tip_wrench", 10)
         self.types = {"BellowsPressures": BellowsPressures, "PointStamped": PointStamped,
                       "WrenchStamped": WrenchStamped, "SetBool": SetBool}
+        self.held: list[float] | None = None
+        self.node.create_timer(0.2, self._repeat)
 
     def _on_state(self, msg) -> None:
         self.state = msg
@@ -86,7 +88,14 @@ class _Driver:
         return self.state.header.stamp.sec + self.state.header.stamp.nanosec * 1e-9
 
     def send_pressures(self, pressures_pa) -> None:
-        self.setpoint.publish(self.types["BellowsPressures"](pressures=[float(v) for v in pressures_pa]))
+        """Publish the set-point now and keep repeating it (the gateway's watchdog vents
+        the arm when set-points stop for a second, as it should)."""
+        self.held = [float(v) for v in pressures_pa]
+        self._repeat()
+
+    def _repeat(self) -> None:
+        if self.held is not None:
+            self.setpoint.publish(self.types["BellowsPressures"](pressures=self.held))
 
     def send_target(self, xyz) -> None:
         msg = self.types["PointStamped"]()
