@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+from contextlib import contextmanager
 import shutil
 import sys
 import time
@@ -32,7 +33,7 @@ def _say(text: str) -> None:
 class _Driver:
     """The user's side: a node that publishes commands and watches the arm."""
 
-    def __init__(self) -> None:
+    def __init__(self, suite: Suite) -> None:
         import rclpy
         from geometry_msgs.msg import PointStamped, WrenchStamped
         from std_srvs.srv import SetBool
@@ -40,6 +41,7 @@ class _Driver:
         from bha_msgs.msg import ArmState, BellowsPressures
 
         self.rclpy = rclpy
+        self.suite = suite
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node("demo_driver", namespace=NAMESPACE, context=self.context)
@@ -72,6 +74,18 @@ class _Driver:
             if time.monotonic() > deadline:
                 raise BhaError(f"demo: timed out after {timeout_s:g} s waiting for {what}")
             self.executor.spin_once(timeout_sec=0.01)
+
+    def check_alive(self) -> None:
+        dead = self.suite.failed()
+        if dead:
+            raise BhaError(f"demo: {dead[0][0]} exited with status {dead[0][1]} (see its log)")
+
+    def hold(self, seconds: float) -> None:
+        """Spin for `seconds` of simulated time (the simulator's stamps)."""
+        start = self.sim_time()
+        self.spin_until(lambda: self.sim_time() >= start + seconds, 30 * seconds + 30,
+                        f"{seconds:g} s of simulated time")
+        self.check_alive()
 
     def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -130,6 +144,25 @@ def _suite(out: Path, nodes: dict[str, dict[str, object]]) -> Suite:
     return Suite(processes, log_dir=out / "logs")
 
 
+@contextmanager
+def _running(out: Path, nodes: dict[str, dict[str, object]], ready_topics: list[str], inputs: str):
+    """The suite up, a driver connected to it (its `inputs` publisher matched by the node
+    and the recorder, the recorder on `ready_topics`); on exit the recorder's last chunk
+    is given time to close and a node that died fails the scenario."""
+    with _suite(out, nodes) as suite:
+        driver = _Driver(suite)
+        try:
+            _say(f"waiting for {', '.join(nodes)}")
+            publisher = getattr(driver, inputs)
+            driver.spin_until(lambda: publisher.get_subscription_count() >= 2 and driver.state is not None
+                              and driver.recorder_ready(ready_topics), 90, "the nodes to come up")
+            yield driver
+            driver.spin_for(1.0)
+            driver.check_alive()
+        finally:
+            driver.close()
+
+
 def _plot(bag: Path, out: Path) -> dict:
     from bha_ros.cli import main as bha
 
@@ -152,28 +185,16 @@ def scenario_paper(out: Path) -> dict:
         "pressure_command": {},
         "recorder": {"output": str(bag)},
     }
-    with _suite(out, nodes) as suite:
-        driver = _Driver()
-        try:
-            _say("(a) waiting for simulator, pressure_command and recorder")
-            driver.spin_until(lambda: driver.setpoint.get_subscription_count() >= 2 and driver.state is not None
-                              and driver.recorder_ready(["arm_state", "tip_pose", "pressure", "pressure_setpoint"]),
-                              60, "the nodes to come up")
-            _say(f"(a) Table 1 pressures {np.round(pressures).astype(int).tolist()} Pa -> pressure_setpoint")
-            driver.send_pressures(pressures)
-            # Paused, the valves hold still; the command must have reached the simulator.
-            driver.spin_until(lambda: driver.forwarded is not None and np.allclose(driver.forwarded, pressures),
-                              10, "pressure_command to forward the set-point")
-            _say("(a) running 1.0 s of simulated time from rest")
-            driver.pause(False)
-            driver.spin_until(lambda: driver.sim_time() >= 1.0, 60, "1 s of simulated time")
-            driver.pause(True)
-            driver.spin_for(1.0)  # let the recorder's last chunk close
-            dead = suite.failed()
-            if dead:
-                raise BhaError(f"demo: {dead[0][0]} exited with status {dead[0][1]}")
-        finally:
-            driver.close()
+    with _running(out, nodes, ["arm_state", "tip_pose", "pressure", "pressure_setpoint"], "setpoint") as driver:
+        _say(f"(a) Table 1 pressures {np.round(pressures).astype(int).tolist()} Pa -> pressure_setpoint")
+        driver.send_pressures(pressures)
+        # Paused, the valves hold still; the command must have reached the simulator.
+        driver.spin_until(lambda: driver.forwarded is not None and np.allclose(driver.forwarded, pressures),
+                          10, "pressure_command to forward the set-point")
+        _say("(a) running 1.0 s of simulated time from rest")
+        driver.pause(False)
+        driver.spin_until(lambda: driver.sim_time() >= 1.0, 60, "1 s of simulated time")
+        driver.pause(True)
     _say(f"(a) bag written: {bag}; plotting")
     return _plot(bag, out)
 
@@ -200,37 +221,21 @@ def scenario_full(out: Path) -> dict:
         "controller": {"use_sim_time": True},
         "recorder": {"output": str(bag)},
     }
-    with _suite(out, nodes) as suite:
-        driver = _Driver()
-        try:
-            _say("(b) waiting for simulator, pressure_command, controller and recorder")
-            driver.spin_until(lambda: driver.target.get_subscription_count() >= 2 and driver.state is not None
-                              and driver.recorder_ready(["arm_state", "tip_pose", "tip_target", "tip_wrench"]),
-                              90, "the nodes to come up")
+    with _running(out, nodes, ["arm_state", "tip_pose", "tip_target", "tip_wrench"], "target") as driver:
 
-            def hold(seconds: float) -> float:
-                start = driver.sim_time()
-                driver.spin_until(lambda: driver.sim_time() >= start + seconds, 30 * seconds + 30,
-                                  f"{seconds:g} s of simulated time")
-                if suite.failed():
-                    raise BhaError(f"demo: {suite.failed()[0][0]} exited with status {suite.failed()[0][1]}")
-                tip = driver.state.tip_pose.position
-                return float(np.linalg.norm(np.array([tip.x, tip.y, tip.z]) - target))
+        def error_after(target: np.ndarray, seconds: float) -> float:
+            driver.hold(seconds)
+            tip = driver.state.tip_pose.position
+            return float(np.linalg.norm(np.array([tip.x, tip.y, tip.z]) - target))
 
-            for i, target in enumerate(targets, 1):
-                driver.send_target(target)
-                error = hold(_HOLD_S)
-                _say(f"(b) target {i}/{len(targets)} {np.round(target * 1e3).astype(int).tolist()} mm: "
-                     f"error after {_HOLD_S:g} s = {error * 1e3:.2f} mm")
-            driver.send_wrench(_PUSH_N)
-            error = hold(_HOLD_S)
-            _say(f"(b) 1 N push on the tip: error after {_HOLD_S:g} s = {error * 1e3:.2f} mm")
-            driver.send_wrench((0.0, 0.0, 0.0))
-            error = hold(_HOLD_S)
-            _say(f"(b) push released: error after {_HOLD_S:g} s = {error * 1e3:.2f} mm")
-            driver.spin_for(1.0)  # let the recorder's last chunk close
-        finally:
-            driver.close()
+        for i, target in enumerate(targets, 1):
+            driver.send_target(target)
+            _say(f"(b) target {i}/{len(targets)} {np.round(target * 1e3).astype(int).tolist()} mm: "
+                 f"error after {_HOLD_S:g} s = {error_after(target, _HOLD_S) * 1e3:.2f} mm")
+        driver.send_wrench(_PUSH_N)
+        _say(f"(b) 1 N push on the tip: error after {_HOLD_S:g} s = {error_after(target, _HOLD_S) * 1e3:.2f} mm")
+        driver.send_wrench((0.0, 0.0, 0.0))
+        _say(f"(b) push released: error after {_HOLD_S:g} s = {error_after(target, _HOLD_S) * 1e3:.2f} mm")
     _say(f"(b) bag written: {bag}; plotting")
     return _plot(bag, out)
 

@@ -58,6 +58,8 @@ PARAMS = (
 # How many publish periods the simulation may lag behind the wall clock before it gives up
 # catching up and re-anchors (a stall must not turn into a long burst of steps).
 _MAX_CATCH_UP_PERIODS = 5
+# While paused (or stopped by a model failure) the frozen state is repeated this often, s.
+_FROZEN_REPEAT_S = 1.0
 
 
 class SimulatorNode(Node):
@@ -77,6 +79,7 @@ class SimulatorNode(Node):
         self.counts = {"commands": 0, "rejected": 0, "steps": 0, "overruns": 0}
         self.snap: ArmSnapshot = self.model.reset()
         self._state_msg: ArmState | None = None
+        self._last_frozen_publish = -1e9
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         qos = QoSProfile(depth=10)
@@ -112,7 +115,13 @@ class SimulatorNode(Node):
 
     def _tick(self) -> None:
         if self.paused or self.failed:
-            return  # frozen: the last published state still holds (and bags stay clean)
+            # Frozen: the state is repeated once a second only, so a viewer or node that
+            # joins now sees the arm, and a bag gets no flood of identical frames.
+            now = time.monotonic()
+            if now - self._last_frozen_publish >= _FROZEN_REPEAT_S:
+                self._last_frozen_publish = now
+                self._publish_all(markers=True)
+            return
         rtf = self.p["real_time_factor"]
         steps = self.steps_per_publish
         if rtf > 0:
