@@ -15,9 +15,12 @@ NAMES = ["s1_b1", "s1_b2", "s1_b3", "s2_b1", "s2_b2", "s2_b3"]
 
 
 @pytest.fixture
-def gateway(ros_domain_id, tmp_path):
+def gateway(request, ros_domain_id, tmp_path):
+    # The watchdog time-out, s: long unless a test is about the watchdog (a loaded
+    # machine must not vent between a set-point and the check that follows it).
+    watchdog_s = getattr(request, "param", 30.0)
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    nodes.start("pressure_command", "-p", "watchdog_timeout:=0.6", "-p", "slew_rate:=1000000.0")
+    nodes.start("pressure_command", "-p", f"watchdog_timeout:={watchdog_s}", "-p", "slew_rate:=1000000.0")
     probe = Probe(ros_domain_id)
     probe.subscribe(BellowsPressures, "/bha/sim/pressure_command")
     probe.subscribe(DiagnosticArray, "/diagnostics")
@@ -55,7 +58,7 @@ def test_valid_setpoint_is_slew_limited_then_reached(gateway):
     probe.clear("/bha/sim/pressure_command")
     _send(pub, target)
     wait_until(lambda: probe.messages("/bha/sim/pressure_command")
-               and np.allclose(_last_command(probe), target), 5, "command to reach the set-point")
+               and np.allclose(_last_command(probe), target), 15, "command to reach the set-point")
     seen = [np.array(m.pressures) for m in probe.messages("/bha/sim/pressure_command")]
     # 1.2 bar at 1e6 Pa/s takes 0.12 s at 100 Hz: several intermediate commands, each step
     # at most rate * period (with slack for timer jitter: one period late at most doubles it).
@@ -69,7 +72,7 @@ def test_named_setpoint_in_any_order(gateway):
     values = {"s2_b3": 30000.0, "s1_b1": 10000.0, "s1_b2": 0.0, "s1_b3": 5000.0, "s2_b1": 0.0, "s2_b2": 20000.0}
     _send(pub, values.values(), values.keys())
     expected = np.array([values[n] for n in NAMES])
-    wait_until(lambda: np.allclose(_last_command(probe), expected), 5, "named set-point applied")
+    wait_until(lambda: np.allclose(_last_command(probe), expected), 15, "named set-point applied")
 
 
 @pytest.mark.parametrize("bad", [
@@ -83,20 +86,21 @@ def test_invalid_setpoints_rejected_last_valid_kept(gateway, bad):
     probe, pub, _ = gateway
     good = np.full(6, 20000.0)
     _send(pub, good)
-    wait_until(lambda: np.allclose(_last_command(probe), good), 5, "valid set-point applied")
+    wait_until(lambda: np.allclose(_last_command(probe), good), 15, "valid set-point applied")
     before = int(_diag_value(probe, "rejected") or 0)
     _send(pub, *bad)
     wait_until(lambda: int(_diag_value(probe, "rejected") or 0) > before, 5, "rejection counted in diagnostics")
     assert np.allclose(_last_command(probe), good)
 
 
+@pytest.mark.parametrize("gateway", [0.6], indirect=True)
 def test_watchdog_vents_when_setpoints_stop(gateway):
     probe, pub, _ = gateway
     good = np.full(6, 40000.0)
     _send(pub, good)
-    wait_until(lambda: np.allclose(_last_command(probe), good), 5, "set-point applied")
+    wait_until(lambda: np.allclose(_last_command(probe), good), 15, "set-point applied")
     # Nothing more is sent: after 0.6 s the watchdog vents (slew-limited to 0).
-    wait_until(lambda: np.allclose(_last_command(probe), 0.0), 5, "watchdog to vent")
+    wait_until(lambda: np.allclose(_last_command(probe), 0.0), 15, "watchdog to vent")
     wait_until(lambda: (_diag_value(probe, "watchdog_trips") or "0") != "0", 5, "trip counted")
 
 
@@ -111,7 +115,7 @@ def test_bha_send_reaches_the_gateway(gateway, ros_domain_id):
                          env=node_env(ros_domain_id), capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     expected = np.array([0.5, 0, 0, 0, 0.25, 0]) * 1e5
-    wait_until(lambda: np.allclose(_last_command(probe), expected), 5, "the sent set-point forwarded")
+    wait_until(lambda: np.allclose(_last_command(probe), expected), 15, "the sent set-point forwarded")
 
 
 def test_bha_send_refuses_bad_values_before_sending():

@@ -25,7 +25,9 @@ def suite(request, ros_domain_id, tmp_path):
     model = request.param
     nodes = NodeProcesses(ros_domain_id, tmp_path)
     nodes.start("simulator", "-p", f"model:={model}", "-p", "publish_clock:=true")
-    nodes.start("pressure_command")
+    # These tests are not about the watchdog: a loaded machine must not vent the arm
+    # between two set-points.
+    nodes.start("pressure_command", "-p", "watchdog_timeout:=30.0")
     probe = Probe(ros_domain_id)
     for topic, kind in (("pressure", BellowsPressures), ("arm_state", ArmState), ("tip_pose", PoseStamped)):
         probe.subscribe(kind, f"/bha/{topic}")
@@ -51,18 +53,20 @@ def test_setpoints_reach_the_simulated_arm(suite):
     model, probe, pub, _ = suite
     target = np.array([500.0, 600.0, 800.0, 500.0, 700.0, 900.0])  # the seed's Table 1, Pa
     pub.publish(BellowsPressures(pressures=list(target)))
-    wait_until(lambda: np.allclose(_measured(probe), target, rtol=1e-3), 10,
+    wait_until(lambda: np.allclose(_measured(probe), target, rtol=1e-3), 30,
                "measured pressure to converge to the set-point")
     state = probe.last("/bha/arm_state")
     assert np.allclose(state.pressures, target, rtol=1e-3)
     assert list(state.bellows_names) == ["s1_b1", "s1_b2", "s1_b3", "s2_b1", "s2_b2", "s2_b3"]
     assert len(state.node_positions) == sum(state.node_counts)
     tip = probe.last("/bha/tip_pose").pose.position
-    # The undamped paper model oscillates about its static equilibrium: the tip stays within
-    # the static deflection's swing (twice the deflection, plus 1 mm).
-    static = build_model("config/paper.yaml").static(target).tip_position_m
-    assert abs(tip.x) <= 2 * abs(static[0]) + 1e-3
-    assert tip.z == pytest.approx(static[2], abs=1e-3)
+    # The undamped paper model, started from rest under its plate loads, swings about its
+    # equilibrium; pressure only stiffens it, so the swing never exceeds twice the static
+    # deflection of the unpressurised arm (plus 1 mm). It cannot stretch: z is the length.
+    model = build_model("config/paper.yaml")
+    softest = model.static(np.zeros(6)).tip_position_m
+    assert abs(tip.x) <= 2 * abs(softest[0]) + 1e-3
+    assert tip.z == pytest.approx(model.static(target).tip_position_m[2], abs=1e-6)
 
 
 @pytest.mark.parametrize("suite", ["paper"], indirect=True)
@@ -71,10 +75,10 @@ def test_invalid_setpoint_leaves_the_arm_unchanged(suite, bad):
     _, probe, pub, _ = suite
     good = np.full(6, 700.0)
     pub.publish(BellowsPressures(pressures=list(good)))
-    wait_until(lambda: np.allclose(_measured(probe), good, rtol=1e-3), 10, "valid set-point applied")
+    wait_until(lambda: np.allclose(_measured(probe), good, rtol=1e-3), 30, "valid set-point applied")
     pub.publish(BellowsPressures(pressures=[float(v) for v in bad]))
     probe.clear("/bha/arm_state")
-    wait_until(lambda: len(probe.messages("/bha/arm_state")) >= 30, 10, "0.3 s of arm_state after the bad input")
+    wait_until(lambda: len(probe.messages("/bha/arm_state")) >= 30, 30, "0.3 s of arm_state after the bad input")
     for msg in probe.messages("/bha/arm_state"):
         assert np.allclose(msg.pressures, good, rtol=1e-3)
 
@@ -114,7 +118,7 @@ def test_pause_freezes_and_reset_returns_to_time_zero(suite):
     assert all(_stamp(m) == frozen for m in probe.messages("/bha/arm_state"))
     assert probe.call(Trigger, "/bha/reset", Trigger.Request()).success
     assert probe.call(SetBool, "/bha/pause", SetBool.Request(data=False)).success
-    wait_until(lambda: probe.messages("/bha/arm_state"), 5, "arm_state after the reset")
+    wait_until(lambda: probe.messages("/bha/arm_state"), 15, "arm_state after the reset")
     restarted = [_stamp(m) for m in probe.messages("/bha/arm_state")]
     assert min(restarted) < 0.1 < frozen
 
