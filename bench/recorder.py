@@ -29,14 +29,14 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
-from ros_harness import NodeProcesses, Probe, node_env, wait_until  # noqa: E402
+from ros_harness import NodeProcesses, Probe, node_env, on_disk_counts, wait_until  # noqa: E402
 
 from geometry_msgs.msg import Point, Pose, PoseStamped  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from bha_msgs.msg import ArmState, BellowsPressures  # noqa: E402
-from bha_ros.bag import BagError, BagReader  # noqa: E402
+from bha_ros.bag import BagReader  # noqa: E402
 from bha_ros.model.interface import BELLOWS_NAMES  # noqa: E402
 
 # Topics the simulator publishes under its namespace, and their default rates, Hz.
@@ -54,14 +54,6 @@ def cpu_seconds(pid: int) -> float:
     text = Path(f"/proc/{pid}/stat").read_text()
     fields = text[text.rindex(")") + 2:].split()  # fields from no. 3 (state) on
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
-
-
-def on_disk_counts(bag: Path) -> dict[str, int]:
-    try:
-        with BagReader(bag, recover=True) as reader:
-            return {t.name: t.message_count for t in reader.topics.values()}
-    except BagError:
-        return {}
 
 
 def stamp_ns(msg) -> int:

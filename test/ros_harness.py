@@ -15,6 +15,7 @@ from pathlib import Path
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from bha_ros.bag import BagError, BagReader
 from bha_ros.bringup import find_executable
 
 
@@ -127,3 +128,12 @@ def wait_until(condition: Callable[[], bool], timeout_s: float, what: str, perio
             return
         time.sleep(period_s)
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+def on_disk_counts(bag: Path) -> dict[str, int]:
+    """Messages per topic already in the bag's closed chunks (read as after a crash)."""
+    try:
+        with BagReader(bag, recover=True) as reader:
+            return {t.name: t.message_count for t in reader.topics.values()}
+    except BagError:
+        return {}

@@ -25,7 +25,7 @@ from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros.bag import BagError, BagReader
 from bha_ros.bringup import find_executable
 from bha_ros.model.interface import BELLOWS_NAMES
-from ros_harness import NodeProcesses, Probe, node_env, wait_until
+from ros_harness import NodeProcesses, Probe, node_env, on_disk_counts, wait_until
 
 pytestmark = pytest.mark.ros
 
@@ -96,15 +96,6 @@ class NumberedPublishers:
             if stop():
                 return
             self.tick()
-
-
-def on_disk_counts(bag: Path) -> dict[str, int]:
-    """Messages per topic already in the bag's closed chunks (read as after a crash)."""
-    try:
-        with BagReader(bag, recover=True) as reader:
-            return {t.name: t.message_count for t in reader.topics.values()}
-    except BagError:
-        return {}
 
 
 def wait_on_disk(bag: Path, expected: dict[str, int], timeout_s: float = 20.0) -> None:
