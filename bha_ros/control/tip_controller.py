@@ -12,7 +12,7 @@ step makes the lightly damped trunk swing by many centimetres (and, under gravit
 fold it over).
 
 Feedback, every period, on the tip measurement low-pass filtered with `filter_s` (the
-trunk's first modes, 3-6 Hz, must not be fed back at full gain): e = reference - tip_f,
+trunk's first modes, about 3 Hz, must not be fed back at full gain): e = reference - tip_f,
     z <- z + ki dt J+ e,   u = clip(u_ff + kp J+ e + z, 0, u_max),
 with J+ the pseudo-inverse of the model's pressure-to-tip Jacobian restricted to the
 channels that are not pinned at a limit in the direction the correction pushes
@@ -48,13 +48,13 @@ class ControllerGains:
     ki in 1/s; pressures in Pa."""
 
     kp: float = 0.0
-    ki: float = 3.0
+    ki: float = 2.5
     max_pressure_pa: float = 1.2e5
     nominal_pressure_pa: float = 0.3e5
     nominal_weight_m_per_bar: float = 1e-4
     reach_tolerance_m: float = 1e-3
     transition_s: float = 1.5
-    filter_s: float = 0.15
+    filter_s: float = 0.1
 
     def validate(self) -> None:
         for name in ("kp", "ki", "nominal_weight_m_per_bar", "reach_tolerance_m", "transition_s", "filter_s"):
@@ -96,6 +96,7 @@ class TipController:
         # Transition from the previous feedforward/reference to the current one.
         self._from_pa = np.zeros(channels)
         self._from_ref_m: np.ndarray | None = None
+        self._from_offset_m: np.ndarray | None = None
         self._elapsed_s = 0.0
 
     # --- feedforward --------------------------------------------------------------------
@@ -142,17 +143,29 @@ class TipController:
             from_ref = previous.reference_m if self._from_ref_m is None else self._from_ref_m
             self._from_ref_m = from_ref + blend * (previous.reference_m - from_ref)
         self._elapsed_s = 0.0
+        self._from_offset_m = None
         self.ff = ff
         self.jacobian = self.model.tip_jacobian(ff.pressures_pa)
         return ff
 
     def _profile(self) -> tuple[np.ndarray, np.ndarray]:
-        """Feedforward pressures and reference tip at this point of the transition."""
+        """Feedforward pressures and reference tip at this point of the transition.
+
+        During a transition the reference is the model's own tip along the blended
+        pressures (one warm-started static solve a period), shifted by offsets blended from
+        the old reference's to the new one's: the path the feedforward really asks for, so
+        the integral only learns the model error, not the curvature of that path.
+        """
         ff = self.ff
         s = _min_jerk(self._elapsed_s / self.gains.transition_s if self.gains.transition_s > 0 else 1.0)
         u = self._from_pa + s * (ff.pressures_pa - self._from_pa)
-        from_ref = ff.reference_m if self._from_ref_m is None else self._from_ref_m
-        return u, from_ref + s * (ff.reference_m - from_ref)
+        if s >= 1.0:
+            return u, ff.reference_m
+        if self._from_offset_m is None:
+            from_ref = ff.reference_m if self._from_ref_m is None else self._from_ref_m
+            self._from_offset_m = from_ref - self.model.static_tip(self._from_pa)
+        end_offset = ff.reference_m - ff.model_tip_m
+        return u, self.model.static_tip(u) + (1.0 - s) * self._from_offset_m + s * end_offset
 
     # --- feedback -----------------------------------------------------------------------
     def reset(self) -> None:

@@ -56,8 +56,9 @@ def hht_step(structure: Structure, state: DynamicState, dt_s: float, alpha: floa
     """One HHT-alpha step of length dt_s (full Newton: a fresh Jacobian every iteration,
     which converges in two or three iterations and costs less than reusing an old one).
 
-    With `loads` (the same loads as `static`) the step first runs as compiled plain Newton;
-    only if that does not converge does it take the safeguarded Python path.
+    With `loads` (the same loads as `static`) the step first runs as compiled plain Newton
+    (Structure.fast_step, which builds the same mass and damping matrices itself); only if
+    that does not converge does it take the safeguarded Python path.
 
     damping: Rayleigh coefficients (a 1/s, b s), C = a M + b K with K the symmetric part of
     the state's tangent.
@@ -65,6 +66,12 @@ def hht_step(structure: Structure, state: DynamicState, dt_s: float, alpha: floa
     Raises:
         ConvergenceError: Newton failed (message starts with `what`).
     """
+    tol = options.force_tolerance * max(force_scale_n, 1.0)
+    if loads is not None:
+        fast = structure.fast_step(state, dt_s, alpha, damping, loads.material, loads.gravity,
+                                   loads.external, tol, options)
+        if fast is not None:
+            return DynamicState(*fast)
     beta = 0.25 * (1.0 - alpha) ** 2
     gamma = 0.5 - alpha
     mass = structure.mass_matrix(state.x, state.q)
@@ -94,12 +101,6 @@ def hht_step(structure: Structure, state: DynamicState, dt_s: float, alpha: floa
         res = mass @ acc + (1.0 + alpha) * (damp @ vel + r) + old
         return None, res, None if k is None else lead + (1.0 + alpha) * k
 
-    tol = options.force_tolerance * max(force_scale_n, 1.0)
-    if loads is not None:
-        fast = structure.fast_step(state.x, state.q, v0, a0, old, mass, damp, dt_s, alpha, loads.material,
-                                   loads.gravity, loads.external, tol, options)
-        if fast is not None:
-            return DynamicState(*fast)
     pred = dt_s * v0 + 0.5 * dt_s**2 * a0  # constant-acceleration predictor
     start = update((state.x, state.q, np.zeros_like(v0)), pred)
     result = solve(start, update, evaluate, force_scale_n, what, options)

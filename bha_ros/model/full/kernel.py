@@ -3,6 +3,8 @@
 The same element as corotational.py (energy, forces, forward-difference tangent in master
 coordinates), written as scalar loops so that numba compiles it once (cached on disk) and a
 force evaluation of the whole arm costs microseconds instead of a few hundred numpy calls.
+hht_step runs a whole time step (its mass and damping matrices, Newton, banded elimination)
+in one call, so that a step of a small structure costs tens of microseconds.
 `AVAILABLE` is False without numba; Structure then uses the numpy implementation, and a
 test checks that both give the same numbers.
 """
@@ -36,11 +38,18 @@ def _lin(sa, a, sb, b):
 
 
 @njit(inline="always", cache=True)
+def _rotate(r, s):
+    return (r[0, 0] * s[0] + r[0, 1] * s[1] + r[0, 2] * s[2],
+            r[1, 0] * s[0] + r[1, 1] * s[1] + r[1, 2] * s[2],
+            r[2, 0] * s[0] + r[2, 1] * s[1] + r[2, 2] * s[2])
+
+
+@njit(inline="always", cache=True)
 def _col(r, j):
     return (r[0, j], r[1, j], r[2, j])
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)  # inlined: no array refcounting per call
 def _element(x1, r1, x2, r2, l0, ei, gj, ea, er, ns, f):
     """Energy of one element; writes its 12 end forces into f (see corotational.py)."""
     c = (x2[0] - x1[0], x2[1] - x1[1], x2[2] - x1[2])
@@ -88,7 +97,7 @@ def _element(x1, r1, x2, r2, l0, ei, gj, ea, er, ns, f):
     return energy
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)  # inlined: no array refcounting per call
 def _master(xm1, qm1, d1, xm2, qm2, d2, l0, ei, gj, ea, er, ns, f):
     """Element energy, forces transformed to its two masters (plate offsets d1, d2)."""
     a1 = (qm1[0, 0] * d1[0] + qm1[0, 1] * d1[1] + qm1[0, 2] * d1[2],
@@ -97,11 +106,8 @@ def _master(xm1, qm1, d1, xm2, qm2, d2, l0, ei, gj, ea, er, ns, f):
     a2 = (qm2[0, 0] * d2[0] + qm2[0, 1] * d2[1] + qm2[0, 2] * d2[2],
           qm2[1, 0] * d2[0] + qm2[1, 1] * d2[1] + qm2[1, 2] * d2[2],
           qm2[2, 0] * d2[0] + qm2[2, 1] * d2[1] + qm2[2, 2] * d2[2])
-    x1 = np.empty(3)
-    x2 = np.empty(3)
-    for i in range(3):
-        x1[i] = xm1[i] + a1[i]
-        x2[i] = xm2[i] + a2[i]
+    x1 = (xm1[0] + a1[0], xm1[1] + a1[1], xm1[2] + a1[2])  # tuples: no allocation
+    x2 = (xm2[0] + a2[0], xm2[1] + a2[1], xm2[2] + a2[2])
     energy = _element(x1, qm1, x2, qm2, l0, ei, gj, ea, er, ns, f)
     fa = (f[0], f[1], f[2])
     fb = (f[6], f[7], f[8])
@@ -117,9 +123,22 @@ def assemble(x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, ndof, tang
     """Energy (J), force vector (ndof,) and, if `tangent`, the forward-difference tangent
     (ndof, ndof) of all elements; dofs (n_el, 12) holds -1 for clamped DOF.
     pert (3, 3, 3): the rotations by +hr about x, y, z."""
+    force = np.empty(ndof)
+    stiff = np.empty((ndof, ndof) if tangent else (0, 0))
+    total = assemble_into(force, stiff, x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs,
+                          tangent, pert, hx, hr)
+    return total, force, stiff
+
+
+@njit(cache=True)
+def assemble_into(force, stiff, x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, tangent,
+                  pert, hx, hr):
+    """assemble() into given arrays (overwritten; stiff untouched unless `tangent`), so that
+    the time step reuses its work arrays; returns the energy (J)."""
     n_el = end_master.shape[0]
-    force = np.zeros(ndof)
-    stiff = np.zeros((ndof, ndof) if tangent else (0, 0))
+    force[:] = 0.0
+    if tangent:
+        stiff[:, :] = 0.0
     f0 = np.empty(12)
     fk = np.empty(12)
     xa = np.empty(3)
@@ -136,28 +155,29 @@ def assemble(x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, ndof, tang
                 force[dofs[n, i]] += f0[i]
         if not tangent:
             continue
+        # perturbed copies of both ends: one entry changed per column, then restored
+        for i in range(3):
+            xa[i] = x[m1, i]
+            xb[i] = x[m2, i]
+            for j in range(3):
+                qa[i, j] = q[m1, i, j]
+                qb[i, j] = q[m2, i, j]
         for k in range(12):
             col = dofs[n, k]
             if col < 0:
                 continue
-            xa[:] = x[m1]
-            xb[:] = x[m2]
-            qa[:, :] = q[m1]
-            qb[:, :] = q[m2]
             end, comp = k // 6, k % 6
+            mk = m1 if end == 0 else m2
+            moved_x = xa if end == 0 else xb
+            moved_q = qa if end == 0 else qb
             if comp < 3:
-                if end == 0:
-                    xa[comp] += hx
-                else:
-                    xb[comp] += hx
+                moved_x[comp] += hx
                 h = hx
             else:
-                src = q[m1] if end == 0 else q[m2]
-                dst = qa if end == 0 else qb
                 rot = pert[comp - 3]
                 for i in range(3):
                     for j in range(3):
-                        dst[i, j] = rot[i, 0] * src[0, j] + rot[i, 1] * src[1, j] + rot[i, 2] * src[2, j]
+                        moved_q[i, j] = rot[i, 0] * q[mk, 0, j] + rot[i, 1] * q[mk, 1, j] + rot[i, 2] * q[mk, 2, j]
                 h = hr
             _master(xa, qa, offsets[n, 0], xb, qb, offsets[n, 1],
                     l0[n], ei[n], gj[n], ea[n], er[n], ns[n], fk)
@@ -165,7 +185,13 @@ def assemble(x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, ndof, tang
                 row = dofs[n, i]
                 if row >= 0:
                     stiff[row, col] += (fk[i] - f0[i]) / h
-    return total, force, stiff
+            if comp < 3:
+                moved_x[comp] = x[mk, comp]
+            else:
+                for i in range(3):
+                    for j in range(3):
+                        moved_q[i, j] = q[mk, i, j]
+    return total
 
 
 @njit(cache=True)
@@ -265,13 +291,12 @@ def consistent_correction(out, x, q, end_master, offsets, element_mass, dofs):
     cu = ((22.0, -13.0), (13.0, -22.0))   # w_i theta_j
     ct = ((4.0, -3.0), (-3.0, 4.0))        # theta_i theta_j
     blk = np.zeros((12, 12))
-    t = np.zeros((12, 12))
+    p1 = np.empty(3)
+    p2 = np.empty(3)
+    a1 = np.empty(3)
+    a2 = np.empty(3)
     for n in range(n_el):
         m1, m2 = end_master[n, 0], end_master[n, 1]
-        p1 = np.empty(3)
-        p2 = np.empty(3)
-        a1 = np.empty(3)
-        a2 = np.empty(3)
         for i in range(3):
             a1[i] = q[m1, i, 0] * offsets[n, 0, 0] + q[m1, i, 1] * offsets[n, 0, 1] + q[m1, i, 2] * offsets[n, 0, 2]
             a2[i] = q[m2, i, 0] * offsets[n, 1, 0] + q[m2, i, 1] * offsets[n, 1, 1] + q[m2, i, 2] * offsets[n, 1, 2]
@@ -301,16 +326,23 @@ def consistent_correction(out, x, q, end_master, offsets, element_mass, dofs):
                         blk[6 * i + 3 + r, 6 * j + 3 + c] = tt
                         blk[6 * i + r, 6 * j + 3 + c] = ut
                         blk[6 * j + 3 + c, 6 * i + r] = ut
-        t[:, :] = 0.0
-        for i in range(12):
-            t[i, i] = 1.0
+        # T^T blk T with T = identity but for the blocks -[a]x (end translation from the
+        # master's rotation), applied in place: first the rotation columns, then the rows
         for side in range(2):
             a = a1 if side == 0 else a2
             s = ((0.0, -a[2], a[1]), (a[2], 0.0, -a[0]), (-a[1], a[0], 0.0))
-            for r in range(3):
-                for c in range(3):
-                    t[6 * side + r, 6 * side + 3 + c] = -s[r][c]
-        full = t.T @ blk @ t
+            for c in range(3):
+                for i in range(12):
+                    acc = blk[i, 6 * side + 3 + c]
+                    for r in range(3):
+                        acc -= blk[i, 6 * side + r] * s[r][c]
+                    blk[i, 6 * side + 3 + c] = acc
+            for c in range(3):
+                for j in range(12):
+                    acc = blk[6 * side + 3 + c, j]
+                    for r in range(3):
+                        acc -= s[r][c] * blk[6 * side + r, j]
+                    blk[6 * side + 3 + c, j] = acc
         for i in range(12):
             row = dofs[n, i]
             if row < 0:
@@ -318,59 +350,160 @@ def consistent_correction(out, x, q, end_master, offsets, element_mass, dofs):
             for j in range(12):
                 col = dofs[n, j]
                 if col >= 0:
-                    out[row, col] += full[i, j]
+                    out[row, col] += blk[i, j]
+
+
 
 
 @njit(cache=True)
-def hht_newton(x0, q0, v0, a0, old, mass, damp, dt, alpha, ext, g_vec, g_masters, g_moments,
-               free, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, ndof, pert, hx, hr,
-               tol, max_iterations, max_rotation, max_translation, length_scale):
-    """Plain Newton on one HHT-alpha step (the fast path of dynamics.hht_step).
+def _gravity_residual(r, q, free, g_masters, g_moments, g_vec):
+    """Subtract from the residual r the rotation-dependent gravity moments of the masses
+    off a master point (free-DOF index g_masters, first moment g_moments, kg m)."""
+    for j in range(g_masters.shape[0]):
+        i0 = 6 * g_masters[j]
+        arm = _rotate(q[free[g_masters[j]]], g_moments[j])
+        mom = _cross(arm, (g_vec[0], g_vec[1], g_vec[2]))
+        for u in range(3):
+            r[i0 + 3 + u] -= mom[u]
 
+
+@njit(cache=True)
+def _gravity_tangent(kt, q, free, g_masters, g_moments, g_vec):
+    """Add the derivative of those moments' residual, a g^T - (a.g) I with a = Q s, to kt."""
+    for j in range(g_masters.shape[0]):
+        i0 = 6 * g_masters[j]
+        arm = _rotate(q[free[g_masters[j]]], g_moments[j])
+        ag = _dot(arm, g_vec)
+        for u in range(3):
+            kt[i0 + 3 + u, i0 + 3 + u] += ag
+            for w in range(3):
+                kt[i0 + 3 + u, i0 + 3 + w] -= arm[u] * g_vec[w]
+
+
+@njit(cache=True)
+def _bandwidths(a):
+    """(lower, upper) bandwidth of a: the largest i - j and j - i of its nonzero entries."""
+    n = a.shape[0]
+    lower, upper = 0, 0
+    for i in range(n):
+        for j in range(i - lower):
+            if a[i, j] != 0.0:
+                lower = i - j
+                break
+        for j in range(n - 1, i + upper, -1):
+            if a[i, j] != 0.0:
+                upper = j - i
+                break
+    return lower, upper
+
+
+@njit(cache=True)
+def _solve_in_place(a, b):
+    """b <- a^-1 b by Gaussian elimination with partial pivoting (a is overwritten).
+
+    The structures' matrices are banded (an element couples two neighbouring masters), so
+    the elimination runs only over the band (widened by the row swaps): the same operations
+    as on the dense matrix minus those on entries known to be zero, hence the same result,
+    at n (lower + upper)^2 instead of n^3 cost and without LAPACK's call overhead."""
+    n = b.shape[0]
+    lower, upper = _bandwidths(a)
+    width = lower + upper  # of U, after the row swaps
+    for k in range(n):
+        last_row = min(n - 1, k + lower)
+        last_col = min(n - 1, k + width)
+        p = k
+        big = abs(a[k, k])
+        for i in range(k + 1, last_row + 1):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                p = i
+        if p != k:
+            for j in range(k, last_col + 1):
+                a[k, j], a[p, j] = a[p, j], a[k, j]
+            b[k], b[p] = b[p], b[k]
+        pivot = a[k, k]
+        for i in range(k + 1, last_row + 1):
+            f = a[i, k] / pivot
+            if f != 0.0:
+                for j in range(k + 1, last_col + 1):
+                    a[i, j] -= f * a[k, j]
+                b[i] -= f * b[k]
+    for k in range(n - 1, -1, -1):
+        acc = b[k]
+        for j in range(k + 1, min(n - 1, k + width) + 1):
+            acc -= a[k, j] * b[j]
+        b[k] = acc / a[k, k]
+
+
+@njit(cache=True)
+def hht_step(x0, q0, v0, a0, r0, k0, base_mass, rotating, dof_of_master, first_moment, inertia,
+             element_mass, damping_mass, damping_stiffness, dt, alpha, ext, g_vec, g_masters,
+             g_moments, free, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, ndof, pert, hx, hr,
+             tol, max_iterations, max_rotation, max_translation, length_scale):
+    """One HHT-alpha step by plain Newton (the fast path of dynamics.hht_step), from the
+    state (x0, q0, v0, a0, static residual r0, static tangent k0).
+
+    Builds the step's matrices as the Python path does: the mass matrix at the start of
+    the step (base_mass plus the rotation-dependent blocks of `rotating`, plus the
+    consistent-mass correction if element_mass is not empty) and Rayleigh damping
+    C = damping_mass M + damping_stiffness sym(k0).
     ext: dead external forces (ndof,), gravity of the master-point masses included;
     g_masters / g_moments: free-DOF index and first moment (kg m) of masses off a master
     point, whose gravity moment depends on the rotation. max_rotation (rad) caps both a
     Newton iteration and the whole step of any master. Returns (converged, x, q, v, a,
     static residual, static tangent, iterations); on failure the caller takes the
-    safeguarded path."""
+    safeguarded path. The returned tangent is the one at the end state if damping_stiffness
+    is not zero (the next step's damping needs it), else the last one Newton computed."""
+    mass = base_mass.copy()
+    mass_blocks(mass, q0, rotating, dof_of_master, first_moment, inertia)
+    if element_mass.shape[0] > 0:
+        consistent_correction(mass, x0, q0, end_master, offsets, element_mass, dofs)
     beta = 0.25 * (1.0 - alpha) ** 2
     gamma = 0.5 - alpha
     c_a = 1.0 / (beta * dt * dt)
     c_v = gamma / (beta * dt)
-    lead = c_a * mass + (1.0 + alpha) * c_v * damp
+    b_half = damping_stiffness * 0.5
+    damp = np.empty((ndof, ndof))
+    lead = np.empty((ndof, ndof))
+    for i in range(ndof):
+        for j in range(ndof):
+            damp[i, j] = damping_mass * mass[i, j] + b_half * (k0[i, j] + k0[j, i])
+            lead[i, j] = c_a * mass[i, j] + (1.0 + alpha) * c_v * damp[i, j]
+    old = np.empty(ndof)
+    for i in range(ndof):
+        acc_i = 0.0
+        for j in range(ndof):
+            acc_i += damp[i, j] * v0[j]
+        old[i] = -alpha * (acc_i + r0[i])
     delta = dt * v0 + 0.5 * dt * dt * a0
     x, q = update(x0, q0, free, delta)
-    r = np.zeros(ndof)
-    kt = np.zeros((ndof, ndof))
-    acc = np.zeros(ndof)
-    vel = np.zeros(ndof)
+    f = np.empty(ndof)
+    r = np.empty(ndof)
+    kt = k0.copy()
+    jac = np.empty((ndof, ndof))
+    acc = np.empty(ndof)
+    vel = np.empty(ndof)
+    res = np.empty(ndof)
+    step = np.empty(ndof)
     for it in range(max_iterations):
-        energy, f, kt = assemble(x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, ndof,
-                                 True, pert, hx, hr)
-        r = f - ext
-        for j in range(g_masters.shape[0]):
-            i0 = 6 * g_masters[j]
-            qm = q[free[g_masters[j]]]
-            s = g_moments[j]
-            arm = (qm[0, 0] * s[0] + qm[0, 1] * s[1] + qm[0, 2] * s[2],
-                   qm[1, 0] * s[0] + qm[1, 1] * s[1] + qm[1, 2] * s[2],
-                   qm[2, 0] * s[0] + qm[2, 1] * s[1] + qm[2, 2] * s[2])
-            mom = _cross(arm, (g_vec[0], g_vec[1], g_vec[2]))
-            ag = arm[0] * g_vec[0] + arm[1] * g_vec[1] + arm[2] * g_vec[2]
-            for u in range(3):
-                r[i0 + 3 + u] -= mom[u]
-                kt[i0 + 3 + u, i0 + 3 + u] += ag
-                for w in range(3):
-                    kt[i0 + 3 + u, i0 + 3 + w] -= arm[u] * g_vec[w]
-        acc = c_a * (delta - dt * v0 - dt * dt * (0.5 - beta) * a0)
-        vel = v0 + dt * ((1.0 - gamma) * a0 + gamma * acc)
-        res = mass @ acc + (1.0 + alpha) * (damp @ vel + r) + old
+        assemble_into(f, kt, x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, False, pert, hx, hr)
+        for i in range(ndof):
+            r[i] = f[i] - ext[i]
+        _gravity_residual(r, q, free, g_masters, g_moments, g_vec)
+        for i in range(ndof):
+            acc[i] = c_a * (delta[i] - dt * v0[i] - dt * dt * (0.5 - beta) * a0[i])
+            vel[i] = v0[i] + dt * ((1.0 - gamma) * a0[i] + gamma * acc[i])
         size = 0.0
-        for j in range(ndof // 6):
-            for u in range(6):
-                val = abs(res[6 * j + u]) if u < 3 else abs(res[6 * j + u]) / length_scale
-                if val > size:
-                    size = val
+        for i in range(ndof):
+            inertial = 0.0
+            damping = 0.0
+            for j in range(ndof):
+                inertial += mass[i, j] * acc[j]
+                damping += damp[i, j] * vel[j]
+            res[i] = inertial + (1.0 + alpha) * (damping + r[i]) + old[i]
+            val = abs(res[i]) if i % 6 < 3 else abs(res[i]) / length_scale
+            if val > size:
+                size = val
         if not np.isfinite(size):
             return False, x, q, vel, acc, r, kt, it
         if size <= tol:
@@ -380,8 +513,19 @@ def hht_newton(x0, q0, v0, a0, old, mass, damp, dt, alpha, ext, g_vec, g_masters
                 turn = np.sqrt(delta[6 * j + 3] ** 2 + delta[6 * j + 4] ** 2 + delta[6 * j + 5] ** 2)
                 if turn > max_rotation:
                     return False, x, q, vel, acc, r, kt, it
+            if damping_stiffness != 0.0:
+                assemble_into(f, kt, x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, True,
+                              pert, hx, hr)
+                _gravity_tangent(kt, q, free, g_masters, g_moments, g_vec)
             return True, x, q, vel, acc, r, kt, it
-        step = np.linalg.solve(lead + (1.0 + alpha) * kt, -res)
+        # the residual is known here: only the tangent is needed (f is recomputed, equal)
+        assemble_into(f, kt, x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, True, pert, hx, hr)
+        _gravity_tangent(kt, q, free, g_masters, g_moments, g_vec)
+        for i in range(ndof):
+            for j in range(ndof):
+                jac[i, j] = lead[i, j] + (1.0 + alpha) * kt[i, j]
+            step[i] = -res[i]
+        _solve_in_place(jac, step)
         rot, trans = 0.0, 0.0
         for j in range(ndof // 6):
             tr = np.sqrt(step[6 * j] ** 2 + step[6 * j + 1] ** 2 + step[6 * j + 2] ** 2)
@@ -389,7 +533,9 @@ def hht_newton(x0, q0, v0, a0, old, mass, damp, dt, alpha, ext, g_vec, g_masters
             trans = max(trans, tr)
             rot = max(rot, ro)
         scale = min(1.0, max_rotation / max(rot, 1e-300), max_translation / max(trans, 1e-300))
-        step *= scale
+        for i in range(ndof):
+            step[i] *= scale
         x, q = update(x, q, free, step)
-        delta += step
+        for i in range(ndof):
+            delta[i] += step[i]
     return False, x, q, vel, acc, r, kt, max_iterations

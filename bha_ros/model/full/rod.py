@@ -72,8 +72,8 @@ class ClampedRod:
         return evaluate
 
     def _force_scale(self, wrench: np.ndarray) -> float:
-        w = wrench.tolist()
-        return max(max(abs(v) for v in w[:3]), max(abs(v) for v in w[3:]) / self.spec.length_m,
+        f0, f1, f2, m0, m1, m2 = wrench.tolist()
+        return max(abs(f0), abs(f1), abs(f2), max(abs(m0), abs(m1), abs(m2)) / self.spec.length_m,
                    self._weight, 1e-3)
 
     def static(self, tip_wrench: np.ndarray, load_steps: int = 1) -> np.ndarray:
@@ -111,10 +111,9 @@ class ClampedRod:
     def step(self, dt_s: float, tip_wrench: np.ndarray) -> np.ndarray:
         """One HHT-alpha step under a dead tip wrench; returns the tip position, m."""
         wrench = np.asarray(tip_wrench, dtype=float)
-        ev = self._evaluate(wrench)
 
-        def static(x, q, tangent):
-            _, r, k = ev(x, q, tangent)
+        def static(x, q, tangent):  # only the safeguarded path calls it
+            _, r, k = self._evaluate(wrench)(x, q, tangent)
             return r, k
 
         ext = np.zeros(self.structure.ndof)

@@ -14,12 +14,17 @@ relative error (about 1e-8) only slows Newton's quadratic convergence impercepti
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bha_ros.model.full import kernel
 from bha_ros.model.full.corotational import ElementMaterial, cross, element_arc_length, element_energy_forces
+from bha_ros.model.full.newton import NewtonOptions
 from bha_ros.model.full.rotations import exp_so3, skew
+
+if TYPE_CHECKING:  # dynamics imports this module
+    from bha_ros.model.full.dynamics import DynamicState
 
 _H_X = 1e-8     # m, finite-difference step for translations
 _H_R = 1e-7     # rad, for rotations
@@ -88,6 +93,12 @@ class Structure:
         self.compiled = kernel.AVAILABLE  # False: use the numpy implementation
         self._kernel_dofs = np.where(self.element_dofs == self.ndof, -1, self.element_dofs)
         self._kernel_pert = np.ascontiguousarray(self._rot[4:7, 0])  # +h_R about x, y, z
+        # constants of the compiled time step (kernel.hht_step)
+        self._offset_moment_dofs = (6 * self._offset_masses[:, None] + np.arange(3, 6)).ravel()
+        self._offset_first_moments = np.ascontiguousarray(self.first_moment[free[self._offset_masses]],
+                                                          dtype=float).reshape(-1, 3)
+        self._kernel_element_mass = (np.asarray(self.element_mass, dtype=float) if self.consistent_mass
+                                     else np.zeros(0))
 
     # ---- configuration -------------------------------------------------------------
     def reference(self) -> tuple[np.ndarray, np.ndarray]:
@@ -181,29 +192,27 @@ class Structure:
                 out += self._assemble_matrix(np.transpose(self._consistent_correction(x, q), (1, 2, 0)))
         return out
 
-    def fast_step(self, state_x: np.ndarray, state_q: np.ndarray, v: np.ndarray, a: np.ndarray,
-                  old: np.ndarray, mass: np.ndarray, damp: np.ndarray, dt: float, alpha: float,
+    def fast_step(self, state: DynamicState, dt: float, alpha: float, damping: tuple[float, float],
                   mat: ElementMaterial, g_vec: np.ndarray, wrench_dofs: np.ndarray, tol: float,
-                  options) -> tuple | None:
-        """One HHT-alpha step by the compiled plain Newton (kernel.hht_newton); None if
-        there is no compiled kernel or it did not converge (the caller then takes the
-        safeguarded path). wrench_dofs: dead external load (ndof,) besides gravity."""
+                  options: NewtonOptions) -> tuple | None:
+        """One HHT-alpha step from `state` by the compiled plain Newton (kernel.hht_step,
+        which also builds the step's mass and damping matrices); (x, q, v, a, residual,
+        tangent) of the end state, or None if there is no compiled kernel or it did not
+        converge (the caller then takes the safeguarded path).
+        wrench_dofs: dead external load (ndof,) besides gravity."""
         if not self.compiled:
             return None
         ext = wrench_dofs + self._lumped_gravity(g_vec).ravel()
-        free = self.free
-        g_masters = np.asarray(self._offset_masses, dtype=np.int64)
-        g_moments = self.first_moment[free[g_masters]] if len(g_masters) else np.zeros((0, 3))
-        if len(g_masters):
-            ext = ext.copy()  # the rotation-dependent gravity moments are recomputed inside
-            for j in g_masters:
-                ext[6 * j + 3:6 * j + 6] = 0.0
-        ok, x, q, vel, acc, r, k, it = kernel.hht_newton(
-            state_x, state_q, v, a, old, mass, damp, dt, alpha, ext, np.asarray(g_vec, dtype=float),
-            g_masters, np.ascontiguousarray(g_moments), free, self.end_master, self.end_offset,
-            mat.l0, mat.ei, mat.gj, mat.ea, mat.eps_rest, mat.n_stiff, self._kernel_dofs, self.ndof,
-            self._kernel_pert, _H_X, _H_R, tol, _FAST_ITERATIONS, _FAST_STEP_ROTATION,
-            options.max_translation_m, options.length_scale_m)
+        if len(self._offset_moment_dofs):
+            ext[self._offset_moment_dofs] = 0.0  # rotation-dependent: recomputed inside
+        ok, x, q, vel, acc, r, k, _ = kernel.hht_step(
+            state.x, state.q, state.v, state.a, state.residual, state.tangent, self._base_mass,
+            self._rotating, self.dof_of_master, self.first_moment, self.inertia,
+            self._kernel_element_mass, float(damping[0]), float(damping[1]), dt, alpha, ext,
+            np.asarray(g_vec, dtype=float), self._offset_masses, self._offset_first_moments, self.free,
+            self.end_master, self.end_offset, mat.l0, mat.ei, mat.gj, mat.ea, mat.eps_rest,
+            mat.n_stiff, self._kernel_dofs, self.ndof, self._kernel_pert, _H_X, _H_R, tol,
+            _FAST_ITERATIONS, _FAST_STEP_ROTATION, options.max_translation_m, options.length_scale_m)
         return (x, q, vel, acc, r, k) if ok else None
 
     def _consistent_correction(self, x: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -253,7 +262,7 @@ class Structure:
 
     def _lumped_gravity(self, g_vec: np.ndarray) -> np.ndarray:
         """(n_free, 6) weight of the master masses (forces only), cached per field."""
-        key = tuple(g_vec)
+        key = np.asarray(g_vec, dtype=float).tobytes()  # cheaper to compare than a tuple
         if self._gravity_cache[0] != key:
             force = np.zeros((len(self.free), 6))
             force[:, :3] = self.mass[self.free, None] * g_vec
