@@ -68,7 +68,7 @@ fi
 kernel_hash=$(hash_of bha_ros/model/full/kernel.py requirements.txt)
 stamp=bha_ros/model/full/__pycache__/.warm-$kernel_hash
 if [ ! -f "$stamp" ]; then
-  say "compiling the full model's kernels (first run: about 20 s)"
+  say "compiling the full model's kernels (first run: about 40 s)"
   "$VENV/bin/python" scripts/warm_kernels.py
   touch "$stamp"
 fi
