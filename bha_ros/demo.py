@@ -114,12 +114,14 @@ class _Driver:
     def send_target(self, xyz) -> None:
         msg = self.types["PointStamped"]()
         msg.header.frame_id = "bha_base"
+        msg.header.stamp = self.state.header.stamp  # simulated time: the bag's time axis
         msg.point.x, msg.point.y, msg.point.z = (float(v) for v in xyz)
         self.target.publish(msg)
 
     def send_wrench(self, force_n) -> None:
         msg = self.types["WrenchStamped"]()
         msg.header.frame_id = "bha_base"
+        msg.header.stamp = self.state.header.stamp
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(v) for v in force_n)
         self.wrench.publish(msg)
 
