@@ -61,9 +61,3 @@ def declare_all(node: Node, specs: tuple[ParamSpec, ...]) -> dict[str, Any]:
         values[spec.name] = value
     return values
 
-
-def choice_check(spec: ParamSpec, value: Any) -> str | None:
-    """Reason a run-time change of `spec` to `value` is refused, or None if it is allowed."""
-    if spec.choices and value not in spec.choices:
-        return f"{value!r} is not allowed; allowed: {', '.join(spec.choices)}"
-    return None

@@ -58,6 +58,10 @@ PARAMS = (
 # How many publish periods the simulation may lag behind the wall clock before it gives up
 # catching up and re-anchors (a stall must not turn into a long burst of steps).
 _MAX_CATCH_UP_PERIODS = 5
+# Marker sizes, for drawing only: the bellows' mean radius (Behl et al. 2012, Table 1) and
+# the plate radius estimated in config/arm.yaml.
+_DRAWN_BELLOWS_RADIUS_M = 0.0341
+_DRAWN_PLATE_RADIUS_M = 0.075
 # While paused (or stopped by a model failure) the frozen state is repeated this often, s.
 _FROZEN_REPEAT_S = 1.0
 
@@ -247,7 +251,7 @@ class SimulatorNode(Node):
         self.pub_tip.publish(convert.tip_pose_msg(header, snap))
         self.pub_joints.publish(convert.joint_state_msg(header, self.names, snap))
         if markers:
-            self.pub_markers.publish(convert.markers_msg(header, self.names, snap, 0.0341, 0.06))
+            self.pub_markers.publish(convert.markers_msg(header, self.names, snap, _DRAWN_BELLOWS_RADIUS_M, _DRAWN_PLATE_RADIUS_M))
         if self.pub_clock:
             self.pub_clock.publish(Clock(clock=convert.stamp(snap.time_s)))
 
