@@ -31,6 +31,7 @@ from bha_ros.bag.errors import BagError
 from bha_ros.bag.reader import BagReader
 from bha_ros.errors import BhaError
 from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.paths import make_output_dir
 
 ARM_STATE = "bha_msgs/msg/ArmState"
 TIP_POSE = "geometry_msgs/msg/PoseStamped"
@@ -275,11 +276,7 @@ def plot_bag(bag: BagReader, out_dir: str | Path, *, namespace: str | None = Non
         have = ", ".join(f"{t.name} ({t.msgtype})" for t in bag.topics.values()) or "none"
         raise BagError(f"bag {bag.path} has none of the bha topics (arm_state, tip_pose, pressure, "
                        f"pressure_setpoint, tip_target); its topics: {have}")
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise BagError(f"cannot create the output directory {out}: {exc.strerror}") from None
+    out = make_output_dir(out_dir, "output directory")
     series = read_series(bag, topics)
     present = [s for s in series.values() if s.values]
     times, time_source = time_axis(present)

@@ -21,6 +21,7 @@ from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.model.interface import ArmModel, ArmSnapshot
+from bha_ros.paths import make_output_dir
 
 PA_PER_BAR = 1e5
 _MAX_STEPS = 5_000_000
@@ -159,11 +160,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     if not 1 <= steps <= _MAX_STEPS:
         raise BhaError(f"--duration {args.duration} s at a step of {dt} s gives {steps} steps; "
                        f"allowed 1 to {_MAX_STEPS}")
-    out_dir = Path(args.out)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise BhaError(f"--out {out_dir}: cannot create the folder ({exc.strerror})") from None
+    out_dir = make_output_dir(args.out)
 
     rest = model.reset()
     pressures = _pressures_pa(args, rest)

@@ -17,7 +17,6 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor
 from rclpy.node import Node

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from bha_ros.errors import BhaError
+from bha_ros.paths import make_output_dir
 
 _MAX_SAMPLES = 20000
 
@@ -39,11 +40,7 @@ def run_workspace(args: argparse.Namespace) -> int:
     if kind != "full":
         raise BhaError(f"{args.config}: model is {kind!r}; `bha workspace` needs a `model: full` config")
     model: FullArmModel = from_config(root, gravity=False if args.no_gravity else None)
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise BhaError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
+    out = make_output_dir(args.out)
     start = time.perf_counter()
     ws = workspace.sample_workspace(model, args.samples, args.seed)
     elapsed = time.perf_counter() - start
