@@ -120,24 +120,23 @@ class Suite:
         return {n.executable: n.process.returncode for n in self.nodes if n.process is not None}
 
 
+def installed_node(executable: str, namespace: str, overrides: dict[str, object]) -> NodeProcess:
+    """An installed executable with its installed params file (if any) and overrides."""
+    params = share_file(f"config/{executable}.yaml")
+    return NodeProcess(executable, node_args(namespace, params if params.is_file() else None, overrides))
+
+
 def suite_nodes(backend: str, model: str, namespace: str, controller: bool,
-                record: str | None, extra: dict[str, dict[str, object]] | None = None) -> list[NodeProcess]:
+                record: str | None) -> list[NodeProcess]:
     """The processes `bha bringup` starts, with their installed params files."""
-    extra = extra or {}
-
-    def make(exe: str, overrides: dict[str, object]) -> NodeProcess:
-        params = share_file(f"config/{exe}.yaml")
-        return NodeProcess(exe, node_args(namespace, params if params.is_file() else None,
-                                          {**overrides, **extra.get(exe, {})}))
-
     nodes = []
     if backend == "sim":
-        nodes.append(make("simulator", {"model": model}))
-    nodes.append(make("pressure_command", {"backend": backend}))
+        nodes.append(installed_node("simulator", namespace, {"model": model}))
+    nodes.append(installed_node("pressure_command", namespace, {"backend": backend}))
     if controller:
-        nodes.append(make("controller", {"model": "full"}))
+        nodes.append(installed_node("controller", namespace, {"model": "full"}))
     if record:
-        nodes.append(make("recorder", {"output": record}))
+        nodes.append(installed_node("recorder", namespace, {"output": record}))
     return nodes
 
 

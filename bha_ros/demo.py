@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bha_ros.bringup import NodeProcess, Suite, node_args, share_file
+from bha_ros.bringup import Suite, installed_node, share_file
 from bha_ros.errors import BhaError
 
 NAMESPACE = "demo"
@@ -139,11 +139,8 @@ class _Driver:
 
 
 def _suite(out: Path, nodes: dict[str, dict[str, object]]) -> Suite:
-    processes = []
-    for exe, overrides in nodes.items():
-        params = share_file(f"config/{exe}.yaml")
-        processes.append(NodeProcess(exe, node_args(NAMESPACE, params, overrides)))
-    return Suite(processes, log_dir=out / "logs")
+    return Suite([installed_node(exe, NAMESPACE, overrides) for exe, overrides in nodes.items()],
+                 log_dir=out / "logs")
 
 
 @contextmanager

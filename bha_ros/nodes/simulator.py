@@ -22,6 +22,7 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
 from bha_msgs.msg import ArmState, BellowsPressures
+from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA, Rejection, validate_setpoint
 from bha_ros.errors import BhaError
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.model.interface import ArmSnapshot
@@ -158,10 +159,12 @@ class SimulatorNode(Node):
 
     # --- inputs ------------------------------------------------------------------------
     def _on_command(self, msg: BellowsPressures) -> None:
-        values, reason = _full_order(self.names, list(msg.names), list(msg.pressures))
-        if reason:
+        # The gateway validated it already; the same check here keeps a stray publisher on
+        # sim/pressure_command from stopping the model with a value it cannot take.
+        values = validate_setpoint(list(msg.names), list(msg.pressures), self.names, HARDWARE_MAX_PRESSURE_PA)
+        if isinstance(values, Rejection):
             self.counts["rejected"] += 1
-            self.get_logger().warning(f"sim/pressure_command rejected: {reason}", throttle_duration_sec=1.0)
+            self.get_logger().warning(f"sim/pressure_command rejected: {values}", throttle_duration_sec=1.0)
             return
         self.counts["commands"] += 1
         self.command_pa = values
@@ -263,26 +266,6 @@ class SimulatorNode(Node):
         status.values = [KeyValue(key=k, value=str(v)) for k, v in self.counts.items()]
         status.values.append(KeyValue(key="sim_time_s", value=f"{self.snap.time_s:.3f}"))
         self.pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))
-
-
-def _full_order(names: tuple[str, ...], given: list[str], values: list[float]) -> tuple[np.ndarray, str]:
-    """Command in the model's channel order, or a reason to reject it."""
-    arr = np.asarray(values, float)
-    if not np.all(np.isfinite(arr)):
-        return arr, "non-finite pressure"
-    if not given:
-        if len(arr) != len(names):
-            return arr, f"{len(arr)} pressures without names; expected {len(names)} in order {' '.join(names)}"
-        return arr, ""
-    if len(given) != len(arr):
-        return arr, f"{len(given)} names but {len(arr)} pressures"
-    out = np.zeros(len(names))
-    index = {n: i for i, n in enumerate(names)}
-    if len(set(given)) != len(given) or set(given) != set(names):
-        return arr, f"names must be each of {' '.join(names)} once, got {' '.join(given)}"
-    for n, v in zip(given, arr):
-        out[index[n]] = v
-    return out, ""
 
 
 def main(args: Sequence[str] | None = None) -> int:
