@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from bha_ros.errors import BhaError
+from bha_ros.errors import BhaError, closest_name
 
 
 class ConfigError(BhaError):
@@ -35,27 +35,52 @@ class ConfigError(BhaError):
         super().__init__(f"{where}: {message}")
 
 
-def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Load a YAML file whose top level is a mapping.
+def read_yaml(path: str | Path) -> Any:
+    """Parse a YAML file (UTF-8) and return whatever its top level holds.
 
     Raises:
-        ConfigError: the file does not exist, is not valid YAML or is not a mapping.
+        ConfigError: the file does not exist, cannot be read, is not UTF-8 or not valid YAML.
     """
     p = Path(path)
     if not p.is_file():
         raise ConfigError(p, None, "no such file")
     try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError(p, None, f"invalid YAML{at}: {problem}") from None
+        raw = p.read_bytes()
     except OSError as exc:
         raise ConfigError(p, None, f"cannot read: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise ConfigError(p, None, f"not UTF-8 text (byte 0x{raw[exc.start]:02x} on line {line}); "
+                                   "save it as UTF-8") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(p, None, f"invalid YAML{yaml_location(exc)}: {yaml_problem(exc)}") from None
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Load a YAML file whose top level is a mapping.
+
+    Raises:
+        ConfigError: as `read_yaml`, or the top level is not a mapping.
+    """
+    data = read_yaml(path)
     if not isinstance(data, dict):
-        raise ConfigError(p, None, "top level must be a mapping of keys to values")
+        raise ConfigError(path, None, "top level must be a mapping of keys to values")
     return data
+
+
+def yaml_location(exc: yaml.YAMLError) -> str:
+    """" at line L, column C" of a YAML error, or "" when it has no position."""
+    mark = getattr(exc, "problem_mark", None)
+    return f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+
+
+def yaml_problem(exc: yaml.YAMLError) -> str:
+    """What a YAML error says is wrong, in one line."""
+    return getattr(exc, "problem", None) or str(exc).splitlines()[0]
 
 
 class Section:
@@ -83,9 +108,6 @@ class Section:
     def error(self, name: str | None, message: str) -> ConfigError:
         return ConfigError(self.path, self._full(name) if name else (self.key or None), message)
 
-    def has(self, name: str) -> bool:
-        return name in self._data
-
     def raw(self, name: str, default: Any = ..., ) -> Any:
         if name not in self._data:
             if default is ...:
@@ -96,12 +118,6 @@ class Section:
 
     def section(self, name: str) -> "Section":
         return Section(self.path, self._full(name), self.raw(name))
-
-    def sections(self, name: str) -> list["Section"]:
-        items = self.raw(name)
-        if not isinstance(items, list) or not items:
-            raise self.error(name, f"must be a non-empty list of mappings, got {_describe(items)}")
-        return [Section(self.path, f"{self._full(name)}[{i}]", item) for i, item in enumerate(items)]
 
     def string(self, name: str, allowed: Iterable[str] | None = None, default: Any = ...) -> str:
         value = self.raw(name, default)
@@ -173,7 +189,9 @@ class Section:
         unknown = sorted(set(self._data) - self._used)
         if unknown:
             known = sorted(self._used)
-            hint = f"; known here: {', '.join(known)}" if known else ""
+            guess = closest_name(unknown[0], known)
+            hint = f" (did you mean {guess!r}?)" if guess else ""
+            hint += f"; known here: {', '.join(known)}" if known else ""
             raise self.error(unknown[0], f"unknown key{hint}")
 
 

@@ -7,12 +7,16 @@ import threading
 from collections.abc import Callable, Sequence
 
 import rclpy
+import rclpy.logging
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import Executor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from bha_ros.errors import BhaError
+from bha_ros.nodes.parameters import use_sources
+from bha_ros.nodes.ros_args import parse_ros_args
 
 # How often the spin loop looks at the stop flag, s.
 _STOP_POLL_S = 0.1
@@ -28,19 +32,33 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
     off halfway) and the loop ends at the next poll; `on_stop(executor, node)` may then
     still spin (the recorder writes what has already arrived). A node may define `close()`
     for what must happen on every stop (venting the arm, closing a bag).
-    A BhaError while building the node (bad parameter or config) prints one line and
-    returns 2: a user mistake is not a crash.
+    A mistake in the ROS arguments (a params file that is missing, broken or not one, a
+    malformed `-p`, an unknown parameter) or a BhaError while building the node (bad
+    parameter or config) prints one line and returns 2: a user mistake is not a crash.
     """
+    argv = list(args) if args is not None else list(sys.argv)
+    try:
+        use_sources(parse_ros_args(argv))
+    except BhaError as exc:
+        return _refuse(name, str(exc))
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    with rclpy.init(args=list(args) if args is not None else None,
-                    signal_handler_options=SignalHandlerOptions.NO):
+    # rcl logs its own line before raising on arguments it cannot parse; the RCLError
+    # says the same, so rcl's logger is silenced during init and only our line is shown.
+    rclpy.logging.set_logger_level("rcl", rclpy.logging.LoggingSeverity.FATAL)
+    try:
+        init = rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:
+        # What the check above does not foresee; rcl's text ends in source locations.
+        return _refuse(name, "bad ROS arguments: " + str(exc).split(", at ")[0])
+    finally:
+        rclpy.logging.set_logger_level("rcl", rclpy.logging.LoggingSeverity.UNSET)
+    with init:
         try:
             node = factory()
         except BhaError as exc:
-            print(f"[{name}] error: {exc}", file=sys.stderr)
-            return 2
+            return _refuse(name, str(exc))
         executor = EventsExecutor()
         executor.add_node(node)
         try:
@@ -55,3 +73,8 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
             executor.shutdown()
             node.destroy_node()
     return 0
+
+
+def _refuse(name: str, message: str) -> int:
+    print(f"[{name}] error: {message}", file=sys.stderr)
+    return 2

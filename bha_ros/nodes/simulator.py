@@ -29,7 +29,7 @@ from bha_ros.model.interface import ArmSnapshot
 from bha_ros.model.valves import ValveModel
 from bha_ros.nodes import DEFAULT_NAMESPACE, convert
 from bha_ros.nodes.model_files import model_config_path
-from bha_ros.nodes.parameters import ParamSpec, declare_all
+from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
 
 PARAMS = (
@@ -85,7 +85,7 @@ class SimulatorNode(Node):
         self.snap: ArmSnapshot = self.model.reset()
         self._state_msg: ArmState | None = None
         self._last_frozen_publish = -1e9
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        on_change(self, PARAMS, self.p, self._apply_parameters, self._check_parameters)
 
         qos = QoSProfile(depth=10)
         self.pub_pressure = self.create_publisher(BellowsPressures, "pressure", qos)
@@ -201,23 +201,17 @@ class SimulatorNode(Node):
         response.success, response.message = True, "paused" if self.paused else "running"
         return response
 
-    def _on_set_parameters(self, params):
-        from rcl_interfaces.msg import SetParametersResult
+    def _check_parameters(self, proposed: dict) -> str | None:
+        if (proposed["real_time_factor"] > 0) != (self.p["real_time_factor"] > 0):
+            return "switching between paced and as-fast-as-possible needs a restart"
+        return None
 
-        for prm in params:
-            if prm.name == "real_time_factor":
-                new = float(prm.value)
-                if (new > 0) != (self.p["real_time_factor"] > 0):
-                    return SetParametersResult(successful=False, reason="switching between paced and "
-                                               "as-fast-as-possible needs a restart")
-                self.p["real_time_factor"] = new
-                self.timer.timer_period_ns = int(self.publish_period / new * 1e9)
-                self._anchor()
-            elif prm.name in ("valve_time_constant", "valve_rate_limit", "publish_on_command"):
-                self.p[prm.name] = prm.value
-                self.valves.time_constant_s = self.p["valve_time_constant"]
-                self.valves.rate_limit_pa_s = self.p["valve_rate_limit"]
-        return SetParametersResult(successful=True)
+    def _apply_parameters(self, changed: dict) -> None:
+        if "real_time_factor" in changed:
+            self.timer.timer_period_ns = int(self.publish_period / self.p["real_time_factor"] * 1e9)
+            self._anchor()
+        self.valves.time_constant_s = self.p["valve_time_constant"]
+        self.valves.rate_limit_pa_s = self.p["valve_rate_limit"]
 
     # --- outputs -----------------------------------------------------------------------
     def _header(self) -> Header:
