@@ -4,8 +4,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import asdict
 from pathlib import Path
 
+from bha_ros.bag.check import check_bag, format_check
 from bha_ros.bag.errors import BagError
 from bha_ros.bag.export import export_csv
 from bha_ros.bag.info import bag_info, format_info
@@ -29,6 +31,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     info = bag_sub.add_parser("info", help="topics, types, counts, duration (like `ros2 bag info`)")
     info.add_argument("bag", type=Path, help="bag directory (or a .mcap file)")
     info.add_argument("--recover", action="store_true", help=_RECOVER_HELP)
+    info.add_argument("--check", action="store_true",
+                      help="also read every chunk and compare it with its stored CRC; exit status 1 if any is "
+                           "damaged (says which)")
     info.add_argument("--json", action="store_true", help="print the summary as JSON")
     info.set_defaults(handler=_info)
 
@@ -60,10 +65,24 @@ def _missing_subcommand(parser: argparse.ArgumentParser) -> int:
 
 
 def _info(args: argparse.Namespace) -> int:
-    with BagReader(args.bag, recover=args.recover) as bag:
-        info = bag_info(bag)
-    print(json.dumps(info, indent=2) if args.json else format_info(info))
-    return 0
+    checks = check_bag(args.bag) if args.check else None
+    try:
+        with BagReader(args.bag, recover=args.recover) as bag:
+            info = bag_info(bag)
+    except BagError as exc:
+        if checks is None or all(c.ok for c in checks):
+            raise
+        # The damage may be what keeps the bag from opening: show it, then why.
+        print("\n".join(format_check(checks)))
+        print(f"bha: error: {exc}", file=sys.stderr)
+        return 1
+    if checks is not None:
+        info["check"] = [asdict(c) | {"ok": c.ok} for c in checks]
+    if args.json:
+        print(json.dumps(info, indent=2))
+    else:
+        print("\n".join([format_info(info), *(format_check(checks) if checks is not None else [])]))
+    return 0 if checks is None or all(c.ok for c in checks) else 1
 
 
 def _export(args: argparse.Namespace) -> int:

@@ -107,7 +107,11 @@ def write_metadata_file(bag_dir: Path, info: dict) -> Path:
     """Write `bag_dir/metadata.yaml` atomically (a reader never sees half a file)."""
     target = bag_dir / METADATA_FILENAME
     tmp = target.with_suffix(".yaml.tmp")
-    tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, default_flow_style=False, sort_keys=False),
-                   encoding="utf-8")
-    os.replace(tmp, target)
+    try:
+        tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, default_flow_style=False,
+                                      sort_keys=False), encoding="utf-8")
+        os.replace(tmp, target)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        raise
     return target

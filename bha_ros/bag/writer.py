@@ -13,6 +13,11 @@ time, so after a SIGKILL at most about `chunk_duration_s` of data is lost, at an
 rate. (rosbags' own MCAP writer only closes chunks at 1 MiB, which is many seconds at the
 default topics.) A chunk is also closed by `flush_if_due()`, which the recorder calls from a
 timer so a quiet topic does not hold old data back.
+
+A write the disk refuses (full, gone, read-only) stops the bag: `write` and the flushes
+raise `BagWriteError`, and `close()` then finishes the bag in the room a space reserve
+kept back (bha_ros.bag.output_file), summary and metadata.yaml included, so everything
+accepted before the fault is a complete bag.
 """
 from __future__ import annotations
 
@@ -28,13 +33,14 @@ from mcap.writer import CompressionType, Writer
 from rosbags.typesys.store import Typestore
 
 from bha_ros import __version__
-from bha_ros.bag.errors import BagError
+from bha_ros.bag.errors import BagError, BagWriteError
 from bha_ros.bag.metadata import (
     TopicSummary,
     bagfile_information,
     dump_information,
     write_metadata_file,
 )
+from bha_ros.bag.output_file import OutputFile
 from bha_ros.bag.qos import Qos, qos_to_channel_string
 from bha_ros.bag.typestore import default_typestore, message_definition
 
@@ -42,6 +48,9 @@ _COMPRESSION = {"none": CompressionType.NONE, "zstd": CompressionType.ZSTD, "lz4
 _MSGTYPE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*/(msg|srv|action)/[A-Za-z][A-Za-z0-9_]*$")
 # Smallest chunk size accepted: below this the per-chunk index overhead dominates.
 MIN_CHUNK_SIZE_BYTES = 4096
+# Disk space kept back for closing after a full disk, on top of one chunk: the summary
+# (about 150 bytes per chunk: an hour of 0.5 s chunks) and metadata.yaml, bytes.
+_CLOSING_ROOM_BYTES = 1024 * 1024
 
 
 class BagWriter:
@@ -62,6 +71,8 @@ class BagWriter:
             (default: ROS 2 Kilted standard types plus bha_msgs).
         custom_data: string pairs stored in metadata.yaml's custom_data.
         clock_ns: monotonic clock used for the chunk-age rule, ns (tests inject one).
+        open_file: how the MCAP file is created, (path, reserve path, reserve bytes) ->
+            OutputFile (tests inject disk faults).
 
     Raises:
         BagError: the path exists, or an argument is out of range.
@@ -77,6 +88,7 @@ class BagWriter:
         typestore: Typestore | None = None,
         custom_data: dict[str, str] | None = None,
         clock_ns: Callable[[], int] = time.monotonic_ns,
+        open_file: Callable[[Path, Path, int], OutputFile] = OutputFile,
     ) -> None:
         self.path = Path(path)
         if self.path.exists():
@@ -96,8 +108,10 @@ class BagWriter:
         self._typestore = typestore or default_typestore()
         self._custom_data = dict(custom_data or {})
         self._clock_ns = clock_ns
+        self._open_file = open_file
         self._lock = threading.Lock()
-        self._stream = None
+        self._stream: OutputFile | None = None
+        self._fault: str | None = None
         self._mcap: Writer | None = None
         self._schema_ids: dict[str, int] = {}
         self._channel_ids: dict[str, int] = {}
@@ -121,10 +135,16 @@ class BagWriter:
                 raise BagError(f"bag {self.path} is already open")
             try:
                 self.path.mkdir(parents=True)
-                self._stream = (self.path / self.storage_file).open("xb")
             except FileExistsError:
                 raise BagError(f"{self.path} exists already; a bag is never overwritten, choose another name") from None
             except OSError as exc:
+                raise BagError(f"cannot create bag {self.path}: {exc.strerror}") from None
+            try:
+                self._stream = self._open_file(self.path / self.storage_file, self.path / f".{self.storage_file}.reserve",
+                                               self._chunk_size_bytes + _CLOSING_ROOM_BYTES)
+            except OSError as exc:
+                if not any(self.path.iterdir()):
+                    self.path.rmdir()
                 raise BagError(f"cannot create bag {self.path}: {exc.strerror}") from None
             self._mcap = Writer(
                 self._stream,
@@ -136,19 +156,44 @@ class BagWriter:
     def close(self) -> None:
         """Close the last chunk, write the MCAP summary and footer, then metadata.yaml.
 
-        Calling it again does nothing.
+        After a disk fault the space reserve is given back first, so the bag is still
+        completed with what was accepted before the fault. Calling it again does nothing.
+
+        Raises:
+            BagWriteError: the disk refused the closing writes even so; the message says
+                what is on disk (readable with `bha bag info --recover`).
         """
         with self._lock:
             if self._mcap is None:
                 return
+            stream = self._stream
             info = self._information()
-            # rosbag2 embeds the same metadata in the MCAP, so the .mcap alone is a full bag.
-            self._mcap.add_metadata("rosbag2", {"serialized_metadata": dump_information(info)})
-            self._mcap.finish()
-            self._stream.close()
-            self._mcap = None
-            self._stream = None
-            write_metadata_file(self.path, info)
+            try:
+                # rosbag2 embeds the same metadata in the MCAP, so the .mcap alone is a full bag.
+                self._mcap.add_metadata("rosbag2", {"serialized_metadata": dump_information(info)})
+                self._mcap.finish()  # into memory: OutputFile.write never fails halfway
+                if self._fault is not None:
+                    stream.release_reserve()
+                try:
+                    stream.flush()
+                except OSError:
+                    if not stream.release_reserve():
+                        raise
+                    stream.flush()
+            except OSError as exc:
+                stream.close()
+                raise BagWriteError(
+                    f"bag {self.path} could not be closed ({exc.strerror}): {stream.bytes_on_disk} bytes are on "
+                    "disk without summary or metadata.yaml; read them with `bha bag info --recover`") from None
+            finally:
+                self._mcap = None
+                self._stream = None
+            stream.close()
+            try:
+                write_metadata_file(self.path, info)
+            except OSError as exc:
+                raise BagWriteError(f"bag {self.path}: the MCAP file is complete, metadata.yaml could not be "
+                                    f"written ({exc.strerror}); read the bag with `bha bag info --recover`") from None
 
     def __enter__(self) -> BagWriter:
         self.open()
@@ -215,6 +260,7 @@ class BagWriter:
             raise BagError(f"log_time_ns must be an integer >= 0 (ns since the epoch), got {log_time_ns!r}")
         with self._lock:
             self._require_open()
+            self._require_healthy()
             summary = self._topics.get(topic)
             if summary is None:
                 summary = self._add_topic(topic, msgtype, [], None, None)
@@ -233,9 +279,10 @@ class BagWriter:
                 self._start_ns = log_time_ns
             self._end_ns = max(self._end_ns, log_time_ns)
             if self._stream.tell() != before:
-                # The mcap writer closed a full chunk, this message included.
+                # The mcap writer closed a full chunk, this message included: to the OS now.
                 self._chunks_closed += 1
                 self._pending_since_ns = None
+                self._to_disk(self._stream.flush)
             elif self._pending_since_ns is None:
                 self._pending_since_ns = self._clock_ns()
             self._flush_if_due_locked()
@@ -245,16 +292,24 @@ class BagWriter:
 
         Returns:
             True if a chunk was written.
+
+        Raises:
+            BagWriteError: the disk refused the chunk.
         """
         with self._lock:
-            if self._mcap is None:
+            if self._mcap is None or self._fault is not None:
                 return False
             return self._flush_if_due_locked()
 
     def flush(self) -> None:
-        """Close the open chunk now (if it holds messages) and hand it to the OS."""
+        """Close the open chunk now (if it holds messages) and hand it to the OS.
+
+        Raises:
+            BagWriteError: the disk refused it.
+        """
         with self._lock:
             self._require_open()
+            self._require_healthy()
             self._flush_locked()
 
     # -- state -----------------------------------------------------------------------------
@@ -263,6 +318,11 @@ class BagWriter:
     def message_count(self) -> int:
         """Messages written so far."""
         return sum(t.message_count for t in self._topics.values())
+
+    @property
+    def fault(self) -> str | None:
+        """Why the bag stopped taking messages (a disk error), or None."""
+        return self._fault
 
     @property
     def chunks_closed(self) -> int:
@@ -279,6 +339,18 @@ class BagWriter:
     def _require_open(self) -> None:
         if self._mcap is None:
             raise BagError(f"bag {self.path} is not open (use it as a context manager or call open())")
+
+    def _require_healthy(self) -> None:
+        if self._fault is not None:
+            raise BagWriteError(self._fault)
+
+    def _to_disk(self, action: Callable[[], None]) -> None:
+        """Run a step that writes to the OS; a refused write stops the bag."""
+        try:
+            action()
+        except OSError as exc:
+            self._fault = f"cannot write bag {self.path}: {exc.strerror or exc}"
+            raise BagWriteError(self._fault) from None
 
     def _add_topic(
         self, topic: str, msgtype: str, offered_qos: list[Qos], msgdef: str | None, type_hash: str | None
@@ -321,8 +393,8 @@ class BagWriter:
     def _flush_locked(self) -> None:
         if self._pending_since_ns is not None:
             self._chunks_closed += 1
-        self._mcap.flush()
         self._pending_since_ns = None
+        self._to_disk(self._mcap.flush)
 
     def _information(self) -> dict:
         return bagfile_information(

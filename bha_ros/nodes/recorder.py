@@ -5,6 +5,9 @@ By default it records every topic under its namespace, discovered as they appear
 deserialisation) with the QoS its publishers offer; the bag is written by
 bha_ros.bag.writer, which closes a chunk at least every `chunk_duration` seconds, so a
 killed recorder loses no more than that. SIGINT/SIGTERM close the bag completely.
+When the disk refuses a write (full, removed, read-only) the recorder closes the bag with
+what it had accepted (summary and metadata.yaml in the room the writer kept back), prints
+one line and exits with status 1.
 
 Like every node it is spun by rclpy's events executor (bha_ros.nodes.runner: a fraction of
 the default executor's time per message, docs/performance.md "Recorder"); on SIGINT/SIGTERM
@@ -14,7 +17,7 @@ from __future__ import annotations
 
 import importlib
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from rclpy.context import Context
@@ -23,6 +26,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from bha_ros.bag.qos import qos_profile
+from bha_ros.bag.errors import BagWriteError
 from bha_ros.bag.writer import BagWriter
 from bha_ros.errors import BhaError
 from bha_ros.nodes.parameters import ParamSpec, declare_all
@@ -57,10 +61,11 @@ class RecorderNode(Node):
         self.bag = BagWriter(Path(out), chunk_duration_s=self.p["chunk_duration"],
                              compression=self.p["compression"])
         self.bag.open()
+        self.failure: str | None = None  # why recording stopped (run_node ends the node)
         self.subscriptions_by_topic: dict[str, object] = {}
         self.skipped: set[str] = set()  # topics found unrecordable, warned about once
         self.create_timer(self.p["discovery_period"], self._discover)
-        self.create_timer(min(0.1, self.p["chunk_duration"] / 2), self.bag.flush_if_due)
+        self.create_timer(min(0.1, self.p["chunk_duration"] / 2), lambda: self._to_bag(self.bag.flush_if_due))
         self.get_logger().info(f"recording to {out}: "
                                + (" ".join(sorted(self.wanted)) if self.wanted else f"every topic under {self.prefix}"))
         self._discover()
@@ -96,11 +101,28 @@ class RecorderNode(Node):
         clock = self.get_clock()
 
         def write(data: bytes) -> None:
-            self.bag.write(topic, msgtype, data, clock.now().nanoseconds)
+            self._to_bag(lambda: self.bag.write(topic, msgtype, data, clock.now().nanoseconds))
 
         return write
 
+    def _to_bag(self, action: Callable[[], object]) -> None:
+        """Run a bag write; on a disk fault close the bag and stop the node (`failure`)."""
+        if self.failure is not None:
+            return
+        try:
+            action()
+        except BagWriteError as exc:
+            try:
+                self.bag.close()
+            except BagWriteError as closing:
+                self.failure = f"{exc}; {closing}"
+                return
+            self.failure = (f"{exc}; recording stopped, the bag holds the {self.bag.message_count} messages "
+                            "taken before, closed with its metadata.yaml")
+
     def close(self) -> None:
+        if self.bag.fault is not None:
+            return  # closed (and reported) when the fault happened
         self.bag.close()
         self.get_logger().info(f"bag closed: {self.bag.message_count} messages")
 

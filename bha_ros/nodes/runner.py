@@ -35,6 +35,10 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
     A mistake in the ROS arguments (a params file that is missing, broken or not one, a
     malformed `-p`, an unknown parameter) or a BhaError while building the node (bad
     parameter or config) prints one line and returns 2: a user mistake is not a crash.
+    A node that meets a fault it cannot work around (the recorder on a full disk) sets its
+    `failure` attribute to the reason (raising from a callback would make the executor
+    log a stack trace): the loop ends, `close()` runs, the reason is printed as one line
+    and the status is 1; a BhaError from `close()` is reported the same way.
     """
     argv = list(args) if args is not None else list(sys.argv)
     try:
@@ -61,20 +65,27 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
             return _refuse(name, str(exc))
         executor = EventsExecutor()
         executor.add_node(node)
+        code = 0
         try:
-            while not stop.is_set():
+            while not stop.is_set() and getattr(node, "failure", None) is None:
                 executor.spin_once(timeout_sec=_STOP_POLL_S)
-            if on_stop is not None:
+            failure = getattr(node, "failure", None)
+            if failure is not None:
+                code = _refuse(name, failure, status=1)
+            elif on_stop is not None:
                 on_stop(executor, node)
         finally:
             close = getattr(node, "close", None)
-            if close is not None:
-                close()
+            try:
+                if close is not None:
+                    close()
+            except BhaError as exc:
+                code = _refuse(name, str(exc), status=1)
             executor.shutdown()
             node.destroy_node()
-    return 0
+    return code
 
 
-def _refuse(name: str, message: str) -> int:
+def _refuse(name: str, message: str, status: int = 2) -> int:
     print(f"[{name}] error: {message}", file=sys.stderr)
-    return 2
+    return status
