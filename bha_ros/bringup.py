@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from bha_ros.cli_args import add_namespace
 from bha_ros.errors import BhaError
 
 PACKAGE = "bha_ros"
@@ -149,7 +150,7 @@ def register(subparsers) -> None:
     p.add_argument("--backend", choices=("sim", "can"), default="sim",
                    help="sim: the simulator is the arm; can: the real valve terminal over CAN")
     p.add_argument("--model", choices=("full", "paper"), default="full", help="simulator model (default full)")
-    p.add_argument("--namespace", default="bha", help="ROS namespace of every node (default bha)")
+    add_namespace(p, help="ROS namespace of every node")
     p.add_argument("--no-controller", action="store_true", help="do not start the tip controller")
     p.add_argument("--record", metavar="BAG", help="also record every topic under the namespace to BAG")
     p.add_argument("--log-dir", type=Path, help="write each node's output to DIR/<node>.log")

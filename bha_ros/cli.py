@@ -2,32 +2,46 @@
 
 Each group of subcommands lives next to the code it drives and exposes
 ``register(subparsers)``; this module only assembles them and turns a `BhaError` into a
-one-line message with exit status 2.
+one-line message with exit status 2. As in ros2cli, only the group of the command given is
+imported: `bha --help` imports none (it lists the commands from `COMMANDS`), and a missing
+optional dependency only breaks the commands that need it.
 """
 from __future__ import annotations
 
 import argparse
+import importlib
 import signal
 import sys
 from collections.abc import Callable, Sequence
+from types import ModuleType
 
 from bha_ros import __version__
 from bha_ros.errors import BhaError
 
-# (module, attribute) of every subcommand group; imported lazily so `bha --help` stays fast
-# and a missing optional dependency only breaks the command that needs it.
-_GROUPS: tuple[str, ...] = (
-    "bha_ros.model.cli",
-    "bha_ros.model.full.cli",
-    "bha_ros.bag.cli",
-    "bha_ros.can.cli",
-    "bha_ros.bringup",
-    "bha_ros.ros_cli",
-    "bha_ros.demo",
-)
+# Every command: the module whose register() adds it, and the help `bha --help` shows (the
+# same as the module gives; a test keeps the two equal and this table complete).
+COMMANDS: dict[str, tuple[str, str]] = {
+    "modes": ("bha_ros.model.cli", "natural frequencies of the arm (Hz)"),
+    "static": ("bha_ros.model.cli", "static deflection under the configured loads"),
+    "simulate": ("bha_ros.model.cli", "time response; writes a CSV and two plots"),
+    "workspace": ("bha_ros.model.full.cli", "reachable tip set of the full model over 0 to the maximum pressure"),
+    "bag": ("bha_ros.bag.cli", "inspect and export rosbag2 bags (no ROS install needed)"),
+    "plot": ("bha_ros.bag.cli", "plots and summary.json from a recorded bag"),
+    "can": ("bha_ros.can.cli", "encode, decode and watch valve-terminal CAN frames"),
+    "bringup": ("bha_ros.bringup", "start the node suite as processes (Ctrl-C stops them all)"),
+    "send": ("bha_ros.ros_cli", "publish one pressure set-point to pressure_setpoint"),
+    "record": ("bha_ros.ros_cli", "record topics to a rosbag2 MCAP bag (the recorder node, in the foreground)"),
+    "demo": ("bha_ros.demo", "the main job: both scenarios, bags and plots under out/demo/"),
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The `bha` parser with the full parser of the command in `argv` (None: all of them)
+    and a one-line entry for every other command.
+
+    Raises:
+        BhaError: the command's module needs a package that is not installed.
+    """
     parser = argparse.ArgumentParser(
         prog="bha",
         description=(
@@ -38,10 +52,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"bha_ros {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module_name in _GROUPS:
-        module = __import__(module_name, fromlist=["register"])
-        module.register(sub)
+    if argv is None:
+        for module in dict.fromkeys(module for module, _ in COMMANDS.values()):
+            _load(module, module).register(sub)
+    else:
+        # Top-level options take no value, so the first other word is the command.
+        command = next((a for a in argv if not a.startswith("-")), None)
+        if command in COMMANDS:
+            _load(COMMANDS[command][0], f"`bha {command}`").register(sub)
+    for name, (_, text) in COMMANDS.items():
+        if name not in sub.choices:
+            sub.add_parser(name, help=text)
     return parser
+
+
+def _load(module_name: str, what: str) -> ModuleType:
+    try:
+        return importlib.import_module(module_name)
+    except ImportError as exc:
+        if exc.name is None or exc.name.startswith("bha_ros"):
+            raise
+        raise BhaError(f"{what} needs the Python package {exc.name!r}, which is not installed "
+                       "(`make setup` installs every dependency)") from None
 
 
 def _interrupt(signum, frame) -> None:
@@ -55,8 +87,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         signal.signal(signal.SIGINT, signal.default_int_handler)
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
         signal.signal(signal.SIGTERM, _interrupt)
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    try:
+        parser = build_parser(args_list)
+    except BhaError as exc:
+        print(f"bha: error: {exc}", file=sys.stderr)
+        return 2
+    args = parser.parse_args(args_list)
     handler: Callable[[argparse.Namespace], int] | None = getattr(args, "handler", None)
     if handler is None:
         parser.print_help()

@@ -6,6 +6,7 @@ import os
 import sys
 import time
 
+from bha_ros.cli_args import add_namespace
 from bha_ros.errors import BhaError
 from bha_ros.model.interface import BELLOWS_NAMES
 
@@ -21,7 +22,7 @@ def register(subparsers) -> None:
     p.add_argument("--bar", type=float, nargs="+", required=True, metavar="P",
                    help=f"gauge pressures in bar, 0 to {HARDWARE_MAX_BAR}")
     p.add_argument("--names", nargs="+", metavar="NAME", help="channel names of the values (default: full order)")
-    p.add_argument("--namespace", default="bha")
+    add_namespace(p, help="namespace of the gateway")
     p.add_argument("--wait", type=float, default=5.0, metavar="S",
                    help="seconds to wait for a subscriber (default 5)")
     p.set_defaults(handler=_send)
@@ -32,7 +33,7 @@ def register(subparsers) -> None:
                     "into a new bag directory. Same as `ros2 run bha_ros recorder`.")
     r.add_argument("output", help="bag directory to create (must not exist)")
     r.add_argument("--topics", nargs="+", metavar="TOPIC", help="topics to record (default: all under the namespace)")
-    r.add_argument("--namespace", default="bha")
+    add_namespace(r, help="record the topics under this namespace")
     r.set_defaults(handler=_record)
 
 

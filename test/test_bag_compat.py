@@ -21,10 +21,8 @@ N = 50
 
 
 @pytest.fixture
-def bha(monkeypatch, capsys):
-    """Run `bha ARGS...` in-process with only the bag commands; returns (status, stdout, stderr)."""
-    monkeypatch.setattr(bha_ros.cli, "_GROUPS", ("bha_ros.bag.cli",))
-
+def bha(capsys):
+    """Run `bha ARGS...` in-process; returns (status, stdout, stderr)."""
     def run(*argv: str) -> tuple[int, str, str]:
         status = bha_ros.cli.main([str(a) for a in argv])
         out = capsys.readouterr()

@@ -45,9 +45,7 @@ def snapshot(t: float) -> ArmSnapshot:
 
 
 @pytest.fixture
-def bha(monkeypatch, capsys):
-    monkeypatch.setattr(bha_ros.cli, "_GROUPS", ("bha_ros.bag.cli",))
-
+def bha(capsys):
     def run(*argv):
         status = bha_ros.cli.main([str(a) for a in argv])
         out = capsys.readouterr()

@@ -19,15 +19,12 @@ from bha_ros.can.transport import CanTransport, ValveTerminalClient
 from bha_ros.errors import BhaError
 
 ROOT = Path(__file__).resolve().parents[1]
-# Runs the real `bha` entry point with only the `can` group (other groups are other modules).
-BHA_CAN = ("import sys, bha_ros.cli as c; c._GROUPS = ('bha_ros.can.cli',); "
-           "sys.exit(c.main(sys.argv[1:]))")
+# Runs the real `bha` entry point (which loads only the `can` group for a `can` command).
+BHA_CAN = "import sys, bha_ros.cli as c; sys.exit(c.main(sys.argv[1:]))"
 
 
 @pytest.fixture
-def bha(monkeypatch, capsys):
-    monkeypatch.setattr(cli, "_GROUPS", ("bha_ros.can.cli",))
-
+def bha(capsys):
     def run(*argv):
         code = cli.main(list(argv))
         out, err = capsys.readouterr()
@@ -35,8 +32,11 @@ def bha(monkeypatch, capsys):
     return run
 
 
-def test_can_group_is_part_of_the_bha_command():
-    assert "bha_ros.can.cli" in cli._GROUPS
+def test_can_group_is_part_of_the_bha_command(capsys):
+    with pytest.raises(SystemExit) as done:
+        cli.main(["can", "--help"])
+    out = capsys.readouterr().out
+    assert done.value.code == 0 and all(f"    {action} " in out for action in ("encode", "decode", "monitor"))
 
 
 def test_encode_set_pressure_prints_both_group_frames(bha):

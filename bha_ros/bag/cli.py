@@ -12,6 +12,7 @@ from bha_ros.bag.errors import BagError
 from bha_ros.bag.export import export_csv
 from bha_ros.bag.info import bag_info, format_info
 from bha_ros.bag.reader import BagReader
+from bha_ros.cli_args import add_json
 
 _RECOVER_HELP = (
     "read the MCAP file(s) front to back instead of trusting metadata.yaml and the MCAP "
@@ -34,7 +35,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     info.add_argument("--check", action="store_true",
                       help="also read every chunk and compare it with its stored CRC; exit status 1 if any is "
                            "damaged (says which)")
-    info.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_json(info, help="print the summary as JSON")
     info.set_defaults(handler=_info)
 
     export = bag_sub.add_parser("export", help="one topic as CSV, one column per numeric field")

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bha_ros.cli_args import add_config, add_json
 from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
 from bha_ros.model.build import MODEL_KINDS, build_model
@@ -31,9 +32,6 @@ _BACKBONE_INSTANTS = 6
 # Runs of at least this many steps report progress on stderr every 10 %.
 _PROGRESS_MIN_STEPS = 20_000
 
-_CONFIG_HELP = "model config YAML, e.g. config/paper.yaml (its `model:` key picks the model)"
-
-
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the modes, static and simulate subcommands."""
     fmt = argparse.RawDescriptionHelpFormatter
@@ -46,7 +44,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                "  bha modes --config config/paper.yaml\n"
                "  bha modes --config config/paper.yaml --count 3 --pressure-pa 0 --flow-velocity 0\n"
                "  bha modes --config config/paper.yaml --elements 16 --mass consistent --json")
-    modes.add_argument("--config", required=True, metavar="PATH", help=_CONFIG_HELP)
+    add_config(modes)
     modes.add_argument("--count", type=int, default=6, metavar="N", help="how many frequencies (default 6)")
     modes.add_argument("--elements", type=int, metavar="N",
                        help="FE elements per bellows (default: the config's, 9 in the paper)")
@@ -56,7 +54,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="gauge pressure for every bellows, Pa (replaces the config's values)")
     modes.add_argument("--flow-velocity", type=float, metavar="V",
                        help="air flow velocity for every bellows, m/s (replaces the config's values)")
-    modes.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    add_json(modes)
     modes.set_defaults(handler=run_modes)
 
     static = subparsers.add_parser(
@@ -68,9 +66,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                "  bha static --config config/paper.yaml\n"
                "  bha static --config config/paper.yaml --tip-force 0.5 0 0 --json\n"
                "  bha static --config config/arm.yaml --pressures-bar 1 0 0 0 0 0 --no-gravity")
-    static.add_argument("--config", required=True, metavar="PATH", help=_CONFIG_HELP)
+    add_config(static)
     _add_load_options(static)
-    static.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    add_json(static)
     static.set_defaults(handler=run_static)
 
     simulate = subparsers.add_parser(
@@ -84,14 +82,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         epilog="examples:\n"
                "  bha simulate --config config/paper.yaml --duration 1\n"
                "  bha simulate --config config/paper.yaml --duration 3 --dt 0.0005 --out /tmp/run --json")
-    simulate.add_argument("--config", required=True, metavar="PATH", help=_CONFIG_HELP)
+    add_config(simulate)
     simulate.add_argument("--duration", type=float, required=True, metavar="T", help="simulated time, s")
     simulate.add_argument("--dt", type=float, metavar="DT", help="time step, s (default: the config's, 1 ms)")
     simulate.add_argument("--out", default="out/simulate", metavar="DIR",
                           help="folder for the CSV and plots (created; default out/simulate)")
     _add_load_options(simulate)
-    simulate.add_argument("--json", action="store_true",
-                          help="print one JSON summary on stdout (progress, if any, goes to stderr)")
+    add_json(simulate, help="print one JSON summary on stdout (progress, if any, goes to stderr)")
     simulate.set_defaults(handler=run_simulate)
 
 

@@ -7,6 +7,7 @@ import json
 import time
 from pathlib import Path
 
+from bha_ros.cli_args import add_config
 from bha_ros.errors import BhaError
 from bha_ros.paths import make_output_dir
 
@@ -20,7 +21,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "pressure box [0, pressure_max]^6 (its 64 corners, then a scrambled Sobol "
                     "sequence), each from the rest pose, with gravity; write workspace.csv and "
                     "workspace.png to --out and print a JSON summary.")
-    parser.add_argument("--config", required=True, metavar="PATH", help="a `model: full` config, e.g. config/arm.yaml")
+    add_config(parser, help="a `model: full` config, e.g. config/arm.yaml")
     parser.add_argument("--samples", type=int, default=256, metavar="N", help="pressure samples (default 256)")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the Sobol sequence (default 0)")
     parser.add_argument("--no-gravity", action="store_true", help="switch gravity off")

@@ -1,0 +1,24 @@
+"""Arguments several `bha` subcommands share, defined once (name, metavar, default, help)."""
+from __future__ import annotations
+
+import argparse
+
+from bha_ros.nodes import DEFAULT_NAMESPACE
+
+_CONFIG_HELP = "model config YAML, e.g. config/paper.yaml (its `model:` key picks the model)"
+
+
+def add_config(parser: argparse.ArgumentParser, help: str = _CONFIG_HELP) -> None:
+    """`--config PATH` (required): the model config file."""
+    parser.add_argument("--config", required=True, metavar="PATH", help=help)
+
+
+def add_json(parser: argparse.ArgumentParser, help: str = "print one JSON object instead of text") -> None:
+    """`--json`: machine-readable output on stdout."""
+    parser.add_argument("--json", action="store_true", help=help)
+
+
+def add_namespace(parser: argparse.ArgumentParser, help: str = "ROS namespace of the nodes") -> None:
+    """`--namespace NS`, default the nodes' own (bha_ros.nodes.DEFAULT_NAMESPACE)."""
+    parser.add_argument("--namespace", default=DEFAULT_NAMESPACE, metavar="NS",
+                        help=f"{help} (default {DEFAULT_NAMESPACE})")
