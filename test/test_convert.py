@@ -34,3 +34,25 @@ def test_arm_state_carries_every_node_in_bellows_order():
     assert [p.x for p in msg.node_positions] == [float(i) for i in range(6) for _ in range(3)]
     assert msg.tip_pose.position.x == 0.01 and msg.plate_poses[0].position.z == 0.1
     assert msg.tip_velocity.angular.z == 5.0
+
+
+def test_simulator_and_offline_bags_give_the_same_arm_state_bytes():
+    """One mapping, two message families: the rclpy message the simulator publishes and the
+    rosbags message an offline run writes are the same message (compared field by field
+    after CDR: padding bytes may differ)."""
+    from rclpy.serialization import deserialize_message
+
+    from bha_msgs.msg import ArmState
+
+    from bha_ros.bag import messages as msgs
+
+    rng = np.random.default_rng(3)
+    nodes = [rng.normal(size=(4 + i, 3)) for i in range(6)]
+    poses = np.column_stack([rng.normal(size=(2, 3)), np.tile([0.0, 0.0, 0.6, 0.8], (2, 1))])
+    snap = ArmSnapshot(2.5, rng.uniform(0, 1.5e5, 6), nodes, rng.uniform(0.1, 0.3, 6), poses, rng.normal(size=6))
+    names = tuple(f"s{i // 3 + 1}_b{i % 3 + 1}" for i in range(6))
+    offline = msgs.arm_state(snap, names, 1_700_000_000_123_456_789, frame_id="bha_base")
+    live = convert.arm_state_msg(Header(stamp=convert.stamp(1_700_000_000.123456789), frame_id="bha_base"),
+                                 names, snap)
+    live.header.stamp.sec, live.header.stamp.nanosec = 1_700_000_000, 123_456_789
+    assert deserialize_message(msgs.serialize(offline), ArmState) == live

@@ -1,6 +1,6 @@
 """Model results as bag messages without rclpy: rosbags message objects for the bha topics
 and their CDR bytes, so model runs made offline can be written to bags and plotted with the
-same tools as recordings. Field mapping as in the simulator node (bha_ros.nodes.convert).
+same tools as recordings. ArmState comes from bha_ros.snapshot_msgs, as the simulator's does.
 """
 from __future__ import annotations
 
@@ -8,10 +8,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from bha_ros import snapshot_msgs
 from bha_ros.bag.typestore import default_typestore
 from bha_ros.model.interface import ArmSnapshot
 
-ARM_STATE = "bha_msgs/msg/ArmState"
+ARM_STATE = snapshot_msgs.ARM_STATE
 BELLOWS_PRESSURES = "bha_msgs/msg/BellowsPressures"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 POINT_STAMPED = "geometry_msgs/msg/PointStamped"
@@ -30,34 +31,17 @@ def header(stamp_ns: int, frame_id: str = "base") -> object:
 
 def point(xyz: Sequence[float]) -> object:
     """geometry_msgs/Point from x, y, z (m)."""
-    return _types()["geometry_msgs/msg/Point"](x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2]))
+    return snapshot_msgs.point(_types(), xyz)
 
 
 def pose(pose7: Sequence[float]) -> object:
     """geometry_msgs/Pose from x, y, z (m), qx, qy, qz, qw."""
-    t = _types()
-    q = t["geometry_msgs/msg/Quaternion"](x=float(pose7[3]), y=float(pose7[4]), z=float(pose7[5]), w=float(pose7[6]))
-    return t["geometry_msgs/msg/Pose"](position=point(pose7[:3]), orientation=q)
+    return snapshot_msgs.pose(_types(), pose7)
 
 
 def arm_state(snap: ArmSnapshot, names: Sequence[str], stamp_ns: int, frame_id: str = "base") -> object:
-    """bha_msgs/ArmState of one snapshot."""
-    t = _types()
-    v = np.asarray(snap.tip_velocity, dtype=float)
-    vector3 = t["geometry_msgs/msg/Vector3"]
-    twist = t["geometry_msgs/msg/Twist"](linear=vector3(x=v[0], y=v[1], z=v[2]),
-                                         angular=vector3(x=v[3], y=v[4], z=v[5]))
-    return t[ARM_STATE](
-        header=header(stamp_ns, frame_id),
-        bellows_names=list(names),
-        pressures=np.asarray(snap.pressures_pa, dtype=np.float64),
-        bellows_lengths=np.asarray(snap.bellows_lengths_m, dtype=np.float64),
-        node_counts=np.array([len(n) for n in snap.node_positions_m], dtype=np.uint32),
-        node_positions=[point(p) for nodes in snap.node_positions_m for p in nodes],
-        plate_poses=[pose(p) for p in snap.plate_poses],
-        tip_pose=pose(snap.plate_poses[-1]),
-        tip_velocity=twist,
-    )
+    """bha_msgs/ArmState of one snapshot (the mapping of bha_ros.snapshot_msgs)."""
+    return snapshot_msgs.arm_state(_types(), header(stamp_ns, frame_id), names, snap)
 
 
 def pose_stamped(pose7: Sequence[float], stamp_ns: int, frame_id: str = "base") -> object:

@@ -1,15 +1,20 @@
-"""Model results to ROS messages (and back for pressures). No logic, only field mapping."""
+"""Model results to rclpy messages. No logic, only field mapping (ArmState and poses: the
+shared mapping of bha_ros.snapshot_msgs)."""
 from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, PoseStamped
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Twist, Vector3
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from bha_msgs.msg import ArmState, BellowsPressures
+from bha_ros import snapshot_msgs
 from bha_ros.model.interface import ArmSnapshot
+
+# rclpy's classes of the types the snapshot mapping builds.
+_TYPES = dict(zip(snapshot_msgs.ARM_STATE_TYPES, (ArmState, Point, Pose, Quaternion, Twist, Vector3)))
 
 # One colour per section so the two are told apart in RViz / Foxglove.
 _SECTION_COLOURS = (ColorRGBA(r=0.1, g=0.45, b=0.85, a=1.0), ColorRGBA(r=0.9, g=0.45, b=0.1, a=1.0))
@@ -18,10 +23,7 @@ _PLATE_COLOUR = ColorRGBA(r=0.6, g=0.6, b=0.6, a=0.8)
 
 def pose_from_array(pose7: np.ndarray) -> Pose:
     """x, y, z, qx, qy, qz, qw -> geometry_msgs/Pose."""
-    p = Pose()
-    p.position.x, p.position.y, p.position.z = (float(v) for v in pose7[:3])
-    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (float(v) for v in pose7[3:])
-    return p
+    return snapshot_msgs.pose(_TYPES, pose7)
 
 
 def pressures_msg(header: Header, names: tuple[str, ...], pressures_pa: np.ndarray) -> BellowsPressures:
@@ -33,20 +35,7 @@ def pressures_msg(header: Header, names: tuple[str, ...], pressures_pa: np.ndarr
 
 
 def arm_state_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot) -> ArmState:
-    msg = ArmState()
-    msg.header = header
-    msg.bellows_names = list(names)
-    msg.pressures = [float(v) for v in snap.pressures_pa]
-    msg.bellows_lengths = [float(v) for v in snap.bellows_lengths_m]
-    msg.node_counts = [int(len(n)) for n in snap.node_positions_m]
-    msg.node_positions = [Point(x=float(x), y=float(y), z=float(z))
-                          for nodes in snap.node_positions_m for x, y, z in nodes]
-    msg.plate_poses = [pose_from_array(p) for p in snap.plate_poses]
-    msg.tip_pose = pose_from_array(snap.plate_poses[-1])
-    v = snap.tip_velocity
-    msg.tip_velocity.linear.x, msg.tip_velocity.linear.y, msg.tip_velocity.linear.z = (float(x) for x in v[:3])
-    msg.tip_velocity.angular.x, msg.tip_velocity.angular.y, msg.tip_velocity.angular.z = (float(x) for x in v[3:])
-    return msg
+    return snapshot_msgs.arm_state(_TYPES, header, names, snap)
 
 
 def tip_pose_msg(header: Header, snap: ArmSnapshot) -> PoseStamped:
