@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import math
+import os
 import sys
 import tempfile
 import time
@@ -33,12 +33,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from ros_harness import NodeProcesses, wait_until  # noqa: E402
 from soak import Witness, missed_periods, out_of_range, rss_kib  # noqa: E402
 
 from bha_msgs.msg import BellowsPressures  # noqa: E402
 from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA  # noqa: E402
 from bha_ros.model.interface import BELLOWS_NAMES  # noqa: E402
+from ros_harness import NodeProcesses, wait_until  # noqa: E402
 
 OUTPUT_RATE_HZ = 100.0  # the gateway's default output_rate
 GATEWAY = "/bha/pressure_command"

@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import math
+import os
 import sys
 import tempfile
 import time
@@ -34,8 +34,6 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
-from ros_harness import NodeProcesses, Probe, wait_until  # noqa: E402
-
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped, PoseStamped  # noqa: E402
 
@@ -44,6 +42,7 @@ from bha_ros.bag import BagReader  # noqa: E402
 from bha_ros.bringup import share_file  # noqa: E402
 from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA  # noqa: E402
 from bha_ros.model.build import build_model  # noqa: E402
+from ros_harness import NodeProcesses, Probe, wait_until  # noqa: E402
 
 NODES = ("simulator", "pressure_command", "controller", "recorder")
 CONTROL_RATE_HZ = 50.0  # the controller's default rate

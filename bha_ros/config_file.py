@@ -99,7 +99,7 @@ class Section:
         self._used: set[str] = set()
 
     @classmethod
-    def from_file(cls, path: str | Path) -> "Section":
+    def from_file(cls, path: str | Path) -> Section:
         return cls(path, "", load_yaml(path))
 
     def _full(self, name: str) -> str:
@@ -116,7 +116,7 @@ class Section:
         self._used.add(name)
         return self._data[name]
 
-    def section(self, name: str) -> "Section":
+    def section(self, name: str) -> Section:
         return Section(self.path, self._full(name), self.raw(name))
 
     def string(self, name: str, allowed: Iterable[str] | None = None, default: Any = ...) -> str:

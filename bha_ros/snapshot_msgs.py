@@ -28,12 +28,12 @@ VECTOR3 = "geometry_msgs/msg/Vector3"
 ARM_STATE_TYPES = (ARM_STATE, POINT, POSE, QUATERNION, TWIST, VECTOR3)
 
 
-def point(types: MessageTypes, xyz: Sequence[float]) -> Any:
+def point(types: MessageTypes, xyz: Sequence[float] | np.ndarray) -> Any:
     """geometry_msgs/Point from x, y, z (m)."""
     return types[POINT](x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2]))
 
 
-def pose(types: MessageTypes, pose7: Sequence[float]) -> Any:
+def pose(types: MessageTypes, pose7: Sequence[float] | np.ndarray) -> Any:
     """geometry_msgs/Pose from x, y, z (m), qx, qy, qz, qw."""
     q = types[QUATERNION](x=float(pose7[3]), y=float(pose7[4]), z=float(pose7[5]), w=float(pose7[6]))
     return types[POSE](position=point(types, pose7[:3]), orientation=q)

@@ -104,8 +104,9 @@ def test_closing_fails_when_even_the_reserve_is_not_enough(tmp_path):
         bag.write("/tip", msgs.POSE_STAMPED, payload(i), 1_000 + i)
     bag.flush()
     disk.fail = errno.EIO  # the device is gone: nothing more reaches it
-    with pytest.raises(BagWriteError, match=r"could not be closed \(Input/output error\): \d+ bytes are on disk "
-                                            r"without summary or metadata.yaml; read them with `bha bag info --recover`"):
+    with pytest.raises(BagWriteError, match=r"could not be closed \(Input/output error\): \d+ bytes are on "
+                                            r"disk without summary or metadata.yaml; read them with `bha bag info "
+                                            r"--recover`"):
         bag.close()
     assert not (tmp_path / "b" / "metadata.yaml").exists()
     assert frame_ids(tmp_path / "b", recover=True) == list(range(200))  # the flushed chunks survive

@@ -14,7 +14,8 @@ COMMANDS = (["modes"], ["static"], ["simulate", "--duration", "0.01", "--out", "
 
 @pytest.mark.parametrize("command", COMMANDS, ids=lambda c: c[0])
 @pytest.mark.parametrize("content,message", [
-    ("model: paper\n# Balg für Sektion 1\n".encode("latin-1"), "not UTF-8 text (byte 0xfc on line 2); save it as UTF-8"),
+    ("model: paper\n# Balg für Sektion 1\n".encode("latin-1"),
+     "not UTF-8 text (byte 0xfc on line 2); save it as UTF-8"),
     (b"model: [paper\n", "invalid YAML at line 2, column 1"),
     (None, "no such file"),
 ])

@@ -1,10 +1,10 @@
 """Model results to messages: stamps and field mapping."""
 import numpy as np
 import pytest
+from std_msgs.msg import Header
 
 from bha_ros.model.interface import ArmSnapshot
 from bha_ros.nodes import convert
-from std_msgs.msg import Header
 
 
 @pytest.mark.parametrize("seconds,sec,nanosec", [
@@ -43,7 +43,6 @@ def test_simulator_and_offline_bags_give_the_same_arm_state_bytes():
     from rclpy.serialization import deserialize_message
 
     from bha_msgs.msg import ArmState
-
     from bha_ros.bag import messages as msgs
 
     rng = np.random.default_rng(3)

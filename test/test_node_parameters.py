@@ -88,7 +88,8 @@ def _params(tmp_path: Path, name: str, content: bytes) -> Path:
      "allowed: 0 .. 150000"),
     (lambda tmp: ["-p", "max_pressure:=high"],
      "-p max_pressure:=high: node /bha/pressure_command, parameter max_pressure: must be a number"),
-    (lambda tmp: ["-p", "watchdog_action:=stop"], "parameter watchdog_action: 'stop' is not allowed; allowed: vent, hold"),
+    (lambda tmp: ["-p", "watchdog_action:=stop"],
+     "parameter watchdog_action: 'stop' is not allowed; allowed: vent, hold"),
     # A value PyYAML reads but rcl refuses: rcl's own reason, still on one line.
     (lambda tmp: ["-p", "max_pressure:=[1, a]"], "bad ROS arguments: failed to initialize rcl: Couldn't parse"),
 ])

@@ -7,16 +7,14 @@ import re
 import shutil
 import subprocess
 import time
-from pathlib import Path
 
 import pytest
-
-from bha_ros.bag import BagReader
-from bha_ros.bringup import find_executable
-from ros_harness import Probe, node_env, wait_until
 from test_recorder_live import RELIABLE, NumberedPublishers, arm_state
 
 from bha_msgs.msg import ArmState
+from bha_ros.bag import BagReader
+from bha_ros.bringup import find_executable
+from ros_harness import Probe, node_env
 
 pytestmark = pytest.mark.ros
 

@@ -43,7 +43,8 @@ def test_override_with_a_node_prefix_applies_only_to_that_node():
     ("/**:\n  ros__parameters:\n    a: [1\n", "invalid YAML at line 4, column 1"),
     ("", r"not a ROS params file \(empty\)"),
     ("- 1\n- 2\n", r"not a ROS params file \(not a mapping\)"),
-    ("/**:\n  max_pressure: 1.0\n", "not a ROS params file: key 'max_pressure' under '/\\*\\*' holds 1.0 outside ros__parameters"),
+    ("/**:\n  max_pressure: 1.0\n",
+     "not a ROS params file: key 'max_pressure' under '/\\*\\*' holds 1.0 outside ros__parameters"),
     ("ros__parameters:\n  a: 1\n", "ros__parameters must be under a node name"),
     ("/**:\n  ros__parameters: 3\n", r"ros__parameters under '/\*\*' must be a mapping"),
 ])

@@ -1,7 +1,7 @@
 """What is in a bag, as `ros2 bag info` shows it (and as a dict for scripts and tests)."""
 from __future__ import annotations
 
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 from bha_ros.bag.reader import BagReader
 
@@ -52,7 +52,7 @@ def _size(n_bytes: int) -> str:
 
 
 def _time(ns: int) -> str:
-    stamp = datetime.fromtimestamp(ns / 1e9, tz=timezone.utc)
+    stamp = datetime.fromtimestamp(ns / 1e9, tz=UTC)
     return f"{stamp:%b %d %Y %H:%M:%S}.{ns % 1_000_000_000:09d} UTC ({ns // 1_000_000_000}.{ns % 1_000_000_000:09d})"
 
 

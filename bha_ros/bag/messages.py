@@ -5,6 +5,7 @@ same tools as recordings. ArmState comes from bha_ros.snapshot_msgs, as the simu
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -61,6 +62,6 @@ def bellows_pressures(names: Sequence[str], pressures_pa: Sequence[float], stamp
     )
 
 
-def serialize(message: object) -> bytes:
+def serialize(message: Any) -> bytes:
     """CDR bytes of a rosbags message object (what a ROS 2 publisher sends)."""
     return bytes(default_typestore().serialize_cdr(message, message.__msgtype__))

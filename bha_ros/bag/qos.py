@@ -8,6 +8,8 @@ channel carries the same list as one YAML string under the key "offered_qos_prof
 from __future__ import annotations
 
 from collections.abc import Sequence
+from enum import Enum
+from typing import TypeVar
 
 import yaml
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
@@ -22,7 +24,10 @@ INFINITE_NS = 0x7FFF_FFFF_FFFF_FFFF
 __all__ = ["INFINITE_NS", "Qos", "qos_profile", "qos_to_metadata", "qos_to_channel_string", "qos_from_channel_string"]
 
 
-def _choice(enum: type, field: str, value: str) -> object:
+E = TypeVar("E", bound=Enum)
+
+
+def _choice(enum: type[E], field: str, value: str) -> E:
     try:
         return enum.__members__[value.upper()]
     except KeyError:

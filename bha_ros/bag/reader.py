@@ -188,6 +188,7 @@ class BagReader:
             BagError: the bytes do not match the message type.
         """
         self._require_open()
+        assert self._typestore is not None  # set by open()
         try:
             return self._typestore.deserialize_cdr(message.data, message.msgtype)
         except (SerdeError, KeyError, ValueError, IndexError) as exc:

@@ -73,7 +73,8 @@ def scan_messages(path: Path, state: ScanState) -> Iterator[tuple[Channel, Messa
         raise BagError(f"cannot open {path}: {exc.strerror}") from None
     with raw:
         state.file_size = path.stat().st_size
-        reader = StreamReader(_WholeReads(raw), validate_crcs=True, record_size_limit=_RECORD_SIZE_LIMIT)
+        reader = StreamReader(_WholeReads(raw), validate_crcs=True,  # type: ignore[arg-type]  # read() is all it uses
+                              record_size_limit=_RECORD_SIZE_LIMIT)
         records = reader.records
         try:
             first = next(records)

@@ -140,14 +140,15 @@ class BagWriter:
             except OSError as exc:
                 raise BagError(f"cannot create bag {self.path}: {exc.strerror}") from None
             try:
-                self._stream = self._open_file(self.path / self.storage_file, self.path / f".{self.storage_file}.reserve",
+                reserve = self.path / f".{self.storage_file}.reserve"
+                self._stream = self._open_file(self.path / self.storage_file, reserve,
                                                self._chunk_size_bytes + _CLOSING_ROOM_BYTES)
             except OSError as exc:
                 if not any(self.path.iterdir()):
                     self.path.rmdir()
                 raise BagError(f"cannot create bag {self.path}: {exc.strerror}") from None
             self._mcap = Writer(
-                self._stream,
+                self._stream,  # type: ignore[arg-type]  # write/tell/flush is all the writer uses
                 chunk_size=self._chunk_size_bytes,
                 compression=self._compression,
             )
@@ -164,7 +165,7 @@ class BagWriter:
                 what is on disk (readable with `bha bag info --recover`).
         """
         with self._lock:
-            if self._mcap is None:
+            if self._mcap is None or self._stream is None:
                 return
             stream = self._stream
             info = self._information()
@@ -259,15 +260,15 @@ class BagWriter:
         if not isinstance(log_time_ns, int) or log_time_ns < 0:
             raise BagError(f"log_time_ns must be an integer >= 0 (ns since the epoch), got {log_time_ns!r}")
         with self._lock:
-            self._require_open()
+            mcap, stream = self._live()
             self._require_healthy()
             summary = self._topics.get(topic)
             if summary is None:
                 summary = self._add_topic(topic, msgtype, [], None, None)
             elif summary.msgtype != msgtype:
                 raise BagError(f"topic {topic} is recorded as {summary.msgtype}, got a message of type {msgtype}")
-            before = self._stream.tell()
-            self._mcap.add_message(
+            before = stream.tell()
+            mcap.add_message(
                 channel_id=self._channel_ids[topic],
                 log_time=log_time_ns,
                 data=bytes(data),
@@ -278,11 +279,11 @@ class BagWriter:
             if self._start_ns is None or log_time_ns < self._start_ns:
                 self._start_ns = log_time_ns
             self._end_ns = max(self._end_ns, log_time_ns)
-            if self._stream.tell() != before:
+            if stream.tell() != before:
                 # The mcap writer closed a full chunk, this message included: to the OS now.
                 self._chunks_closed += 1
                 self._pending_since_ns = None
-                self._to_disk(self._stream.flush)
+                self._to_disk(stream.flush)
             elif self._pending_since_ns is None:
                 self._pending_since_ns = self._clock_ns()
             self._flush_if_due_locked()
@@ -337,8 +338,13 @@ class BagWriter:
     # -- internals -------------------------------------------------------------------------
 
     def _require_open(self) -> None:
-        if self._mcap is None:
+        self._live()
+
+    def _live(self) -> tuple[Writer, OutputFile]:
+        """The open MCAP writer and its file; BagError if the bag is not open."""
+        if self._mcap is None or self._stream is None:
             raise BagError(f"bag {self.path} is not open (use it as a context manager or call open())")
+        return self._mcap, self._stream
 
     def _require_healthy(self) -> None:
         if self._fault is not None:
@@ -364,15 +370,15 @@ class BagWriter:
             if have.msgtype != msgtype:
                 raise BagError(f"topic {topic} is already recorded as {have.msgtype}, cannot add it as {msgtype}")
             return have
-        if (msgdef is None) != (type_hash is None):
-            raise BagError(f"topic {topic}: give both msgdef and type_hash, or neither")
-        if msgdef is None:
+        if msgdef is None and type_hash is None:
             msgdef, type_hash = message_definition(self._typestore, msgtype)
+        elif msgdef is None or type_hash is None:
+            raise BagError(f"topic {topic}: give both msgdef and type_hash, or neither")
         if msgtype not in self._schema_ids:
-            self._schema_ids[msgtype] = self._mcap.register_schema(
+            self._schema_ids[msgtype] = self._live()[0].register_schema(
                 name=msgtype, encoding="ros2msg", data=msgdef.encode("utf-8")
             )
-        self._channel_ids[topic] = self._mcap.register_channel(
+        self._channel_ids[topic] = self._live()[0].register_channel(
             topic=topic,
             message_encoding="cdr",
             schema_id=self._schema_ids[msgtype],
@@ -394,7 +400,7 @@ class BagWriter:
         if self._pending_since_ns is not None:
             self._chunks_closed += 1
         self._pending_since_ns = None
-        self._to_disk(self._mcap.flush)
+        self._to_disk(self._live()[0].flush)
 
     def _information(self) -> dict:
         return bagfile_information(

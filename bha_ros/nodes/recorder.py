@@ -25,8 +25,8 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from bha_ros.bag.qos import qos_profile
 from bha_ros.bag.errors import BagWriteError
+from bha_ros.bag.qos import qos_profile
 from bha_ros.bag.writer import BagWriter
 from bha_ros.errors import BhaError
 from bha_ros.nodes.parameters import ParamSpec, declare_all

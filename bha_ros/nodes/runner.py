@@ -5,12 +5,13 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Sequence
+from typing import TypeVar
 
 import rclpy
 import rclpy.logging
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import Executor
 from rclpy.experimental import EventsExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -18,12 +19,14 @@ from bha_ros.errors import BhaError
 from bha_ros.nodes.parameters import use_sources
 from bha_ros.nodes.ros_args import parse_ros_args
 
+N = TypeVar("N", bound=Node)
+
 # How often the spin loop looks at the stop flag, s.
 _STOP_POLL_S = 0.1
 
 
-def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None = None,
-             on_stop: Callable[[Executor, Node], None] | None = None) -> int:
+def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = None,
+             on_stop: Callable[[Executor, N], None] | None = None) -> int:
     """Create the node with `factory`, spin it until SIGINT/SIGTERM, then close it.
 
     rclpy's events executor serves the callbacks: it costs a fraction of the default
@@ -53,7 +56,7 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
     rclpy.logging.set_logger_level("rcl", rclpy.logging.LoggingSeverity.FATAL)
     try:
         init = rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    except RCLError as exc:
+    except _rclpy.RCLError as exc:
         # What the check above does not foresee; rcl's text ends in source locations.
         return _refuse(name, "bad ROS arguments: " + str(exc).split(", at ")[0])
     finally:
