@@ -63,6 +63,15 @@ def fill(bag: BagWriter, limit: int = 100_000) -> int:
     raise AssertionError("the disk never filled up")
 
 
+def open_with(disk: FakeDisk, path: Path, messages: int) -> BagWriter:
+    """An open bag of small chunks on `disk` holding `messages` numbered messages."""
+    bag = BagWriter(path, chunk_size_bytes=4096, open_file=disk.file)
+    bag.open()
+    for i in range(messages):
+        bag.write("/tip", msgs.POSE_STAMPED, payload(i), 1_000 + i)
+    return bag
+
+
 def frame_ids(path: Path, recover: bool = False) -> list[int]:
     with BagReader(path, recover=recover) as reader:
         return [int(m.header.frame_id) for _, m in reader.decoded()]
@@ -89,19 +98,15 @@ def test_full_disk_stops_the_bag_and_close_completes_it(tmp_path, chunk_size):
 def test_fault_on_the_closing_write_still_completes_with_the_reserve(tmp_path):
     """The disk fills exactly while closing (no fault seen before): the reserve covers it."""
     disk = FakeDisk(capacity_bytes=10**9)
-    with BagWriter(tmp_path / "b", chunk_size_bytes=4096, open_file=disk.file) as bag:
-        for i in range(50):
-            bag.write("/tip", msgs.POSE_STAMPED, payload(i), 1_000 + i)
-        disk.free = 0
+    bag = open_with(disk, tmp_path / "b", 50)
+    disk.free = 0
+    bag.close()
     assert frame_ids(tmp_path / "b") == list(range(50))
 
 
 def test_closing_fails_when_even_the_reserve_is_not_enough(tmp_path):
     disk = FakeDisk(capacity_bytes=10**9)
-    bag = BagWriter(tmp_path / "b", chunk_size_bytes=4096, open_file=disk.file)
-    bag.open()
-    for i in range(200):
-        bag.write("/tip", msgs.POSE_STAMPED, payload(i), 1_000 + i)
+    bag = open_with(disk, tmp_path / "b", 200)
     bag.flush()
     disk.fail = errno.EIO  # the device is gone: nothing more reaches it
     with pytest.raises(BagWriteError, match=r"could not be closed \(Input/output error\): \d+ bytes are on "
@@ -114,10 +119,7 @@ def test_closing_fails_when_even_the_reserve_is_not_enough(tmp_path):
 
 def test_io_error_while_recording_is_a_write_fault_too(tmp_path):
     disk = FakeDisk(capacity_bytes=10**9)
-    bag = BagWriter(tmp_path / "b", chunk_size_bytes=4096, open_file=disk.file)
-    bag.open()
-    for i in range(20):
-        bag.write("/tip", msgs.POSE_STAMPED, payload(i), 1_000 + i)
+    bag = open_with(disk, tmp_path / "b", 20)
     disk.fail = errno.EIO
     with pytest.raises(BagWriteError, match="Input/output error"):
         bag.flush()

@@ -69,11 +69,11 @@ def declare_all(node: Node, specs: tuple[ParamSpec, ...]) -> dict[str, Any]:
         try:
             param = node.declare_parameter(spec.name, spec.default, descriptor(spec))
         except InvalidParameterTypeException:
-            given = node._parameter_overrides[spec.name].value
+            given = _override(node, spec)
             raise BhaError(f"{_where(fqn, spec.name)}node {fqn}, parameter {spec.name}: must be "
                            f"{_kind(spec.default)}, got {given!r}") from None
         except InvalidParameterValueException:
-            given = node._parameter_overrides[spec.name].value
+            given = _override(node, spec)
             raise BhaError(f"{_where(fqn, spec.name)}node {fqn}, parameter {spec.name}: {given!r} is not "
                            f"allowed; allowed: {_range(spec)}") from None
         value = param.value
@@ -128,6 +128,12 @@ def _refuse_unknown(node: Node, fqn: str, specs: tuple[ParamSpec, ...]) -> None:
     guess = closest_name(name, valid)
     hint = f"did you mean {guess!r}?" if guess else f"valid: {', '.join(sorted(valid))}"
     raise BhaError(f"{_where(fqn, name)}node {fqn} has no parameter {name!r} ({hint})")
+
+
+def _override(node: Node, spec: ParamSpec) -> Any:
+    """The value given for `spec` from outside (what made its declaration fail)."""
+    given = node._parameter_overrides.get(spec.name)
+    return spec.default if given is None else given.value
 
 
 def _where(fqn: str, name: str) -> str:
