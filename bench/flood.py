@@ -116,7 +116,7 @@ def main() -> int:
         nodes = NodeProcesses(domain, Path(tmp))
         witness = Witness(domain)
         try:
-            witness.keep(BellowsPressures, "/bha/sim/pressure_command")
+            witness.keep(BellowsPressures, "/bha/sim/pressure_command", lambda m: np.asarray(m.pressures, float))
             gateway = nodes.start("pressure_command", "-p", "slew_rate:=1e9")
             pub = witness.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 1000)
             wait_until(lambda: pub.get_subscription_count() > 0 and witness.status.get(GATEWAY), 60,
@@ -154,7 +154,7 @@ def main() -> int:
 
     arrivals = witness.arrivals("/bha/sim/pressure_command")
     forwarded = witness.messages("/bha/sim/pressure_command")
-    invalid = count_invalid(arrivals, [np.asarray(m.pressures, float) for m in forwarded], valid_sent)
+    invalid = count_invalid(arrivals, forwarded, valid_sent)
     during = [t for t in arrivals if t0 + 1.0 <= t <= t0 + elapsed]
     result = {
         "benchmark": "flood",

@@ -28,8 +28,9 @@ import os
 import sys
 import tempfile
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -83,8 +84,17 @@ class Witness(Probe):
         self.status: dict[str, dict[str, str]] = {}
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 100)
 
-    def keep(self, msg_type, topic: str) -> None:
-        self.subscribe(msg_type, topic, depth=10000)
+    def keep(self, msg_type, topic: str, extract: Callable[[Any], Any] = lambda msg: msg) -> None:
+        """Keep (arrival time, extract(message)) of every message on `topic`; extract only
+        what is needed, a ten-minute run brings hundreds of thousands."""
+        self.received[topic] = []
+
+        def on_message(msg: Any) -> None:
+            item = extract(msg)
+            with self.lock:
+                self.received[topic].append((time.monotonic(), item))
+
+        self.node.create_subscription(msg_type, topic, on_message, 10000)
 
     def arrivals(self, topic: str) -> list[float]:
         with self.lock:
@@ -136,7 +146,7 @@ def bag_loss(bag: Path, witness: Witness, topics: dict[str, type]) -> dict[str, 
             recorded[message.topic].add(stamp_ns(decoded))
     lost = {}
     for topic, stamps in recorded.items():
-        seen = {stamp_ns(m) for m in witness.messages(topic)}
+        seen = set(witness.messages(topic))
         span = {s for s in seen if stamps and min(stamps) <= s <= max(stamps)}
         lost[topic] = len(span - stamps)
     return lost
@@ -160,10 +170,11 @@ def main() -> int:
         bag = Path(tmp) / "bag"
         nodes = NodeProcesses(domain, Path(tmp))
         witness = Witness(domain)
-        kept = {"/bha/pressure_setpoint": BellowsPressures, "/bha/sim/pressure_command": BellowsPressures,
-                "/bha/tip_pose": PoseStamped, "/bha/arm_state": ArmState}
-        for topic, kind in kept.items():
-            witness.keep(kind, topic)
+        witness.keep(BellowsPressures, "/bha/pressure_setpoint", stamp_ns)
+        witness.keep(ArmState, "/bha/arm_state", stamp_ns)
+        witness.keep(BellowsPressures, "/bha/sim/pressure_command", lambda m: tuple(m.pressures))
+        witness.keep(PoseStamped, "/bha/tip_pose",
+                     lambda m: np.array([m.pose.position.x, m.pose.position.y, m.pose.position.z]))
         target_pub = witness.node.create_publisher(PointStamped, "/bha/tip_target", 10)
         codes: dict[str, int] = {}
         try:
@@ -214,10 +225,9 @@ def main() -> int:
 
     setpoints = witness.arrivals("/bha/pressure_setpoint")
     forwarded = witness.messages("/bha/sim/pressure_command")
-    invalid = sum(1 for m in forwarded if out_of_range(m.pressures, HARDWARE_MAX_PRESSURE_PA)) + sim_rejected
+    invalid = sum(1 for values in forwarded if out_of_range(values, HARDWARE_MAX_PRESSURE_PA)) + sim_rejected
     errors = []
-    tips = [(t, np.array([m.pose.position.x, m.pose.position.y, m.pose.position.z]))
-            for t, m in zip(witness.arrivals("/bha/tip_pose"), witness.messages("/bha/tip_pose"))]
+    tips = list(zip(witness.arrivals("/bha/tip_pose"), witness.messages("/bha/tip_pose")))
     for start, end, target in holds:
         mid = (start + end) / 2
         errors += [float(np.linalg.norm(p - target)) for t, p in tips if mid <= t <= end]
