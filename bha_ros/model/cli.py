@@ -45,7 +45,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         epilog="examples:\n"
                "  bha modes --config config/paper.yaml\n"
                "  bha modes --config config/paper.yaml --count 3 --pressure-pa 0 --flow-velocity 0\n"
-               "  bha modes --config config/paper.yaml --elements 16 --mass consistent --json")
+               "  bha modes --config config/paper.yaml --elements 16 --mass consistent --json\n"
+               "  bha modes --config config/arm.yaml --count 3 --pressures-bar 1 0 0 0 0 0")
     modes.add_argument("--config", required=True, metavar="PATH", help=_CONFIG_HELP)
     modes.add_argument("--count", type=int, default=6, metavar="N", help="how many frequencies (default 6)")
     modes.add_argument("--elements", type=int, metavar="N",
@@ -56,6 +57,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="gauge pressure for every bellows, Pa (replaces the config's values)")
     modes.add_argument("--flow-velocity", type=float, metavar="V",
                        help="air flow velocity for every bellows, m/s (replaces the config's values)")
+    _add_pressures_option(modes)
     modes.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     modes.set_defaults(handler=run_modes)
 
@@ -95,10 +97,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     simulate.set_defaults(handler=run_simulate)
 
 
-def _add_load_options(parser: argparse.ArgumentParser) -> None:
+def _add_pressures_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--pressures-bar", type=float, nargs=6, metavar=("P1", "P2", "P3", "P4", "P5", "P6"),
                         help="gauge pressure of each bellows, bar, order s1_b1 s1_b2 s1_b3 s2_b1 s2_b2 "
                              "s2_b3 (default: the model's configured pressures)")
+
+
+def _add_load_options(parser: argparse.ArgumentParser) -> None:
+    _add_pressures_option(parser)
     parser.add_argument("--tip-force", type=float, nargs=3, metavar=("FX", "FY", "FZ"),
                         help="extra force on the tip plate, N, base frame (the paper model is planar: "
                              "FY and FZ must be 0)")
@@ -114,13 +120,17 @@ def run_modes(args: argparse.Namespace) -> int:
                                        "--mass": ("mass", args.mass),
                                        "--pressure-pa": ("pressure_pa", args.pressure_pa),
                                        "--flow-velocity": ("flow_velocity_m_s", args.flow_velocity)})
+    if args.pressures_bar is not None and args.pressure_pa is not None:
+        raise BhaError("give either --pressure-pa (one pressure for every bellows) or --pressures-bar "
+                       "(six), not both")
     rest = model.reset()
-    freqs = model.modes(args.count)
+    pressures = _pressures_pa(args, rest)
+    freqs = model.modes(args.count, pressures)
     if args.json:
         _print_json({"model": kind, "config": str(args.config), "frequencies_hz": freqs.tolist(),
-                     "pressures_pa": rest.pressures_pa.tolist(), **rest.extra})
+                     "pressures_pa": pressures.tolist(), **rest.extra})
     else:
-        print(f"{kind} model, {args.config}: pressures {_pressure_text(rest.pressures_pa)}")
+        print(f"{kind} model, {args.config}: pressures {_pressure_text(pressures)}")
         for i, f in enumerate(freqs, 1):
             print(f"  mode {i}: {f:10.4f} Hz   (period {1.0 / f:.4f} s)")
     return 0
