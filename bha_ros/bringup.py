@@ -48,18 +48,26 @@ def share_file(relative: str, package: str = PACKAGE) -> Path:
 
 @dataclass
 class NodeProcess:
-    """One node to start: executable name, ROS arguments and its process once started."""
+    """One node to start: executable name, ROS arguments, log name and its process once started."""
 
     executable: str
     ros_args: list[str] = field(default_factory=list)
     process: subprocess.Popen | None = None
+    name: str = ""  # log file and lookup name; empty = the executable's
+
+    def __post_init__(self) -> None:
+        self.name = self.name or self.executable
 
     def command(self) -> list[str]:
         return [str(find_executable(self.executable)), "--ros-args", *self.ros_args]
 
 
-def node_args(namespace: str, params_file: Path | None, overrides: dict[str, object]) -> list[str]:
-    args = ["-r", f"__ns:=/{namespace.strip('/')}"]
+def node_args(namespace: str | None, params_file: Path | None, overrides: dict[str, object],
+              remaps: dict[str, str] | None = None) -> list[str]:
+    """ROS arguments: namespace (None keeps the node's own), params file, -p overrides, -r remaps."""
+    args = [] if namespace is None else ["-r", f"__ns:=/{namespace.strip('/')}"]
+    for source, target in (remaps or {}).items():
+        args += ["-r", f"{source}:={target}"]
     if params_file is not None:
         args += ["--params-file", str(params_file)]
     for key, value in overrides.items():
@@ -69,26 +77,26 @@ def node_args(namespace: str, params_file: Path | None, overrides: dict[str, obj
 
 
 class Suite:
-    """The started processes; a context manager that always stops them all."""
+    """Node processes started together or one by one (bringup, demo, tests, benchmarks);
+    a context manager that always stops them all.
 
-    def __init__(self, nodes: list[NodeProcess], env: dict[str, str] | None = None,
+    Args:
+        nodes: started on `__enter__`; `start` adds more later.
+        env: environment of every child (None: ours).
+        log_dir: each child's output goes to log_dir/<name>.log (None: our stdout/stderr).
+    """
+
+    def __init__(self, nodes: list[NodeProcess] | None = None, env: dict[str, str] | None = None,
                  log_dir: Path | None = None) -> None:
-        self.nodes = nodes
+        self.nodes: list[NodeProcess] = []
+        self._pending = list(nodes or [])
         self.env = env
         self.log_dir = log_dir
 
     def __enter__(self) -> "Suite":
         try:
-            for node in self.nodes:
-                out = None
-                if self.log_dir is not None:
-                    self.log_dir.mkdir(parents=True, exist_ok=True)
-                    out = open(self.log_dir / f"{node.executable}.log", "w")
-                # Own session: a terminal's Ctrl-C reaches only us, and we forward exactly one
-                # SIGINT to each child (a second one would cut short a node's clean stop).
-                node.process = subprocess.Popen(node.command(), env=self.env, stdout=out,
-                                                stderr=subprocess.STDOUT if out else None,
-                                                start_new_session=True)
+            for node in self._pending:
+                self.start(node)
         except BaseException:
             self.stop()
             raise
@@ -97,14 +105,53 @@ class Suite:
     def __exit__(self, *exc) -> None:
         self.stop()
 
+    def start(self, node: NodeProcess) -> subprocess.Popen:
+        """Start one node now."""
+        out = None
+        if self.log_dir is not None:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            out = open(self.log_dir / f"{node.name}.log", "w")
+        # Own session: a terminal's Ctrl-C reaches only us, and we forward exactly one
+        # SIGINT to each child (a second one would cut short a node's clean stop).
+        node.process = subprocess.Popen(node.command(), env=self.env, stdout=out,
+                                        stderr=subprocess.STDOUT if out else None,
+                                        start_new_session=True)
+        if out is not None:
+            out.close()  # the child holds its own copy
+        self.nodes.append(node)
+        return node.process
+
+    def node(self, name: str) -> NodeProcess:
+        for n in self.nodes:
+            if n.name == name:
+                return n
+        raise KeyError(f"no started node named {name!r}")
+
+    def log(self, name: str) -> str:
+        """The output of node `name` so far (needs log_dir)."""
+        assert self.log_dir is not None, "Suite started without log_dir"
+        return (self.log_dir / f"{name}.log").read_text()
+
     def failed(self) -> list[tuple[str, int]]:
         """Children that have exited, with their exit codes."""
-        return [(n.executable, n.process.returncode) for n in self.nodes
+        return [(n.name, n.process.returncode) for n in self.nodes
                 if n.process is not None and n.process.poll() is not None]
+
+    def stop_node(self, name: str, grace_s: float = 5.0) -> int:
+        """Stop one node like `stop`; its exit code."""
+        node = self.node(name)
+        self._stop([node], grace_s)
+        assert node.process is not None
+        return node.process.returncode
 
     def stop(self, grace_s: float = 5.0) -> dict[str, int]:
         """SIGINT every child, then SIGTERM and SIGKILL those that do not exit in time."""
-        running = [n for n in self.nodes if n.process is not None and n.process.poll() is None]
+        self._stop(self.nodes, grace_s)
+        return {n.name: n.process.returncode for n in self.nodes if n.process is not None}
+
+    @staticmethod
+    def _stop(nodes: list[NodeProcess], grace_s: float) -> None:
+        running = [n for n in nodes if n.process is not None and n.process.poll() is None]
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             for n in running:
                 if n.process.poll() is None:
@@ -115,63 +162,130 @@ class Suite:
             running = [n for n in running if n.process.poll() is None]
             if not running:
                 break
-            print(f"bha bringup: {', '.join(n.executable for n in running)} did not stop on {sig.name}",
+            print(f"bha: {', '.join(n.name for n in running)} did not stop on {sig.name}",
                   file=sys.stderr)
-        return {n.executable: n.process.returncode for n in self.nodes if n.process is not None}
 
 
-def installed_node(executable: str, namespace: str, overrides: dict[str, object]) -> NodeProcess:
-    """An installed executable with its installed params file (if any) and overrides."""
+def installed_node(executable: str, namespace: str, overrides: dict[str, object],
+                   remaps: dict[str, str] | None = None) -> NodeProcess:
+    """An installed executable with its installed params file (if any), overrides and remaps."""
     params = share_file(f"config/{executable}.yaml")
-    return NodeProcess(executable, node_args(namespace, params if params.is_file() else None, overrides))
+    return NodeProcess(executable, node_args(namespace, params if params.is_file() else None, overrides, remaps))
 
 
-def suite_nodes(backend: str, model: str, namespace: str, controller: bool,
-                record: str | None) -> list[NodeProcess]:
-    """The processes `bha bringup` starts, with their installed params files."""
+@dataclass(frozen=True)
+class CanBus:
+    """Which terminal the CAN backend talks to: the gateway's can_config/interface/channel
+    parameters, also used by the failsafe vent (empty: the installed config/can.yaml's)."""
+
+    can_config: str = ""
+    interface: str = ""
+    channel: str = ""
+
+    def overrides(self) -> dict[str, object]:
+        return {k: v for k, v in (("can_config", self.can_config), ("interface", self.interface),
+                                  ("channel", self.channel)) if v}
+
+
+def suite_nodes(backend: str, model: str, namespace: str, controller: bool, record: str | None,
+                tip_pose: str = "", can_bus: CanBus | None = None) -> list[NodeProcess]:
+    """The processes `bha bringup` starts, with their installed params files.
+
+    tip_pose: topic the controller reads the measured tip from (e.g. motion capture);
+    empty = the simulator's `tip_pose`.
+    """
     nodes = []
     if backend == "sim":
         nodes.append(installed_node("simulator", namespace, {"model": model}))
-    nodes.append(installed_node("pressure_command", namespace, {"backend": backend}))
+    gateway = {"backend": backend}
+    if backend == "can":
+        gateway.update((can_bus or CanBus()).overrides())
+    nodes.append(installed_node("pressure_command", namespace, gateway))
     if controller:
-        nodes.append(installed_node("controller", namespace, {"model": "full"}))
+        nodes.append(installed_node("controller", namespace, {"model": "full"},
+                                    {"tip_pose": tip_pose} if tip_pose else None))
     if record:
         nodes.append(installed_node("recorder", namespace, {"output": record}))
     return nodes
 
 
 def register(subparsers) -> None:
+    from bha_ros.can.bus_options import add_bus_options
+
     p = subparsers.add_parser(
         "bringup", help="start the node suite as processes (Ctrl-C stops them all)",
         description="Start simulator (backend sim), pressure_command, controller and optionally the "
                     "recorder, as `ros2 launch bha_ros bha.launch.py` does in a ROS install. "
-                    "Ctrl-C stops every process cleanly.")
+                    "Ctrl-C stops every process cleanly. On the CAN backend, if pressure_command "
+                    "dies (crash, kill), the terminal is vented and its closed loop stopped by a "
+                    "separate CAN client, and bringup exits with status 1.")
     p.add_argument("--backend", choices=("sim", "can"), default="sim",
-                   help="sim: the simulator is the arm; can: the real valve terminal over CAN")
-    p.add_argument("--model", choices=("full", "paper"), default="full", help="simulator model (default full)")
+                   help="sim: the simulator is the arm; can: the real valve terminal over CAN "
+                        "(the controller starts too unless --no-controller)")
+    p.add_argument("--model", choices=("full", "paper"), default="full",
+                   help="simulator model (default full); with paper the controller is not started "
+                        "(the paper model does not bend with pressure)")
     p.add_argument("--namespace", default="bha", help="ROS namespace of every node (default bha)")
     p.add_argument("--no-controller", action="store_true", help="do not start the tip controller")
+    p.add_argument("--tip-pose", default="", metavar="TOPIC",
+                   help="topic the controller reads the measured tip pose from, e.g. motion capture "
+                        "(geometry_msgs/PoseStamped; default: tip_pose in the namespace)")
     p.add_argument("--record", metavar="BAG", help="also record every topic under the namespace to BAG")
     p.add_argument("--log-dir", type=Path, help="write each node's output to DIR/<node>.log")
+    add_bus_options(p)
     p.set_defaults(handler=_bringup)
 
 
 def _bringup(args) -> int:
-    if args.model == "paper" and not args.no_controller:
-        raise BhaError("the controller needs the full model (the paper model cannot bend the arm "
-                       "with pressure): use --no-controller with --model paper")
-    nodes = suite_nodes(args.backend, args.model, args.namespace, not args.no_controller, args.record)
+    controller = not args.no_controller
+    if args.backend == "sim" and args.model == "paper" and controller:
+        controller = False
+        print("bha bringup: the controller is not started with --model paper (the paper model "
+              "does not bend with pressure); send set-points with `bha send`", file=sys.stderr)
+    if args.backend == "sim" and (args.can_config or args.interface or args.channel):
+        raise BhaError("--can-config, --interface and --channel need --backend can")
+    can_bus = CanBus(args.can_config or "", args.interface or "", args.channel or "")
+    if args.backend == "can":
+        failsafe_settings(can_bus)  # a bad CAN settings file is refused before anything starts
+    nodes = suite_nodes(args.backend, args.model, args.namespace, controller, args.record,
+                        args.tip_pose, can_bus)
+    status = 0
     with Suite(nodes, log_dir=args.log_dir) as suite:
-        print(f"bha bringup: started {', '.join(n.executable for n in nodes)} in /{args.namespace}; "
-              "Ctrl-C stops them", file=sys.stderr)
+        print(f"bha bringup: started {', '.join(f'{n.name} (pid {n.process.pid})' for n in nodes)} "
+              f"in /{args.namespace}; Ctrl-C stops them", file=sys.stderr)
         try:
             while True:
                 dead = suite.failed()
                 if dead:
                     name, code = dead[0]
                     print(f"bha bringup: {name} exited with status {code}; stopping the rest", file=sys.stderr)
-                    return 1
+                    status = 1
+                    break
                 time.sleep(0.2)
         except KeyboardInterrupt:
             print("bha bringup: stopping", file=sys.stderr)
-    return 0
+        codes = suite.stop()
+    gateway_code = codes.get("pressure_command", 0)
+    if args.backend == "can" and gateway_code != 0:
+        return _failsafe(can_bus, gateway_code)
+    return status
+
+
+def failsafe_settings(can_bus: CanBus):
+    """The CanSettings the gateway reads from the same parameters."""
+    from bha_ros.can.bus_options import bus_settings
+
+    return bus_settings(can_bus.can_config, can_bus.interface, can_bus.channel)
+
+
+def _failsafe(can_bus: CanBus, gateway_code: int) -> int:
+    """The gateway ended without its clean stop: vent the terminal from here. Always 1."""
+    from bha_ros.can.failsafe import failsafe_vent
+
+    settings = failsafe_settings(can_bus)
+    print(f"bha bringup: pressure_command ended with status {gateway_code} on the CAN backend; "
+          f"failsafe vent of the terminal on {settings.interface}:{settings.channel}", file=sys.stderr)
+    report = failsafe_vent(settings)
+    print(f"bha bringup: failsafe vent {'done' if report.ok else 'INCOMPLETE'}: {report.describe()}",
+          file=sys.stderr)
+    return 1

@@ -1,14 +1,47 @@
 """Bring up the BHA suite in a ROS 2 install: `ros2 launch bha_ros bha.launch.py`.
 
 Arguments: backend:=sim|can, model:=full|paper, namespace:=bha, controller:=true|false,
-record:=false|true. Outside a ROS install, `bha bringup` starts the same processes.
+record:=false|true, tip_pose:=<topic the controller reads the measured tip from, e.g. motion
+capture>, can_config:=, interface:=, channel:= (CAN backend: which terminal).
+With model:=paper the controller is not started (the paper model does not bend with pressure).
+On the CAN backend, if pressure_command exits abnormally, `bha can failsafe-vent` vents the
+terminal and stops its closed loop, and the launch ends with a non-zero status.
+Outside a ROS install, `bha bringup` starts the same processes with the same supervision.
 """
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, ExecuteProcess, LogInfo, OpaqueFunction, RegisterEventHandler
 from launch.conditions import IfCondition
+from launch.event_handlers import OnProcessExit
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
+
+from bha_ros.bringup import find_executable
+
+CAN_ARGS = ("can_config", "interface", "channel")  # pressure_command parameters, empty = can.yaml's
+
+
+def _failsafe_on_gateway_exit(event, context):
+    """pressure_command ended: on the CAN backend with a non-zero status, vent from here."""
+    if event.returncode == 0 or LaunchConfiguration("backend").perform(context) != "can":
+        return None
+    cmd = [str(find_executable("bha")), "can", "failsafe-vent"]
+    for name in CAN_ARGS:
+        value = LaunchConfiguration(name).perform(context)
+        if value:
+            cmd += [f"--{name.replace('_', '-')}", value]
+
+    def fail(_context):
+        # An exception in an action is how a launch ends with a non-zero exit status.
+        raise RuntimeError(f"pressure_command exited with status {event.returncode} on the CAN "
+                           "backend; failsafe vent attempted (see its line above)")
+
+    vent = ExecuteProcess(cmd=cmd, output="screen", name="failsafe_vent")
+    return [LogInfo(msg=f"pressure_command exited with status {event.returncode}: failsafe vent of the "
+                        "valve terminal"),
+            vent,
+            RegisterEventHandler(OnProcessExit(target_action=vent, on_exit=[OpaqueFunction(function=fail)]))]
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -20,20 +53,30 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("namespace", default_value="bha"),
         DeclareLaunchArgument("controller", default_value="true"),
         DeclareLaunchArgument("record", default_value="false"),
+        DeclareLaunchArgument("tip_pose", default_value="tip_pose",
+                              description="measured tip topic for the controller (e.g. motion capture)"),
+        *[DeclareLaunchArgument(name, default_value="") for name in CAN_ARGS],
     ]
+    backend = LaunchConfiguration("backend")
     # The simulator runs only with the sim backend; on hardware the arm is real.
-    is_sim = IfCondition(PythonExpression(["'", LaunchConfiguration("backend"), "' == 'sim'"]))
+    is_sim = IfCondition(PythonExpression(["'", backend, "' == 'sim'"]))
+    run_controller = IfCondition(PythonExpression(
+        ["'", LaunchConfiguration("controller"), "'.lower() == 'true' and not ('", backend,
+         "' == 'sim' and '", LaunchConfiguration("model"), "' == 'paper')"]))
+    gateway_params = {"backend": backend, **{name: ParameterValue(LaunchConfiguration(name), value_type=str)
+                                             for name in CAN_ARGS}}
+    gateway = Node(package="bha_ros", executable="pressure_command", namespace=ns,
+                   parameters=[PathJoinSubstitution([config, "pressure_command.yaml"]), gateway_params])
     nodes = [
         Node(package="bha_ros", executable="simulator", namespace=ns, condition=is_sim,
              parameters=[PathJoinSubstitution([config, "simulator.yaml"]), {"model": LaunchConfiguration("model")}]),
-        Node(package="bha_ros", executable="pressure_command", namespace=ns,
-             parameters=[PathJoinSubstitution([config, "pressure_command.yaml"]),
-                         {"backend": LaunchConfiguration("backend")}]),
-        Node(package="bha_ros", executable="controller", namespace=ns,
-             condition=IfCondition(LaunchConfiguration("controller")),
+        gateway,
+        Node(package="bha_ros", executable="controller", namespace=ns, condition=run_controller,
+             remappings=[("tip_pose", LaunchConfiguration("tip_pose"))],
              parameters=[PathJoinSubstitution([config, "controller.yaml"])]),
         Node(package="bha_ros", executable="recorder", namespace=ns,
              condition=IfCondition(LaunchConfiguration("record")),
              parameters=[PathJoinSubstitution([config, "recorder.yaml"])]),
+        RegisterEventHandler(OnProcessExit(target_action=gateway, on_exit=_failsafe_on_gateway_exit)),
     ]
     return LaunchDescription(args + nodes)

@@ -5,11 +5,15 @@ the ament index), and every test gets its own ROS domain so runs never cross-tal
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import socket
 import subprocess
+import sys
 import threading
 import time
-from collections.abc import Callable
+import uuid
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import rclpy
@@ -137,3 +141,33 @@ def on_disk_counts(bag: Path) -> dict[str, int]:
             return {t.name: t.message_count for t in reader.topics.values()}
     except BagError:
         return {}
+
+
+@contextlib.contextmanager
+def shared_can_bus(log_dir: Path) -> Iterator[str]:
+    """A CAN bus that separate processes share: a python-can-remote server on 127.0.0.1
+    bridging one python-can `virtual` bus. Yields its address; every process opens it as
+    can.Bus(interface="remote", channel=<address>)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+
+    def accepts() -> bool:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
+            return True
+        except OSError:
+            return False
+
+    log_path = log_dir / "can_remote.log"
+    with open(log_path, "w") as log:
+        server = subprocess.Popen([sys.executable, "-m", "can_remote", "-i", "virtual", "-c",
+                                   f"bha-{uuid.uuid4().hex[:8]}", "-H", "127.0.0.1", "-p", str(port)],
+                                  stdout=log, stderr=subprocess.STDOUT)
+        try:
+            wait_until(lambda: accepts() or server.poll() is not None, 30, "the CAN bus server")
+            assert server.poll() is None, log_path.read_text()
+            yield f"ws://127.0.0.1:{port}/"
+        finally:
+            server.terminate()
+            server.wait(10)

@@ -7,15 +7,16 @@ import sys
 
 import pytest
 
-from bha_ros.bringup import suite_nodes
+from bha_ros.bringup import CanBus, suite_nodes
 from bha_ros.cli import main as bha
 from ros_harness import Probe, node_env, wait_until
 
 pytestmark = pytest.mark.ros
 
 
-def test_bringup_starts_the_suite_and_ctrl_c_stops_all(ros_domain_id, tmp_path):
-    proc = subprocess.Popen([sys.executable, "-m", "bha_ros", "bringup", "--model", "paper", "--no-controller",
+def test_bringup_paper_model_starts_the_suite_and_ctrl_c_stops_all(ros_domain_id, tmp_path):
+    # --model paper without --no-controller: the controller is left out, with a note.
+    proc = subprocess.Popen([sys.executable, "-m", "bha_ros", "bringup", "--model", "paper",
                              "--log-dir", str(tmp_path)], env=node_env(ros_domain_id),
                             stderr=subprocess.PIPE, text=True)
     probe = Probe(ros_domain_id)
@@ -26,6 +27,8 @@ def test_bringup_starts_the_suite_and_ctrl_c_stops_all(ros_domain_id, tmp_path):
         _, err = proc.communicate(timeout=30)
         assert proc.returncode == 0, err
         assert "did not stop" not in err, err
+        assert "controller is not started with --model paper" in err, err
+        assert not (tmp_path / "controller.log").exists()
         wait_until(lambda: not (up & set(probe.node.get_node_names_and_namespaces())), 30,
                    "every node gone from the graph")
     finally:
@@ -38,10 +41,20 @@ def test_bringup_suite_composition():
     names = lambda nodes: [n.executable for n in nodes]  # noqa: E731
     assert names(suite_nodes("sim", "full", "bha", True, None)) == ["simulator", "pressure_command", "controller"]
     assert names(suite_nodes("can", "full", "bha", False, "bag")) == ["pressure_command", "recorder"]
-    can = suite_nodes("can", "full", "bha", False, None)[0]
-    assert "backend:=can" in can.ros_args and "__ns:=/bha" in can.ros_args
+    can = suite_nodes("can", "full", "bha", False, None, can_bus=CanBus(interface="pcan"))[0]
+    assert "backend:=can" in can.ros_args and "__ns:=/bha" in can.ros_args and "interface:=pcan" in can.ros_args
+    controller = suite_nodes("sim", "full", "bha", True, None, tip_pose="/mocap/tip")[-1]
+    assert "tip_pose:=/mocap/tip" in controller.ros_args
 
 
-def test_paper_model_with_controller_is_refused(capsys):
-    assert bha(["bringup", "--model", "paper"]) == 2
-    assert "controller needs the full model" in capsys.readouterr().err
+def test_can_options_need_the_can_backend(capsys):
+    assert bha(["bringup", "--interface", "pcan"]) == 2
+    assert "need --backend can" in capsys.readouterr().err
+
+
+def test_bad_can_settings_file_is_refused_before_anything_starts(tmp_path, capsys):
+    bad = tmp_path / "can.yaml"
+    bad.write_text("bus: {}\n")
+    assert bha(["bringup", "--backend", "can", "--can-config", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert str(bad) in err and "started" not in err

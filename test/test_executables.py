@@ -8,6 +8,7 @@ PyPI), and everything it names must exist in the install.
 from __future__ import annotations
 
 import importlib.util
+import subprocess
 import sys
 import types
 from pathlib import Path
@@ -15,8 +16,10 @@ from pathlib import Path
 import pytest
 
 from bha_ros.bringup import find_executable, share_file
+from bha_ros.can.emulator import ValveTerminalEmulator
+from bha_ros.can.transport import CanTransport, ValveTerminalClient
 from bha_ros.errors import BhaError
-from ros_harness import NodeProcesses, Probe, wait_until
+from ros_harness import NodeProcesses, Probe, node_env, shared_can_bus, wait_until
 
 EXECUTABLES = ("simulator", "pressure_command", "controller", "recorder")
 
@@ -74,13 +77,23 @@ class _Recorded:
         self.args, self.kwargs = args, kwargs
 
 
+class _LaunchConfiguration(_Recorded):
+    """Stand-in whose perform(context) looks the argument up in a dict context."""
+
+    def perform(self, context: dict) -> str:
+        return context[self.args[0]]
+
+
 def _stub_launch_api(monkeypatch) -> None:
     names = {
         "launch": ["LaunchDescription"],
-        "launch.actions": ["DeclareLaunchArgument"],
+        "launch.actions": ["DeclareLaunchArgument", "ExecuteProcess", "LogInfo", "OpaqueFunction",
+                           "RegisterEventHandler"],
         "launch.conditions": ["IfCondition"],
-        "launch.substitutions": ["LaunchConfiguration", "PathJoinSubstitution", "PythonExpression"],
+        "launch.event_handlers": ["OnProcessExit"],
+        "launch.substitutions": ["PathJoinSubstitution", "PythonExpression"],
         "launch_ros.actions": ["Node"],
+        "launch_ros.parameter_descriptions": ["ParameterValue"],
         "launch_ros.substitutions": ["FindPackageShare"],
     }
     for module, classes in names.items():
@@ -88,16 +101,22 @@ def _stub_launch_api(monkeypatch) -> None:
         for cls in classes:
             setattr(mod, cls, type(cls, (_Recorded,), {}))
         monkeypatch.setitem(sys.modules, module, mod)
+    sys.modules["launch.substitutions"].LaunchConfiguration = _LaunchConfiguration
     monkeypatch.setitem(sys.modules, "launch_ros", types.ModuleType("launch_ros"))
 
 
-def test_launch_file_names_installed_executables_and_params(monkeypatch):
+def _load_launch_file(monkeypatch):
     _stub_launch_api(monkeypatch)
     path = share_file("launch/bha.launch.py")
     assert path.is_file(), "launch file not installed to share/bha_ros/launch"
     spec = importlib.util.spec_from_file_location("bha_launch", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
+    return module
+
+
+def test_launch_file_names_installed_executables_and_params(monkeypatch):
+    module = _load_launch_file(monkeypatch)
     description = module.generate_launch_description()
     entities = description.args[0]
     nodes = [e for e in entities if type(e).__name__ == "Node"]
@@ -109,3 +128,39 @@ def test_launch_file_names_installed_executables_and_params(monkeypatch):
         find_executable(node.kwargs["executable"])
         params_file = node.kwargs["parameters"][0].args[0][-1]
         assert share_file(f"config/{params_file}").is_file(), params_file
+
+    controller = next(n for n in nodes if n.kwargs["executable"] == "controller")
+    assert controller.kwargs["remappings"][0][0] == "tip_pose"
+    assert {"tip_pose", "can_config", "interface", "channel"} <= declared
+    handlers = [e for e in entities if type(e).__name__ == "RegisterEventHandler"]
+    gateway = next(n for n in nodes if n.kwargs["executable"] == "pressure_command")
+    assert [h.args[0].kwargs["target_action"] for h in handlers] == [gateway]
+
+
+def test_launch_failsafe_vents_the_terminal_after_a_gateway_crash(monkeypatch, tmp_path):
+    """The launch file's exit handler, called as launch would call it after a SIGKILL; the
+    command it returns is run here against the emulator on a bus shared between processes."""
+    module = _load_launch_file(monkeypatch)
+    crashed = types.SimpleNamespace(returncode=-9)
+    on_exit = module._failsafe_on_gateway_exit
+    with shared_can_bus(tmp_path) as bus:
+        args = {"backend": "can", "can_config": "", "interface": "remote", "channel": bus}
+        assert on_exit(types.SimpleNamespace(returncode=0), args) is None  # a clean stop vented itself
+        assert on_exit(crashed, {**args, "backend": "sim"}) is None
+        actions = on_exit(crashed, args)
+        vent = next(a for a in actions if type(a).__name__ == "ExecuteProcess")
+        cmd = vent.kwargs["cmd"]
+        assert cmd[0] == str(find_executable("bha")) and "--can-config" not in cmd
+        with ValveTerminalEmulator(bus, interface="remote") as emulator:
+            gateway = ValveTerminalClient(CanTransport("remote", bus))
+            gateway.start_closed_loop()
+            gateway.set_pressures_mbar([800, 0, 0, 0, 0, 0, 0, 0])
+            gateway.transport.close()  # gone without its clean stop
+            run = subprocess.run(cmd, env=node_env(0), capture_output=True, text=True, timeout=60)
+            assert run.returncode == 0, run.stderr
+            assert not emulator.closed_loop and emulator.setpoints_mbar == [0] * 8
+        # After the vent, the launch is made to end with a non-zero status.
+        handler = next(a for a in actions if type(a).__name__ == "RegisterEventHandler").args[0]
+        assert handler.kwargs["target_action"] is vent
+        with pytest.raises(RuntimeError, match="status -9"):
+            handler.kwargs["on_exit"][0].kwargs["function"](None)

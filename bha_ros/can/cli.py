@@ -25,6 +25,7 @@ from bha_ros.can.codec import (
     encode_simple,
     split_command_byte,
 )
+from bha_ros.can.bus_options import add_bus_options, bus_settings
 from bha_ros.can.settings import DEFAULT_BITRATE, DEFAULT_REQUEST_ID, MAX_STANDARD_ID
 from bha_ros.can.transport import open_bus
 from bha_ros.errors import BhaError
@@ -221,6 +222,16 @@ def _monitor(args: argparse.Namespace) -> int:
     return 0
 
 
+def _failsafe_vent(args: argparse.Namespace) -> int:
+    from bha_ros.can.failsafe import failsafe_vent
+
+    settings = bus_settings(args.can_config, args.interface, args.channel)
+    report = failsafe_vent(settings, settle_timeout_s=args.settle_timeout)
+    where = f"{settings.interface}:{settings.channel}"
+    print(f"bha can failsafe-vent ({where}): {report.describe()}", file=sys.stderr)
+    return 0 if report.ok else 1
+
+
 def _show_help(parser: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]:
     """Handler for a command given without its action: print that command's help."""
     def handler(_args: argparse.Namespace) -> int:
@@ -276,3 +287,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     monitor.add_argument("--count", type=int, default=None, metavar="N",
                          help="stop after N frames (default: no limit)")
     monitor.set_defaults(handler=_monitor)
+
+    failsafe = actions.add_parser(
+        "failsafe-vent", help="vent the terminal and stop its closed loop (after a gateway crash)",
+        description="Last resort when the pressure_command gateway died without its clean stop: "
+                    "command 0 mbar on every channel, wait until the read-back pressures have "
+                    "fallen, stop the closed loop. Not slew-limited. Exit status 1 if any step "
+                    "failed. `bha bringup` and the launch file run it by themselves.")
+    add_bus_options(failsafe)
+    failsafe.add_argument("--settle-timeout", type=float, default=2.0, metavar="S",
+                          help="longest wait for the pressures to fall, s (default 2)")
+    failsafe.set_defaults(handler=_failsafe_vent)

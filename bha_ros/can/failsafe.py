@@ -1,0 +1,89 @@
+"""Last-resort vent of the valve terminal by a short-lived client of its own.
+
+When the pressure_command gateway dies without its clean stop (crash, SIGKILL), the terminal
+keeps its last set-points with its closed loop on. A supervisor (`bha bringup`, the launch
+file via `bha can failsafe-vent`) then opens the bus itself and, with the gateway's own
+client and codec: commands 0 mbar on every channel, waits until the read-back pressures
+have fallen (the terminal holds its pressures once its loop is off), and stops the closed
+loop. Nothing here is slew-limited: the terminal's own loop sets how fast it vents.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from bha_ros.can.settings import CanSettings
+from bha_ros.can.transport import TransportError, ValveTerminalClient
+
+DEFAULT_SETTLE_TIMEOUT_S = 2.0  # longest wait for the read-back to fall before the loop is stopped
+DEFAULT_VENTED_BELOW_MBAR = 20  # every channel at or below this counts as vented
+_POLL_PERIOD_S = 0.05  # the vendor daemon's read-back period
+
+
+@dataclass
+class FailsafeReport:
+    """What the failsafe vent achieved; `ok` only if every step succeeded."""
+
+    vent_sent: bool = False
+    vented: bool = False  # read-back at or below the threshold before the loop was stopped
+    closed_loop_stopped: bool = False
+    pressures_mbar: list[int] | None = None  # last read-back, terminal channels 1..8
+    errors: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.vent_sent and self.vented and self.closed_loop_stopped
+
+    def describe(self) -> str:
+        parts = [f"vent {'sent' if self.vent_sent else 'NOT sent'}",
+                 "pressures fell" if self.vented else "pressures NOT confirmed down",
+                 f"closed loop {'stopped' if self.closed_loop_stopped else 'NOT stopped'}"]
+        if self.pressures_mbar is not None:
+            parts.append("read-back " + " ".join(str(v) for v in self.pressures_mbar) + " mbar")
+        return ", ".join(parts) + ("; " + "; ".join(self.errors) if self.errors else "")
+
+
+def failsafe_vent(settings: CanSettings, *, settle_timeout_s: float = DEFAULT_SETTLE_TIMEOUT_S,
+                  vented_below_mbar: int = DEFAULT_VENTED_BELOW_MBAR,
+                  clock: Callable[[], float] = time.monotonic) -> FailsafeReport:
+    """Vent the terminal of `settings`, wait for its pressures to fall, stop its closed loop.
+
+    Every step is attempted even if an earlier one failed; failures are in the report, never
+    raised (the caller is already handling a fault).
+    """
+    report = FailsafeReport()
+    try:
+        client = ValveTerminalClient.from_settings(settings)
+    except TransportError as exc:
+        report.errors.append(str(exc))
+        return report
+    try:
+        try:
+            client.vent()
+            report.vent_sent = True
+        except TransportError as exc:
+            report.errors.append(f"vent: {exc}")
+        deadline = clock() + settle_timeout_s
+        while True:
+            try:
+                report.pressures_mbar = client.get_pressures_mbar()
+                if max(abs(v) for v in report.pressures_mbar) <= vented_below_mbar:
+                    report.vented = True
+                    break
+            except TransportError as exc:
+                report.errors.append(f"read-back: {exc}")
+                break
+            if clock() >= deadline:
+                report.errors.append(f"pressures still above {vented_below_mbar} mbar after "
+                                     f"{settle_timeout_s:g} s")
+                break
+            time.sleep(_POLL_PERIOD_S)
+        try:
+            client.stop_closed_loop()
+            report.closed_loop_stopped = True
+        except TransportError as exc:
+            report.errors.append(f"stop closed loop: {exc}")
+    finally:
+        client.close()  # this client never started the loop: close only shuts the bus
+    return report

@@ -1,0 +1,84 @@
+"""`bha bringup --backend can`: when the gateway is SIGKILLed, bringup vents the terminal and
+stops its closed loop with a CAN client of its own, and exits 1.
+
+The processes share a CAN bus through python-can-remote: a server on 127.0.0.1 bridges one
+python-can `virtual` bus; the emulator (in this process), the gateway and bringup's failsafe
+client each connect to it as `can.Bus(interface="remote", channel="ws://127.0.0.1:PORT/")`.
+"""
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+
+import pytest
+
+from bha_msgs.msg import BellowsPressures
+from bha_ros.can.emulator import ValveTerminalEmulator
+from bha_ros.can.failsafe import DEFAULT_VENTED_BELOW_MBAR
+from bha_ros.model.interface import BELLOWS_NAMES
+from ros_harness import Probe, node_env, shared_can_bus, wait_until
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def shared_bus(tmp_path):
+    with shared_can_bus(tmp_path) as address:
+        yield address
+
+
+def test_gateway_killed_terminal_ends_vented(shared_bus, ros_domain_id, tmp_path):
+    emulator = ValveTerminalEmulator(shared_bus, interface="remote", time_constant_s=0.05).start()
+    err_path = tmp_path / "bringup.err"
+    err = open(err_path, "w")
+    # No --no-controller: on the CAN backend the controller starts by default, here reading
+    # the tip from a motion-capture topic.
+    bringup = subprocess.Popen([sys.executable, "-m", "bha_ros", "bringup", "--backend", "can",
+                                "--interface", "remote", "--channel", shared_bus,
+                                "--tip-pose", "/mocap/bha_tip", "--log-dir", str(tmp_path / "logs")],
+                               env=node_env(ros_domain_id), stderr=err, text=True)
+    probe = Probe(ros_domain_id)
+    stop_sending = threading.Event()
+    try:
+        wait_until(lambda: emulator.closed_loop, 60, "the gateway's start of the closed loop")
+        wait_until(lambda: any(i.node_name == "controller"
+                               for i in probe.node.get_subscriptions_info_by_topic("/mocap/bha_tip")),
+                   60, "the controller subscribed to /mocap/bha_tip")
+        pub = probe.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 10)
+        bar = {"s1_b1": 1.2, "s2_b3": 0.8}
+        msg = BellowsPressures(names=list(BELLOWS_NAMES),
+                               pressures=[bar.get(n, 0.0) * 1e5 for n in BELLOWS_NAMES])
+
+        def send() -> None:  # keeps the gateway's watchdog fed until the kill
+            while not stop_sending.wait(0.05):
+                pub.publish(msg)
+
+        threading.Thread(target=send, daemon=True).start()
+        # Default channel map: s1_b1 on terminal channel 1, s2_b3 on channel 6.
+        wait_until(lambda: emulator.pressures_mbar()[0] > 1100 and emulator.pressures_mbar()[5] > 700,
+                   30, "the terminal pressurised through the gateway")
+        pid = int(re.search(r"pressure_command \(pid (\d+)\)", err_path.read_text()).group(1))
+        os.kill(pid, signal.SIGKILL)
+        stop_sending.set()
+        assert bringup.wait(60) == 1
+        text = err_path.read_text()
+        assert "pressure_command ended with status -9" in text, text
+        assert "failsafe vent done" in text, text
+        assert not emulator.closed_loop
+        assert emulator.setpoints_mbar == [0] * 8
+        assert max(emulator.pressures_mbar()) <= DEFAULT_VENTED_BELOW_MBAR + 0.5  # read-back rounds to 1 mbar
+    finally:
+        stop_sending.set()
+        if bringup.poll() is None:
+            bringup.send_signal(signal.SIGINT)
+            try:
+                bringup.wait(30)
+            except subprocess.TimeoutExpired:
+                bringup.kill()
+        err.close()
+        probe.close()
+        emulator.stop()
