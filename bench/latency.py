@@ -37,9 +37,9 @@ def main() -> int:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     with tempfile.TemporaryDirectory() as tmp:
         nodes = NodeProcesses(args.domain, Path(tmp))
-        nodes.start("simulator", "-p", f"model:={args.model}", "-p", "valve_time_constant:=0.0",
+        nodes.run("simulator", "-p", f"model:={args.model}", "-p", "valve_time_constant:=0.0",
                     "-p", "valve_rate_limit:=0.0", "-p", "publish_on_command:=true")
-        nodes.start("pressure_command", "-p", "slew_rate:=1e9", "-p", "watchdog_timeout:=60.0")
+        nodes.run("pressure_command", "-p", "slew_rate:=1e9", "-p", "watchdog_timeout:=60.0")
         probe = Probe(args.domain)
         arrived: dict[float, float] = {}
         lock = threading.Lock()
@@ -74,7 +74,7 @@ def main() -> int:
                 time.sleep(0.005)
         finally:
             probe.close()
-            nodes.stop_all()
+            nodes.stop()
     lat = np.array(latencies)
     ok = lat[np.isfinite(lat)] * 1e3
     print(json.dumps({

@@ -64,25 +64,25 @@ def stamp_ns(msg) -> int:
 def default_topics(args, tmp: Path) -> dict:
     nodes = NodeProcesses(args.domain, tmp)
     bag = tmp / "default"
-    nodes.start("simulator", "-p", f"model:={args.model}")
-    nodes.start("pressure_command")
+    nodes.run("simulator", "-p", f"model:={args.model}")
+    nodes.run("pressure_command")
     witness = Probe(args.domain)
     for topic, kind in SIM_TOPICS.items():
         witness.subscribe(kind, topic, depth=1000)
     try:
         wait_until(lambda: all(witness.messages(t) for t in SIM_TOPICS), 60, "simulator publishing")
-        recorder = nodes.start("recorder", "-p", f"output:={bag}")
+        recorder = nodes.run("recorder", "-p", f"output:={bag}")
         wait_until(lambda: set(SIM_TOPICS) <= set(on_disk_counts(bag)), 30,
                    "every simulator topic in the bag", period_s=0.2)
         cpu0, wall0, t0_ns = cpu_seconds(recorder.pid), time.monotonic(), time.time_ns()
         time.sleep(args.duration)  # the measured window
         cpu1, wall1, t1_ns = cpu_seconds(recorder.pid), time.monotonic(), time.time_ns()
         load = os.getloadavg()
-        code = nodes.stop("recorder")
+        code = nodes.stop_node("recorder")
         seen = {t: {stamp_ns(m) for m in witness.messages(t)} for t in SIM_TOPICS}
     finally:
         witness.close()
-        nodes.stop_all()
+        nodes.stop()
     if code != 0:
         raise SystemExit(f"recorder exited {code}: {nodes.log('recorder')}")
     wall = wall1 - wall0
@@ -167,7 +167,7 @@ def ramp_stage(args, tmp: Path, rate_hz: float) -> dict:
     nodes = NodeProcesses(args.domain, tmp)
     name = f"recorder_{int(rate_hz)}"
     bag = tmp / f"ramp_{int(rate_hz)}"
-    recorder = nodes.start("recorder", "-p", f"output:={bag}", name=name)
+    recorder = nodes.run("recorder", "-p", f"output:={bag}", name=name)
     procs = [subprocess.Popen(
         [sys.executable, __file__, "--worker", f"/bha/ramp_{k}", str(rate_hz / workers), str(count)],
         env=node_env(args.domain), stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
@@ -182,13 +182,13 @@ def ramp_stage(args, tmp: Path, rate_hz: float) -> dict:
             proc.stdin.flush()
         results = [json.loads(proc.stdout.readline()) for proc in procs]
         cpu1, t1 = cpu_seconds(recorder.pid), time.monotonic()
-        code = nodes.stop(name)
+        code = nodes.stop_node(name)
     finally:
         for proc in procs:
             if proc.poll() is None:
                 proc.kill()
             proc.wait()
-        nodes.stop_all()
+        nodes.stop()
     if code != 0:
         raise SystemExit(f"recorder exited {code}: {nodes.log(name)}")
     recorded, in_order = 0, True

@@ -122,7 +122,8 @@ class Suite:
         return node.process
 
     def node(self, name: str) -> NodeProcess:
-        for n in self.nodes:
+        """The node last started under `name`."""
+        for n in reversed(self.nodes):
             if n.name == name:
                 return n
         raise KeyError(f"no started node named {name!r}")
@@ -137,7 +138,7 @@ class Suite:
         return [(n.name, n.process.returncode) for n in self.nodes
                 if n.process is not None and n.process.poll() is not None]
 
-    def stop_node(self, name: str, grace_s: float = 5.0) -> int:
+    def stop_node(self, name: str, grace_s: float = 10.0) -> int:
         """Stop one node like `stop`; its exit code."""
         node = self.node(name)
         self._stop([node], grace_s)

@@ -1,4 +1,4 @@
-"""Helpers for integration tests: nodes as separate processes, a probe node in the test.
+"""Helpers for integration tests: nodes as separate processes (bringup's Suite), a probe node in the test.
 
 Executables are found exactly as `ros2 run` finds them (bha_ros.bringup.find_executable:
 the ament index), and every test gets its own ROS domain so runs never cross-talk.
@@ -20,7 +20,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from bha_ros.bag import BagError, BagReader
-from bha_ros.bringup import find_executable
+from bha_ros.bringup import NodeProcess, Suite, node_args
 
 
 def node_env(domain_id: int) -> dict[str, str]:
@@ -31,41 +31,19 @@ def node_env(domain_id: int) -> dict[str, str]:
     return env
 
 
-class NodeProcesses:
-    """Start installed executables in one domain; always stopped (SIGINT, then kill)."""
+class NodeProcesses(Suite):
+    """bringup's Suite in one test domain with its logs in `log_dir`, nodes started one by
+    one with `run`; `stop_node(name)` and `stop()` as in Suite."""
 
     def __init__(self, domain_id: int, log_dir: Path) -> None:
+        super().__init__(env=node_env(domain_id), log_dir=log_dir)
         self.domain_id = domain_id
-        self.log_dir = log_dir
-        self.procs: dict[str, subprocess.Popen] = {}
 
-    def start(self, executable: str, *ros_args: str, namespace: str | None = "bha",
-              name: str | None = None) -> subprocess.Popen:
-        """Start `executable`; namespace None leaves it at the node's own default."""
-        remap = ["-r", f"__ns:=/{namespace}"] if namespace is not None else []
-        cmd = [str(find_executable(executable)), "--ros-args", *remap, *ros_args]
-        log = open(self.log_dir / f"{name or executable}.log", "w")
-        proc = subprocess.Popen(cmd, env=node_env(self.domain_id), stdout=log, stderr=subprocess.STDOUT)
-        self.procs[name or executable] = proc
-        return proc
-
-    def log(self, name: str) -> str:
-        return (self.log_dir / f"{name}.log").read_text()
-
-    def stop(self, name: str, timeout_s: float = 10.0) -> int:
-        proc = self.procs[name]
-        if proc.poll() is None:
-            proc.send_signal(2)
-            try:
-                proc.wait(timeout_s)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-        return proc.returncode
-
-    def stop_all(self) -> None:
-        for name in list(self.procs):
-            self.stop(name)
+    def run(self, executable: str, *ros_args: str, namespace: str | None = "bha",
+            name: str | None = None) -> subprocess.Popen:
+        """Start `executable` now; namespace None leaves it at the node's own default."""
+        return self.start(NodeProcess(executable, [*node_args(namespace, None, {}), *ros_args],
+                                      name=name or executable))
 
 
 class Probe:

@@ -77,9 +77,9 @@ def loop(tmp_path_factory, module_domain_id):
     domain = module_domain_id
     tmp = tmp_path_factory.mktemp("closed_loop")
     nodes = NodeProcesses(domain, tmp)
-    nodes.start("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
-    nodes.start("pressure_command", "-p", "use_sim_time:=true")
-    nodes.start("controller", "-p", f"model_config:={_wrong_model_config(tmp / 'wrong.yaml')}",
+    nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
+    nodes.run("pressure_command", "-p", "use_sim_time:=true")
+    nodes.run("controller", "-p", f"model_config:={_wrong_model_config(tmp / 'wrong.yaml')}",
                 "-p", "use_sim_time:=true")
     probe = Probe(domain)
     lp = Loop(probe)
@@ -90,7 +90,7 @@ def loop(tmp_path_factory, module_domain_id):
     finally:
         probe.close()
         for name in ("controller", "pressure_command", "simulator"):
-            assert nodes.stop(name) == 0, nodes.log(name)
+            assert nodes.stop_node(name) == 0, nodes.log(name)
 
 
 def test_ten_random_reachable_targets_within_2mm_in_3s(loop):

@@ -46,14 +46,14 @@ def test_unknown_executable_is_a_clear_error():
 ])
 def test_started_executable_comes_up_on_the_graph(name, args, ros_domain_id, tmp_path):
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    nodes.start(name, *[a.format(tmp=tmp_path) for a in args])
+    nodes.run(name, *[a.format(tmp=tmp_path) for a in args])
     probe = Probe(ros_domain_id)
     try:
         wait_until(lambda: (name, "/bha") in probe.node.get_node_names_and_namespaces(),
                    60, f"{name} on the ROS graph")
     finally:
         probe.close()
-        code = nodes.stop(name)
+        code = nodes.stop_node(name)
     assert code == 0, nodes.log(name)
 
 
@@ -61,14 +61,14 @@ def test_started_executable_comes_up_on_the_graph(name, args, ros_domain_id, tmp
 @pytest.mark.parametrize("remap,expected", [(None, "/bha"), ("arm2", "/arm2")])
 def test_default_namespace_is_bha_and_remappable(remap, expected, ros_domain_id, tmp_path):
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    nodes.start("pressure_command", namespace=remap)
+    nodes.run("pressure_command", namespace=remap)
     probe = Probe(ros_domain_id)
     try:
         wait_until(lambda: ("pressure_command", expected) in probe.node.get_node_names_and_namespaces(),
                    60, f"pressure_command in {expected}")
     finally:
         probe.close()
-        assert nodes.stop("pressure_command") == 0
+        assert nodes.stop_node("pressure_command") == 0
 
 
 # --- the launch file -----------------------------------------------------------------------

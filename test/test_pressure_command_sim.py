@@ -20,7 +20,7 @@ def gateway(request, ros_domain_id, tmp_path):
     # machine must not vent between a set-point and the check that follows it).
     watchdog_s = getattr(request, "param", 30.0)
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    nodes.start("pressure_command", "-p", f"watchdog_timeout:={watchdog_s}", "-p", "slew_rate:=1000000.0")
+    nodes.run("pressure_command", "-p", f"watchdog_timeout:={watchdog_s}", "-p", "slew_rate:=1000000.0")
     probe = Probe(ros_domain_id)
     probe.subscribe(BellowsPressures, "/bha/sim/pressure_command")
     probe.subscribe(DiagnosticArray, "/diagnostics")
@@ -31,7 +31,7 @@ def gateway(request, ros_domain_id, tmp_path):
         yield probe, pub, nodes
     finally:
         probe.close()
-        code = nodes.stop("pressure_command")
+        code = nodes.stop_node("pressure_command")
         assert code == 0, nodes.log("pressure_command")
 
 

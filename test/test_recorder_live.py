@@ -173,7 +173,7 @@ def _recorder_in_graph(probe: Probe) -> bool:
 def test_sigint_bag_is_complete_at_100hz_for_10s(ros_domain_id, probe, tmp_path):
     bag = tmp_path / "run"
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    nodes.start("recorder", "-p", f"output:={bag}", "-p", f"chunk_duration:={CHUNK_DURATION_S}")
+    nodes.run("recorder", "-p", f"output:={bag}", "-p", f"chunk_duration:={CHUNK_DURATION_S}")
     try:
         # The topics appear only after the recorder runs: all three are found by discovery.
         wait_until(lambda: _recorder_in_graph(probe), 20, "the recorder node in the graph")
@@ -185,10 +185,10 @@ def test_sigint_bag_is_complete_at_100hz_for_10s(ros_domain_id, probe, tmp_path)
         topics.wait_matched()
         topics.run(count=int(10 * RATE_HZ))
         wait_on_disk(bag, topics.sent)
-        assert nodes.stop("recorder") == 0, nodes.log("recorder")
+        assert nodes.stop_node("recorder") == 0, nodes.log("recorder")
         hashes = {t: type_hash(probe, t) for t in topics.sent}
     finally:
-        nodes.stop_all()
+        nodes.stop()
     sent = topics.sent
     assert sent == {t: 1000 for t in sent}
     # It really was 100 Hz for 10 s: 999 periods from first to last, late by 0.5 s at most.
@@ -289,7 +289,7 @@ def test_sigkill_keeps_all_but_the_last_chunk(ros_domain_id, probe, tmp_path):
     lost_window_s = 3 * CHUNK_DURATION_S
     bag = tmp_path / "killed"
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    recorder = nodes.start("recorder", "-p", f"output:={bag}", "-p", f"chunk_duration:={CHUNK_DURATION_S}")
+    recorder = nodes.run("recorder", "-p", f"output:={bag}", "-p", f"chunk_duration:={CHUNK_DURATION_S}")
     try:
         topics = NumberedPublishers(probe, [
             ("/bha/arm_state", ArmState, RELIABLE, arm_state),
@@ -307,7 +307,7 @@ def test_sigkill_keeps_all_but_the_last_chunk(ros_domain_id, probe, tmp_path):
         topics.run(count=int(10 * RATE_HZ), stop=kill_after_4s)
         assert recorder.wait(10) == -signal.SIGKILL
     finally:
-        nodes.stop_all()
+        nodes.stop()
     assert killed_at, "the recorder was not killed"
     must_have = sum(1 for t in topics.sent_at_s if t < killed_at[0] - lost_window_s)
     assert must_have >= 2 * RATE_HZ  # the bound is not empty

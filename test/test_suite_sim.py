@@ -24,10 +24,10 @@ pytestmark = pytest.mark.ros
 def suite(request, ros_domain_id, tmp_path):
     model = request.param
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    nodes.start("simulator", "-p", f"model:={model}", "-p", "publish_clock:=true")
+    nodes.run("simulator", "-p", f"model:={model}", "-p", "publish_clock:=true")
     # These tests are not about the watchdog: a loaded machine must not vent the arm
     # between two set-points.
-    nodes.start("pressure_command", "-p", "watchdog_timeout:=30.0")
+    nodes.run("pressure_command", "-p", "watchdog_timeout:=30.0")
     probe = Probe(ros_domain_id)
     for topic, kind in (("pressure", BellowsPressures), ("arm_state", ArmState), ("tip_pose", PoseStamped)):
         probe.subscribe(kind, f"/bha/{topic}")
@@ -39,7 +39,7 @@ def suite(request, ros_domain_id, tmp_path):
     finally:
         probe.close()
         for name in ("pressure_command", "simulator"):
-            assert nodes.stop(name) == 0, nodes.log(name)
+            assert nodes.stop_node(name) == 0, nodes.log(name)
 
 
 def _measured(probe):
