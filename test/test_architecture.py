@@ -1,0 +1,47 @@
+"""docs/architecture.md stays true: the diagram's topic edges are the nodes' own topics, the
+diagram script runs, and every module the page names exists."""
+from __future__ import annotations
+
+import importlib.util
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "figure_architecture.py"
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("figure_architecture", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _topic_edges():
+    return sorted({(s, d, label) for edges in _script().GRAPH.values() for s, d, label, kind in edges
+                   if kind == "topic"})
+
+
+@pytest.mark.parametrize("source, destination, topic", _topic_edges())
+def test_topic_edge_is_in_the_nodes_code(source, destination, topic):
+    pub = (ROOT / "bha_ros" / "nodes" / f"{source}.py").read_text()
+    sub = (ROOT / "bha_ros" / "nodes" / f"{destination}.py").read_text()
+    assert re.search(rf'create_publisher\(\s*\w+,\s*"{re.escape(topic)}"', pub), f"{source} does not publish {topic}"
+    assert re.search(rf'create_subscription\(\s*\w+,\s*"{re.escape(topic)}"', sub), \
+        f"{destination} does not subscribe {topic}"
+
+
+def test_diagram_script_writes_the_figure(tmp_path):
+    out = tmp_path / "architecture.png"
+    assert _script().main(["--out", str(out)]) == 0
+    assert out.stat().st_size > 20_000
+
+
+def test_every_module_named_in_the_page_exists():
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    paths = set(re.findall(r"`((?:bha_ros|scripts|test|config)/[\w/.]*)`", text))
+    assert len(paths) > 20
+    missing = sorted(p for p in paths if not (ROOT / p).exists())
+    assert not missing, missing
