@@ -19,30 +19,28 @@ from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 ROOT = Path(__file__).resolve().parents[1]
 
 # Box positions (x, y in axes units) per backend; names in brackets are not ROS nodes.
+_COMMON_NODES = {"you / bha send": (0.13, 0.88), "controller": (0.13, 0.42), "pressure_command": (0.50, 0.70)}
 NODES = {
-    "sim": {"you / bha send": (0.13, 0.88), "controller": (0.13, 0.42), "pressure_command": (0.50, 0.70),
-            "simulator": (0.86, 0.42), "recorder": (0.86, 0.10)},
-    "can": {"you / bha send": (0.13, 0.88), "controller": (0.13, 0.42), "pressure_command": (0.50, 0.70),
-            "[valve terminal]": (0.86, 0.70), "[motion capture]": (0.13, 0.10), "[bringup supervisor]": (0.86, 0.30),
-            "recorder": (0.50, 0.30)},
+    "sim": {**_COMMON_NODES, "simulator": (0.86, 0.42), "recorder": (0.86, 0.10)},
+    "can": {**_COMMON_NODES, "[valve terminal]": (0.86, 0.70), "[motion capture]": (0.13, 0.10),
+            "[bringup supervisor]": (0.86, 0.30), "recorder": (0.50, 0.30)},
 }
 HALF_W, HALF_H = 0.11, 0.05  # box half sizes, axes units
 # (source, destination, label, kind): kind "topic" edges are checked against the code.
+_COMMON_EDGES = [
+    ("you / bha send", "pressure_command", "pressure_setpoint", "external"),
+    ("controller", "pressure_command", "pressure_setpoint", "topic"),
+    ("you / bha send", "controller", "tip_target", "external"),
+]
 GRAPH = {
-    "sim": [
-        ("you / bha send", "pressure_command", "pressure_setpoint", "external"),
-        ("controller", "pressure_command", "pressure_setpoint", "topic"),
+    "sim": _COMMON_EDGES + [
         ("pressure_command", "simulator", "sim/pressure_command", "topic"),
         ("simulator", "controller", "tip_pose", "topic"),
-        ("you / bha send", "controller", "tip_target", "external"),
         ("simulator", "recorder", "arm_state, tip_pose, pressure, ...", "all"),
     ],
-    "can": [
-        ("you / bha send", "pressure_command", "pressure_setpoint", "external"),
-        ("controller", "pressure_command", "pressure_setpoint", "topic"),
+    "can": _COMMON_EDGES + [
         ("pressure_command", "[valve terminal]", "CAN: set-points,\nread-back", "can link"),
         ("[motion capture]", "controller", "tip_pose (remapped)", "external"),
-        ("you / bha send", "controller", "tip_target", "external"),
         ("[bringup supervisor]", "[valve terminal]", "failsafe vent if the gateway dies", "can"),
         ("pressure_command", "recorder", "pressure, pressure_setpoint, ...", "all"),
     ],
