@@ -117,7 +117,7 @@ def main() -> int:
         witness = Witness(domain)
         try:
             witness.keep(BellowsPressures, "/bha/sim/pressure_command", lambda m: np.asarray(m.pressures, float))
-            gateway = nodes.start("pressure_command", "-p", "slew_rate:=1e9")
+            gateway = nodes.run("pressure_command", "-p", "slew_rate:=1e9")
             pub = witness.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 1000)
             wait_until(lambda: pub.get_subscription_count() > 0 and witness.status.get(GATEWAY), 60,
                        "the gateway to subscribe and report")
@@ -150,7 +150,7 @@ def main() -> int:
                        for k in witness.status[GATEWAY] if k.startswith("rejected_")}
         finally:
             witness.close()
-            nodes.stop_all()
+            nodes.stop()
 
     arrivals = witness.arrivals("/bha/sim/pressure_command")
     forwarded = witness.messages("/bha/sim/pressure_command")

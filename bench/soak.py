@@ -146,8 +146,11 @@ def bag_loss(bag: Path, witness: Witness, topics: dict[str, type]) -> dict[str, 
             recorded[message.topic].add(stamp_ns(decoded))
     lost = {}
     for topic, stamps in recorded.items():
-        seen = set(witness.messages(topic))
-        span = {s for s in seen if stamps and min(stamps) <= s <= max(stamps)}
+        if not stamps:
+            lost[topic] = len(witness.messages(topic))
+            continue
+        lo, hi = min(stamps), max(stamps)
+        span = {s for s in witness.messages(topic) if lo <= s <= hi}
         lost[topic] = len(span - stamps)
     return lost
 
@@ -178,7 +181,7 @@ def main() -> int:
         target_pub = witness.node.create_publisher(PointStamped, "/bha/tip_target", 10)
         codes: dict[str, int] = {}
         try:
-            procs = {name: nodes.start(name, *(["-p", f"output:={bag}"] if name == "recorder" else []))
+            procs = {name: nodes.run(name, *(["-p", f"output:={bag}"] if name == "recorder" else []))
                      for name in NODES}
             wait_until(lambda: witness.messages("/bha/tip_pose") and target_pub.get_subscription_count() > 0
                        and {GATEWAY, SIMULATOR, "/bha/controller"} <= set(witness.status), 180,
@@ -208,17 +211,17 @@ def main() -> int:
                     raise SystemExit(f"{dead} exited during the soak: {nodes.log(dead[0])}")
             rss1 = {n: rss_kib(p.pid) for n, p in procs.items()}
             t_rss1 = time.monotonic()
-            codes["controller"] = nodes.stop("controller")  # no more set-points: the counts settle
+            codes["controller"] = nodes.stop_node("controller")  # no more set-points: the counts settle
             time.sleep(0.5)
             accepted = witness.settled(GATEWAY, "accepted")
             rejected = witness.counter(GATEWAY, "rejected")
             sim_rejected = witness.counter(SIMULATOR, "rejected")
             overruns = witness.counter(SIMULATOR, "overruns")
             for name in ("recorder", "pressure_command", "simulator"):
-                codes[name] = nodes.stop(name)
+                codes[name] = nodes.stop_node(name)
         finally:
             witness.close()
-            nodes.stop_all()
+            nodes.stop()
         if any(codes.values()):
             raise SystemExit(f"exit codes {codes}: " + " | ".join(nodes.log(n)[-500:] for n in codes if codes[n]))
         loss = bag_loss(bag, witness, {"/bha/arm_state": ArmState, "/bha/pressure_setpoint": BellowsPressures})

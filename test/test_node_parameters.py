@@ -106,12 +106,12 @@ def test_installed_params_files_start_every_node(ros_domain_id, tmp_path):
     try:
         for name in MISSPELT:
             extra = ["-p", f"output:={tmp_path}/bag"] if name == "recorder" else []
-            nodes.start(name, "--params-file", str(share_file(f"config/{name}.yaml")), *extra)
+            nodes.run(name, "--params-file", str(share_file(f"config/{name}.yaml")), *extra)
         wait_until(lambda: {(n, "/bha") for n in MISSPELT} <= set(probe.node.get_node_names_and_namespaces()),
                    120, "every node on the graph")
     finally:
         probe.close()
-        codes = {name: nodes.stop(name) for name in MISSPELT}
+        codes = {name: nodes.stop_node(name) for name in MISSPELT}
     assert codes == dict.fromkeys(MISSPELT, 0), {n: nodes.log(n) for n in MISSPELT}
 
 
@@ -123,7 +123,7 @@ def test_simulator_refuses_a_batch_whole(ros_domain_id, tmp_path):
     """`real_time_factor` 1 -> 0 needs a restart: the valve change in the same batch must not
     be applied either (it was, before the batch was checked first)."""
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    nodes.start("simulator", "-p", "model:=paper")
+    nodes.run("simulator", "-p", "model:=paper")
     probe = Probe(ros_domain_id)
     try:
         def valve_time_constant() -> float:
@@ -145,7 +145,7 @@ def test_simulator_refuses_a_batch_whole(ros_domain_id, tmp_path):
         assert valve_time_constant() == 0.2
     finally:
         probe.close()
-        assert nodes.stop("simulator") == 0, nodes.log("simulator")
+        assert nodes.stop_node("simulator") == 0, nodes.log("simulator")
 
 
 @pytest.fixture
