@@ -1,15 +1,13 @@
 """`bha send` and `bha record`: the two everyday ROS actions, without ros2cli."""
 from __future__ import annotations
 
-import math
 import os
 import sys
 import time
 
 from bha_ros.errors import BhaError
 from bha_ros.model.interface import BELLOWS_NAMES
-
-HARDWARE_MAX_BAR = 1.5
+from bha_ros.units import HARDWARE_MAX_PRESSURE_BAR, bar_to_pa
 
 
 def register(subparsers) -> None:
@@ -19,7 +17,7 @@ def register(subparsers) -> None:
                     "<namespace>/pressure_setpoint, the gateway's input, after it is matched by a "
                     "subscriber. Order without --names: " + " ".join(BELLOWS_NAMES) + ".")
     p.add_argument("--bar", type=float, nargs="+", required=True, metavar="P",
-                   help=f"gauge pressures in bar, 0 to {HARDWARE_MAX_BAR}")
+                   help=f"gauge pressures in bar, 0 to {HARDWARE_MAX_PRESSURE_BAR:g}")
     p.add_argument("--names", nargs="+", metavar="NAME", help="channel names of the values (default: full order)")
     p.add_argument("--namespace", default="bha")
     p.add_argument("--wait", type=float, default=5.0, metavar="S",
@@ -36,19 +34,21 @@ def register(subparsers) -> None:
     r.set_defaults(handler=_record)
 
 
-def _check_bar(values: list[float], names: list[str] | None) -> None:
-    for i, v in enumerate(values):
-        if not math.isfinite(v) or not 0.0 <= v <= HARDWARE_MAX_BAR:
-            raise BhaError(f"--bar value {i + 1}: {v} not allowed: must be within 0..{HARDWARE_MAX_BAR} bar")
-    if names is None and len(values) != len(BELLOWS_NAMES):
-        raise BhaError(f"--bar: {len(values)} values given; without --names give {len(BELLOWS_NAMES)} "
-                       f"({' '.join(BELLOWS_NAMES)})")
-    if names is not None and len(names) != len(values):
-        raise BhaError(f"--names: {len(names)} names for {len(values)} --bar values")
+def _check_bar(values: list[float], names: list[str] | None) -> list[float]:
+    """The set-point in Pa, checked by the gateway's own validation before anything is sent."""
+    from bha_ros.command.validate import Rejection, validate_setpoint
+    from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
+
+    pressures = [bar_to_pa(v) for v in values]
+    result = validate_setpoint(names or [], pressures, BELLOWS_NAMES, HARDWARE_MAX_PRESSURE_PA)
+    if isinstance(result, Rejection):
+        raise BhaError(f"--bar/--names refused: {result.message} "
+                       f"(allowed: 0 to {HARDWARE_MAX_PRESSURE_BAR:g} bar per channel)")
+    return pressures
 
 
 def _send(args) -> int:
-    _check_bar(args.bar, args.names)
+    pressures_pa = _check_bar(args.bar, args.names)
     import rclpy
 
     from bha_msgs.msg import BellowsPressures
@@ -63,7 +63,7 @@ def _send(args) -> int:
                 raise BhaError(f"no subscriber on {topic} after {args.wait} s: is pressure_command running "
                                f"(in ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')})?")
             time.sleep(0.05)
-        msg = BellowsPressures(names=list(args.names or []), pressures=[v * 1e5 for v in args.bar])
+        msg = BellowsPressures(names=list(args.names or []), pressures=pressures_pa)
         msg.header.stamp = node.get_clock().now().to_msg()
         pub.publish(msg)
         time.sleep(0.2)  # let DDS deliver before the participant goes away

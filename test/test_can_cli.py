@@ -36,7 +36,11 @@ def bha(monkeypatch, capsys):
 
 
 def test_can_group_is_part_of_the_bha_command():
-    assert "bha_ros.can.cli" in cli._GROUPS
+    # The real entry point, as a user runs it (every group loaded, nothing patched).
+    out = subprocess.run([sys.executable, "-m", "bha_ros", "can", "encode", "start-closed-loop"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == "601#1FE0\n"
 
 
 def test_encode_set_pressure_prints_both_group_frames(bha):

@@ -8,7 +8,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bha_ros.command.validate import (
-    HARDWARE_MAX_PRESSURE_PA,
     LimitError,
     RejectReason,
     Rejection,
@@ -17,6 +16,7 @@ from bha_ros.command.validate import (
     validate_setpoint,
 )
 from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 # Same examples on every run (no flaky draws), no per-example deadline on a loaded machine.
 PROPERTY = settings(derandomize=True, database=None, deadline=None)

@@ -125,4 +125,6 @@ def test_bha_send_refuses_bad_values_before_sending():
     out = subprocess.run([sys.executable, "-m", "bha_ros", "send", "--bar", "2.0", "0", "0", "0", "0", "0"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
-    assert out.stderr.strip() == "bha: error: --bar value 1: 2.0 not allowed: must be within 0..1.5 bar"
+    # The gateway's own validation, in one line naming the channel and the limit.
+    assert out.stderr.strip() == ("bha: error: --bar/--names refused: s1_b1 = 200000 Pa: above max_pressure "
+                                  "150000 Pa (allowed: 0 to 1.5 bar per channel)")

@@ -15,10 +15,10 @@ from bha_ros.can.codec import TERMINAL_CHANNELS
 from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
 from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.units import PA_PER_MBAR
 
 OPTIONAL_NAMES: tuple[str, ...] = ("rotation", "gripper")
 KNOWN_NAMES: tuple[str, ...] = BELLOWS_NAMES + OPTIONAL_NAMES
-PA_PER_MBAR = 100.0
 
 # One known installation (installation-specific): section 1 on channels 1-3, section 2 on
 # 4-6, rotation on 7, gripper rotation on 8. Check yours before connecting the arm.

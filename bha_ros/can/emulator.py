@@ -159,12 +159,6 @@ class ValveTerminalEmulator:
         with self._lock:
             return list(self._setpoints)
 
-    def pressures_mbar(self) -> list[float]:
-        """Current emulated pressures of channels 1..8, mbar (not rounded)."""
-        with self._lock:
-            self._advance()
-            return list(self._pressures)
-
     @property
     def requests(self) -> list[bytes]:
         """Data of every request frame received on the request id, in order."""

@@ -20,8 +20,11 @@ from enum import Enum
 import numpy as np
 
 from bha_ros.errors import BhaError
+from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
-HARDWARE_MAX_PRESSURE_PA = 150_000.0  # 1.5 bar gauge: the valve terminal's working range
+# A stamp this far ahead of the gateway's clock still counts as "now" (clock skew between
+# hosts synchronised by NTP/PTP), s.
+FUTURE_TOLERANCE_S = 0.1
 
 
 class LimitError(BhaError):
@@ -38,6 +41,9 @@ class RejectReason(str, Enum):
     NOT_FINITE = "not_finite"
     NEGATIVE = "negative"
     ABOVE_MAX = "above_max"
+    DISABLED = "disabled"
+    STALE = "stale"
+    FROM_FUTURE = "from_future"
 
 
 @dataclass(frozen=True)
@@ -118,6 +124,28 @@ def validate_setpoint(names: Sequence[str], pressures: Sequence[float],
     return ordered
 
 
+def check_stamp(stamp_s: float, now_s: float, max_age_s: float,
+                future_tolerance_s: float = FUTURE_TOLERANCE_S) -> Rejection | None:
+    """Why a set-point stamped ``stamp_s`` is too old or too far ahead at ``now_s``, or None.
+
+    All times in s on the gateway's clock (ROS time: wall, or simulated with use_sim_time).
+    A stamp of 0 means "not stamped" and counts as now; so does a clock still at 0 (simulated
+    time before the first /clock message), which cannot judge any age. ``max_age_s`` <= 0
+    switches the check off.
+    """
+    if max_age_s <= 0 or stamp_s == 0 or now_s == 0:
+        return None
+    age = now_s - stamp_s
+    if age > max_age_s:
+        return Rejection(RejectReason.STALE, f"stamped {age:.3f} s ago; max_setpoint_age is "
+                                             f"{max_age_s:g} s (stamp 0 = now)")
+    if -age > future_tolerance_s:
+        return Rejection(RejectReason.FROM_FUTURE, f"stamped {-age:.3f} s in the future; allowed "
+                                                   f"{future_tolerance_s:g} s (is the sender on "
+                                                   f"the same clock, use_sim_time alike?)")
+    return None
+
+
 class SetpointValidator:
     """`validate_setpoint` with fixed channels and limit, counting outcomes for diagnostics.
 
@@ -138,11 +166,15 @@ class SetpointValidator:
     def __call__(self, names: Sequence[str], pressures: Sequence[float]) -> np.ndarray | Rejection:
         result = validate_setpoint(names, pressures, self.channel_names, self.max_pressure_pa)
         if isinstance(result, Rejection):
-            self.rejected[result.reason.value] += 1
-            self.last_rejection = result
-        else:
-            self.accepted += 1
+            return self.count(result)
+        self.accepted += 1
         return result
+
+    def count(self, rejection: Rejection) -> Rejection:
+        """Count a rejection decided elsewhere (disabled, stale); return it."""
+        self.rejected[rejection.reason.value] += 1
+        self.last_rejection = rejection
+        return rejection
 
     def counters(self) -> dict[str, int]:
         """``accepted``, ``rejected`` (total) and ``rejected_<reason>`` for every reason."""

@@ -28,8 +28,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from bha_ros.errors import BhaError
-
-PA_PER_BAR = 1e5
+from bha_ros.units import HARDWARE_MAX_PRESSURE_PA, PA_PER_BAR
 
 
 class TipModel(Protocol):
@@ -61,8 +60,9 @@ class ControllerGains:
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise BhaError(f"controller gain {name}: {v} not allowed: must be finite and >= 0")
-        if not 0 < self.max_pressure_pa <= 1.5e5:
-            raise BhaError(f"controller max_pressure_pa: {self.max_pressure_pa} not allowed: must be in (0, 150000] Pa")
+        if not 0 < self.max_pressure_pa <= HARDWARE_MAX_PRESSURE_PA:
+            raise BhaError(f"controller max_pressure_pa: {self.max_pressure_pa} not allowed: "
+                           f"must be in (0, {HARDWARE_MAX_PRESSURE_PA:g}] Pa")
         if not 0 <= self.nominal_pressure_pa <= self.max_pressure_pa:
             raise BhaError(f"controller nominal_pressure_pa: {self.nominal_pressure_pa} not allowed: "
                            f"must be in [0, max_pressure_pa = {self.max_pressure_pa}]")

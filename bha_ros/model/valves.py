@@ -15,16 +15,16 @@ class ValveModel:
     Args:
         channels: number of channels.
         time_constant_s: lag time constant, s; 0 means the pressure follows the command at once.
-        rate_limit_pa_s: largest |dp/dt|, Pa/s; 0 means no limit.
+        rate_limit_pa_per_s: largest |dp/dt|, Pa/s; 0 means no limit.
     """
 
-    def __init__(self, channels: int, time_constant_s: float, rate_limit_pa_s: float) -> None:
+    def __init__(self, channels: int, time_constant_s: float, rate_limit_pa_per_s: float) -> None:
         if time_constant_s < 0 or not np.isfinite(time_constant_s):
             raise ValueError(f"time_constant_s must be >= 0, got {time_constant_s}")
-        if rate_limit_pa_s < 0 or not np.isfinite(rate_limit_pa_s):
-            raise ValueError(f"rate_limit_pa_s must be >= 0, got {rate_limit_pa_s}")
+        if rate_limit_pa_per_s < 0 or not np.isfinite(rate_limit_pa_per_s):
+            raise ValueError(f"rate_limit_pa_per_s must be >= 0, got {rate_limit_pa_per_s}")
         self.time_constant_s = float(time_constant_s)
-        self.rate_limit_pa_s = float(rate_limit_pa_s)
+        self.rate_limit_pa_per_s = float(rate_limit_pa_per_s)
         self.pressure_pa = np.zeros(channels)
 
     def reset(self, pressure_pa: np.ndarray | None = None) -> None:
@@ -38,8 +38,8 @@ class ValveModel:
         else:
             target = command
         delta = target - self.pressure_pa
-        if self.rate_limit_pa_s > 0:
-            cap = self.rate_limit_pa_s * dt_s
+        if self.rate_limit_pa_per_s > 0:
+            cap = self.rate_limit_pa_per_s * dt_s
             delta = np.clip(delta, -cap, cap)
         self.pressure_pa = self.pressure_pa + delta
         return self.pressure_pa.copy()

@@ -26,6 +26,7 @@ from bha_ros.nodes import DEFAULT_NAMESPACE
 from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
+from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 PARAMS = (
     ParamSpec("model", "full", "Controller's own model (may differ from the plant on purpose)",
@@ -40,9 +41,9 @@ PARAMS = (
     ParamSpec("feedback_filter", 0.1, "Time constant of the low-pass filter on the measured tip, s",
               minimum=0.0, maximum=2.0, read_only=True),
     ParamSpec("max_pressure", 1.2e5, "Largest pressure the controller asks for, Pa (<= 1.5 bar)",
-              minimum=0.0, maximum=1.5e5, read_only=True),
+              minimum=0.0, maximum=HARDWARE_MAX_PRESSURE_PA, read_only=True),
     ParamSpec("nominal_pressure", 0.3e5, "Pressure the redundant inputs are pulled towards, Pa",
-              minimum=0.0, maximum=1.5e5, read_only=True),
+              minimum=0.0, maximum=HARDWARE_MAX_PRESSURE_PA, read_only=True),
     ParamSpec("reach_tolerance", 1e-3, "A target farther than this from the model's best tip is unreachable, m",
               minimum=0.0, maximum=0.1, read_only=True),
     ParamSpec("feedback_timeout", 0.5, "No tip_pose for this long stops the output, s", minimum=0.01,

@@ -23,14 +23,16 @@ from std_msgs.msg import Header
 from std_srvs.srv import SetBool, Trigger
 
 from bha_msgs.msg import BellowsPressures
-from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S, SlewLimiter
-from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA, Rejection, SetpointValidator
-from bha_ros.command.watchdog import Watchdog, WatchdogAction
+from bha_ros.command.gateway import DEFAULT_MAX_SETPOINT_AGE_S, Gateway, GatewayConfig, NoticeLevel
+from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S
+from bha_ros.command.validate import FUTURE_TOLERANCE_S, Rejection
+from bha_ros.command.watchdog import WatchdogAction
 from bha_ros.errors import BhaError
 from bha_ros.model.interface import BELLOWS_NAMES
 from bha_ros.nodes import DEFAULT_NAMESPACE
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
+from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 PARAMS = (
     ParamSpec("backend", "sim", "Where commands go: sim (the simulator) or can (the valve terminal)",
@@ -45,6 +47,10 @@ PARAMS = (
               minimum=0.1, maximum=100.0, read_only=True),
     ParamSpec("watchdog_timeout", 1.0, "No set-point for this long trips the watchdog, s", minimum=0.01,
               maximum=60.0, read_only=True),
+    ParamSpec("max_setpoint_age", DEFAULT_MAX_SETPOINT_AGE_S,
+              "Refuse set-points stamped longer ago than this, s, by this node's clock (simulated "
+              f"with use_sim_time), or over {FUTURE_TOLERANCE_S:g} s ahead; stamp 0 = now; 0 = off",
+              minimum=0.0, maximum=3600.0, read_only=True),
     ParamSpec("watchdog_action", "vent", "On a watchdog trip: vent (all 0 Pa) or hold the last command",
               read_only=True, choices=("vent", "hold")),
     ParamSpec("can_config", "", "CAN settings YAML (bus, link, channel map); empty = share/bha_ros/config/can.yaml",
@@ -73,13 +79,14 @@ class PressureCommandNode(Node):
         super().__init__("pressure_command", **node_kwargs)
         self.p = declare_all(self, PARAMS)
         self.names = BELLOWS_NAMES
-        self.validator = SetpointValidator(self.names, self.p["max_pressure"])
-        self.slew = SlewLimiter(self.p["slew_rate"], channels=len(self.names))
-        self.watchdog = Watchdog(self.p["watchdog_timeout"], WatchdogAction.parse(self.p["watchdog_action"]))
-        self.target = np.zeros(len(self.names))
-        self.sent: np.ndarray | None = None
-        self.last_sent_s = -1e9
-        self.enabled = True
+        backend_can = self.p["backend"] == "can"
+        self.gateway = Gateway(GatewayConfig(
+            channel_names=self.names, max_pressure_pa=self.p["max_pressure"],
+            slew_rate_pa_per_s=self.p["slew_rate"], watchdog_timeout_s=self.p["watchdog_timeout"],
+            watchdog_action=WatchdogAction.parse(self.p["watchdog_action"]),
+            # The CAN terminal holds its set-point; the simulator is kept alive by resends.
+            keepalive_period_s=None if backend_can else 1.0 / self.p["keepalive_rate"],
+            max_setpoint_age_s=self.p["max_setpoint_age"]), self._now())
         self.last_error = ""
         qos = QoSProfile(depth=10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
@@ -90,7 +97,6 @@ class PressureCommandNode(Node):
             self.create_timer(1.0 / self.p["poll_rate"], self._poll)
         else:
             self.pub_sim = self.create_publisher(BellowsPressures, "sim/pressure_command", qos)
-        self.slew.reset(self.target, self._now())
         self.create_subscription(BellowsPressures, "pressure_setpoint", self._on_setpoint, qos)
         self.create_service(SetBool, "enable", self._on_enable)
         self.create_service(Trigger, "vent", self._on_vent)
@@ -121,7 +127,7 @@ class PressureCommandNode(Node):
         self.channel_map = settings.channel_map
         try:
             self.terminal = ValveTerminalClient.from_settings(settings)
-        except Exception as exc:  # python-can raises many types for a missing adapter
+        except TransportError as exc:  # open_bus turns python-can's many error types into this
             raise BhaError(f"cannot open CAN bus {settings.interface}:{settings.channel}: {exc}") from None
         try:
             self.terminal.start_closed_loop()
@@ -150,31 +156,25 @@ class PressureCommandNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_setpoint(self, msg: BellowsPressures) -> None:
-        if not self.enabled:
-            self.validator.rejected["disabled"] += 1
-            self.get_logger().warning("set-point refused: gateway disabled (call enable)", throttle_duration_sec=1.0)
-            return
-        result = self.validator(list(msg.names), list(msg.pressures))
+        stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        result = self.gateway.on_setpoint(list(msg.names), list(msg.pressures), stamp_s, self._now())
         if isinstance(result, Rejection):
             self.get_logger().warning(f"set-point rejected ({result.reason.value}): {result.message}; "
-                                      "last valid command stays in force")
+                                      "last valid command stays in force", throttle_duration_sec=1.0)
             return
-        now = self._now()
-        if self.watchdog.feed(now):
-            self.get_logger().info("set-points again: watchdog cleared")
-        self.target = result
         self._advance()
 
     def _advance(self) -> None:
         now = self._now()
-        if self.watchdog.check(now) and self.watchdog.action is WatchdogAction.VENT and np.any(self.target):
-            self.get_logger().warning(f"no set-point for {self.watchdog.timeout_s:g} s: venting")
-            self.target = np.zeros(len(self.names))
-        out = self.slew.update(self.target, now)
-        changed = self.sent is None or not np.array_equal(out, self.sent)
-        keepalive = now - self.last_sent_s >= 1.0 / self.p["keepalive_rate"]
-        if changed or (keepalive and self.terminal is None):
-            self._forward(out, now)
+        command = self.gateway.tick(now)
+        self._log_notices()
+        if command is not None:
+            self._forward(command, now)
+
+    def _log_notices(self) -> None:
+        for notice in self.gateway.take_notices():
+            log = self.get_logger().warning if notice.level is NoticeLevel.WARNING else self.get_logger().info
+            log(notice.text)
 
     def _forward(self, pressures_pa: np.ndarray, now: float) -> None:
         if self.terminal is not None:
@@ -187,49 +187,42 @@ class PressureCommandNode(Node):
                 self.terminal.set_pressures_mbar(self.channel_map.to_terminal_mbar(mapped))
             except TransportError as exc:
                 self.last_error = f"set failed: {exc}"
-                return
         else:
             self.pub_sim.publish(BellowsPressures(header=Header(stamp=self.get_clock().now().to_msg()),
                                                   names=list(self.names),
                                                   pressures=[float(v) for v in pressures_pa]))
-        self.sent = pressures_pa
-        self.last_sent_s = now
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        self.enabled = bool(request.data)
-        if not self.enabled:
-            self.target = np.zeros(len(self.names))
-            self._advance()
-        response.success, response.message = True, "enabled" if self.enabled else "disabled and venting"
+        self.gateway.enable(request.data)
+        self._advance()
+        enabled = self.gateway.enabled
+        response.success, response.message = True, "enabled" if enabled else "disabled and venting"
         return response
 
     def _on_vent(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self.target = np.zeros(len(self.names))
+        self.gateway.vent()
         self._advance()
         response.success, response.message = True, "venting (slew-limited to 0 Pa)"
         return response
 
     # --- diagnostics and stop -------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
-        now = self._now()
-        values = {**self.validator.counters(), **self.watchdog.counters()}
-        values["rejected_disabled"] = self.validator.rejected["disabled"]
-        age = self.watchdog.age_s(now)
-        values["setpoint_age_s"] = "" if age is None else f"{age:.3f}"
+        values = self.gateway.counters(self._now())
         level, message = DiagnosticStatus.OK, "ok"
         if self.terminal is not None:
             values.update(self.terminal.counters.as_dict())
             if self.last_error:
                 level, message = DiagnosticStatus.ERROR, self.last_error
                 self.last_error = ""
-        if self.watchdog.tripped and level == DiagnosticStatus.OK:
-            level, message = DiagnosticStatus.WARN, f"watchdog tripped: {self.watchdog.action.value}"
-        if not self.enabled and level == DiagnosticStatus.OK:
+        watchdog = self.gateway.watchdog
+        if watchdog.tripped and level == DiagnosticStatus.OK:
+            level, message = DiagnosticStatus.WARN, f"watchdog tripped: {watchdog.action.value}"
+        if not self.gateway.enabled and level == DiagnosticStatus.OK:
             level, message = DiagnosticStatus.WARN, "disabled (vented)"
         st = DiagnosticStatus(level=level, name=f"{self.get_namespace().rstrip('/')}/pressure_command",
                               message=message, hardware_id=self.p["backend"])
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        st.values.append(KeyValue(key="command_pa", value=" ".join(f"{v:.0f}" for v in self.slew.output)))
+        st.values.append(KeyValue(key="command_pa", value=" ".join(f"{v:.0f}" for v in self.gateway.command_pa)))
         self.pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[st]))
 
     def close(self) -> None:

@@ -22,7 +22,7 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
 from bha_msgs.msg import ArmState, BellowsPressures
-from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA, Rejection, validate_setpoint
+from bha_ros.command.validate import Rejection, validate_setpoint
 from bha_ros.errors import BhaError
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.model.interface import ArmSnapshot
@@ -31,6 +31,8 @@ from bha_ros.nodes import DEFAULT_NAMESPACE, convert
 from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
+from bha_ros.pacer import RealTimePacer
+from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 PARAMS = (
     ParamSpec("model", "full", "Arm model: full (3-D, pressure-driven) or paper (the seed's planar model)",
@@ -56,9 +58,6 @@ PARAMS = (
     ParamSpec("start_paused", False, "Start with the simulation paused", read_only=True),
 )
 
-# How many publish periods the simulation may lag behind the wall clock before it gives up
-# catching up and re-anchors (a stall must not turn into a long burst of steps).
-_MAX_CATCH_UP_PERIODS = 5
 # Marker sizes, for drawing only: the bellows' mean radius (Behl et al. 2012, Table 1) and
 # the plate radius estimated in config/arm.yaml.
 _DRAWN_BELLOWS_RADIUS_M = 0.0341
@@ -104,8 +103,9 @@ class SimulatorNode(Node):
         self.steps_per_publish = max(1, int(round(self.publish_period / self.dt)))
         mr = self.p["markers_rate"]
         self.steps_per_markers = max(1, int(round(1.0 / (mr * self.dt)))) if mr > 0 else 0
-        self._anchor()
         rtf = self.p["real_time_factor"]
+        self.pacer = RealTimePacer(self.dt, self.steps_per_publish, rtf)
+        self._anchor()
         self.timer = self.create_timer(self.publish_period / rtf if rtf > 0 else 0.0, self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
         self._publish_all(markers=True)
@@ -115,8 +115,7 @@ class SimulatorNode(Node):
 
     # --- time keeping -----------------------------------------------------------------
     def _anchor(self) -> None:
-        self.wall0 = time.monotonic()
-        self.sim0 = self.snap.time_s
+        self.pacer.anchor(time.monotonic(), self.snap.time_s)
 
     def _tick(self) -> None:
         if self.paused or self.failed:
@@ -127,19 +126,14 @@ class SimulatorNode(Node):
                 self._last_frozen_publish = now
                 self._publish_all(markers=True)
             return
-        rtf = self.p["real_time_factor"]
-        steps = self.steps_per_publish
-        if rtf > 0:
-            behind = self.sim0 + rtf * (time.monotonic() - self.wall0) - self.snap.time_s
-            if behind > _MAX_CATCH_UP_PERIODS * self.publish_period * rtf:
-                self.counts["overruns"] += 1
-                self.get_logger().warning("simulation cannot keep up with real_time_factor; re-anchoring",
-                                          throttle_duration_sec=5.0)
-                self._anchor()
-            # At most one publish period per call, so commands are taken in between; a
-            # simulation that is behind is called again at once by the timer.
-            steps = min(steps, int(behind / self.dt + 1e-9))
-        for _ in range(steps):
+        # At most one publish period per call, so commands are taken in between; a
+        # simulation that is behind is called again at once by the timer.
+        due = self.pacer.due(time.monotonic(), self.snap.time_s)
+        if due.overrun:
+            self.counts["overruns"] += 1
+            self.get_logger().warning("simulation cannot keep up with real_time_factor; re-anchoring",
+                                      throttle_duration_sec=5.0)
+        for _ in range(due.steps):
             if not self._step():
                 break
             if self.counts["steps"] % self.steps_per_publish == 0:
@@ -211,12 +205,13 @@ class SimulatorNode(Node):
                     return SetParametersResult(successful=False, reason="switching between paced and "
                                                "as-fast-as-possible needs a restart")
                 self.p["real_time_factor"] = new
+                self.pacer.set_real_time_factor(new)
                 self.timer.timer_period_ns = int(self.publish_period / new * 1e9)
                 self._anchor()
             elif prm.name in ("valve_time_constant", "valve_rate_limit", "publish_on_command"):
                 self.p[prm.name] = prm.value
                 self.valves.time_constant_s = self.p["valve_time_constant"]
-                self.valves.rate_limit_pa_s = self.p["valve_rate_limit"]
+                self.valves.rate_limit_pa_per_s = self.p["valve_rate_limit"]
         return SetParametersResult(successful=True)
 
     # --- outputs -----------------------------------------------------------------------

@@ -1,0 +1,183 @@
+"""The pressure_command gateway's behaviour as a state machine, with time passed in.
+
+What it decides, and nothing else (the node wires topics, services and the backend):
+- which set-points are accepted (`SetpointValidator`, the stamp's age, enabled or not);
+- the target: the last accepted set-point, or 0 Pa after `vent`, `enable(False)` or a watchdog
+  trip with the vent action (with ``hold`` the last command stays);
+- the command: the target, slew-limited (`SlewLimiter`);
+- when the command is forwarded: whenever it changes, plus an unchanged resend at the
+  keep-alive period (sim backend; the CAN link keeps its terminal's set-point itself).
+
+Events worth a log line are queued as `Notice`s for the node to log (`take_notices`).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S, SlewLimiter
+from bha_ros.command.validate import (
+    FUTURE_TOLERANCE_S,
+    RejectReason,
+    Rejection,
+    SetpointValidator,
+    check_stamp,
+)
+from bha_ros.command.watchdog import DEFAULT_WATCHDOG_TIMEOUT_S, Watchdog, WatchdogAction
+from bha_ros.errors import BhaError
+from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
+
+DEFAULT_MAX_SETPOINT_AGE_S = 0.5
+
+
+@dataclass(frozen=True)
+class GatewayConfig:
+    """The gateway's settings; times in s, pressures in Pa.
+
+    Attributes:
+        channel_names: the channels, full channel order.
+        max_pressure_pa: highest accepted set-point (<= the hardware's 1.5 bar).
+        slew_rate_pa_per_s: largest command change per channel.
+        watchdog_timeout_s: no accepted set-point for this long trips the watchdog.
+        watchdog_action: vent (0 Pa) or hold the last command on a trip.
+        keepalive_period_s: resend an unchanged command this often; None = never.
+        max_setpoint_age_s: older set-points are refused; 0 = no age check.
+        future_tolerance_s: set-points stamped further ahead than this are refused.
+    """
+
+    channel_names: tuple[str, ...]
+    max_pressure_pa: float = HARDWARE_MAX_PRESSURE_PA
+    slew_rate_pa_per_s: float = DEFAULT_SLEW_RATE_PA_PER_S
+    watchdog_timeout_s: float = DEFAULT_WATCHDOG_TIMEOUT_S
+    watchdog_action: WatchdogAction = WatchdogAction.VENT
+    keepalive_period_s: float | None = None
+    max_setpoint_age_s: float = DEFAULT_MAX_SETPOINT_AGE_S
+    future_tolerance_s: float = FUTURE_TOLERANCE_S
+
+    def __post_init__(self) -> None:
+        if self.keepalive_period_s is not None and not self.keepalive_period_s > 0:
+            raise BhaError(f"keep-alive period = {self.keepalive_period_s} s: must be > 0 (or None)")
+        if not self.max_setpoint_age_s >= 0:
+            raise BhaError(f"max_setpoint_age = {self.max_setpoint_age_s} s: must be >= 0 (0 = off)")
+        if not self.future_tolerance_s >= 0:
+            raise BhaError(f"future tolerance = {self.future_tolerance_s} s: must be >= 0")
+
+
+class NoticeLevel(str, Enum):
+    INFO = "info"
+    WARNING = "warning"
+
+
+@dataclass(frozen=True)
+class Notice:
+    """A state change worth one log line."""
+
+    level: NoticeLevel
+    text: str
+
+
+@dataclass
+class _Forwarded:
+    command_pa: np.ndarray | None = None  # None: nothing forwarded yet (or must be resent)
+    at_s: float = field(default=-np.inf)
+
+
+class Gateway:
+    """Set-points in, commands out; see the module docstring.
+
+    Args:
+        config: the settings.
+        now_s: the gateway's clock at start, s (the command starts vented at 0 Pa).
+    """
+
+    def __init__(self, config: GatewayConfig, now_s: float) -> None:
+        self.config = config
+        n = len(config.channel_names)
+        self.validator = SetpointValidator(config.channel_names, config.max_pressure_pa)
+        self.slew = SlewLimiter(config.slew_rate_pa_per_s, channels=n)
+        self.slew.reset(np.zeros(n), now_s)
+        self.watchdog = Watchdog(config.watchdog_timeout_s, config.watchdog_action)
+        self.target_pa = np.zeros(n)
+        self.enabled = True
+        self._forwarded = _Forwarded()
+        self._notices: list[Notice] = []
+
+    # --- inputs ------------------------------------------------------------------------
+    def on_setpoint(self, names: Sequence[str], pressures_pa: Sequence[float], stamp_s: float,
+                    now_s: float) -> np.ndarray | Rejection:
+        """Take a set-point (names may be empty: full channel order) stamped ``stamp_s``
+        (0 = not stamped); return the new target (Pa, channel order) or why it is refused.
+        A refused set-point leaves the last valid command in force."""
+        if not self.enabled:
+            return self.validator.count(Rejection(RejectReason.DISABLED,
+                                                  "gateway disabled (call enable)"))
+        late = check_stamp(stamp_s, now_s, self.config.max_setpoint_age_s,
+                           self.config.future_tolerance_s)
+        if late is not None:
+            return self.validator.count(late)
+        result = self.validator(names, pressures_pa)
+        if isinstance(result, Rejection):
+            return result
+        if self.watchdog.feed(now_s):
+            self._notice(NoticeLevel.INFO, "set-points again: watchdog cleared")
+        self.target_pa = result
+        return result.copy()
+
+    def enable(self, enabled: bool) -> None:
+        """Enable, or disable: vent and refuse set-points until enabled again."""
+        self.enabled = bool(enabled)
+        if not self.enabled:
+            self.vent()
+
+    def vent(self) -> None:
+        """Target 0 Pa on every channel (slew-limited); later set-points are accepted."""
+        self.target_pa = np.zeros(len(self.config.channel_names))
+
+    def restart_output(self, output_pa: Sequence[float], now_s: float) -> None:
+        """The backend's actuator restarted at ``output_pa`` (e.g. a terminal after a power
+        cycle, vented): the command ramps from there to the target at the slew rate, and the
+        next `tick` forwards it even if unchanged."""
+        self.slew.reset(output_pa, now_s)
+        self._forwarded = _Forwarded()
+
+    # --- output ------------------------------------------------------------------------
+    def tick(self, now_s: float) -> np.ndarray | None:
+        """Advance to ``now_s``; return the command to forward (Pa), or None if nothing is due."""
+        if self.watchdog.check(now_s) and self.watchdog.action is WatchdogAction.VENT \
+                and np.any(self.target_pa):
+            self._notice(NoticeLevel.WARNING, f"no set-point for {self.watchdog.timeout_s:g} s: venting")
+            self.vent()
+        out = self.slew.update(self.target_pa, now_s)
+        last = self._forwarded
+        changed = last.command_pa is None or not np.array_equal(out, last.command_pa)
+        period = self.config.keepalive_period_s
+        keepalive = period is not None and now_s - last.at_s >= period
+        if not (changed or keepalive):
+            return None
+        self._forwarded = _Forwarded(out, now_s)
+        return out.copy()
+
+    @property
+    def command_pa(self) -> np.ndarray:
+        """The current slew-limited command, Pa (a copy)."""
+        return self.slew.output
+
+    # --- reporting ---------------------------------------------------------------------
+    def take_notices(self) -> list[Notice]:
+        """The notices since the last call, oldest first."""
+        notices, self._notices = self._notices, []
+        return notices
+
+    def _notice(self, level: NoticeLevel, text: str) -> None:
+        self._notices.append(Notice(level, text))
+
+    def counters(self, now_s: float) -> dict[str, int | str]:
+        """Accepted/rejected counts by reason, watchdog state, age of the last set-point."""
+        values: dict[str, int | str] = {**self.validator.counters(), **self.watchdog.counters()}
+        age = self.watchdog.age_s(now_s)
+        values["setpoint_age_s"] = "" if age is None else f"{age:.3f}"
+        values["enabled"] = int(self.enabled)
+        return values

@@ -1,0 +1,207 @@
+"""The gateway state machine without DDS: every transition (set-point, refusal, stamp age,
+enable/disable, vent, watchdog vent and hold, keep-alive vs change forwarding, restart of the
+output), with time passed in."""
+import numpy as np
+import pytest
+
+from bha_ros.command.gateway import Gateway, GatewayConfig, NoticeLevel
+from bha_ros.command.validate import RejectReason, Rejection
+from bha_ros.command.watchdog import WatchdogAction
+from bha_ros.errors import BhaError
+from bha_ros.model.interface import BELLOWS_NAMES
+
+FAST = 1e9  # Pa/s: the slew limit out of the way where a test is not about it
+T0 = 1000.0
+
+
+def make(**kw):
+    kw.setdefault("slew_rate_pa_per_s", FAST)
+    return Gateway(GatewayConfig(channel_names=BELLOWS_NAMES, **kw), T0)
+
+
+def full(value):
+    return [float(value)] * len(BELLOWS_NAMES)
+
+
+def test_starts_vented_and_forwards_the_first_command_once():
+    gw = make()
+    np.testing.assert_array_equal(gw.tick(T0), np.zeros(6))
+    assert gw.tick(T0 + 0.01) is None  # unchanged, no keep-alive configured
+
+
+def test_accepted_setpoint_becomes_the_command():
+    gw = make()
+    gw.tick(T0)
+    result = gw.on_setpoint([], full(20_000), 0.0, T0 + 0.1)
+    np.testing.assert_array_equal(result, full(20_000))
+    np.testing.assert_array_equal(gw.tick(T0 + 0.1), full(20_000))
+    assert gw.validator.accepted == 1
+
+
+def test_named_setpoint_is_reordered_to_channel_order():
+    gw = make()
+    names = list(reversed(BELLOWS_NAMES))
+    gw.on_setpoint(names, [6.0, 5.0, 4.0, 3.0, 2.0, 1.0], 0.0, T0)
+    np.testing.assert_array_equal(gw.tick(T0 + 0.001), [1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+
+
+def test_invalid_setpoint_refused_last_valid_kept():
+    gw = make()
+    gw.on_setpoint([], full(20_000), 0.0, T0)
+    gw.tick(T0 + 0.001)
+    result = gw.on_setpoint([], full(150_001), 0.0, T0 + 0.01)
+    assert isinstance(result, Rejection) and result.reason is RejectReason.ABOVE_MAX
+    assert gw.tick(T0 + 0.02) is None
+    np.testing.assert_array_equal(gw.command_pa, full(20_000))
+    assert gw.counters(T0)["rejected_above_max"] == 1
+
+
+def test_max_pressure_below_hardware_is_the_limit():
+    gw = make(max_pressure_pa=50_000.0)
+    assert isinstance(gw.on_setpoint([], full(50_001), 0.0, T0), Rejection)
+    assert not isinstance(gw.on_setpoint([], full(50_000), 0.0, T0), Rejection)
+
+
+def test_command_is_slew_limited():
+    gw = make(slew_rate_pa_per_s=1e6)
+    gw.tick(T0)
+    gw.on_setpoint([], full(100_000), 0.0, T0)
+    np.testing.assert_allclose(gw.tick(T0 + 0.01), full(10_000))
+    np.testing.assert_allclose(gw.tick(T0 + 0.05), full(50_000))
+    np.testing.assert_array_equal(gw.tick(T0 + 0.2), full(100_000))
+
+
+def test_keepalive_resends_unchanged_command_at_its_period():
+    gw = make(keepalive_period_s=0.5)
+    assert gw.tick(T0) is not None
+    assert gw.tick(T0 + 0.49) is None
+    np.testing.assert_array_equal(gw.tick(T0 + 0.5), np.zeros(6))
+    assert gw.tick(T0 + 0.6) is None
+
+
+def test_change_is_forwarded_at_once_without_waiting_for_keepalive():
+    gw = make(keepalive_period_s=10.0)
+    gw.tick(T0)
+    gw.on_setpoint([], full(1_000), 0.0, T0 + 0.01)
+    np.testing.assert_array_equal(gw.tick(T0 + 0.01), full(1_000))
+
+
+def test_vent_targets_zero_slew_limited_and_later_setpoints_are_accepted():
+    gw = make(slew_rate_pa_per_s=1e6)
+    gw.on_setpoint([], full(100_000), 0.0, T0)
+    gw.tick(T0 + 1.0)
+    gw.vent()
+    np.testing.assert_allclose(gw.tick(T0 + 1.05), full(50_000))  # ramps down, no jump
+    np.testing.assert_array_equal(gw.tick(T0 + 1.2), np.zeros(6))
+    assert not isinstance(gw.on_setpoint([], full(1_000), 0.0, T0 + 1.3), Rejection)
+
+
+def test_disable_vents_and_refuses_until_enabled():
+    gw = make()
+    gw.on_setpoint([], full(30_000), 0.0, T0)
+    np.testing.assert_array_equal(gw.tick(T0 + 0.001), full(30_000))
+    gw.enable(False)
+    np.testing.assert_array_equal(gw.tick(T0 + 0.01), np.zeros(6))
+    refused = gw.on_setpoint([], full(30_000), 0.0, T0 + 0.02)
+    assert isinstance(refused, Rejection) and refused.reason is RejectReason.DISABLED
+    assert gw.tick(T0 + 0.03) is None
+    assert gw.counters(T0)["rejected_disabled"] == 1 and gw.counters(T0)["enabled"] == 0
+    gw.enable(True)
+    assert gw.tick(T0 + 0.04) is None  # enabling alone does not re-inflate
+    gw.on_setpoint([], full(30_000), 0.0, T0 + 0.05)
+    np.testing.assert_array_equal(gw.tick(T0 + 0.05), full(30_000))
+
+
+def test_watchdog_vent_action():
+    gw = make(watchdog_timeout_s=1.0, watchdog_action=WatchdogAction.VENT)
+    gw.on_setpoint([], full(40_000), 0.0, T0)
+    np.testing.assert_array_equal(gw.tick(T0 + 0.001), full(40_000))
+    assert gw.tick(T0 + 1.0) is None  # exactly the time-out: not stale yet
+    np.testing.assert_array_equal(gw.tick(T0 + 1.01), np.zeros(6))
+    notices = gw.take_notices()
+    assert [n.level for n in notices] == [NoticeLevel.WARNING] and "venting" in notices[0].text
+    assert gw.counters(T0 + 1.01)["watchdog_trips"] == 1
+    # The next set-point clears the trip.
+    gw.on_setpoint([], full(10_000), 0.0, T0 + 2.0)
+    assert "cleared" in gw.take_notices()[0].text
+    np.testing.assert_array_equal(gw.tick(T0 + 2.0), full(10_000))
+    assert gw.counters(T0 + 2.0)["watchdog_tripped"] == 0
+
+
+def test_watchdog_hold_action_keeps_the_last_command():
+    gw = make(watchdog_timeout_s=1.0, watchdog_action=WatchdogAction.HOLD, keepalive_period_s=0.5)
+    gw.on_setpoint([], full(40_000), 0.0, T0)
+    np.testing.assert_array_equal(gw.tick(T0 + 0.001), full(40_000))
+    held = gw.tick(T0 + 5.0)  # long after the time-out: keep-alive of the same command
+    np.testing.assert_array_equal(held, full(40_000))
+    assert gw.watchdog.tripped and gw.counters(T0 + 5.0)["watchdog_trips"] == 1
+    assert gw.take_notices() == []
+
+
+def test_watchdog_not_armed_before_the_first_setpoint():
+    gw = make(watchdog_timeout_s=0.1)
+    gw.tick(T0)
+    gw.tick(T0 + 100.0)
+    assert not gw.watchdog.tripped
+
+
+@pytest.mark.parametrize("stamp_offset_s, reason", [
+    (-0.6, RejectReason.STALE),
+    (-3600.0, RejectReason.STALE),
+    (0.2, RejectReason.FROM_FUTURE),
+    (3600.0, RejectReason.FROM_FUTURE),
+])
+def test_stale_or_future_setpoints_refused_with_reason_and_count(stamp_offset_s, reason):
+    gw = make(max_setpoint_age_s=0.5)
+    result = gw.on_setpoint([], full(20_000), T0 + stamp_offset_s, T0)
+    assert isinstance(result, Rejection) and result.reason is reason
+    assert gw.counters(T0)[f"rejected_{reason.value}"] == 1
+    np.testing.assert_array_equal(gw.tick(T0), np.zeros(6))
+
+
+@pytest.mark.parametrize("stamp_s", [T0 - 0.5, T0 - 0.1, T0, T0 + 0.09, 0.0])
+def test_fresh_or_unstamped_setpoints_accepted(stamp_s):
+    gw = make(max_setpoint_age_s=0.5)
+    assert not isinstance(gw.on_setpoint([], full(20_000), stamp_s, T0), Rejection)
+
+
+def test_epoch_stamp_on_a_running_clock_is_stale_but_age_check_can_be_off():
+    # Stamp 1 ns after the epoch: stamped, and an hour-plus old.
+    assert isinstance(make().on_setpoint([], full(1.0), 1e-9, T0), Rejection)
+    assert not isinstance(make(max_setpoint_age_s=0.0).on_setpoint([], full(1.0), 1.0, T0), Rejection)
+
+
+def test_clock_at_zero_cannot_judge_age():
+    # Simulated time before the first /clock message: the gateway's clock reads 0.
+    gw = Gateway(GatewayConfig(channel_names=BELLOWS_NAMES), 0.0)
+    assert not isinstance(gw.on_setpoint([], full(1.0), 12.0, 0.0), Rejection)
+
+
+def test_stale_setpoint_does_not_feed_the_watchdog():
+    gw = make(watchdog_timeout_s=1.0)
+    gw.on_setpoint([], full(40_000), 0.0, T0)
+    gw.tick(T0 + 0.001)
+    gw.on_setpoint([], full(40_000), T0 + 0.5, T0 + 1.5)  # 1 s old
+    gw.on_setpoint([], full(40_000), T0 + 0.5, T0 + 1.0)  # fresh, feeds at T0 + 1
+    assert gw.tick(T0 + 1.9) is None
+    gw.on_setpoint([], full(40_000), T0, T0 + 2.5)  # stale: no feed
+    np.testing.assert_array_equal(gw.tick(T0 + 2.5), np.zeros(6))
+
+
+def test_restart_output_ramps_from_the_restarted_value_and_resends():
+    gw = make(slew_rate_pa_per_s=1e6, watchdog_timeout_s=60.0)
+    gw.on_setpoint([], full(100_000), 0.0, T0)
+    gw.tick(T0 + 1.0)
+    gw.restart_output(np.zeros(6), T0 + 2.0)
+    np.testing.assert_allclose(gw.tick(T0 + 2.01), full(10_000))
+    # Restarted at the command already held: forwarded again although unchanged.
+    gw.tick(T0 + 3.0)
+    gw.restart_output(full(100_000), T0 + 3.0)
+    np.testing.assert_array_equal(gw.tick(T0 + 3.0), full(100_000))
+
+
+@pytest.mark.parametrize("kw", [{"keepalive_period_s": 0.0}, {"max_setpoint_age_s": -1.0},
+                                {"future_tolerance_s": -0.1}, {"max_pressure_pa": 150_001.0}])
+def test_bad_configuration_refused(kw):
+    with pytest.raises(BhaError):
+        make(**kw)
