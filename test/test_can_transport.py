@@ -265,3 +265,30 @@ def test_socketcan_vcan0_round_trip():
         client.start_closed_loop()
         client.set_pressures_mbar([100, 200, 300, 400, 500, 600, 700, 800])
         assert client.get_pressures_mbar() == [100, 200, 300, 400, 500, 600, 700, 800]
+
+
+def test_a_second_client_can_vent_and_stop_a_terminal_it_did_not_start(emulator, channel):
+    # What a supervisor does when the gateway is gone: its own client, vent, then loop off.
+    from bha_ros.can.settings import CanSettings
+    from bha_ros.can.transport import vent_and_stop_terminal
+
+    gateway = make_client(channel)
+    gateway.start_closed_loop()
+    gateway.set_pressures_mbar([800] * 8)
+    settings = CanSettings(interface="virtual", channel=channel, reply_timeout_s=ANSWERED_TIMEOUT_S,
+                           start_timeout_s=ANSWERED_TIMEOUT_S)
+    before = len(emulator.requests)
+    vent_and_stop_terminal(settings)
+    assert emulator.requests[before:] == [bytes.fromhex("3D000000000000C2"), bytes.fromhex("3E000000000000C1"),
+                                          bytes([0x2F, 0xD0])]
+    assert emulator.setpoints_mbar == [0] * 8 and not emulator.closed_loop
+    gateway.transport.close()
+
+
+def test_vent_and_stop_still_stops_the_loop_when_the_vent_is_refused(emulator, channel):
+    with make_client(channel, retries=0) as client:
+        client.start_closed_loop()
+        emulator.inject(Fault.ERROR_REPLY, command=Command.SET_PRESSURE)
+        with pytest.raises(ErrorReply):
+            client.vent_and_stop()
+        assert not emulator.closed_loop

@@ -127,3 +127,52 @@ def test_vents_then_stops_closed_loop_on_shutdown(can_graph):
     assert frames[-3:] == [VENT_1_4, VENT_5_8, STOP_CLOSED_LOOP]
     assert not emulator.closed_loop
     assert emulator.setpoints_mbar == [0] * 8
+
+
+START_CLOSED_LOOP = bytes([0x1F, 0xE0])
+EXPECTED_MBAR = [1000, 500, 200, 0, 1200, 800, 0, 0]
+
+
+def _link_state(diags):
+    for msg in reversed(diags):
+        for st in msg.status:
+            if st.name.endswith("pressure_command"):
+                values = {kv.key: kv.value for kv in st.values}
+                if "link_state" in values:
+                    return values["link_state"], st.level, st.message
+    return None, None, None
+
+
+def test_vents_on_start_before_any_setpoint(can_graph):
+    emulator = can_graph[0]
+    assert emulator.requests[:3] == [START_CLOSED_LOOP, VENT_1_4, VENT_5_8]
+
+
+def test_power_cycled_terminal_is_restarted_and_the_command_reapplied(can_graph):
+    emulator, _, pub, _, diags, _ = can_graph
+    pub.publish(BellowsPressures(pressures=[v * 1e5 for v in SETPOINT_BAR]))
+    wait_until(lambda: emulator.setpoints_mbar == EXPECTED_MBAR, 10, "set-point on the terminal")
+    emulator.power_cycle()
+    # Found by the status poll (no new set-point is sent), restarted, vented, then the
+    # gateway ramps its command back to the target (instantly at this test's slew rate).
+    wait_until(lambda: _counter(diags, "link_restarts") >= 1, 15, "restart reported on /diagnostics")
+    assert emulator.closed_loop
+    wait_until(lambda: emulator.setpoints_mbar == EXPECTED_MBAR, 10, "command re-applied after the restart")
+    wait_until(lambda: _link_state(diags)[0] == "running", 10, "link running again")
+
+
+def test_silent_bus_does_not_hold_up_setpoints(can_graph):
+    emulator, gateway, pub, _, diags, _ = can_graph
+    emulator.silent = True
+    accepted = gateway.gateway.validator.accepted
+    # Each set-point is taken as soon as it arrives although every request times out.
+    for i in range(20):
+        pub.publish(BellowsPressures(pressures=[1000.0 * (i + 1)] * 6))
+        wait_until(lambda: gateway.gateway.validator.accepted == accepted + i + 1, 10, f"set-point {i + 1} taken")
+    wait_until(lambda: _link_state(diags)[0] == "no_reply", 10, "silence reported")
+    state, level, message = _link_state(diags)
+    assert level == b"\x01" or level == 1, (level, message)  # WARN
+    assert "not answering" in message
+    emulator.silent = False
+    expected = [200] * 6 + [0, 0]  # the last set-point, 20 000 Pa, reaches the terminal
+    wait_until(lambda: emulator.setpoints_mbar == expected, 15, "current command applied after the silence")

@@ -128,3 +128,17 @@ def test_bha_send_refuses_bad_values_before_sending():
     # The gateway's own validation, in one line naming the channel and the limit.
     assert out.stderr.strip() == ("bha: error: --bar/--names refused: s1_b1 = 200000 Pa: above max_pressure "
                                   "150000 Pa (allowed: 0 to 1.5 bar per channel)")
+
+
+@pytest.mark.parametrize("offset_s, counter", [(-3600.0, "rejected_stale"), (3600.0, "rejected_from_future")])
+def test_stale_or_future_stamped_setpoint_rejected(gateway, offset_s, counter):
+    probe, pub, _ = gateway
+    good = np.full(6, 20000.0)
+    _send(pub, good)  # stamp 0: taken as now
+    wait_until(lambda: np.allclose(_last_command(probe), good), 15, "unstamped set-point applied")
+    msg = BellowsPressures(pressures=[50000.0] * 6)
+    now_ns = probe.node.get_clock().now().nanoseconds + int(offset_s * 1e9)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now_ns, 1_000_000_000)
+    pub.publish(msg)
+    wait_until(lambda: int(_diag_value(probe, counter) or 0) >= 1, 10, f"{counter} counted")
+    assert np.allclose(_last_command(probe), good)

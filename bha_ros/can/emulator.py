@@ -15,7 +15,9 @@ Behaviour (choices where the hardware reference is silent are marked "choice"):
   time constant ``time_constant_s``. Other commands (exhaust, outputs, calibration) are
   acknowledged without effect.
 - Faults on demand (`inject`): drop the reply, send it late, corrupt its checksum, or answer
-  with an error reply (the request then has no effect).
+  with an error reply (the request then has no effect). `silent` makes the terminal ignore
+  every request until it is cleared (a cable pulled); `power_cycle` resets it as switching
+  it off and on would: closed loop off, set-points and pressures 0 (vented while off, choice).
 """
 from __future__ import annotations
 
@@ -101,6 +103,7 @@ class ValveTerminalEmulator:
         self._pressures = [0.0] * TERMINAL_CHANNELS
         self._last_update = clock()
         self._faults: list[_PendingFault] = []
+        self._silent = False
         self._requests: list[bytes] = []
         self._replies_sent = 0
         self._scheduled: list[tuple[float, int, bytes]] = []  # (due, seq, data) heap
@@ -148,6 +151,24 @@ class ValveTerminalEmulator:
             raise BhaError(f"a delay fault needs delay_s > 0, got {delay_s}")
         with self._lock:
             self._faults.append(_PendingFault(fault, count, delay_s, command))
+
+    @property
+    def silent(self) -> bool:
+        """True while every request is ignored (no reply, no effect)."""
+        with self._lock:
+            return self._silent
+
+    @silent.setter
+    def silent(self, value: bool) -> None:
+        with self._lock:
+            self._silent = bool(value)
+
+    def power_cycle(self) -> None:
+        """Reset as after switching off and on: closed loop off, set-points and pressures 0."""
+        with self._lock:
+            self._closed_loop = False
+            self._setpoints = [0] * TERMINAL_CHANNELS
+            self._pressures = [0.0] * TERMINAL_CHANNELS
 
     @property
     def closed_loop(self) -> bool:
@@ -219,6 +240,8 @@ class ValveTerminalEmulator:
         """Reply data and its delay (s) for one request, or None for no reply."""
         with self._lock:
             self._requests.append(data)
+            if self._silent:
+                return None
             self._advance()
             try:
                 request = decode_request(data)

@@ -334,19 +334,39 @@ class ValveTerminalClient:
             self.counters.malformed_replies += 1
             raise
 
-    def close(self) -> None:
-        """Vent and stop the closed loop (if this client started it), then shut the bus down.
+    def vent_and_stop(self) -> None:
+        """The safe stop: vent every channel, then switch the closed loop off.
 
-        Both shutdown requests are attempted even if the first fails; the first failure is
-        raised after the bus is closed.
+        Both requests are attempted even if the first fails (a terminal whose loop is already
+        off refuses the vent, and must still get the stop); the first failure is raised.
+        Usable by any client on the bus, also one that did not start the loop (a supervisor).
         """
         failure: TransportError | None = None
-        if self.transport.is_open and self.closed_loop_started:
-            for step in (self.vent, self.stop_closed_loop):
-                try:
-                    step()
-                except TransportError as exc:
-                    failure = failure or exc
-        self.transport.close()
+        for step in (self.vent, self.stop_closed_loop):
+            try:
+                step()
+            except TransportError as exc:
+                failure = failure or exc
         if failure is not None:
             raise failure
+
+    def close(self) -> None:
+        """`vent_and_stop` (if this client started the closed loop), then shut the bus down;
+        a failure of the stop is raised after the bus is closed."""
+        try:
+            if self.transport.is_open and self.closed_loop_started:
+                self.vent_and_stop()
+        finally:
+            self.transport.close()
+
+
+def vent_and_stop_terminal(settings: CanSettings) -> None:
+    """Open a client of its own on the bus of ``settings``, `vent_and_stop` the terminal, and
+    close the bus: for a process that watches the gateway and must make the arm safe when
+    the gateway is gone.
+
+    Raises:
+        TransportError: the bus could not be opened, or a request failed (both were tried).
+    """
+    with ValveTerminalClient.from_settings(settings) as client:
+        client.vent_and_stop()

@@ -1,15 +1,16 @@
 """pressure_command node: the only gate between set-points and the arm.
 
-Subscribes `pressure_setpoint` (BellowsPressures, by name or in full channel order),
-validates it (bha_ros.command.validate), slew-limits it and forwards it to
-- backend `sim`: `sim/pressure_command` for the simulator;
-- backend `can`: the valve terminal over python-can (closed loop started on activation,
-  group set frames for the command, group get polled at `poll_rate`, read-back published on
-  `pressure`; on stop: vent, then closed loop off).
-A watchdog applies `watchdog_action` (vent by default) when set-points stop for
-`watchdog_timeout`. Rejections, trips and CAN link errors are counted on `/diagnostics`.
-Services: `enable` (std_srvs/SetBool: disabled = vented, set-points refused), `vent`
-(std_srvs/Trigger).
+The behaviour is `bha_ros.command.gateway.Gateway` (validation, stamp age, enable/vent,
+watchdog, slew limit, when to forward); this node wires it to ROS and to a backend:
+- backend `sim`: commands go to `sim/pressure_command` for the simulator (with keep-alive);
+- backend `can`: the valve terminal over python-can. At start the closed loop is switched on
+  and the terminal vented before set-points are subscribed; then all bus I/O runs in
+  `bha_ros.can.link.TerminalLink`'s worker thread (never in a callback here), which also
+  restarts a terminal whose closed loop went off; read-back is published on `pressure`; on
+  stop: vent, then closed loop off.
+Rejections, watchdog trips, link state and CAN errors are reported on `/diagnostics`.
+Services: `enable` (std_srvs/SetBool: disabled = vented, set-points refused; enabling also
+re-arms a CAN link that gave up), `vent` (std_srvs/Trigger).
 """
 from __future__ import annotations
 
@@ -70,6 +71,13 @@ PARAMS = (
 )
 
 
+def _link_level(state) -> int:
+    from bha_ros.can.link import LinkState
+
+    return {LinkState.RUNNING: DiagnosticStatus.OK, LinkState.FAILED: DiagnosticStatus.ERROR,
+            LinkState.CLOSED: DiagnosticStatus.ERROR}.get(state, DiagnosticStatus.WARN)
+
+
 class PressureCommandNode(Node):
     def __init__(self, can_settings=None, **node_kwargs) -> None:
         """`can_settings` (bha_ros.can.settings.CanSettings) replaces can_config, and
@@ -87,14 +95,15 @@ class PressureCommandNode(Node):
             # The CAN terminal holds its set-point; the simulator is kept alive by resends.
             keepalive_period_s=None if backend_can else 1.0 / self.p["keepalive_rate"],
             max_setpoint_age_s=self.p["max_setpoint_age"]), self._now())
-        self.last_error = ""
         qos = QoSProfile(depth=10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         self.terminal = None
-        if self.p["backend"] == "can":
+        self.link = None
+        if backend_can:
+            # Opened, closed loop on and vented before set-points are subscribed to.
             self._open_terminal(can_settings)
             self.pub_readback = self.create_publisher(BellowsPressures, "pressure", qos)
-            self.create_timer(1.0 / self.p["poll_rate"], self._poll)
+            self.create_timer(1.0 / self.p["poll_rate"], self._publish_readback)
         else:
             self.pub_sim = self.create_publisher(BellowsPressures, "sim/pressure_command", qos)
         self.create_subscription(BellowsPressures, "pressure_setpoint", self._on_setpoint, qos)
@@ -110,6 +119,7 @@ class PressureCommandNode(Node):
     def _open_terminal(self, settings) -> None:
         from dataclasses import replace
 
+        from bha_ros.can.link import TerminalLink
         from bha_ros.can.settings import load_can_settings
         from bha_ros.can.transport import TransportError, ValveTerminalClient
         from bha_ros.nodes.model_files import share_config
@@ -131,20 +141,18 @@ class PressureCommandNode(Node):
             raise BhaError(f"cannot open CAN bus {settings.interface}:{settings.channel}: {exc}") from None
         try:
             self.terminal.start_closed_loop()
+            self.terminal.vent()
         except TransportError as exc:
             self.terminal.close()
             raise BhaError(f"valve terminal on {settings.interface}:{settings.channel} did not start its "
-                           f"closed loop: {exc}") from None
-        self.get_logger().info(f"valve terminal closed loop on ({settings.interface}:{settings.channel}, "
+                           f"closed loop and vent: {exc}") from None
+        self.link = TerminalLink(self.terminal, poll_period_s=1.0 / self.p["poll_rate"]).start()
+        self.get_logger().info(f"valve terminal closed loop on, vented ({settings.interface}:{settings.channel}, "
                                f"request id 0x{settings.request_id:03X})")
 
-    def _poll(self) -> None:
-        from bha_ros.can.transport import TransportError
-
-        try:
-            mbar = self.terminal.get_pressures_mbar()
-        except TransportError as exc:
-            self.last_error = f"read-back failed: {exc}"
+    def _publish_readback(self) -> None:
+        mbar = self.link.take_readback()
+        if mbar is None:
             return
         by_name = dict(zip(self.channel_map.names, self.channel_map.from_terminal_mbar(mbar)))
         msg = BellowsPressures(header=Header(stamp=self.get_clock().now().to_msg()), names=list(self.names),
@@ -166,6 +174,10 @@ class PressureCommandNode(Node):
 
     def _advance(self) -> None:
         now = self._now()
+        if self.link is not None and self.link.take_restarted():
+            # The terminal came back vented: ramp from 0 Pa to the target at the slew rate.
+            self.gateway.restart_output(np.zeros(len(self.names)), now)
+            self.get_logger().warning("valve terminal closed loop restarted: command ramps up from 0 Pa")
         command = self.gateway.tick(now)
         self._log_notices()
         if command is not None:
@@ -177,16 +189,11 @@ class PressureCommandNode(Node):
             log(notice.text)
 
     def _forward(self, pressures_pa: np.ndarray, now: float) -> None:
-        if self.terminal is not None:
-            from bha_ros.can.transport import TransportError
-
-            try:
-                by_name = dict(zip(self.names, pressures_pa))
-                # Mapped channels beyond the bellows (rotation, gripper) stay vented.
-                mapped = [by_name.get(n, 0.0) for n in self.channel_map.names]
-                self.terminal.set_pressures_mbar(self.channel_map.to_terminal_mbar(mapped))
-            except TransportError as exc:
-                self.last_error = f"set failed: {exc}"
+        if self.link is not None:
+            by_name = dict(zip(self.names, pressures_pa))
+            # Mapped channels beyond the bellows (rotation, gripper) stay vented.
+            mapped = [by_name.get(n, 0.0) for n in self.channel_map.names]
+            self.link.submit(self.channel_map.to_terminal_mbar(mapped))
         else:
             self.pub_sim.publish(BellowsPressures(header=Header(stamp=self.get_clock().now().to_msg()),
                                                   names=list(self.names),
@@ -194,6 +201,8 @@ class PressureCommandNode(Node):
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         self.gateway.enable(request.data)
+        if self.gateway.enabled and self.link is not None:
+            self.link.rearm()  # a link that gave up tries again
         self._advance()
         enabled = self.gateway.enabled
         response.success, response.message = True, "enabled" if enabled else "disabled and venting"
@@ -209,11 +218,13 @@ class PressureCommandNode(Node):
     def _publish_diagnostics(self) -> None:
         values = self.gateway.counters(self._now())
         level, message = DiagnosticStatus.OK, "ok"
-        if self.terminal is not None:
+        if self.link is not None:
+            link = self.link.status()
             values.update(self.terminal.counters.as_dict())
-            if self.last_error:
-                level, message = DiagnosticStatus.ERROR, self.last_error
-                self.last_error = ""
+            values.update(link_state=link.state.value, link_restarts=link.restarts, link_attempt=link.attempt)
+            level = _link_level(link.state)
+            if level != DiagnosticStatus.OK:
+                message = f"CAN link {link.state.value}: {link.message}"
         watchdog = self.gateway.watchdog
         if watchdog.tripped and level == DiagnosticStatus.OK:
             level, message = DiagnosticStatus.WARN, f"watchdog tripped: {watchdog.action.value}"
@@ -227,6 +238,8 @@ class PressureCommandNode(Node):
 
     def close(self) -> None:
         """On every stop: the terminal is vented and its closed loop stopped (CAN backend)."""
+        if self.link is not None:
+            self.link.stop()
         if self.terminal is not None:
             try:
                 self.terminal.close()
