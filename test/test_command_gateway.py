@@ -205,3 +205,14 @@ def test_restart_output_ramps_from_the_restarted_value_and_resends():
 def test_bad_configuration_refused(kw):
     with pytest.raises(BhaError):
         make(**kw)
+
+
+def test_watchdog_timeout_changed_at_run_time_takes_effect_at_once():
+    gw = make(watchdog_timeout_s=30.0)
+    gw.on_setpoint([], full(40_000), 0.0, T0)
+    gw.tick(T0 + 0.001)
+    gw.set_watchdog_timeout(0.5)
+    np.testing.assert_array_equal(gw.tick(T0 + 0.6), np.zeros(6))
+    with pytest.raises(BhaError):
+        gw.set_watchdog_timeout(0.0)
+    assert gw.watchdog.timeout_s == 0.5

@@ -142,3 +142,25 @@ def test_stale_or_future_stamped_setpoint_rejected(gateway, offset_s, counter):
     pub.publish(msg)
     wait_until(lambda: int(_diag_value(probe, counter) or 0) >= 1, 10, f"{counter} counted")
     assert np.allclose(_last_command(probe), good)
+
+
+def _set_param(probe, name, value):
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+    return probe.call(SetParameters, "/bha/pressure_command/set_parameters", request).results[0]
+
+
+def test_watchdog_timeout_changed_at_run_time(gateway):
+    probe, pub, _ = gateway  # started with a 30 s time-out
+    result = _set_param(probe, "watchdog_timeout", 0.5)
+    assert result.successful, result.reason
+    good = np.full(6, 40000.0)
+    _send(pub, good)
+    wait_until(lambda: np.allclose(_last_command(probe), good), 15, "set-point applied")
+    wait_until(lambda: np.allclose(_last_command(probe), 0.0), 15, "the shortened watchdog to vent")
+    # The other limits stay fixed while running.
+    refused = _set_param(probe, "max_pressure", 100000.0)
+    assert not refused.successful
+    assert not _set_param(probe, "watchdog_timeout", 100.0).successful  # outside 0.01 .. 60

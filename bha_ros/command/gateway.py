@@ -136,6 +136,13 @@ class Gateway:
         """Target 0 Pa on every channel (slew-limited); later set-points are accepted."""
         self.target_pa = np.zeros(len(self.config.channel_names))
 
+    def set_watchdog_timeout(self, timeout_s: float) -> None:
+        """Change the watchdog's time-out at run time, s (> 0); counts and state are kept."""
+        timeout = float(timeout_s)
+        if not (np.isfinite(timeout) and timeout > 0):
+            raise BhaError(f"watchdog_timeout = {timeout_s} s: must be a finite value > 0")
+        self.watchdog.timeout_s = timeout
+
     def restart_output(self, output_pa: Sequence[float], now_s: float) -> None:
         """The backend's actuator restarted at ``output_pa`` (e.g. a terminal after a power
         cycle, vented): the command ramps from there to the target at the slew rate, and the

@@ -46,8 +46,8 @@ PARAMS = (
               minimum=1.0, maximum=1000.0, read_only=True),
     ParamSpec("keepalive_rate", 2.0, "Resend an unchanged command at this rate, Hz (sim backend)",
               minimum=0.1, maximum=100.0, read_only=True),
-    ParamSpec("watchdog_timeout", 1.0, "No set-point for this long trips the watchdog, s", minimum=0.01,
-              maximum=60.0, read_only=True),
+    ParamSpec("watchdog_timeout", 1.0, "No set-point for this long trips the watchdog, s (changeable at run "
+              "time)", minimum=0.01, maximum=60.0),
     ParamSpec("max_setpoint_age", DEFAULT_MAX_SETPOINT_AGE_S,
               "Refuse set-points stamped longer ago than this, s, by this node's clock (simulated "
               f"with use_sim_time), or over {FUTURE_TOLERANCE_S:g} s ahead; stamp 0 = now; 0 = off",
@@ -95,6 +95,7 @@ class PressureCommandNode(Node):
             # The CAN terminal holds its set-point; the simulator is kept alive by resends.
             keepalive_period_s=None if backend_can else 1.0 / self.p["keepalive_rate"],
             max_setpoint_age_s=self.p["max_setpoint_age"]), self._now())
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         qos = QoSProfile(depth=10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         self.terminal = None
@@ -213,6 +214,21 @@ class PressureCommandNode(Node):
         self._advance()
         response.success, response.message = True, "venting (slew-limited to 0 Pa)"
         return response
+
+    def _on_set_parameters(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        # Only watchdog_timeout is writable (the others are read-only descriptors, refused by
+        # rclpy); the whole batch is checked before any of it is applied.
+        timeouts = [float(prm.value) for prm in params if prm.name == "watchdog_timeout"]
+        for value in timeouts:
+            if not value > 0:
+                return SetParametersResult(successful=False, reason=f"watchdog_timeout {value}: must be > 0 s")
+        for value in timeouts:
+            self.gateway.set_watchdog_timeout(value)
+            self.p["watchdog_timeout"] = value
+            self.get_logger().info(f"watchdog_timeout now {value:g} s")
+        return SetParametersResult(successful=True)
 
     # --- diagnostics and stop -------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
