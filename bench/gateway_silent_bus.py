@@ -33,7 +33,7 @@ def run(duration_s: float, rate_hz: float) -> dict:
     with ValveTerminalEmulator(channel, reply_id=REPLY_ID) as emulator:
         overrides = [Parameter("backend", value="can"), Parameter("interface", value="virtual"),
                      Parameter("channel", value=channel), Parameter("reply_id", value=REPLY_ID),
-                     Parameter("watchdog_timeout", value=30.0)]
+                     Parameter("watchdog_timeout", value=30.0), Parameter("autostart", value=True)]
         gateway = PressureCommandNode(context=context, namespace="bench", parameter_overrides=overrides)
         source = rclpy.create_node("bench_source", context=context)
         pub = source.create_publisher(BellowsPressures, "/bench/pressure_setpoint", 100)

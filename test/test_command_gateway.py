@@ -216,3 +216,25 @@ def test_watchdog_timeout_changed_at_run_time_takes_effect_at_once():
     with pytest.raises(BhaError):
         gw.set_watchdog_timeout(0.0)
     assert gw.watchdog.timeout_s == 0.5
+
+
+def test_inactive_gateway_refuses_and_forwards_nothing_until_activated():
+    gw = Gateway(GatewayConfig(channel_names=BELLOWS_NAMES, slew_rate_pa_per_s=1e6), T0, active=False)
+    refused = gw.on_setpoint([], full(10_000), 0.0, T0)
+    assert isinstance(refused, Rejection) and refused.reason is RejectReason.INACTIVE
+    assert gw.tick(T0 + 0.01) is None
+    gw.activate(T0 + 1.0)
+    np.testing.assert_array_equal(gw.tick(T0 + 1.0), np.zeros(6))  # first command: vented
+    gw.on_setpoint([], full(100_000), 0.0, T0 + 1.0)
+    np.testing.assert_allclose(gw.tick(T0 + 1.01), full(10_000))  # ramps from 0
+
+
+def test_deactivate_vents_at_once_and_refuses():
+    gw = make(slew_rate_pa_per_s=1e6)
+    gw.on_setpoint([], full(100_000), 0.0, T0)
+    gw.tick(T0 + 1.0)
+    np.testing.assert_array_equal(gw.deactivate(T0 + 1.0), np.zeros(6))  # no ramp
+    np.testing.assert_array_equal(gw.command_pa, np.zeros(6))
+    assert gw.tick(T0 + 2.0) is None
+    assert isinstance(gw.on_setpoint([], full(1.0), 0.0, T0 + 2.0), Rejection)
+    assert gw.counters(T0 + 2.0)["active"] == 0

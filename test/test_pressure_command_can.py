@@ -48,7 +48,7 @@ def can_graph(ros_domain_id):
     overrides = [Parameter("backend", value="can"), Parameter("interface", value="virtual"),
                  Parameter("channel", value=channel), Parameter("reply_id", value=REPLY_ID),
                  Parameter("slew_rate", value=1e9), Parameter("poll_rate", value=50.0),
-                 Parameter("watchdog_timeout", value=30.0)]
+                 Parameter("watchdog_timeout", value=30.0), Parameter("autostart", value=True)]
     gateway = PressureCommandNode(context=context, namespace="bha", parameter_overrides=overrides)
     probe = rclpy.create_node("probe", context=context)
     readback, diags = [], []

@@ -1,7 +1,8 @@
 """The pressure_command gateway's behaviour as a state machine, with time passed in.
 
 What it decides, and nothing else (the node wires topics, services and the backend):
-- which set-points are accepted (`SetpointValidator`, the stamp's age, enabled or not);
+- which set-points are accepted (`SetpointValidator`, the stamp's age, enabled or not,
+  active or not: inactive is the managed node's stopped state, vented at once);
 - the target: the last accepted set-point, or 0 Pa after `vent`, `enable(False)` or a watchdog
   trip with the vent action (with ``hold`` the last command stays);
 - the command: the target, slew-limited (`SlewLimiter`);
@@ -91,9 +92,10 @@ class Gateway:
     Args:
         config: the settings.
         now_s: the gateway's clock at start, s (the command starts vented at 0 Pa).
+        active: start active (else `activate` first).
     """
 
-    def __init__(self, config: GatewayConfig, now_s: float) -> None:
+    def __init__(self, config: GatewayConfig, now_s: float, active: bool = True) -> None:
         self.config = config
         n = len(config.channel_names)
         self.validator = SetpointValidator(config.channel_names, config.max_pressure_pa)
@@ -102,6 +104,7 @@ class Gateway:
         self.watchdog = Watchdog(config.watchdog_timeout_s, config.watchdog_action)
         self.target_pa = np.zeros(n)
         self.enabled = True
+        self.active = active
         self._forwarded = _Forwarded()
         self._notices: list[Notice] = []
 
@@ -111,6 +114,9 @@ class Gateway:
         """Take a set-point (names may be empty: full channel order) stamped ``stamp_s``
         (0 = not stamped); return the new target (Pa, channel order) or why it is refused.
         A refused set-point leaves the last valid command in force."""
+        if not self.active:
+            return self.validator.count(Rejection(RejectReason.INACTIVE,
+                                                  "gateway not active (lifecycle: configure, activate)"))
         if not self.enabled:
             return self.validator.count(Rejection(RejectReason.DISABLED,
                                                   "gateway disabled (call enable)"))
@@ -136,6 +142,21 @@ class Gateway:
         """Target 0 Pa on every channel (slew-limited); later set-points are accepted."""
         self.target_pa = np.zeros(len(self.config.channel_names))
 
+    def activate(self, now_s: float) -> None:
+        """Start forwarding: from 0 Pa (the backend was vented), ramping to set-points."""
+        self.active = True
+        self.restart_output(np.zeros(len(self.config.channel_names)), now_s)
+
+    def deactivate(self, now_s: float) -> np.ndarray:
+        """Stop forwarding and refuse set-points; target and command drop to 0 Pa at once
+        (no ramp: the backend is being stopped). Returns the vent command to send now."""
+        self.active = False
+        self.vent()
+        zeros = np.zeros(len(self.config.channel_names))
+        self.slew.reset(zeros, now_s)
+        self._forwarded = _Forwarded(zeros, now_s)
+        return zeros.copy()
+
     def set_watchdog_timeout(self, timeout_s: float) -> None:
         """Change the watchdog's time-out at run time, s (> 0); counts and state are kept."""
         timeout = float(timeout_s)
@@ -152,7 +173,10 @@ class Gateway:
 
     # --- output ------------------------------------------------------------------------
     def tick(self, now_s: float) -> np.ndarray | None:
-        """Advance to ``now_s``; return the command to forward (Pa), or None if nothing is due."""
+        """Advance to ``now_s``; return the command to forward (Pa), or None if nothing is due
+        (always None while inactive)."""
+        if not self.active:
+            return None
         if self.watchdog.check(now_s) and self.watchdog.action is WatchdogAction.VENT \
                 and np.any(self.target_pa):
             self._notice(NoticeLevel.WARNING, f"no set-point for {self.watchdog.timeout_s:g} s: venting")
@@ -187,4 +211,5 @@ class Gateway:
         age = self.watchdog.age_s(now_s)
         values["setpoint_age_s"] = "" if age is None else f"{age:.3f}"
         values["enabled"] = int(self.enabled)
+        values["active"] = int(self.active)
         return values

@@ -42,6 +42,7 @@ class RejectReason(str, Enum):
     NEGATIVE = "negative"
     ABOVE_MAX = "above_max"
     DISABLED = "disabled"
+    INACTIVE = "inactive"
     STALE = "stale"
     FROM_FUTURE = "from_future"
 

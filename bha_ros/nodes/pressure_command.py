@@ -15,10 +15,11 @@ re-arms a CAN link that gave up), `vent` (std_srvs/Trigger).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Header
 from std_srvs.srv import SetBool, Trigger
@@ -34,6 +35,10 @@ from bha_ros.nodes import DEFAULT_NAMESPACE
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
+
+# Declared after `backend`, whose value decides the default (the table shows the sim one).
+AUTOSTART = ParamSpec("autostart", True, "Configure and activate at start (managed node); default true with "
+                      "backend sim, false with can (then: bha lifecycle)", read_only=True)
 
 PARAMS = (
     ParamSpec("backend", "sim", "Where commands go: sim (the simulator) or can (the valve terminal)",
@@ -68,6 +73,7 @@ PARAMS = (
               maximum=0x7FF, read_only=True),
     ParamSpec("poll_rate", 20.0, "Read-back rate of the terminal's pressures, Hz", minimum=0.5, maximum=200.0,
               read_only=True),
+    AUTOSTART,
 )
 
 
@@ -78,35 +84,48 @@ def _link_level(state) -> int:
             LinkState.CLOSED: DiagnosticStatus.ERROR}.get(state, DiagnosticStatus.WARN)
 
 
-class PressureCommandNode(Node):
+class PressureCommandNode(LifecycleNode):
+    """The gateway as a managed (lifecycle) node.
+
+    unconfigured --configure--> inactive: the backend is opened (CAN: the bus);
+    inactive --activate--> active: CAN: closed loop on, vented, link started; set-points are
+    taken and forwarded; deactivate: vent at once (CAN: and closed loop off), set-points
+    refused (reason inactive); cleanup / shutdown: vented and the backend closed.
+    With ``autostart`` the node configures and activates itself at start; a failure then
+    ends the node with one line.
+    """
+
     def __init__(self, can_settings=None, **node_kwargs) -> None:
         """`can_settings` (bha_ros.can.settings.CanSettings) replaces can_config, and
         `node_kwargs` go to rclpy's Node (context, parameter_overrides, namespace): for
         tests and embedding in one process; `ros2 run` passes neither."""
         node_kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
         super().__init__("pressure_command", **node_kwargs)
-        self.p = declare_all(self, PARAMS)
-        self.names = BELLOWS_NAMES
+        self.p = declare_all(self, tuple(spec for spec in PARAMS if spec is not AUTOSTART))
         backend_can = self.p["backend"] == "can"
+        self.p.update(declare_all(self, (replace(AUTOSTART, default=not backend_can),)))
+        self.names = BELLOWS_NAMES
+        self._can_settings = can_settings
         self.gateway = Gateway(GatewayConfig(
             channel_names=self.names, max_pressure_pa=self.p["max_pressure"],
             slew_rate_pa_per_s=self.p["slew_rate"], watchdog_timeout_s=self.p["watchdog_timeout"],
             watchdog_action=WatchdogAction.parse(self.p["watchdog_action"]),
             # The CAN terminal holds its set-point; the simulator is kept alive by resends.
             keepalive_period_s=None if backend_can else 1.0 / self.p["keepalive_rate"],
-            max_setpoint_age_s=self.p["max_setpoint_age"]), self._now())
+            max_setpoint_age_s=self.p["max_setpoint_age"]), self._now(), active=False)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        qos = QoSProfile(depth=10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         self.terminal = None
         self.link = None
+        self.channel_map = None
+        self._transition_error = ""
+        qos = QoSProfile(depth=10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         if backend_can:
-            # Opened, closed loop on and vented before set-points are subscribed to.
-            self._open_terminal(can_settings)
             self.pub_readback = self.create_publisher(BellowsPressures, "pressure", qos)
             self.create_timer(1.0 / self.p["poll_rate"], self._publish_readback)
         else:
             self.pub_sim = self.create_publisher(BellowsPressures, "sim/pressure_command", qos)
+        # Subscribed in every state: while not active, set-points are refused and counted.
         self.create_subscription(BellowsPressures, "pressure_setpoint", self._on_setpoint, qos)
         self.create_service(SetBool, "enable", self._on_enable)
         self.create_service(Trigger, "vent", self._on_vent)
@@ -115,12 +134,73 @@ class PressureCommandNode(Node):
         self.get_logger().info(f"backend {self.p['backend']}, max {self.p['max_pressure']:g} Pa, "
                                f"slew {self.p['slew_rate']:g} Pa/s, watchdog {self.p['watchdog_timeout']:g} s "
                                f"-> {self.p['watchdog_action']}")
+        if self.p["autostart"]:
+            for trigger in (self.trigger_configure, self.trigger_activate):
+                if trigger() != TransitionCallbackReturn.SUCCESS:
+                    self.close()
+                    raise BhaError(self._transition_error or "start-up transition failed")
+        else:
+            self.get_logger().info("waiting to be configured and activated (bha lifecycle)")
+
+    # --- lifecycle ------------------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.p["backend"] == "can":
+            try:
+                self._open_terminal(self._can_settings)
+            except BhaError as exc:
+                return self._failed("configure", exc)
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.terminal is not None:
+            try:
+                self._start_terminal()
+            except BhaError as exc:
+                return self._failed("activate", exc)
+        self.gateway.activate(self._now())
+        self._advance()
+        self.get_logger().info("active: set-points are forwarded")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._stop_forwarding()
+        self.get_logger().info("inactive: vented, set-points refused")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.close()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.close()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.close()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _failed(self, transition: str, exc: BhaError) -> TransitionCallbackReturn:
+        self._transition_error = str(exc)
+        self.get_logger().error(f"{transition} failed: {exc}")
+        return TransitionCallbackReturn.FAILURE
+
+    def _stop_forwarding(self) -> None:
+        """Vent now (no ramp) and stop forwarding; CAN: also switch the closed loop off."""
+        if not self.gateway.active:
+            return
+        vent = self.gateway.deactivate(self._now())
+        if self.link is not None:
+            self.link.stop()
+            self.link = None
+            try:
+                self.terminal.vent_and_stop()
+            except BhaError as exc:
+                self.get_logger().error(f"venting the valve terminal failed: {exc}")
+        elif self.terminal is None:
+            self._forward(vent, self._now())
 
     # --- CAN backend ----------------------------------------------------------------------
     def _open_terminal(self, settings) -> None:
-        from dataclasses import replace
-
-        from bha_ros.can.link import TerminalLink
         from bha_ros.can.settings import load_can_settings
         from bha_ros.can.transport import TransportError, ValveTerminalClient
         from bha_ros.nodes.model_files import share_config
@@ -136,23 +216,28 @@ class PressureCommandNode(Node):
             changes["reply_id"] = None if self.p["reply_id"] == -1 else self.p["reply_id"]
         settings = replace(settings, **changes)
         self.channel_map = settings.channel_map
+        self._where = f"{settings.interface}:{settings.channel}, request id 0x{settings.request_id:03X}"
         try:
             self.terminal = ValveTerminalClient.from_settings(settings)
         except TransportError as exc:  # open_bus turns python-can's many error types into this
             raise BhaError(f"cannot open CAN bus {settings.interface}:{settings.channel}: {exc}") from None
+
+    def _start_terminal(self) -> None:
+        """Closed loop on and vented, before any set-point is forwarded; then the link runs."""
+        from bha_ros.can.link import TerminalLink
+        from bha_ros.can.transport import TransportError
+
         try:
             self.terminal.start_closed_loop()
             self.terminal.vent()
         except TransportError as exc:
-            self.terminal.close()
-            raise BhaError(f"valve terminal on {settings.interface}:{settings.channel} did not start its "
-                           f"closed loop and vent: {exc}") from None
+            raise BhaError(f"valve terminal ({self._where}) did not start its closed loop and vent: "
+                           f"{exc}") from None
         self.link = TerminalLink(self.terminal, poll_period_s=1.0 / self.p["poll_rate"]).start()
-        self.get_logger().info(f"valve terminal closed loop on, vented ({settings.interface}:{settings.channel}, "
-                               f"request id 0x{settings.request_id:03X})")
+        self.get_logger().info(f"valve terminal closed loop on, vented ({self._where})")
 
     def _publish_readback(self) -> None:
-        mbar = self.link.take_readback()
+        mbar = self.link.take_readback() if self.link is not None else None
         if mbar is None:
             return
         by_name = dict(zip(self.channel_map.names, self.channel_map.from_terminal_mbar(mbar)))
@@ -168,8 +253,8 @@ class PressureCommandNode(Node):
         stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         result = self.gateway.on_setpoint(list(msg.names), list(msg.pressures), stamp_s, self._now())
         if isinstance(result, Rejection):
-            self.get_logger().warning(f"set-point rejected ({result.reason.value}): {result.message}; "
-                                      "last valid command stays in force", throttle_duration_sec=1.0)
+            self.get_logger().warning(f"set-point rejected ({result.reason.value}): {result.message}",
+                                      throttle_duration_sec=1.0)
             return
         self._advance()
 
@@ -246,6 +331,8 @@ class PressureCommandNode(Node):
             level, message = DiagnosticStatus.WARN, f"watchdog tripped: {watchdog.action.value}"
         if not self.gateway.enabled and level == DiagnosticStatus.OK:
             level, message = DiagnosticStatus.WARN, "disabled (vented)"
+        if not self.gateway.active and level == DiagnosticStatus.OK:
+            level, message = DiagnosticStatus.WARN, "inactive (vented; lifecycle: configure, activate)"
         st = DiagnosticStatus(level=level, name=f"{self.get_namespace().rstrip('/')}/pressure_command",
                               message=message, hardware_id=self.p["backend"])
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
@@ -253,13 +340,12 @@ class PressureCommandNode(Node):
         self.pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[st]))
 
     def close(self) -> None:
-        """On every stop: the terminal is vented and its closed loop stopped (CAN backend)."""
-        if self.link is not None:
-            self.link.stop()
+        """On every stop (idempotent): vented; CAN: closed loop off and the bus closed."""
+        self._stop_forwarding()
         if self.terminal is not None:
             try:
                 self.terminal.close()
-                self.get_logger().info("valve terminal vented, closed loop off")
+                self.get_logger().info("valve terminal vented, closed loop off, bus closed")
             except BhaError as exc:
                 self.get_logger().error(f"shutdown of the valve terminal failed: {exc}")
             self.terminal = None
