@@ -111,8 +111,16 @@ def _stamp(msg) -> float:
 def test_pause_freezes_and_reset_returns_to_time_zero(suite):
     _, probe, _, _ = suite
     wait_until(lambda: _stamp(probe.last("/bha/arm_state")) > 0.5, 20, "0.5 s of simulated time")
+    probe.clear("/bha/arm_state")
     assert probe.call(SetBool, "/bha/pause", SetBool.Request(data=True)).success
+    # States published before the pause may still be in flight; the paused simulator then
+    # repeats its frozen state about once a second. Wait for the same stamp twice in a row.
+    def repeated():
+        stamps = [_stamp(m) for m in probe.messages("/bha/arm_state")]
+        return len(stamps) >= 2 and stamps[-1] == stamps[-2]
+    wait_until(repeated, 15, "the frozen state repeated")
     frozen = _stamp(probe.last("/bha/arm_state"))
+    assert max(_stamp(m) for m in probe.messages("/bha/arm_state")) == frozen
     probe.clear("/bha/arm_state")
     time.sleep(0.5)  # an observation window, not a synchronisation: nothing may move in it
     assert all(_stamp(m) == frozen for m in probe.messages("/bha/arm_state"))

@@ -1,16 +1,17 @@
 """pressure_command node: the only gate between set-points and the arm.
 
 The behaviour is `bha_ros.command.gateway.Gateway` (validation, stamp age, enable/vent,
-watchdog, slew limit, when to forward); this node wires it to ROS and to a backend:
+watchdog, slew limit, when to forward); this node wires it to ROS and to a backend, as a
+managed (lifecycle) node (see `PressureCommandNode`):
 - backend `sim`: commands go to `sim/pressure_command` for the simulator (with keep-alive);
-- backend `can`: the valve terminal over python-can. At start the closed loop is switched on
-  and the terminal vented before set-points are subscribed; then all bus I/O runs in
+- backend `can`: the valve terminal over python-can. On activation the closed loop is switched
+  on and the terminal vented before any set-point is forwarded; all bus I/O then runs in
   `bha_ros.can.link.TerminalLink`'s worker thread (never in a callback here), which also
   restarts a terminal whose closed loop went off; read-back is published on `pressure`; on
-  stop: vent, then closed loop off.
-Rejections, watchdog trips, link state and CAN errors are reported on `/diagnostics`.
+  deactivation and every stop: vent, then closed loop off.
+Rejections, watchdog trips, lifecycle and link state and CAN errors are on `/diagnostics`.
 Services: `enable` (std_srvs/SetBool: disabled = vented, set-points refused; enabling also
-re-arms a CAN link that gave up), `vent` (std_srvs/Trigger).
+re-arms a CAN link that gave up), `vent` (std_srvs/Trigger), and the lifecycle services.
 """
 from __future__ import annotations
 
