@@ -115,7 +115,7 @@ def _bha(domain, *argv):
 
 def test_bha_lifecycle_deactivates_and_activates_the_sim_gateway(ros_domain_id, tmp_path):
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    nodes.start("pressure_command", "-p", "slew_rate:=1000000.0", "-p", "watchdog_timeout:=30.0")
+    nodes.run("pressure_command", "-p", "slew_rate:=1000000.0", "-p", "watchdog_timeout:=30.0")
     probe = Probe(ros_domain_id)
     probe.subscribe(BellowsPressures, "/bha/sim/pressure_command")
     pub = probe.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 10)
@@ -136,5 +136,5 @@ def test_bha_lifecycle_deactivates_and_activates_the_sim_gateway(ros_domain_id, 
         assert _bha(ros_domain_id, "state").stdout.strip() == "active"
     finally:
         probe.close()
-        code = nodes.stop("pressure_command")
+        code = nodes.stop_node("pressure_command")
         assert code == 0, nodes.log("pressure_command")

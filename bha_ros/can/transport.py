@@ -359,14 +359,3 @@ class ValveTerminalClient:
         finally:
             self.transport.close()
 
-
-def vent_and_stop_terminal(settings: CanSettings) -> None:
-    """Open a client of its own on the bus of ``settings``, `vent_and_stop` the terminal, and
-    close the bus: for a process that watches the gateway and must make the arm safe when
-    the gateway is gone.
-
-    Raises:
-        TransportError: the bus could not be opened, or a request failed (both were tried).
-    """
-    with ValveTerminalClient.from_settings(settings) as client:
-        client.vent_and_stop()
