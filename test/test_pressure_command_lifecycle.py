@@ -138,3 +138,18 @@ def test_bha_lifecycle_deactivates_and_activates_the_sim_gateway(ros_domain_id, 
         probe.close()
         code = nodes.stop_node("pressure_command")
         assert code == 0, nodes.log("pressure_command")
+
+
+def test_destroyed_gateway_leaves_nothing_in_the_graph(ros_domain_id):
+    # rclpy's LifecycleNode alone keeps its participant alive after destroy_node.
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain_id)
+    PressureCommandNode(context=context, namespace="bha").destroy_node()
+    rclpy.shutdown(context=context)
+    probe = Probe(ros_domain_id)
+    try:
+        with pytest.raises(AssertionError):  # an observation window: the topic must not show up
+            wait_until(lambda: any("pressure_command" in name
+                                   for name, _ in probe.node.get_topic_names_and_types()), 2.0, "stale topics")
+    finally:
+        probe.close()

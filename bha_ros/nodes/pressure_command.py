@@ -232,6 +232,11 @@ class PressureCommandNode(LifecycleNode):
             self.terminal.start_closed_loop()
             self.terminal.vent()
         except TransportError as exc:
+            if self.terminal.closed_loop_started:  # started but not vented: leave it off
+                try:
+                    self.terminal.vent_and_stop()
+                except TransportError:
+                    pass  # the activation fails anyway, with the first error
             raise BhaError(f"valve terminal ({self._where}) did not start its closed loop and vent: "
                            f"{exc}") from None
         self.link = TerminalLink(self.terminal, poll_period_s=1.0 / self.p["poll_rate"]).start()
@@ -339,6 +344,12 @@ class PressureCommandNode(LifecycleNode):
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         st.values.append(KeyValue(key="command_pa", value=" ".join(f"{v:.0f}" for v in self.gateway.command_pa)))
         self.pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[st]))
+
+    def destroy_node(self) -> None:
+        super().destroy_node()
+        # rclpy's LifecycleNode keeps its state machine, which holds the node and its
+        # participant (transition_event stays in the graph) until released here.
+        self._state_machine.destroy_when_not_in_use()
 
     def close(self) -> None:
         """On every stop (idempotent): vented; CAN: closed loop off and the bus closed."""
