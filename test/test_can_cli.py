@@ -32,11 +32,12 @@ def bha(capsys):
     return run
 
 
-def test_can_group_is_part_of_the_bha_command(capsys):
-    with pytest.raises(SystemExit) as done:
-        cli.main(["can", "--help"])
-    out = capsys.readouterr().out
-    assert done.value.code == 0 and all(f"    {action} " in out for action in ("encode", "decode", "monitor"))
+def test_can_group_is_part_of_the_bha_command():
+    # The real entry point, as a user runs it (nothing patched).
+    out = subprocess.run([sys.executable, "-m", "bha_ros", "can", "encode", "start-closed-loop"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == "601#1FE0\n"
 
 
 def test_encode_set_pressure_prints_both_group_frames(bha):

@@ -54,8 +54,9 @@ def use_sources(sources: ParamSources) -> None:
 _SOURCES = ParamSources()
 
 
-def declare_all(node: Node, specs: tuple[ParamSpec, ...]) -> dict[str, Any]:
-    """Declare every parameter of `specs` on `node` and return their values by name.
+def declare_all(node: Node, specs: tuple[ParamSpec, ...], later: tuple[ParamSpec, ...] = ()) -> dict[str, Any]:
+    """Declare every parameter of `specs` on `node` and return their values by name;
+    `later` are parameters the node declares in a later call (not unknown, not declared).
 
     Raises:
         BhaError: a params file or `-p` names a parameter the node does not have (the
@@ -63,7 +64,7 @@ def declare_all(node: Node, specs: tuple[ParamSpec, ...]) -> dict[str, Any]:
             name), or a value is out of range, of the wrong type, or not an allowed choice.
     """
     fqn = node.get_fully_qualified_name()
-    _refuse_unknown(node, fqn, specs)
+    _refuse_unknown(node, fqn, specs + later)
     values: dict[str, Any] = {}
     for spec in specs:
         try:
