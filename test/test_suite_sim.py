@@ -95,11 +95,13 @@ def test_full_model_tip_settles_where_its_statics_put_it(suite):
 
     def keep_commanding_and_check():
         pub.publish(BellowsPressures(pressures=list(target)))  # within the 1 s watchdog
-        return tip_error() < 1e-3
+        # Settled: the pressures are there and the tip is near the static tip (the swing on
+        # the way passes through that point while the pressures still rise).
+        state = probe.last("/bha/arm_state")
+        return np.allclose(state.pressures, target, rtol=1e-3) and tip_error() < 1e-3
 
     wait_until(keep_commanding_and_check, 90, "the tip to settle within 1 mm of the static equilibrium",
                period_s=0.2)
-    assert np.allclose(probe.last("/bha/arm_state").pressures, target, rtol=1e-3)
     assert np.linalg.norm(static[:2]) > 0.05  # the set-point really bends the arm
 
 
