@@ -1,0 +1,132 @@
+"""Cutting a recording into what each fitting stage compares with the model.
+
+Static points: every set-point held for at least `min_hold_s`; the measured pressures and
+the measured quantity are averaged over the last `average_s` of the hold, and the point is
+kept only if the arm had settled there (spread of the measurement below `settle_tol`).
+Dynamic segments: the stretches between settled holds, each starting from the static
+equilibrium of the hold before it, driven by the measured pressures; the longest ones are
+used, up to a total of `budget_s`.
+Valve data: the measured pressures against the commands that reached the valves.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bha_ros.command.slew import SlewLimiter
+from bha_ros.errors import BhaError
+from bha_ros.identify.recording import Recording, Series
+
+# Two set-points closer than this are the same hold, Pa.
+_SAME_SETPOINT_PA = 1.0
+_MIN_SAMPLES = 5
+
+
+@dataclass(frozen=True)
+class StaticPoint:
+    """One settled hold: averaging window [start_s, end_s), mean pressure (6,), Pa, mean
+    measurement (k,), m, and its standard deviation over the window (k,), m."""
+
+    start_s: float
+    end_s: float
+    pressure_pa: np.ndarray
+    measured: np.ndarray
+    spread: np.ndarray
+
+
+@dataclass(frozen=True)
+class DynamicSegment:
+    """Model-grid times (n,), s, measured pressures (n, 6), Pa, and measurement (n, k);
+    the model starts at rest in the equilibrium of start_pa (6,)."""
+
+    times_s: np.ndarray
+    pressures_pa: np.ndarray
+    measured: np.ndarray
+    start_pa: np.ndarray
+
+
+def holds(setpoint: Series, min_hold_s: float) -> list[tuple[float, float]]:
+    """(start, end) of every run of equal set-points lasting at least min_hold_s; a run ends
+    when the next different set-point arrives (or with the recording)."""
+    v, t = setpoint.values, setpoint.times_s
+    change = np.any(np.abs(np.diff(v, axis=0)) > _SAME_SETPOINT_PA, axis=1)
+    starts = np.concatenate([[0], np.nonzero(change)[0] + 1])
+    ends = np.concatenate([starts[1:], [len(t)]])
+    out = []
+    for a, b in zip(starts, ends):
+        end = t[b] if b < len(t) else t[-1]
+        if end - t[a] >= min_hold_s:
+            out.append((float(t[a]), float(end)))
+    return out
+
+
+def static_points(rec: Recording, *, min_hold_s: float = 2.0, average_s: float = 1.0,
+                  settle_tol_m: float = 2e-3) -> tuple[list[StaticPoint], int]:
+    """The settled holds of `rec`, and how many holds were dropped as not settled."""
+    points, unsettled = [], 0
+    for start, end in holds(rec.setpoint, min_hold_s):
+        a = max(start, end - average_s)
+        p = rec.pressure.between(a, end)
+        m = rec.measured.between(a, end)
+        if len(p) < _MIN_SAMPLES or len(m) < _MIN_SAMPLES:
+            continue
+        spread = m.std(axis=0)
+        if np.max(spread) > settle_tol_m:
+            unsettled += 1
+            continue
+        points.append(StaticPoint(a, end, p.mean(axis=0), m.mean(axis=0), spread))
+    return points, unsettled
+
+
+def dynamic_segments(rec: Recording, points: list[StaticPoint], dt_s: float, budget_s: float,
+                     max_segment_s: float = 6.0) -> list[DynamicSegment]:
+    """The longest stretches between consecutive settled holds (and after the last one),
+    each cut to `max_segment_s` (a lightly damped arm simulated for long from one start
+    depends so sensitively on the parameters that the fit loses its way), up to `budget_s`
+    seconds in all."""
+    end_of_data = min(rec.pressure.times_s[-1], rec.measured.times_s[-1])
+    spans = []
+    for i, point in enumerate(points):
+        stop = points[i + 1].start_s if i + 1 < len(points) else end_of_data
+        if stop - point.end_s >= 10 * dt_s:
+            spans.append((min(stop - point.end_s, max_segment_s), point))
+    spans.sort(key=lambda s: (-s[0], s[1].end_s))
+    out, left = [], budget_s
+    for length, point in spans:
+        if left < 10 * dt_s:
+            break
+        n = int(min(length, left) / dt_s) + 1
+        times = point.end_s + np.arange(n) * dt_s
+        out.append(DynamicSegment(times, rec.pressure.sample(times), rec.measured.sample(times), point.pressure_pa))
+        left -= (n - 1) * dt_s
+    return out
+
+
+def valve_data(rec: Recording, slew_rate_pa_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(commands (n, 6), measured pressures (n, 6), start pressure (6,), step dt_s) on the
+    pressure topic's sample times: the gateway's output if the bag has it, else the
+    set-points through the gateway's slew limiter.
+
+    Raises:
+        BhaError: the pressure samples are too irregular to treat as fixed steps.
+    """
+    t = rec.pressure.times_s
+    dts = np.diff(t)
+    dt = float(np.median(dts))
+    if np.max(np.abs(dts - dt)) > 0.5 * dt:
+        raise BhaError(f"bag {rec.bag}: measured pressures are not evenly sampled (median step {dt:g} s, "
+                       f"largest {np.max(dts):g} s); the valve fit needs a regular pressure topic")
+    if rec.command is not None:
+        src = rec.command
+        idx = np.searchsorted(src.times_s, t, side="right") - 1
+        commands = np.where(idx[:, None] >= 0, src.values[np.clip(idx, 0, None)], 0.0)
+    else:
+        src = rec.setpoint
+        idx = np.searchsorted(src.times_s, t, side="right") - 1
+        held = np.where(idx[:, None] >= 0, src.values[np.clip(idx, 0, None)], 0.0)
+        slew = SlewLimiter(slew_rate_pa_s, channels=held.shape[1])
+        commands = np.array([slew.update(c, float(now)) for c, now in zip(held, t)])
+    # Each measured sample is the valves' output after one step under the latest command
+    # stamped no later than it.
+    return commands[1:], rec.pressure.values[1:], rec.pressure.values[0], dt

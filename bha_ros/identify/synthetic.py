@@ -1,0 +1,69 @@
+"""Bags of a simulated identification run, made offline (no ROS): what `bha excite` records
+from the simulator suite, for tests and for trying `bha identify` without an arm.
+
+The chain per simulator step dt (the model's): the excitation's set-point in force ->
+the gateway's slew limiter -> the valve model -> one model step; recorded like the suite
+records it: pressure_setpoint (each excitation sample), sim/pressure_command, pressure
+and tip_pose (every step), arm_state optionally (for bellows lengths). Optional Gaussian
+noise on the measured pressures and tip positions (the commands stay exact).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from bha_ros.bag import BagWriter
+from bha_ros.bag import messages as m
+from bha_ros.command.slew import SlewLimiter
+from bha_ros.identify.excitation import Excitation
+from bha_ros.model.full.model import FullArmModel
+from bha_ros.model.full.params import FullParams
+from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.model.valves import ValveModel
+
+# Stamps start here (ns since the epoch): a zero stamp would mean "no stamp".
+_T0_NS = 1_700_000_000 * 1_000_000_000
+
+
+def simulate_to_bag(path: str | Path, params: FullParams, excitation: Excitation, *,
+                    valve: tuple[float, float] = (0.05, 1.5e6), slew_rate_pa_s: float = 1e6,
+                    pose_noise_m: float = 0.0, pressure_noise_pa: float = 0.0, seed: int = 0,
+                    namespace: str = "bha", arm_state: bool = False, gravity: bool = True) -> Path:
+    """Simulate `excitation` on the model of `params` and write the bag at `path`."""
+    ns = "/" + namespace.strip("/")
+    rng = np.random.default_rng(seed)
+    model = FullArmModel(params, gravity=gravity)
+    model.reset()
+    valves = ValveModel(6, *valve)
+    slew = SlewLimiter(slew_rate_pa_s, channels=6)
+    dt = model.dt_s
+    steps = int(round(excitation.duration_s / dt))
+    last_sample = -1
+    with BagWriter(path, chunk_duration_s=5.0) as bag:
+        for k in range(steps + 1):
+            t = k * dt
+            stamp = _T0_NS + int(round(t * 1e9))
+            sample = min(int(np.floor(t * excitation.rate_hz + 1e-9)), len(excitation.times_s) - 1)
+            setpoint = excitation.setpoints_pa[sample]
+            if sample != last_sample:
+                _write(bag, f"{ns}/pressure_setpoint", m.bellows_pressures(BELLOWS_NAMES, setpoint, stamp), stamp)
+                last_sample = sample
+            command = slew.update(setpoint, t)
+            _write(bag, f"{ns}/sim/pressure_command", m.bellows_pressures(BELLOWS_NAMES, command, stamp), stamp)
+            snap = model.step(valves.step(command, dt)) if k else model.snapshot()
+            pressure = valves.pressure_pa + rng.normal(0.0, pressure_noise_pa, 6) if pressure_noise_pa else valves.pressure_pa
+            _write(bag, f"{ns}/pressure", m.bellows_pressures(BELLOWS_NAMES, pressure, stamp), stamp)
+            pose = snap.plate_poses[-1].copy()
+            if pose_noise_m:
+                pose[:3] += rng.normal(0.0, pose_noise_m, 3)
+            _write(bag, f"{ns}/tip_pose", m.pose_stamped(pose, stamp, "bha_base"), stamp)
+            if arm_state:
+                if pose_noise_m:
+                    snap.bellows_lengths_m = snap.bellows_lengths_m + rng.normal(0.0, pose_noise_m, 6)
+                _write(bag, f"{ns}/arm_state", m.arm_state(snap, BELLOWS_NAMES, stamp, "bha_base"), stamp)
+    return Path(path)
+
+
+def _write(bag: BagWriter, topic: str, message, stamp_ns: int) -> None:
+    bag.write(topic, message.__msgtype__, m.serialize(message), stamp_ns)
