@@ -22,6 +22,8 @@ setup(
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
+    # `bha identify --dask ADDRESS`: model evaluations on a Dask distributed cluster.
+    extras_require={"dask": ["dask==2026.8.0", "distributed==2026.8.0"]},
     zip_safe=True,
     maintainer="bha_ros developers",
     maintainer_email="bha-ros@example.org",

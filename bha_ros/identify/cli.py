@@ -75,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
 
     started = time.monotonic()
     fits = check_names(args.fit)
+    if args.dask is not None and args.workers is not None:
+        raise BhaError("give --workers or --dask, not both (the Dask cluster has its own workers)")
     out = Path(args.out)
     if out.exists():
         raise BhaError(f"--out {out} exists already; choose another name (a fitted config is never overwritten)")

@@ -63,8 +63,8 @@ def _min_jerk(s: np.ndarray) -> np.ndarray:
 
 
 def design_excitation(duration_s: float, max_pressure_pa: float, seed: int = 0, *, rate_hz: float = 50.0,
-                      hold_s: float = 4.0, ramp_s: float = 1.5, step_hold_s: float = 5.0,
-                      step_amplitude: float = 0.3,
+                      hold_s: float = 4.0, ramp_s: float = 1.5, step_hold_s: float = 6.0,
+                      step_amplitude: float = 0.2,
                       multisine_band_hz: tuple[float, float] = (0.2, 4.0)) -> Excitation:
     """The excitation of `duration_s` seconds in the box [0, max_pressure_pa] per bellows.
 

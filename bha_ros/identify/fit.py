@@ -25,8 +25,9 @@ from scipy.optimize import least_squares
 
 ResidualBatch = Callable[[list[np.ndarray]], list[np.ndarray]]
 FACTOR_BOUND = 5.0
-# A Jacobian column this small (relative to the largest) means "no effect on the data".
-_NO_EFFECT = 1e-9
+# A Jacobian column this small (relative to the largest) means "no effect on the data"
+# (what is left is the solver's round-off in the finite differences).
+_NO_EFFECT = 1e-4
 
 
 @dataclass
@@ -64,9 +65,14 @@ class StageFit:
 
 
 def fit_stage(stage: str, names: Sequence[str], residuals: ResidualBatch, *, max_rel_error: float = 0.1,
-              fd_step: float = 1e-3, progress: Callable[[str], None] = lambda s: None) -> StageFit:
+              fd_step: float = 1e-3, scan: Sequence[float] = (),
+              progress: Callable[[str], None] = lambda s: None) -> StageFit:
     """Fit the factors of `names`; `residuals(list of x)` returns the scaled residual vector
-    for each full x (log-factors of every name, in order)."""
+    for each full x (log-factors of every name, in order).
+
+    `scan`: factors tried along each parameter in turn before the local fit starts from the
+    best point found (time responses of a lightly damped arm have local minima; a coarse
+    scan finds the right valley)."""
     n = len(names)
     counter = {"evaluations": 0}
     x_full = np.zeros(n)
@@ -91,6 +97,18 @@ def fit_stage(stage: str, names: Sequence[str], residuals: ResidualBatch, *, max
     r0 = batch([x_full])[0]
     rms_before = _rms(r0)
     progress(f"{stage}: start, RMS scaled residual {rms_before:.4g} ({len(r0)} residuals)")
+    for i in range(n) if scan else ():
+        trials = []
+        for factor in scan:
+            x = x_full.copy()
+            x[i] = math.log(factor)
+            trials.append(x)
+        costs = [_rms(r) for r in batch(trials)]
+        best = int(np.argmin(costs))
+        if costs[best] < _rms(batch([x_full])[0]):
+            x_full = trials[best]
+        progress(f"{stage}: scan of {names[i]} over x{scan[0]:g}..x{scan[-1]:g}: best x{math.exp(x_full[i]):g} "
+                 f"(RMS {min(costs):.4g})")
     result = StageFit(stage, [], rms_before, rms_before)
     while active:
         def fun(xa: np.ndarray) -> np.ndarray:
@@ -160,7 +178,7 @@ def _covariance(j: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray, f
 
 def _reason(k: int, se: np.ndarray, corr: np.ndarray, effect: np.ndarray, names: list[str]) -> str:
     if effect[k] < _NO_EFFECT:
-        return "the measurements do not change with it"
+        return f"the measurements do not change with it (sensitivity {effect[k]:.1g} of the strongest parameter's)"
     text = f"determined only to +/-{100 * se[k]:.0f} %"
     others = [(abs(corr[k, i]), i) for i in range(len(names)) if i != k and np.isfinite(corr[k, i])]
     if others:

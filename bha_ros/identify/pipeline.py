@@ -17,12 +17,15 @@ from bha_ros.errors import BhaError
 from bha_ros.identify.fit import StageFit, fit_stage
 from bha_ros.identify.parameters import Fittable, with_factors
 from bha_ros.identify.recording import Recording
-from bha_ros.identify.segments import DynamicSegment, StaticPoint, dynamic_segments, static_points, valve_data
+from bha_ros.identify.segments import (DynamicSegment, StaticPoint, dynamic_segments, estimated_pressures,
+                                      static_points, valve_data)
 from bha_ros.identify.simulate import Task
 from bha_ros.model.full.params import FullParams
 
 # Static points per task: fixed (not per worker), so results do not depend on --workers.
 _POINTS_PER_TASK = 6
+# Factors tried on each dynamic parameter before the local fit (see fit_stage).
+_DYNAMIC_SCAN = (0.4, 0.6, 0.8, 1.0, 1.25, 1.6, 2.5)
 # Scaled residual standing in for a model run that found no equilibrium (1000 sigma).
 _FAILED_RESIDUAL = 1e3
 
@@ -125,8 +128,9 @@ def identify(rec: Recording, start: FullParams, start_valve: tuple[float, float]
 
     if by_stage["dynamic"]:
         names = by_stage["dynamic"]
+        pressure = estimated_pressures(rec, result.valve, options.slew_rate_pa_s)
         result.segments = dynamic_segments(rec, result.static_points, result.params.dt_s,
-                                           options.dynamic_budget_s, options.max_segment_s)
+                                           options.dynamic_budget_s, options.max_segment_s, pressure)
         if not result.segments:
             raise BhaError(f"bag {rec.bag}: no stretch of motion after a settled hold to fit "
                            f"{', '.join(names)} to; record steps or multisines (`bha excite`)")
@@ -143,7 +147,8 @@ def identify(rec: Recording, start: FullParams, start_valve: tuple[float, float]
             return [_scaled(np.vstack([_measure(p, rec.measure) for p in preds[k * n:(k + 1) * n]]), measured,
                             options.measurement_noise_m) for k in range(len(xs))]
 
-        fit = fit_stage("dynamic", names, dynamic_residuals, max_rel_error=options.max_rel_error, progress=progress)
+        fit = fit_stage("dynamic", names, dynamic_residuals, max_rel_error=options.max_rel_error,
+                        scan=_DYNAMIC_SCAN, progress=progress)
         result.stages.append(fit)
         result.params = with_factors(result.params, fit.factors())
     return result

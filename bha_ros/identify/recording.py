@@ -68,6 +68,19 @@ def _series(times: list[float], values: list, what: str, bag: Path) -> Series:
     return Series(t[keep], v[keep])
 
 
+def _in_channel_order(names: list[str], values: list[float], topic: str) -> list[float]:
+    """Measured pressures in BELLOWS_NAMES order (a sensor may read slightly below 0)."""
+    if not names:
+        if len(values) != len(BELLOWS_NAMES):
+            raise BhaError(f"{topic}: a message has {len(values)} pressures without names; expected "
+                           f"{len(BELLOWS_NAMES)} in the order {' '.join(BELLOWS_NAMES)}")
+        return values
+    if sorted(names) != sorted(BELLOWS_NAMES):
+        raise BhaError(f"{topic}: a message names channels {names}; expected each of {' '.join(BELLOWS_NAMES)} once")
+    by_name = dict(zip(names, values))
+    return [by_name[n] for n in BELLOWS_NAMES]
+
+
 def read_recording(bag: str | Path, *, namespace: str = "bha", measure: str = "tip",
                    pose_topic: str | None = None) -> Recording:
     """Read the identification series from `bag`.
@@ -107,6 +120,8 @@ def read_recording(bag: str | Path, *, namespace: str = "bha", measure: str = "t
                     value = [pos.x, pos.y, pos.z]
                 else:
                     value = list(msg.bellows_lengths)
+            elif key == "pressure":
+                value = _in_channel_order(list(msg.names), list(msg.pressures), message.topic)
             else:
                 value = validate_setpoint(list(msg.names), list(msg.pressures), BELLOWS_NAMES,
                                           HARDWARE_MAX_PRESSURE_PA)

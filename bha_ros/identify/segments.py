@@ -80,11 +80,12 @@ def static_points(rec: Recording, *, min_hold_s: float = 2.0, average_s: float =
 
 
 def dynamic_segments(rec: Recording, points: list[StaticPoint], dt_s: float, budget_s: float,
-                     max_segment_s: float = 6.0) -> list[DynamicSegment]:
+                     max_segment_s: float = 6.0, pressure: Series | None = None) -> list[DynamicSegment]:
     """The longest stretches between consecutive settled holds (and after the last one),
     each cut to `max_segment_s` (a lightly damped arm simulated for long from one start
     depends so sensitively on the parameters that the fit loses its way), up to `budget_s`
-    seconds in all."""
+    seconds in all. The model input is `pressure` (default: the measured pressures)."""
+    pressure = pressure or rec.pressure
     end_of_data = min(rec.pressure.times_s[-1], rec.measured.times_s[-1])
     spans = []
     for i, point in enumerate(points):
@@ -98,7 +99,7 @@ def dynamic_segments(rec: Recording, points: list[StaticPoint], dt_s: float, bud
             break
         n = int(min(length, left) / dt_s) + 1
         times = point.end_s + np.arange(n) * dt_s
-        out.append(DynamicSegment(times, rec.pressure.sample(times), rec.measured.sample(times), point.pressure_pa))
+        out.append(DynamicSegment(times, pressure.sample(times), rec.measured.sample(times), point.pressure_pa))
         left -= (n - 1) * dt_s
     return out
 
@@ -130,3 +131,27 @@ def valve_data(rec: Recording, slew_rate_pa_s: float) -> tuple[np.ndarray, np.nd
     # Each measured sample is the valves' output after one step under the latest command
     # stamped no later than it.
     return commands[1:], rec.pressure.values[1:], rec.pressure.values[0], dt
+
+
+def estimated_pressures(rec: Recording, valve: tuple[float, float], slew_rate_pa_s: float,
+                        cutoff_hz: float = 1.0) -> Series:
+    """The bellows pressures as input for time responses: the valve model driven by the
+    commands, plus the slow part (zero-phase low-pass at `cutoff_hz`) of what the
+    measurement says beyond that model.
+
+    Why not the measured pressures themselves: their sensor noise, fed to the model, shakes
+    the lightly damped arm (1 kPa of white noise moves the simulated tip by millimetres),
+    which the real arm, driven by the true pressures, never saw.
+    """
+    from scipy.signal import butter, filtfilt
+
+    from bha_ros.model.valves import ValveModel
+
+    commands, measured, p0, dt = valve_data(rec, slew_rate_pa_s)
+    model = ValveModel(commands.shape[1], *valve)
+    model.reset(p0)
+    predicted = np.array([model.step(c, dt) for c in commands])
+    b, a = butter(2, min(cutoff_hz * 2.0 * dt, 0.99))
+    correction = filtfilt(b, a, measured - predicted, axis=0) if len(measured) > 15 else np.zeros_like(measured)
+    times = rec.pressure.times_s
+    return Series(times, np.vstack([p0, predicted + correction]))
