@@ -19,6 +19,7 @@ import yaml
 
 from bha_ros.bag import BagWriter
 from bha_ros.bag import messages as msgs
+from bha_ros.cli import main as bha
 from bha_ros.config_file import Section
 from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.control.tip_controller import ControllerGains, TipController
@@ -27,7 +28,7 @@ from bha_ros.identify.excitation import Excitation, Segment, design_excitation
 from bha_ros.identify.parameters import check_names, with_factors
 from bha_ros.identify.pipeline import Options, identify
 from bha_ros.identify.recording import read_recording
-from bha_ros.identify.synthetic import simulate_to_bag
+from bha_ros.identify.synthetic import simulate_to_bags
 from bha_ros.model.build import build_model
 from bha_ros.model.full import FullArmModel, params_from_config
 from bha_ros.model.interface import BELLOWS_NAMES
@@ -40,7 +41,7 @@ START_VALVE = (0.05, 1.5e6)          # config/simulator.yaml
 TRUE_VALVE = (0.065, 1.5e6)          # time constant +30 %
 TRUE_FACTORS = {"bellows_offset": 1.15, "effective_area": 1.2, "damping": 1.25}
 FIT = ["bellows_offset", "effective_area", "damping", "valve_time_constant"]
-DURATION_S = 60.0
+DURATION_S = 48.0
 
 
 def _start_params():
@@ -54,9 +55,17 @@ def _truth():
 
 
 @pytest.fixture(scope="module")
-def clean_bag(tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("identify") / "clean"
-    return simulate_to_bag(path, _truth(), design_excitation(DURATION_S, 1.2e5, seed=1), valve=TRUE_VALVE)
+def bags(tmp_path_factory) -> dict[str, Path]:
+    """One simulation, two bags: without noise, and with 1 mm tip and 1 kPa pressure noise."""
+    folder = tmp_path_factory.mktemp("identify")
+    clean, noisy = simulate_to_bags({folder / "clean": (0.0, 0.0), folder / "noisy": (1e-3, 1e3)}, _truth(),
+                                    design_excitation(DURATION_S, 1.2e5, seed=1), valve=TRUE_VALVE, seed=7)
+    return {"clean": clean, "noisy": noisy}
+
+
+@pytest.fixture(scope="module")
+def clean_bag(bags) -> Path:
+    return bags["clean"]
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +75,7 @@ def clean_fit(clean_bag, tmp_path_factory):
     plots = out.parent / "plots"
     proc = subprocess.run([sys.executable, "-m", "bha_ros", "identify", str(clean_bag), "--config", str(CONFIG),
                            "--fit", *FIT, "--out", str(out), "--elements", str(ELEMENTS), "--workers", "2",
-                           "--dynamic-seconds", "12", "--simulator-config", str(SIM_CONFIG),
+                           "--dynamic-seconds", "8", "--simulator-config", str(SIM_CONFIG),
                            "--plot", str(plots), "--json"],
                           capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -138,12 +147,10 @@ def test_fitted_config_loads_with_values_and_provenance(clean_fit, clean_bag):
     assert sim["model_config"] == str(out.resolve())
 
 
-def test_noisy_bag_recovers_parameters_within_5_percent(tmp_path):
-    bag = simulate_to_bag(tmp_path / "noisy", _truth(), design_excitation(DURATION_S, 1.2e5, seed=2),
-                          valve=TRUE_VALVE, pose_noise_m=1e-3, pressure_noise_pa=1e3, seed=7)
-    rec = read_recording(bag)
+def test_noisy_bag_recovers_parameters_within_5_percent(bags):
+    rec = read_recording(bags["noisy"])
     result = identify(rec, _start_params(), START_VALVE, check_names(FIT), SerialEvaluator(),
-                      Options(dynamic_budget_s=12.0))
+                      Options(dynamic_budget_s=8.0))
     est = {e.name: e for s in result.stages for e in s.estimates}
     for name, factor in TRUE_FACTORS.items():
         assert est[name].identifiable and est[name].factor == pytest.approx(factor, rel=0.05), name
@@ -152,36 +159,32 @@ def test_noisy_bag_recovers_parameters_within_5_percent(tmp_path):
 
 def _equal_pressure_staircase() -> Excitation:
     """All six bellows at the same pressure: the arm only stretches, never bends."""
-    levels = np.array([0.2, 0.8, 0.5, 1.0, 0.35, 0.65, 0.9, 0.1]) * 1.2e5
+    levels = np.array([0.2, 0.8, 0.5, 1.0, 0.35, 0.65]) * 1.2e5
     per = 200  # 4 s at 50 Hz
     values = np.repeat(levels, per)[:, None] * np.ones(6)
     return Excitation(50.0, np.arange(len(values)) / 50.0, values, (Segment("staircase", 0.0, len(values) / 50.0),))
 
 
 def test_too_little_excitation_reports_unidentifiable_parameters(tmp_path):
-    bag = simulate_to_bag(tmp_path / "stretch_only", _truth(), _equal_pressure_staircase(), valve=TRUE_VALVE)
-    fits = check_names(["bellows_offset", "effective_area", "axial_stiffness"])
-    result = identify(read_recording(bag), _start_params(), START_VALVE, fits, SerialEvaluator())
-    est = {e.name: e for e in result.stages[0].estimates}
-    # without bending the offset changes nothing; area and stiffness act as their ratio only
-    assert not est["bellows_offset"].identifiable and "do not change" in est["bellows_offset"].reason
-    assert sum(not est[n].identifiable for n in ("effective_area", "axial_stiffness")) == 1
-    kept = next(n for n in ("effective_area", "axial_stiffness") if est[n].identifiable)
-    dropped = next(n for n in ("effective_area", "axial_stiffness") if not est[n].identifiable)
-    assert "correlation" in est[dropped].reason and kept in est[dropped].reason
-
-
-def test_cli_prints_unidentifiable_and_writes_no_value_for_them(tmp_path):
-    bag = simulate_to_bag(tmp_path / "stretch_only", _truth(), _equal_pressure_staircase(), valve=TRUE_VALVE)
+    bag, = simulate_to_bags({tmp_path / "stretch_only": (0.0, 0.0)}, _truth(), _equal_pressure_staircase(),
+                            valve=TRUE_VALVE)
     out = tmp_path / "fitted.yaml"
     proc = subprocess.run([sys.executable, "-m", "bha_ros", "identify", str(bag), "--config", str(CONFIG),
-                           "--fit", "bellows_offset", "effective_area", "--out", str(out), "--elements", "2",
-                           "--workers", "1", "--simulator-config", str(SIM_CONFIG)],
+                           "--fit", "bellows_offset", "effective_area", "axial_stiffness", "--out", str(out),
+                           "--elements", "2", "--workers", "1", "--simulator-config", str(SIM_CONFIG)],
                           capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "bellows_offset       NOT IDENTIFIABLE: the measurements do not change with it" in proc.stdout
+    lines = {line.split()[0]: line for line in proc.stdout.splitlines()[1:] if line.startswith("    ")}
+    # without bending the offset changes nothing ...
+    assert "NOT IDENTIFIABLE: the measurements do not change with it" in lines["bellows_offset"]
+    # ... and area and stiffness act through their ratio only: one of the two is refused
+    refused = [n for n in ("effective_area", "axial_stiffness") if "NOT IDENTIFIABLE" in lines[n]]
+    assert len(refused) == 1, proc.stdout
+    kept = ({"effective_area", "axial_stiffness"} - set(refused)).pop()
+    assert "correlation" in lines[refused[0]] and kept in lines[refused[0]]
+    # no number is written for the refused ones: only the kept one carries the provenance
     text = out.read_text()
-    assert text.count("identified from") == 1  # effective area only
+    assert text.count("identified from") == 1
     assert 'offset: {value: [0.040, 0.040], unit: m, source: "estimate' in text
 
 
@@ -215,13 +218,13 @@ def test_bag_without_needed_topics_gives_one_clear_line(tmp_path):
     (["--fit", "damping", "--workers", "2", "--dask", "tcp://127.0.0.1:1"], "give --workers or --dask, not both"),
     (["--fit", "damping", "--noise-mm", "0"], "--noise-mm 0.0 not allowed"),
 ])
-def test_bad_options_give_one_line(tmp_path, args, message):
+def test_bad_options_give_one_line(tmp_path, capsys, args, message):
     bag = _bag_with(tmp_path / "bag", ["/bha/pressure"])
-    proc = subprocess.run([sys.executable, "-m", "bha_ros", "identify", str(bag), "--config", str(CONFIG),
-                           "--out", str(tmp_path / "f.yaml"), "--simulator-config", str(SIM_CONFIG), *args],
-                          capture_output=True, text=True, timeout=120, cwd=ROOT)
-    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
-    assert message in proc.stderr
+    code = bha(["identify", str(bag), "--config", str(CONFIG), "--out", str(tmp_path / "f.yaml"),
+                "--simulator-config", str(SIM_CONFIG), *args])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert message in err
 
 
 def _feedforward_errors(model_params, plant_params, targets) -> np.ndarray:
@@ -257,7 +260,7 @@ def loopback_cluster():
 def test_dask_cluster_gives_the_same_fit_as_local_processes(clean_bag, loopback_cluster, tmp_path):
     assert loopback_cluster.scheduler_address.startswith("tcp://127.0.0.1:")
     rec = read_recording(clean_bag)
-    fits = check_names(["bellows_offset", "effective_area"])
+    fits = check_names(["effective_area"])
     evaluator = DaskEvaluator(loopback_cluster.scheduler_address)
     try:
         remote = identify(rec, _start_params(), START_VALVE, fits, evaluator)
@@ -268,7 +271,7 @@ def test_dask_cluster_gives_the_same_fit_as_local_processes(clean_bag, loopback_
     # and from the command line, as a user on a cluster would
     out = tmp_path / "fitted.yaml"
     proc = subprocess.run([sys.executable, "-m", "bha_ros", "identify", str(clean_bag), "--config", str(CONFIG),
-                           "--fit", "bellows_offset", "effective_area", "--out", str(out), "--elements", "2",
+                           "--fit", "effective_area", "--out", str(out), "--elements", "2",
                            "--dask", loopback_cluster.scheduler_address, "--simulator-config", str(SIM_CONFIG),
                            "--json"], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-2000:]

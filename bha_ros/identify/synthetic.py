@@ -9,6 +9,9 @@ noise on the measured pressures and tip positions (the commands stay exact).
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
+from contextlib import ExitStack
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -26,44 +29,51 @@ from bha_ros.model.valves import ValveModel
 _T0_NS = 1_700_000_000 * 1_000_000_000
 
 
-def simulate_to_bag(path: str | Path, params: FullParams, excitation: Excitation, *,
-                    valve: tuple[float, float] = (0.05, 1.5e6), slew_rate_pa_s: float = 1e6,
-                    pose_noise_m: float = 0.0, pressure_noise_pa: float = 0.0, seed: int = 0,
-                    namespace: str = "bha", arm_state: bool = False, gravity: bool = True) -> Path:
-    """Simulate `excitation` on the model of `params` and write the bag at `path`."""
+def simulate_to_bags(bags: Mapping[str | Path, tuple[float, float]], params: FullParams, excitation: Excitation, *,
+                     valve: tuple[float, float] = (0.05, 1.5e6), slew_rate_pa_s: float = 1e6, seed: int = 0,
+                     namespace: str = "bha", arm_state: bool = False) -> list[Path]:
+    """Simulate `excitation` once on the model of `params` and write one bag per entry of
+    `bags`: {path: (tip/length noise, m; pressure noise, Pa)}, each with its own noise draw."""
     ns = "/" + namespace.strip("/")
-    rng = np.random.default_rng(seed)
-    model = FullArmModel(params, gravity=gravity)
+    model = FullArmModel(params)
     model.reset()
     valves = ValveModel(6, *valve)
     slew = SlewLimiter(slew_rate_pa_s, channels=6)
     dt = model.dt_s
     steps = int(round(excitation.duration_s / dt))
     last_sample = -1
-    with BagWriter(path, chunk_duration_s=5.0) as bag:
+    noise = list(bags.values())
+    rngs = [np.random.default_rng([seed, i]) for i in range(len(noise))]
+    with ExitStack() as stack:
+        writers = [stack.enter_context(BagWriter(path, chunk_duration_s=5.0)) for path in bags]
+
+        def write(topic: str, message, stamp_ns: int, bag: BagWriter) -> None:
+            bag.write(topic, message.__msgtype__, m.serialize(message), stamp_ns)
+
         for k in range(steps + 1):
             t = k * dt
             stamp = _T0_NS + int(round(t * 1e9))
             sample = min(int(np.floor(t * excitation.rate_hz + 1e-9)), len(excitation.times_s) - 1)
             setpoint = excitation.setpoints_pa[sample]
-            if sample != last_sample:
-                _write(bag, f"{ns}/pressure_setpoint", m.bellows_pressures(BELLOWS_NAMES, setpoint, stamp), stamp)
-                last_sample = sample
             command = slew.update(setpoint, t)
-            _write(bag, f"{ns}/sim/pressure_command", m.bellows_pressures(BELLOWS_NAMES, command, stamp), stamp)
             snap = model.step(valves.step(command, dt)) if k else model.snapshot()
-            pressure = valves.pressure_pa + rng.normal(0.0, pressure_noise_pa, 6) if pressure_noise_pa else valves.pressure_pa
-            _write(bag, f"{ns}/pressure", m.bellows_pressures(BELLOWS_NAMES, pressure, stamp), stamp)
-            pose = snap.plate_poses[-1].copy()
-            if pose_noise_m:
-                pose[:3] += rng.normal(0.0, pose_noise_m, 3)
-            _write(bag, f"{ns}/tip_pose", m.pose_stamped(pose, stamp, "bha_base"), stamp)
-            if arm_state:
-                if pose_noise_m:
-                    snap.bellows_lengths_m = snap.bellows_lengths_m + rng.normal(0.0, pose_noise_m, 6)
-                _write(bag, f"{ns}/arm_state", m.arm_state(snap, BELLOWS_NAMES, stamp, "bha_base"), stamp)
-    return Path(path)
+            exact = {"setpoint": m.bellows_pressures(BELLOWS_NAMES, setpoint, stamp),
+                     "command": m.bellows_pressures(BELLOWS_NAMES, command, stamp)}
+            for bag, (pose_noise, pressure_noise), rng in zip(writers, noise, rngs):
+                if sample != last_sample:
+                    write(f"{ns}/pressure_setpoint", exact["setpoint"], stamp, bag)
+                write(f"{ns}/sim/pressure_command", exact["command"], stamp, bag)
+                pressure = valves.pressure_pa + rng.normal(0.0, pressure_noise, 6) if pressure_noise else valves.pressure_pa
+                write(f"{ns}/pressure", m.bellows_pressures(BELLOWS_NAMES, pressure, stamp), stamp, bag)
+                pose = snap.plate_poses[-1].copy()
+                if pose_noise:
+                    pose[:3] += rng.normal(0.0, pose_noise, 3)
+                write(f"{ns}/tip_pose", m.pose_stamped(pose, stamp, "bha_base"), stamp, bag)
+                if arm_state:
+                    noisy = replace(snap, bellows_lengths_m=snap.bellows_lengths_m
+                                    + (rng.normal(0.0, pose_noise, 6) if pose_noise else 0.0))
+                    write(f"{ns}/arm_state", m.arm_state(noisy, BELLOWS_NAMES, stamp, "bha_base"), stamp, bag)
+            last_sample = sample
+    return [Path(p) for p in bags]
 
 
-def _write(bag: BagWriter, topic: str, message, stamp_ns: int) -> None:
-    bag.write(topic, message.__msgtype__, m.serialize(message), stamp_ns)
