@@ -25,6 +25,7 @@ _GROUPS: tuple[str, ...] = (
     "bha_ros.ros_cli",
     "bha_ros.demo",
     "bha_ros.identify.cli",
+    "bha_ros.excite",
 )
 
 

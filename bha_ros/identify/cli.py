@@ -195,7 +195,7 @@ def _report(args, fits, start, start_valve, result, options, out, sim_out, plots
             "data": {"settled_holds": len(result.static_points), "unsettled_holds": result.unsettled_holds,
                      "dynamic_stretches": len(result.segments),
                      "dynamic_seconds": float(sum(s.times_s[-1] - s.times_s[0] for s in result.segments)),
-                     "valve_samples": result.valve_samples},
+                     "valve_samples": result.valve_samples, "dead_time_s": result.dead_time_s},
             "stages": stages, "plots": [str(p) for p in plots],
             "not_identifiable": [p["name"] for s in stages for p in s["parameters"] if not p["identifiable"]]}
 
@@ -209,7 +209,8 @@ def _value_text(value) -> str:
 def _print_report(r: dict) -> None:
     d = r["data"]
     print(f"bha identify {r['bag']}: {d['settled_holds']} settled holds ({d['unsettled_holds']} not settled), "
-          f"{d['dynamic_stretches']} dynamic stretches ({d['dynamic_seconds']:.1f} s), {d['valve_samples']} valve samples")
+          f"{d['dynamic_stretches']} dynamic stretches ({d['dynamic_seconds']:.1f} s), {d['valve_samples']} valve samples, "
+          f"dead time {1e3 * d['dead_time_s']:.0f} ms")
     for s in r["stages"]:
         print(f"  {s['stage']}: RMS error {s['rms_before']:.4g} -> {s['rms_after']:.4g} {s['unit']}, "
               f"condition {s['condition']:.3g}, {s['evaluations']} model evaluations")

@@ -17,8 +17,8 @@ from bha_ros.errors import BhaError
 from bha_ros.identify.fit import StageFit, fit_stage
 from bha_ros.identify.parameters import Fittable, with_factors
 from bha_ros.identify.recording import Recording
-from bha_ros.identify.segments import (DynamicSegment, StaticPoint, dynamic_segments, estimated_pressures,
-                                      static_points, valve_data)
+from bha_ros.identify.segments import (DynamicSegment, StaticPoint, dead_time_steps, delayed, dynamic_segments,
+                                      estimated_pressures, static_points, valve_data)
 from bha_ros.identify.simulate import Task
 from bha_ros.model.full.params import FullParams
 
@@ -61,6 +61,7 @@ class Result:
     unsettled_holds: int = 0
     segments: list[DynamicSegment] = field(default_factory=list)
     valve_samples: int = 0
+    dead_time_s: float = 0.0
 
 
 def identify(rec: Recording, start: FullParams, start_valve: tuple[float, float], fits: Sequence[Fittable],
@@ -91,9 +92,16 @@ def identify(rec: Recording, start: FullParams, start_valve: tuple[float, float]
                            f"measurement spread below {options.settle_tol_m * 1e3:g} mm); record a staircase "
                            "with `bha excite`")
 
-    if by_stage["valve"]:
+    delay_steps = 0
+    if by_stage["valve"] or by_stage["dynamic"]:
         commands, measured, p0, dt = valve_data(rec, options.slew_rate_pa_s)
+        delay_steps = dead_time_steps(commands, measured, p0, dt, start_valve)
+        commands = delayed(commands, delay_steps)
+        result.dead_time_s = delay_steps * dt
         result.valve_samples = len(measured)
+        progress(f"data: measured pressures lag the commands by a dead time of {delay_steps} samples "
+                 f"({result.dead_time_s * 1e3:.0f} ms) beyond the valve model")
+    if by_stage["valve"]:
         names = by_stage["valve"]
 
         def valve_residuals(xs):
@@ -128,7 +136,7 @@ def identify(rec: Recording, start: FullParams, start_valve: tuple[float, float]
 
     if by_stage["dynamic"]:
         names = by_stage["dynamic"]
-        pressure = estimated_pressures(rec, result.valve, options.slew_rate_pa_s)
+        pressure = estimated_pressures(rec, result.valve, options.slew_rate_pa_s, delay_steps)
         result.segments = dynamic_segments(rec, result.static_points, result.params.dt_s,
                                            options.dynamic_budget_s, options.max_segment_s, pressure)
         if not result.segments:

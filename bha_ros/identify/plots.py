@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 
 from bha_ros.identify.pipeline import Result
 from bha_ros.identify.recording import Recording
-from bha_ros.identify.segments import valve_data
+from bha_ros.identify.segments import delayed, valve_data
 from bha_ros.identify.simulate import static_equilibria, time_response, valve_response
 from bha_ros.model.full.params import FullParams
 
@@ -39,7 +39,8 @@ def plot_fit(rec: Recording, start: FullParams, start_valve: tuple[float, float]
     if result.segments:
         written.append(_dynamic(rec.measure, start, result, out_dir / "dynamic.png"))
     if "valve" in stages:
-        written.append(_valve(rec, start_valve, result.valve, out_dir / "valve.png", slew_rate_pa_s))
+        written.append(_valve(rec, start_valve, result.valve, out_dir / "valve.png", slew_rate_pa_s,
+                              result.dead_time_s))
     return written
 
 
@@ -96,8 +97,10 @@ def _dynamic(measure: str, start: FullParams, result: Result, path: Path) -> Pat
     return path
 
 
-def _valve(rec: Recording, start_valve, fitted_valve, path: Path, slew_rate_pa_s: float) -> Path:
+def _valve(rec: Recording, start_valve, fitted_valve, path: Path, slew_rate_pa_s: float,
+           dead_time_s: float) -> Path:
     commands, measured, p0, dt = valve_data(rec, slew_rate_pa_s)
+    commands = delayed(commands, int(round(dead_time_s / dt)))
     channel = int(np.argmax(np.ptp(measured, axis=0)))
     before = valve_response(start_valve, commands, dt, p0).pressures_pa[:, channel]
     after = valve_response(fitted_valve, commands, dt, p0).pressures_pa[:, channel]

@@ -133,8 +133,42 @@ def valve_data(rec: Recording, slew_rate_pa_s: float) -> tuple[np.ndarray, np.nd
     return commands[1:], rec.pressure.values[1:], rec.pressure.values[0], dt
 
 
+def delayed(commands: np.ndarray, steps: int) -> np.ndarray:
+    """`commands` shifted later by `steps` samples (the first one repeated at the start)."""
+    if steps == 0:
+        return commands
+    return np.vstack([np.repeat(commands[:1], steps, axis=0), commands[:-steps]])
+
+
+def dead_time_steps(commands: np.ndarray, measured: np.ndarray, p0: np.ndarray, dt: float,
+                    valve: tuple[float, float], max_steps: int = 6) -> int:
+    """The whole number of samples by which the measured pressures lag the commands beyond
+    the valve model's own lag (transport: DDS or CAN, and the loop phases).
+
+    Dead time and lag trade off against each other, so both are searched together: every
+    dead time with a grid of time constants around `valve`'s (1/5 to 5 times), the valve
+    model run for the whole grid at once; the dead time of the best pair is returned.
+    """
+    taus = valve[0] * np.geomspace(0.2, 5.0, 41) if valve[0] > 0 else np.geomspace(1e-3, 0.5, 41)
+    best = (np.inf, 0)
+    for d in range(max_steps + 1):
+        u = delayed(commands, d)
+        p = np.repeat(p0[None], len(taus), axis=0)
+        decay = np.exp(-dt / taus)[:, None]
+        cap = valve[1] * dt
+        cost = np.zeros(len(taus))
+        for k in range(len(u)):
+            delta = (u[k] - p) * (1.0 - decay)
+            if cap > 0:
+                delta = np.clip(delta, -cap, cap)
+            p = p + delta
+            cost += np.sum((p - measured[k]) ** 2, axis=1)
+        best = min(best, (float(cost.min()), d))
+    return best[1]
+
+
 def estimated_pressures(rec: Recording, valve: tuple[float, float], slew_rate_pa_s: float,
-                        cutoff_hz: float = 1.0) -> Series:
+                        delay_steps: int = 0, cutoff_hz: float = 1.0) -> Series:
     """The bellows pressures as input for time responses: the valve model driven by the
     commands, plus the slow part (zero-phase low-pass at `cutoff_hz`) of what the
     measurement says beyond that model.
@@ -148,6 +182,7 @@ def estimated_pressures(rec: Recording, valve: tuple[float, float], slew_rate_pa
     from bha_ros.model.valves import ValveModel
 
     commands, measured, p0, dt = valve_data(rec, slew_rate_pa_s)
+    commands = delayed(commands, delay_steps)
     model = ValveModel(commands.shape[1], *valve)
     model.reset(p0)
     predicted = np.array([model.step(c, dt) for c in commands])
