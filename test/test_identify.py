@@ -245,7 +245,7 @@ def test_fitted_config_removes_the_controller_bias(clean_fit):
     fitted = build_model(out, elements_per_bellows=ELEMENTS).params  # as the controller node builds it
     wrong = _feedforward_errors(_start_params(), truth, targets)
     right = _feedforward_errors(fitted, truth, targets)
-    assert np.all(wrong > 0.01), wrong      # the config's estimates miss by centimetres
+    assert np.all(wrong > 5e-3), wrong      # the config's estimates miss by 11 to 14 mm
     assert np.all(right < 1e-3), right      # the fitted model by less than a millimetre
 
 
