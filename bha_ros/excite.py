@@ -124,10 +124,19 @@ def _play(suite, design, ns: str, pose_topic: str | None, sim_time: bool) -> Non
     def recorded(topic: str) -> bool:
         return any(i.node_name == "recorder" for i in node.get_subscriptions_info_by_topic(topic))
 
-    def ready() -> bool:
-        topics = [f"{ns}/pressure", f"{ns}/pressure_setpoint"] + ([pose_topic] if pose_topic else [f"{ns}/tip_pose"])
-        return (heard["pressure"] and clock_s() > 0 and publisher.get_subscription_count() >= 2
-                and all(recorded(t) for t in topics))
+    tip_topic = pose_topic or f"{ns}/tip_pose"
+
+    def missing() -> list[str]:
+        """What the start still waits for (empty: ready)."""
+        out = []
+        if not heard["pressure"]:
+            out.append(f"measured pressures on {ns}/pressure")
+        if clock_s() <= 0:
+            out.append("the simulator's /clock")
+        if publisher.get_subscription_count() < 2:
+            out.append(f"the gateway and the recorder on {ns}/pressure_setpoint")
+        out += [f"the recorder on {t}" for t in (f"{ns}/pressure", tip_topic) if not recorded(t)]
+        return out
 
     def check_alive() -> None:
         dead = suite.failed()
@@ -141,11 +150,11 @@ def _play(suite, design, ns: str, pose_topic: str | None, sim_time: bool) -> Non
 
     try:
         deadline = time.monotonic() + _READY_TIMEOUT_S
-        while not ready():
+        while missing():
             check_alive()
             if time.monotonic() > deadline:
-                raise BhaError(f"excite: after {_READY_TIMEOUT_S:g} s, no pressure on {ns}/pressure, or the gateway "
-                               f"or recorder not subscribed to {ns}/pressure_setpoint (is the suite running?)")
+                raise BhaError(f"excite: still waiting after {_READY_TIMEOUT_S:g} s for {'; '.join(missing())} "
+                               f"(is the suite running? is the tip pose published, --pose-topic?)")
             executor.spin_once(timeout_sec=0.05)
         _say(f"playing {design.duration_s:.0f} s of excitation to {ns}/pressure_setpoint")
         period = 1.0 / design.rate_hz

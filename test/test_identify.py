@@ -278,3 +278,20 @@ def test_dask_cluster_gives_the_same_fit_as_local_processes(clean_bag, loopback_
     assert "Dask cluster at tcp://127.0.0.1:" in proc.stderr
     report = json.loads(proc.stdout)
     assert {k: v["factor"] for k, v in _estimates(report).items()} == local.stages[0].factors()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--max-bar", "2"], "--max-bar 2.0 not allowed: must be in (0, 1.5] bar"),
+    (["--duration", "5"], "excitation duration 5 s not allowed: must be within 30..7200 s"),
+    (["--config", str(ROOT / "config" / "paper.yaml")], "drives the full model's six bellows"),
+    (["--out", "."], "exists already; a bag is never overwritten"),
+])
+def test_excite_refuses_bad_input_before_starting_anything(capsys, args, message):
+    base = {"--config": str(CONFIG), "--out": "/tmp/never-written-bag"}
+    for i in range(0, len(args), 2):
+        base[args[i]] = args[i + 1]
+    code = bha(["excite", *[v for kv in base.items() for v in kv]])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert message in err
+    assert not Path("/tmp/never-written-bag").exists()

@@ -28,12 +28,12 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "identify", formatter_class=argparse.RawDescriptionHelpFormatter,
         help="fit the full model's parameters to a recorded bag (nonlinear least squares)",
-        description="Fit the named parameters of the full model to the pressures and tip poses (or bellows "
-                    "lengths) of a bag recorded with `bha excite`: the valve lag to the measured pressures, "
-                    "the static parameters to the settled holds of the staircase, the dynamic ones to the "
-                    "time responses. Reports RMS errors before and after, standard errors, and the "
-                    "parameters the data cannot identify (their values are not written).\n\nParameters: "
-                    + "; ".join(f"{f.name} ({f.description})" for f in FITTABLE.values()),
+        description="Fit the named parameters of the full model to the pressures and tip poses (or bellows\n"
+                    "lengths) of a bag recorded with `bha excite`: the valve lag to the measured pressures,\n"
+                    "the static parameters to the settled holds of the staircase, the dynamic ones to the\n"
+                    "time responses. Reports RMS errors before and after, standard errors, and the\n"
+                    "parameters the data cannot identify (their values are not written).\n\nparameters:\n"
+                    + "\n".join(f"  {f.name:<20} {f.stage:<8} {f.description}" for f in FITTABLE.values()),
         epilog=_EPILOG)
     p.add_argument("bag", help="bag directory (or .mcap file)")
     p.add_argument("--config", required=True, metavar="PATH", help="starting model config (model: full), e.g. config/arm.yaml")
