@@ -125,4 +125,42 @@ def test_bha_send_refuses_bad_values_before_sending():
     out = subprocess.run([sys.executable, "-m", "bha_ros", "send", "--bar", "2.0", "0", "0", "0", "0", "0"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
-    assert out.stderr.strip() == "bha: error: --bar value 1: 2.0 not allowed: must be within 0..1.5 bar"
+    # The gateway's own validation, in one line naming the channel and the limit.
+    assert out.stderr.strip() == ("bha: error: --bar/--names refused: s1_b1 = 200000 Pa: above max_pressure "
+                                  "150000 Pa (allowed: 0 to 1.5 bar per channel)")
+
+
+@pytest.mark.parametrize("offset_s, counter", [(-3600.0, "rejected_stale"), (3600.0, "rejected_from_future")])
+def test_stale_or_future_stamped_setpoint_rejected(gateway, offset_s, counter):
+    probe, pub, _ = gateway
+    good = np.full(6, 20000.0)
+    _send(pub, good)  # stamp 0: taken as now
+    wait_until(lambda: np.allclose(_last_command(probe), good), 15, "unstamped set-point applied")
+    msg = BellowsPressures(pressures=[50000.0] * 6)
+    now_ns = probe.node.get_clock().now().nanoseconds + int(offset_s * 1e9)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now_ns, 1_000_000_000)
+    pub.publish(msg)
+    wait_until(lambda: int(_diag_value(probe, counter) or 0) >= 1, 10, f"{counter} counted")
+    assert np.allclose(_last_command(probe), good)
+
+
+def _set_param(probe, name, value):
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+    return probe.call(SetParameters, "/bha/pressure_command/set_parameters", request).results[0]
+
+
+def test_watchdog_timeout_changed_at_run_time(gateway):
+    probe, pub, _ = gateway  # started with a 30 s time-out
+    result = _set_param(probe, "watchdog_timeout", 0.5)
+    assert result.successful, result.reason
+    good = np.full(6, 40000.0)
+    _send(pub, good)
+    wait_until(lambda: np.allclose(_last_command(probe), good), 15, "set-point applied")
+    wait_until(lambda: np.allclose(_last_command(probe), 0.0), 15, "the shortened watchdog to vent")
+    # The other limits stay fixed while running.
+    refused = _set_param(probe, "max_pressure", 100000.0)
+    assert not refused.successful
+    assert not _set_param(probe, "watchdog_timeout", 100.0).successful  # outside 0.01 .. 60
