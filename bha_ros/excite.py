@@ -3,9 +3,9 @@
 The set-points of bha_ros.identify.excitation go to <namespace>/pressure_setpoint, the
 gateway's input, so its limits, slew rate and watchdog apply as to any other client; the
 recorder node writes the bag. In simulation (default) this starts simulator (on --config),
-pressure_command and recorder; `--backend can` starts the gateway on the valve terminal
-instead of the simulator; `--attach` starts only the recorder and drives a suite that is
-already running (e.g. `bha bringup --backend can` on the lab's machine).
+pressure_command and recorder; `--attach` starts only the recorder and drives a suite that
+is already running: the real arm, with the gateway on the valve terminal (`bha bringup
+--backend can`, activated with `bha lifecycle`), or a simulator started otherwise.
 """
 from __future__ import annotations
 
@@ -37,10 +37,9 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the random levels and phases (default 0)")
     p.add_argument("--max-bar", type=float, default=1.2, metavar="P",
                    help="upper bound of every bellows' pressure, bar (default 1.2, at most the config's pressure_max)")
-    p.add_argument("--backend", choices=("sim", "can"), default="sim",
-                   help="sim: the simulator is the arm (default); can: the real arm through the valve terminal")
     p.add_argument("--attach", action="store_true",
-                   help="use the simulator/gateway already running in --namespace; start only the recorder")
+                   help="drive the suite already running in --namespace (the real arm: `bha bringup --backend "
+                        "can`, gateway activated); start only the recorder; wall-clock time")
     p.add_argument("--pose-topic", metavar="TOPIC",
                    help="also record this PoseStamped tip topic (motion capture on the real arm)")
     p.add_argument("--namespace", default="bha", help="namespace of the suite (default bha)")
@@ -73,14 +72,12 @@ def run(args) -> int:
     nodes = []
     # A simulator that cannot keep up with the wall clock slows its simulated time down;
     # stamped and played in simulated time (/clock), the bag stays true to the model.
-    sim_time = args.backend == "sim" and not args.attach
-    if not args.attach:
-        if sim_time:
-            nodes.append(installed_node("simulator", args.namespace,
-                                        {"model": "full", "model_config": str(Path(args.config).resolve()),
-                                         "publish_clock": True}))
-        nodes.append(installed_node("pressure_command", args.namespace,
-                                    {"backend": args.backend, "use_sim_time": sim_time}))
+    sim_time = not args.attach
+    if sim_time:
+        nodes.append(installed_node("simulator", args.namespace,
+                                    {"model": "full", "model_config": str(Path(args.config).resolve()),
+                                     "publish_clock": True}))
+        nodes.append(installed_node("pressure_command", args.namespace, {"backend": "sim", "use_sim_time": True}))
     recorder = {"output": str(out)}
     if args.pose_topic:
         recorded = [f"{ns}/{t}" for t in ("pressure", "pressure_setpoint", "sim/pressure_command", "tip_pose",
