@@ -295,3 +295,12 @@ def test_excite_refuses_bad_input_before_starting_anything(capsys, args, message
     assert code == 2 and len(err.strip().splitlines()) == 1, err
     assert message in err
     assert not Path("/tmp/never-written-bag").exists()
+
+
+def test_bellows_lengths_of_arm_state_fit_as_well_as_the_tip(tmp_path):
+    bag, = simulate_to_bags({tmp_path / "lengths": (0.0, 0.0)}, _truth(), _equal_pressure_staircase(),
+                            valve=TRUE_VALVE, arm_state=True)
+    rec = read_recording(bag, measure="lengths")
+    assert rec.measured.values.shape[1] == 6
+    result = identify(rec, _start_params(), START_VALVE, check_names(["effective_area"]), SerialEvaluator())
+    assert result.stages[0].factors()["effective_area"] == pytest.approx(1.2, rel=0.02)
