@@ -3,8 +3,8 @@ from the simulator suite, for tests and for trying `bha identify` without an arm
 
 The chain per simulator step dt (the model's): the excitation's set-point in force ->
 the gateway's slew limiter -> the valve model -> one model step; recorded like the suite
-records it: pressure_setpoint (each excitation sample), sim/pressure_command, pressure
-and tip_pose (every step), arm_state optionally (for bellows lengths). Optional Gaussian
+records it: pressure_setpoint (each excitation sample), sim/pressure_command (when it
+changes, as the gateway sends it), pressure and tip_pose (every step), arm_state optionally (for bellows lengths). Optional Gaussian
 noise on the measured pressures and tip positions (the commands stay exact).
 """
 from __future__ import annotations
@@ -47,9 +47,10 @@ def simulate_to_bags(bags: Mapping[str | Path, tuple[float, float]], params: Ful
     with ExitStack() as stack:
         writers = [stack.enter_context(BagWriter(path, chunk_duration_s=5.0)) for path in bags]
 
-        def write(topic: str, message, stamp_ns: int, bag: BagWriter) -> None:
-            bag.write(topic, message.__msgtype__, m.serialize(message), stamp_ns)
+        def write(topic: str, message, stamp_ns: int, bag: BagWriter, data: bytes | None = None) -> None:
+            bag.write(topic, message.__msgtype__, data or m.serialize(message), stamp_ns)
 
+        last_command = None
         for k in range(steps + 1):
             t = k * dt
             stamp = _T0_NS + int(round(t * 1e9))
@@ -57,12 +58,17 @@ def simulate_to_bags(bags: Mapping[str | Path, tuple[float, float]], params: Ful
             setpoint = excitation.setpoints_pa[sample]
             command = slew.update(setpoint, t)
             snap = model.step(valves.step(command, dt)) if k else model.snapshot()
-            exact = {"setpoint": m.bellows_pressures(BELLOWS_NAMES, setpoint, stamp),
-                     "command": m.bellows_pressures(BELLOWS_NAMES, command, stamp)}
+            # the gateway sends a command when it changes (the exact messages are shared by all bags)
+            exact = []
+            if sample != last_sample:
+                exact.append((f"{ns}/pressure_setpoint", m.bellows_pressures(BELLOWS_NAMES, setpoint, stamp)))
+            if last_command is None or not np.array_equal(command, last_command):
+                exact.append((f"{ns}/sim/pressure_command", m.bellows_pressures(BELLOWS_NAMES, command, stamp)))
+                last_command = command
+            exact = [(topic, msg, m.serialize(msg)) for topic, msg in exact]
             for bag, (pose_noise, pressure_noise), rng in zip(writers, noise, rngs):
-                if sample != last_sample:
-                    write(f"{ns}/pressure_setpoint", exact["setpoint"], stamp, bag)
-                write(f"{ns}/sim/pressure_command", exact["command"], stamp, bag)
+                for topic, msg, data in exact:
+                    write(topic, msg, stamp, bag, data)
                 pressure = valves.pressure_pa + rng.normal(0.0, pressure_noise, 6) if pressure_noise else valves.pressure_pa
                 write(f"{ns}/pressure", m.bellows_pressures(BELLOWS_NAMES, pressure, stamp), stamp, bag)
                 pose = snap.plate_poses[-1].copy()
