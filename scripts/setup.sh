@@ -65,10 +65,14 @@ if [ "$(cat install/.source-hash 2>/dev/null)" != "$src_hash" ]; then
   echo "$src_hash" > install/.source-hash
 fi
 # --- numba cache of the full model's kernels (compiled once here, not by every process) --
-kernel_hash=$(hash_of bha_ros/model/full/kernel.py requirements.txt)
+# the kernels and the modules defining the named tuples they take (their types are compiled in)
+kernel_hash=$(hash_of bha_ros/model/full/kernel.py bha_ros/model/full/structure.py bha_ros/model/full/dynamics.py bha_ros/model/full/corotational.py requirements.txt)
 stamp=bha_ros/model/full/__pycache__/.warm-$kernel_hash
 if [ ! -f "$stamp" ]; then
   say "compiling the full model's kernels (first run: about 40 s)"
+  # an old cache index may name types that no longer exist (numba unpickles it before it
+  # checks the source's stamp): start from an empty cache
+  rm -f bha_ros/model/full/__pycache__/kernel*.nbi bha_ros/model/full/__pycache__/kernel*.nbc
   "$VENV/bin/python" scripts/warm_kernels.py
   touch "$stamp"
 fi

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from bha_ros.model.build import build_model
+from bha_ros.model.full import dynamics, kernel
 
 CONFIG = "config/arm.yaml"
 
@@ -59,3 +60,37 @@ def test_modes_fall_with_pressure_without_the_stiffening_term():
     high = model.modes(3, np.full(6, 1.0e5))
     assert np.all(np.diff(low) >= -1e-9) and low[0] > 0
     assert high[0] < low[0]  # longer and equally stiff (physics.md: 3.4 Hz -> 2.1 Hz trend)
+
+
+@pytest.mark.skipif(not kernel.AVAILABLE, reason="numba not installed: only the Python step exists")
+def test_compiled_step_and_python_step_agree_over_a_large_motion():
+    """20 steps of a fast swing (a 0.1 s ramp to 1.2 bar in two bellows, a tip force and a
+    tip moment): the compiled plain-Newton step and the safeguarded step on the numpy
+    assembly follow the same trajectory, step by step from the same state."""
+    model = build_model(CONFIG)
+    model.reset()
+    st, prm = model.structure, model.params
+    damping = (prm.damping_mass_1_s, prm.damping_stiffness_s)
+    wrench = np.array([0.8, -0.5, 0.3, 0.02, 0.01, -0.03])
+    state = model._dyn
+    start_tip = state.x[model._tip].copy()
+    worst = 0.0
+    for k in range(1, 21):
+        p = min(1.0, k * model.dt_s / 0.1) * np.array([1.2, 0.0, 0.0, 0.0, 1.2, 0.0]) * 1e5
+        loads = model.step_loads(p, wrench)
+        fast = dynamics.compiled_step(st, state, model.dt_s, prm.hht_alpha, damping, loads,
+                                      model._force_scale, model._dyn_options)
+        assert fast is not None, f"the compiled step did not converge at step {k}"
+        st.compiled = False
+        try:
+            slow = dynamics.safeguarded_step(st, state, model.dt_s, prm.hht_alpha, damping, loads,
+                                             model._force_scale, "test step", model._dyn_options)
+        finally:
+            st.compiled = True
+        worst = max(worst, np.abs(fast.x - slow.x).max())
+        assert np.abs(fast.q - slow.q).max() < 1e-5
+        assert np.abs(fast.v - slow.v).max() < 1e-3 * max(1.0, np.abs(slow.v).max())
+        state = slow  # both continue from the same state
+    moved = np.linalg.norm(state.x[model._tip] - start_tip)
+    assert moved > 0.02  # a large motion: centimetres in 0.2 s
+    assert worst < 1e-5  # m; Newton's tolerance is about 1e-5 m in the softest mode

@@ -48,7 +48,7 @@ def test_energy_is_unchanged_by_a_rigid_motion():
     x1, r1, x2, r2, mat = _random_elements()
     # the paper's stiffening term is measured against the fixed base axis on purpose (as in
     # the paper), so objectivity holds for the elastic part: switch that term off
-    mat.n_stiff = np.zeros(N)
+    mat = mat._replace(n_stiff=np.zeros(N))
     energy, forces = element_energy_forces(x1, r1, x2, r2, mat)
     rot = exp_so3(np.array([0.4, -1.1, 2.0]))
     shift = np.array([[0.3], [-0.2], [0.5]])

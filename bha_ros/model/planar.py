@@ -63,7 +63,6 @@ class PlanarStructure:
         self.beams = tuple(beams)
         if not self.beams:
             raise ValueError("a structure needs at least one beam")
-        self.mass_matrix_kind = mass_matrix
         n_joints = len(self.joint_z_m)
 
         # Node list of every beam, base to tip: joint, interior nodes, joint.

@@ -23,14 +23,14 @@ the k-th column; material arrays broadcast against the trailing dimensions.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 
-@dataclass
-class ElementMaterial:
-    """Per-element constants, arrays of shape (n,) (SI units)."""
+class ElementMaterial(NamedTuple):
+    """Per-element constants, arrays of shape (n,) (SI units); a named tuple, so that the
+    compiled kernel takes it as one argument."""
 
     l0: np.ndarray          # reference (unpressurised) length, m
     ei: np.ndarray          # bending stiffness, N m^2

@@ -11,18 +11,21 @@ are neglected (their rotational inertia is small against the bellows' translatio
 """
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
+from bha_ros.model.full import kernel
 from bha_ros.model.full.corotational import ElementMaterial
 from bha_ros.model.full.newton import NewtonOptions, solve
 from bha_ros.model.full.structure import Structure
 
+# The compiled step hands over to the safeguarded one beyond these (a hard step):
+_FAST_ITERATIONS = 8
+_FAST_STEP_ROTATION = 0.3  # rad per master and step
 
-@dataclass
-class DynamicState:
+
+class DynamicState(NamedTuple):
     """x, q: master configuration; v, a: (ndof,) velocity and acceleration (spatial);
     residual: (ndof,) static residual r(q) at this state; tangent: the static tangent
     stiffness last computed (at or near this state; Rayleigh damping uses it)."""
@@ -35,30 +38,44 @@ class DynamicState:
     tangent: np.ndarray
 
 
-# static(x, q, tangent) -> (residual, tangent or None) under the end-of-step loads
-StaticResidual = Callable[[np.ndarray, np.ndarray, bool], tuple[np.ndarray, np.ndarray | None]]
-
-
-@dataclass
-class StepLoads:
-    """The end-of-step loads in the form the compiled step takes: element constants,
-    gravity field (m/s^2, base frame) and dead external forces on the DOF (ndof,)."""
+class StepLoads(NamedTuple):
+    """The loads at the end of a step: element constants, gravity field (m/s^2, base
+    frame, acting on the structure's masses) and dead external forces on the DOF (ndof,)."""
 
     material: ElementMaterial
     gravity: np.ndarray
     external: np.ndarray
 
 
-def hht_step(structure: Structure, state: DynamicState, dt_s: float, alpha: float,
-             damping: tuple[float, float], static: StaticResidual, force_scale_n: float,
-             what: str, options: NewtonOptions = NewtonOptions(),
-             loads: StepLoads | None = None) -> DynamicState:
-    """One HHT-alpha step of length dt_s (full Newton: a fresh Jacobian every iteration,
-    which converges in two or three iterations and costs less than reusing an old one).
+class StepSettings(NamedTuple):
+    """What the compiled step needs besides state and loads (SI units)."""
 
-    With `loads` (the same loads as `static`) the step first runs as compiled plain Newton
-    (Structure.fast_step, which builds the same mass and damping matrices itself); only if
-    that does not converge does it take the safeguarded Python path.
+    dt: float
+    alpha: float
+    damping_mass: float        # Rayleigh a, 1/s
+    damping_stiffness: float   # Rayleigh b, s
+    tol: float                 # residual tolerance, N
+    max_iterations: int
+    max_rotation: float        # rad per master, per iteration and per step
+    max_translation: float     # m per master and iteration
+    length_scale: float        # m, moments are compared as forces times this length
+
+
+def static_residual(structure: Structure, loads: StepLoads, x: np.ndarray, q: np.ndarray,
+                    tangent: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """Static residual r = internal - gravity - external forces (ndof,) and, if asked, its
+    tangent (ndof, ndof)."""
+    _, f_int, k = structure.internal(x, q, loads.material, tangent)
+    _, f_g, k_g = structure.gravity(x, q, loads.gravity)
+    return f_int - f_g - loads.external, None if k is None else k + k_g
+
+
+def hht_step(structure: Structure, state: DynamicState, dt_s: float, alpha: float,
+             damping: tuple[float, float], loads: StepLoads, force_scale_n: float, what: str,
+             options: NewtonOptions = NewtonOptions()) -> DynamicState:
+    """One HHT-alpha step of length dt_s under the end-of-step `loads`: the compiled plain
+    Newton (`compiled_step`) if it converges, else the safeguarded Python path
+    (`safeguarded_step`).
 
     damping: Rayleigh coefficients (a 1/s, b s), C = a M + b K with K the symmetric part of
     the state's tangent.
@@ -66,12 +83,37 @@ def hht_step(structure: Structure, state: DynamicState, dt_s: float, alpha: floa
     Raises:
         ConvergenceError: Newton failed (message starts with `what`).
     """
-    tol = options.force_tolerance * max(force_scale_n, 1.0)
-    if loads is not None:
-        fast = structure.fast_step(state, dt_s, alpha, damping, loads.material, loads.gravity,
-                                   loads.external, tol, options)
-        if fast is not None:
-            return DynamicState(*fast)
+    fast = compiled_step(structure, state, dt_s, alpha, damping, loads, force_scale_n, options)
+    if fast is not None:
+        return fast
+    return safeguarded_step(structure, state, dt_s, alpha, damping, loads, force_scale_n, what, options)
+
+
+def compiled_step(structure: Structure, state: DynamicState, dt_s: float, alpha: float,
+                  damping: tuple[float, float], loads: StepLoads, force_scale_n: float,
+                  options: NewtonOptions = NewtonOptions()) -> DynamicState | None:
+    """The step as one call of kernel.hht_step (plain Newton, at most 8 iterations, no
+    master turning more than 0.3 rad); None without numba or if it did not converge."""
+    if not structure.compiled:
+        return None
+    settings = StepSettings(
+        dt=float(dt_s), alpha=float(alpha), damping_mass=float(damping[0]),
+        damping_stiffness=float(damping[1]), tol=options.force_tolerance * max(force_scale_n, 1.0),
+        max_iterations=_FAST_ITERATIONS, max_rotation=_FAST_STEP_ROTATION,
+        max_translation=float(options.max_translation_m), length_scale=float(options.length_scale_m))
+    ok, *end, _ = kernel.hht_step(state, structure.kernel_inertia, structure.kernel_mesh, loads, settings)
+    return DynamicState(*end) if ok else None
+
+
+def safeguarded_step(structure: Structure, state: DynamicState, dt_s: float, alpha: float,
+                     damping: tuple[float, float], loads: StepLoads, force_scale_n: float, what: str,
+                     options: NewtonOptions = NewtonOptions()) -> DynamicState:
+    """The step by safeguarded Newton (newton.solve: capped increments, line search), with
+    the numpy or compiled assembly as the structure has it.
+
+    Raises:
+        ConvergenceError: Newton failed (message starts with `what`).
+    """
     beta = 0.25 * (1.0 - alpha) ** 2
     gamma = 0.5 - alpha
     mass = structure.mass_matrix(state.x, state.q)
@@ -96,7 +138,7 @@ def hht_step(structure: Structure, state: DynamicState, dt_s: float, alpha: floa
     def evaluate(z, tangent):
         x, q, delta = z
         acc, vel = kinematics(delta)
-        r, k = static(x, q, tangent)
+        r, k = static_residual(structure, loads, x, q, tangent)
         last["z"], last["rk"] = z, (r, k)
         res = mass @ acc + (1.0 + alpha) * (damp @ vel + r) + old
         return None, res, None if k is None else lead + (1.0 + alpha) * k
@@ -106,7 +148,7 @@ def hht_step(structure: Structure, state: DynamicState, dt_s: float, alpha: floa
     result = solve(start, update, evaluate, force_scale_n, what, options)
     x, q, delta = result.state
     acc, vel = kinematics(delta)
-    r, k = last["rk"] if last["z"] is result.state else static(x, q, False)
+    r, k = last["rk"] if last["z"] is result.state else static_residual(structure, loads, x, q, False)
     if k is None:
         k = state.tangent
     return DynamicState(x, q, vel, acc, r, k)

@@ -7,6 +7,12 @@ hht_step runs a whole time step (its mass and damping matrices, Newton, banded e
 in one call, so that a step of a small structure costs tens of microseconds.
 `AVAILABLE` is False without numba; Structure then uses the numpy implementation, and a
 test checks that both give the same numbers.
+
+Arguments come grouped in named tuples built once per structure or step (numba compiles
+them as typed records): `mesh` (Structure.kernel_mesh: element ends, offsets, DOF map,
+finite-difference steps), `inertia` (Structure.kernel_inertia), `mat` (an ElementMaterial),
+`loads` (dynamics.StepLoads), `settings` (dynamics.StepSettings) and the `state` of the
+step (dynamics.DynamicState).
 """
 from __future__ import annotations
 
@@ -98,17 +104,14 @@ def _element(x1, r1, x2, r2, l0, ei, gj, ea, er, ns, f):
 
 
 @njit(inline="always", cache=True)  # inlined: no array refcounting per call
-def _master(xm1, qm1, d1, xm2, qm2, d2, l0, ei, gj, ea, er, ns, f):
+def _master(xm1, qm1, d1, xm2, qm2, d2, mat, n, f):
     """Element energy, forces transformed to its two masters (plate offsets d1, d2)."""
-    a1 = (qm1[0, 0] * d1[0] + qm1[0, 1] * d1[1] + qm1[0, 2] * d1[2],
-          qm1[1, 0] * d1[0] + qm1[1, 1] * d1[1] + qm1[1, 2] * d1[2],
-          qm1[2, 0] * d1[0] + qm1[2, 1] * d1[1] + qm1[2, 2] * d1[2])
-    a2 = (qm2[0, 0] * d2[0] + qm2[0, 1] * d2[1] + qm2[0, 2] * d2[2],
-          qm2[1, 0] * d2[0] + qm2[1, 1] * d2[1] + qm2[1, 2] * d2[2],
-          qm2[2, 0] * d2[0] + qm2[2, 1] * d2[1] + qm2[2, 2] * d2[2])
+    a1 = _rotate(qm1, d1)
+    a2 = _rotate(qm2, d2)
     x1 = (xm1[0] + a1[0], xm1[1] + a1[1], xm1[2] + a1[2])  # tuples: no allocation
     x2 = (xm2[0] + a2[0], xm2[1] + a2[1], xm2[2] + a2[2])
-    energy = _element(x1, qm1, x2, qm2, l0, ei, gj, ea, er, ns, f)
+    energy = _element(x1, qm1, x2, qm2, mat.l0[n], mat.ei[n], mat.gj[n], mat.ea[n], mat.eps_rest[n],
+                      mat.n_stiff[n], f)
     fa = (f[0], f[1], f[2])
     fb = (f[6], f[7], f[8])
     ma, mb = _cross(a1, fa), _cross(a2, fb)
@@ -119,22 +122,21 @@ def _master(xm1, qm1, d1, xm2, qm2, d2, l0, ei, gj, ea, er, ns, f):
 
 
 @njit(cache=True)
-def assemble(x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, ndof, tangent, pert, hx, hr):
+def assemble(x, q, mesh, mat, tangent):
     """Energy (J), force vector (ndof,) and, if `tangent`, the forward-difference tangent
-    (ndof, ndof) of all elements; dofs (n_el, 12) holds -1 for clamped DOF.
-    pert (3, 3, 3): the rotations by +hr about x, y, z."""
-    force = np.empty(ndof)
-    stiff = np.empty((ndof, ndof) if tangent else (0, 0))
-    total = assemble_into(force, stiff, x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs,
-                          tangent, pert, hx, hr)
+    (ndof, ndof) of all elements."""
+    force = np.empty(mesh.ndof)
+    stiff = np.empty((mesh.ndof, mesh.ndof) if tangent else (0, 0))
+    total = assemble_into(force, stiff, x, q, mesh, mat, tangent)
     return total, force, stiff
 
 
 @njit(cache=True)
-def assemble_into(force, stiff, x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, tangent,
-                  pert, hx, hr):
+def assemble_into(force, stiff, x, q, mesh, mat, tangent):
     """assemble() into given arrays (overwritten; stiff untouched unless `tangent`), so that
     the time step reuses its work arrays; returns the energy (J)."""
+    end_master, offsets, dofs, pert = mesh.end_master, mesh.offsets, mesh.dofs, mesh.pert
+    hx, hr = mesh.h_x, mesh.h_r
     n_el = end_master.shape[0]
     force[:] = 0.0
     if tangent:
@@ -148,8 +150,7 @@ def assemble_into(force, stiff, x, q, end_master, offsets, l0, ei, gj, ea, er, n
     total = 0.0
     for n in range(n_el):
         m1, m2 = end_master[n, 0], end_master[n, 1]
-        total += _master(x[m1], q[m1], offsets[n, 0], x[m2], q[m2], offsets[n, 1],
-                         l0[n], ei[n], gj[n], ea[n], er[n], ns[n], f0)
+        total += _master(x[m1], q[m1], offsets[n, 0], x[m2], q[m2], offsets[n, 1], mat, n, f0)
         for i in range(12):
             if dofs[n, i] >= 0:
                 force[dofs[n, i]] += f0[i]
@@ -179,8 +180,7 @@ def assemble_into(force, stiff, x, q, end_master, offsets, l0, ei, gj, ea, er, n
                     for j in range(3):
                         moved_q[i, j] = rot[i, 0] * q[mk, 0, j] + rot[i, 1] * q[mk, 1, j] + rot[i, 2] * q[mk, 2, j]
                 h = hr
-            _master(xa, qa, offsets[n, 0], xb, qb, offsets[n, 1],
-                    l0[n], ei[n], gj[n], ea[n], er[n], ns[n], fk)
+            _master(xa, qa, offsets[n, 0], xb, qb, offsets[n, 1], mat, n, fk)
             for i in range(12):
                 row = dofs[n, i]
                 if row >= 0:
@@ -232,17 +232,15 @@ def update(x, q, free, delta):
 
 
 @njit(cache=True)
-def mass_blocks(out, q, masters, dof_of_master, first_moment, inertia):
+def mass_blocks(out, q, inertia):
     """Write the rotation-dependent blocks of the spatial mass matrix into out:
-    -[Q s]x, [Q s]x and Q J Q^T for each listed master."""
+    -[Q s]x, [Q s]x and Q J Q^T for each master in inertia.rotating."""
+    masters, j_master = inertia.rotating, inertia.inertia
     for j in range(masters.shape[0]):
         m = masters[j]
-        i0 = 6 * dof_of_master[m]
+        i0 = 6 * inertia.dof_of_master[m]
         qm = q[m]
-        s = first_moment[m]
-        a = (qm[0, 0] * s[0] + qm[0, 1] * s[1] + qm[0, 2] * s[2],
-             qm[1, 0] * s[0] + qm[1, 1] * s[1] + qm[1, 2] * s[2],
-             qm[2, 0] * s[0] + qm[2, 1] * s[1] + qm[2, 2] * s[2])
+        a = _rotate(qm, inertia.first_moment[m])
         sk = ((0.0, -a[2], a[1]), (a[2], 0.0, -a[0]), (-a[1], a[0], 0.0))
         for r in range(3):
             for c in range(3):
@@ -251,22 +249,23 @@ def mass_blocks(out, q, masters, dof_of_master, first_moment, inertia):
                 acc = 0.0
                 for u in range(3):
                     for v in range(3):
-                        acc += qm[r, u] * inertia[m, u, v] * qm[c, v]
+                        acc += qm[r, u] * j_master[m, u, v] * qm[c, v]
                 out[i0 + 3 + r, i0 + 3 + c] = acc
 
 
 @njit(cache=True)
-def geometry(x, q, end_master, offsets):
+def geometry(x, q, mesh):
     """End positions (n_el, 2, 3) and Hermite arc lengths (n_el,) of all elements, m."""
+    end_master = mesh.end_master
     n_el = end_master.shape[0]
     ends = np.empty((n_el, 2, 3))
     arc = np.empty(n_el)
     for n in range(n_el):
         for side in range(2):
             m = end_master[n, side]
-            d = offsets[n, side]
+            a = _rotate(q[m], mesh.offsets[n, side])
             for i in range(3):
-                ends[n, side, i] = x[m, i] + q[m, i, 0] * d[0] + q[m, i, 1] * d[1] + q[m, i, 2] * d[2]
+                ends[n, side, i] = x[m, i] + a[i]
         c = (ends[n, 1, 0] - ends[n, 0, 0], ends[n, 1, 1] - ends[n, 0, 1], ends[n, 1, 2] - ends[n, 0, 2])
         l = np.sqrt(_dot(c, c))
         e = (c[0] / l, c[1] / l, c[2] / l)
@@ -284,25 +283,21 @@ def geometry(x, q, end_master, offsets):
 
 
 @njit(cache=True)
-def consistent_correction(out, x, q, end_master, offsets, element_mass, dofs):
+def consistent_correction(out, x, q, mesh, element_mass):
     """Add, per element, consistent minus lumped mass in master coordinates to out (see
     Structure._consistent_correction for the blocks)."""
+    end_master, offsets, dofs = mesh.end_master, mesh.offsets, mesh.dofs
     n_el = end_master.shape[0]
     cu = ((22.0, -13.0), (13.0, -22.0))   # w_i theta_j
     ct = ((4.0, -3.0), (-3.0, 4.0))        # theta_i theta_j
     blk = np.zeros((12, 12))
-    p1 = np.empty(3)
-    p2 = np.empty(3)
-    a1 = np.empty(3)
-    a2 = np.empty(3)
     for n in range(n_el):
         m1, m2 = end_master[n, 0], end_master[n, 1]
-        for i in range(3):
-            a1[i] = q[m1, i, 0] * offsets[n, 0, 0] + q[m1, i, 1] * offsets[n, 0, 1] + q[m1, i, 2] * offsets[n, 0, 2]
-            a2[i] = q[m2, i, 0] * offsets[n, 1, 0] + q[m2, i, 1] * offsets[n, 1, 1] + q[m2, i, 2] * offsets[n, 1, 2]
-            p1[i] = x[m1, i] + a1[i]
-            p2[i] = x[m2, i] + a2[i]
-        c0, c1, c2 = p2[0] - p1[0], p2[1] - p1[1], p2[2] - p1[2]
+        a1 = _rotate(q[m1], offsets[n, 0])
+        a2 = _rotate(q[m2], offsets[n, 1])
+        c0 = x[m2, 0] + a2[0] - x[m1, 0] - a1[0]
+        c1 = x[m2, 1] + a2[1] - x[m1, 1] - a1[1]
+        c2 = x[m2, 2] + a2[2] - x[m1, 2] - a1[2]
         l = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
         e = (c0 / l, c1 / l, c2 / l)
         ex = ((0.0, -e[2], e[1]), (e[2], 0.0, -e[0]), (-e[1], e[0], 0.0))
@@ -352,27 +347,26 @@ def consistent_correction(out, x, q, end_master, offsets, element_mass, dofs):
                 if col >= 0:
                     out[row, col] += blk[i, j]
 
-
-
-
 @njit(cache=True)
-def _gravity_residual(r, q, free, g_masters, g_moments, g_vec):
+def _gravity_residual(r, q, free, inertia, g_vec):
     """Subtract from the residual r the rotation-dependent gravity moments of the masses
-    off a master point (free-DOF index g_masters, first moment g_moments, kg m)."""
+    off a master point (inertia.offset_masses: free-DOF index; offset_moments, kg m)."""
+    g_masters = inertia.offset_masses
     for j in range(g_masters.shape[0]):
         i0 = 6 * g_masters[j]
-        arm = _rotate(q[free[g_masters[j]]], g_moments[j])
+        arm = _rotate(q[free[g_masters[j]]], inertia.offset_moments[j])
         mom = _cross(arm, (g_vec[0], g_vec[1], g_vec[2]))
         for u in range(3):
             r[i0 + 3 + u] -= mom[u]
 
 
 @njit(cache=True)
-def _gravity_tangent(kt, q, free, g_masters, g_moments, g_vec):
+def _gravity_tangent(kt, q, free, inertia, g_vec):
     """Add the derivative of those moments' residual, a g^T - (a.g) I with a = Q s, to kt."""
+    g_masters = inertia.offset_masses
     for j in range(g_masters.shape[0]):
         i0 = 6 * g_masters[j]
-        arm = _rotate(q[free[g_masters[j]]], g_moments[j])
+        arm = _rotate(q[free[g_masters[j]]], inertia.offset_moments[j])
         ag = _dot(arm, g_vec)
         for u in range(3):
             kt[i0 + 3 + u, i0 + 3 + u] += ag
@@ -436,38 +430,42 @@ def _solve_in_place(a, b):
 
 
 @njit(cache=True)
-def hht_step(x0, q0, v0, a0, r0, k0, base_mass, rotating, dof_of_master, first_moment, inertia,
-             element_mass, damping_mass, damping_stiffness, dt, alpha, ext, g_vec, g_masters,
-             g_moments, free, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, ndof, pert, hx, hr,
-             tol, max_iterations, max_rotation, max_translation, length_scale):
-    """One HHT-alpha step by plain Newton (the fast path of dynamics.hht_step), from the
-    state (x0, q0, v0, a0, static residual r0, static tangent k0).
+def hht_step(state, inertia, mesh, loads, settings):
+    """One HHT-alpha step by plain Newton (the fast path of dynamics.hht_step) from `state`
+    (x, q, v, a, static residual, static tangent) under the end-of-step `loads`
+    (material, gravity field, dead external forces on the DOF, gravity of the master-point
+    masses not included: it is added here).
 
     Builds the step's matrices as the Python path does: the mass matrix at the start of
-    the step (base_mass plus the rotation-dependent blocks of `rotating`, plus the
-    consistent-mass correction if element_mass is not empty) and Rayleigh damping
-    C = damping_mass M + damping_stiffness sym(k0).
-    ext: dead external forces (ndof,), gravity of the master-point masses included;
-    g_masters / g_moments: free-DOF index and first moment (kg m) of masses off a master
-    point, whose gravity moment depends on the rotation. max_rotation (rad) caps both a
-    Newton iteration and the whole step of any master. Returns (converged, x, q, v, a,
-    static residual, static tangent, iterations); on failure the caller takes the
+    the step (inertia.base_mass plus the rotation-dependent blocks, plus the consistent-mass
+    correction if inertia.element_mass is not empty) and Rayleigh damping
+    C = damping_mass M + damping_stiffness sym(tangent). settings.max_rotation (rad) caps
+    both a Newton iteration and the whole step of any master. Returns (converged, x, q, v,
+    a, static residual, static tangent, iterations); on failure the caller takes the
     safeguarded path. The returned tangent is the one at the end state if damping_stiffness
     is not zero (the next step's damping needs it), else the last one Newton computed."""
-    mass = base_mass.copy()
-    mass_blocks(mass, q0, rotating, dof_of_master, first_moment, inertia)
-    if element_mass.shape[0] > 0:
-        consistent_correction(mass, x0, q0, end_master, offsets, element_mass, dofs)
+    x0, q0, v0, a0, r0, k0 = state
+    mat, g_vec = loads.material, loads.gravity
+    free, ndof = mesh.free, mesh.ndof
+    dt, alpha = settings.dt, settings.alpha
+    ext = loads.external.copy()
+    for j in range(free.shape[0]):  # weight of the master masses
+        for u in range(3):
+            ext[6 * j + u] += inertia.mass[free[j]] * g_vec[u]
+    mass = inertia.base_mass.copy()
+    mass_blocks(mass, q0, inertia)
+    if inertia.element_mass.shape[0] > 0:
+        consistent_correction(mass, x0, q0, mesh, inertia.element_mass)
     beta = 0.25 * (1.0 - alpha) ** 2
     gamma = 0.5 - alpha
     c_a = 1.0 / (beta * dt * dt)
     c_v = gamma / (beta * dt)
-    b_half = damping_stiffness * 0.5
+    b_half = settings.damping_stiffness * 0.5
     damp = np.empty((ndof, ndof))
     lead = np.empty((ndof, ndof))
     for i in range(ndof):
         for j in range(ndof):
-            damp[i, j] = damping_mass * mass[i, j] + b_half * (k0[i, j] + k0[j, i])
+            damp[i, j] = settings.damping_mass * mass[i, j] + b_half * (k0[i, j] + k0[j, i])
             lead[i, j] = c_a * mass[i, j] + (1.0 + alpha) * c_v * damp[i, j]
     old = np.empty(ndof)
     for i in range(ndof):
@@ -485,11 +483,11 @@ def hht_step(x0, q0, v0, a0, r0, k0, base_mass, rotating, dof_of_master, first_m
     vel = np.empty(ndof)
     res = np.empty(ndof)
     step = np.empty(ndof)
-    for it in range(max_iterations):
-        assemble_into(f, kt, x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, False, pert, hx, hr)
+    for it in range(settings.max_iterations):
+        assemble_into(f, kt, x, q, mesh, mat, False)
         for i in range(ndof):
             r[i] = f[i] - ext[i]
-        _gravity_residual(r, q, free, g_masters, g_moments, g_vec)
+        _gravity_residual(r, q, free, inertia, g_vec)
         for i in range(ndof):
             acc[i] = c_a * (delta[i] - dt * v0[i] - dt * dt * (0.5 - beta) * a0[i])
             vel[i] = v0[i] + dt * ((1.0 - gamma) * a0[i] + gamma * acc[i])
@@ -501,26 +499,25 @@ def hht_step(x0, q0, v0, a0, r0, k0, base_mass, rotating, dof_of_master, first_m
                 inertial += mass[i, j] * acc[j]
                 damping += damp[i, j] * vel[j]
             res[i] = inertial + (1.0 + alpha) * (damping + r[i]) + old[i]
-            val = abs(res[i]) if i % 6 < 3 else abs(res[i]) / length_scale
+            val = abs(res[i]) if i % 6 < 3 else abs(res[i]) / settings.length_scale
             if val > size:
                 size = val
         if not np.isfinite(size):
             return False, x, q, vel, acc, r, kt, it
-        if size <= tol:
+        if size <= settings.tol:
             # a master turning more than max_rotation in one step is a violent transient:
             # leave it to the safeguarded path (which may split the step)
             for j in range(ndof // 6):
                 turn = np.sqrt(delta[6 * j + 3] ** 2 + delta[6 * j + 4] ** 2 + delta[6 * j + 5] ** 2)
-                if turn > max_rotation:
+                if turn > settings.max_rotation:
                     return False, x, q, vel, acc, r, kt, it
-            if damping_stiffness != 0.0:
-                assemble_into(f, kt, x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, True,
-                              pert, hx, hr)
-                _gravity_tangent(kt, q, free, g_masters, g_moments, g_vec)
+            if settings.damping_stiffness != 0.0:
+                assemble_into(f, kt, x, q, mesh, mat, True)
+                _gravity_tangent(kt, q, free, inertia, g_vec)
             return True, x, q, vel, acc, r, kt, it
         # the residual is known here: only the tangent is needed (f is recomputed, equal)
-        assemble_into(f, kt, x, q, end_master, offsets, l0, ei, gj, ea, er, ns, dofs, True, pert, hx, hr)
-        _gravity_tangent(kt, q, free, g_masters, g_moments, g_vec)
+        assemble_into(f, kt, x, q, mesh, mat, True)
+        _gravity_tangent(kt, q, free, inertia, g_vec)
         for i in range(ndof):
             for j in range(ndof):
                 jac[i, j] = lead[i, j] + (1.0 + alpha) * kt[i, j]
@@ -532,10 +529,11 @@ def hht_step(x0, q0, v0, a0, r0, k0, base_mass, rotating, dof_of_master, first_m
             ro = np.sqrt(step[6 * j + 3] ** 2 + step[6 * j + 4] ** 2 + step[6 * j + 5] ** 2)
             trans = max(trans, tr)
             rot = max(rot, ro)
-        scale = min(1.0, max_rotation / max(rot, 1e-300), max_translation / max(trans, 1e-300))
+        scale = min(1.0, settings.max_rotation / max(rot, 1e-300),
+                    settings.max_translation / max(trans, 1e-300))
         for i in range(ndof):
             step[i] *= scale
         x, q = update(x, q, free, step)
         for i in range(ndof):
             delta[i] += step[i]
-    return False, x, q, vel, acc, r, kt, max_iterations
+    return False, x, q, vel, acc, r, kt, settings.max_iterations

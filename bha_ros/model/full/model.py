@@ -248,19 +248,17 @@ class FullArmModel:
         return self.snapshot()
 
     def _substep(self, state: DynamicState, p: np.ndarray, w: np.ndarray, dt: float) -> DynamicState:
-        evaluate = self._evaluate(p, w, 1.0)
-        ext = np.zeros(self.structure.ndof)
-        ext[self._tip_dof:self._tip_dof + 6] = w
-        loads = StepLoads(self.material(p), self.gravity_base, ext)
-
-        def static(x, q, tangent):
-            _, r, k = evaluate(x, q, tangent)
-            return r, k
-
         return hht_step(self.structure, state, dt, self.params.hht_alpha,
-                        (self.params.damping_mass_1_s, self.params.damping_stiffness_s), static,
-                        self._force_scale, self._describe(f"time step at t = {self._time:.4f} s", p),
-                        self._dyn_options, loads)
+                        (self.params.damping_mass_1_s, self.params.damping_stiffness_s),
+                        self.step_loads(p, w), self._force_scale,
+                        self._describe(f"time step at t = {self._time:.4f} s", p), self._dyn_options)
+
+    def step_loads(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray) -> StepLoads:
+        """The loads of a time step at these pressures (Pa, (6,)) and tip wrench (6,), with
+        gravity."""
+        ext = np.zeros(self.structure.ndof)
+        ext[self._tip_dof:self._tip_dof + 6] = tip_wrench
+        return StepLoads(self.material(pressures_pa), self.gravity_base, ext)
 
     def snapshot(self) -> ArmSnapshot:
         """The current dynamic state (without the arc fit; see `fitted_arcs`)."""

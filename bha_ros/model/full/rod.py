@@ -1,7 +1,7 @@
 """A single clamped rod built from the `full` model's elements and solvers.
 
 It is the reference problem of the validation and the benchmark: the arm reduced to its
-equivalent rod (physics.md), the end-moment roll-up, the comparison with PyElastica.
+equivalent rod (docs/validation.md), the end-moment roll-up, the comparison with PyElastica.
 """
 from __future__ import annotations
 
@@ -111,15 +111,10 @@ class ClampedRod:
     def step(self, dt_s: float, tip_wrench: np.ndarray) -> np.ndarray:
         """One HHT-alpha step under a dead tip wrench; returns the tip position, m."""
         wrench = np.asarray(tip_wrench, dtype=float)
-
-        def static(x, q, tangent):  # only the safeguarded path calls it
-            _, r, k = self._evaluate(wrench)(x, q, tangent)
-            return r, k
-
         ext = np.zeros(self.structure.ndof)
         ext[self._tip_dof:] = wrench
         loads = StepLoads(self.material, self.gravity, ext)
-        self.state = hht_step(self.structure, self.state, dt_s, self.hht_alpha, self.rayleigh, static,
-                              self._force_scale(wrench), "rod time step", self.options, loads)
+        self.state = hht_step(self.structure, self.state, dt_s, self.hht_alpha, self.rayleigh, loads,
+                              self._force_scale(wrench), "rod time step", self.options)
         self.x, self.q = self.state.x, self.state.q
         return self.x[-1].copy()

@@ -14,23 +14,43 @@ relative error (about 1e-8) only slows Newton's quadratic convergence impercepti
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import NamedTuple
 
 import numpy as np
 
 from bha_ros.model.full import kernel
 from bha_ros.model.full.corotational import ElementMaterial, cross, element_arc_length, element_energy_forces
-from bha_ros.model.full.newton import NewtonOptions
 from bha_ros.model.full.rotations import exp_so3, skew
-
-if TYPE_CHECKING:  # dynamics imports this module
-    from bha_ros.model.full.dynamics import DynamicState
 
 _H_X = 1e-8     # m, finite-difference step for translations
 _H_R = 1e-7     # rad, for rotations
-# The compiled time step hands over to the safeguarded one beyond these (a hard step):
-_FAST_ITERATIONS = 8
-_FAST_STEP_ROTATION = 0.3  # rad per master and step
+
+
+class KernelMesh(NamedTuple):
+    """The topology in the form the compiled kernel takes."""
+
+    end_master: np.ndarray  # (n_el, 2) master of each element end
+    offsets: np.ndarray     # (n_el, 2, 3) end offsets in the master frames, m
+    dofs: np.ndarray        # (n_el, 12) DOF index of each element DOF, -1 if clamped
+    free: np.ndarray        # (n_free,) free masters
+    ndof: int
+    pert: np.ndarray        # (3, 3, 3) rotations by +h_r about x, y, z
+    h_x: float              # finite-difference steps, m and rad
+    h_r: float
+
+
+class KernelInertia(NamedTuple):
+    """The mass distribution in the form the compiled kernel takes (see Structure)."""
+
+    base_mass: np.ndarray       # (ndof, ndof) rotation-independent part of the mass matrix
+    mass: np.ndarray            # (n_masters,) kg
+    rotating: np.ndarray        # free masters whose mass blocks depend on their rotation
+    dof_of_master: np.ndarray   # (n_masters,) free index, -1 if clamped
+    first_moment: np.ndarray    # (n_masters, 3) kg m
+    inertia: np.ndarray         # (n_masters, 3, 3) kg m^2
+    element_mass: np.ndarray    # (n_el,) kg if the mass is consistent, else empty
+    offset_masses: np.ndarray   # free index of masters with a mass off the master point
+    offset_moments: np.ndarray  # (len(offset_masses), 3) their first moments, kg m
 
 
 @dataclass
@@ -91,14 +111,19 @@ class Structure:
         self._base_mass = base_mass
         self._gravity_cache: tuple = (None, None)
         self.compiled = kernel.AVAILABLE  # False: use the numpy implementation
-        self._kernel_dofs = np.where(self.element_dofs == self.ndof, -1, self.element_dofs)
-        self._kernel_pert = np.ascontiguousarray(self._rot[4:7, 0])  # +h_R about x, y, z
-        # constants of the compiled time step (kernel.hht_step)
-        self._offset_moment_dofs = (6 * self._offset_masses[:, None] + np.arange(3, 6)).ravel()
-        self._offset_first_moments = np.ascontiguousarray(self.first_moment[free[self._offset_masses]],
-                                                          dtype=float).reshape(-1, 3)
-        self._kernel_element_mass = (np.asarray(self.element_mass, dtype=float) if self.consistent_mass
-                                     else np.zeros(0))
+        self.kernel_mesh = KernelMesh(
+            end_master=self.end_master, offsets=np.asarray(self.end_offset, dtype=float),
+            dofs=np.where(self.element_dofs == self.ndof, -1, self.element_dofs), free=free,
+            ndof=self.ndof, pert=np.ascontiguousarray(self._rot[4:7, 0]), h_x=_H_X, h_r=_H_R)
+        self.kernel_inertia = KernelInertia(
+            base_mass=base_mass, mass=np.asarray(self.mass, dtype=float), rotating=self._rotating,
+            dof_of_master=self.dof_of_master, first_moment=np.asarray(self.first_moment, dtype=float),
+            inertia=np.asarray(self.inertia, dtype=float),
+            element_mass=(np.asarray(self.element_mass, dtype=float) if self.consistent_mass
+                          else np.zeros(0)),
+            offset_masses=self._offset_masses,
+            offset_moments=np.ascontiguousarray(self.first_moment[free[self._offset_masses]],
+                                                dtype=float).reshape(-1, 3))
 
     # ---- configuration -------------------------------------------------------------
     def reference(self) -> tuple[np.ndarray, np.ndarray]:
@@ -128,7 +153,7 @@ class Structure:
     def end_points(self, x: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """End positions (n_el, 2, 3), m, and Hermite arc lengths (n_el,), m, of all elements."""
         if self.compiled:
-            return kernel.geometry(x, q, self.end_master, self.end_offset)
+            return kernel.geometry(x, q, self.kernel_mesh)
         x1, r1, x2, r2 = self.element_ends(x, q)
         return np.stack([x1.T, x2.T], axis=1), element_arc_length(x1, r1, x2, r2)
 
@@ -138,10 +163,7 @@ class Structure:
         """Strain energy (J), internal force vector (ndof,) and, if asked, the tangent
         stiffness (ndof, ndof)."""
         if self.compiled:
-            energy, f, k = kernel.assemble(
-                x, q, self.end_master, self.end_offset, mat.l0, mat.ei, mat.gj, mat.ea,
-                mat.eps_rest, mat.n_stiff, self._kernel_dofs, self.ndof, tangent,
-                self._kernel_pert, _H_X, _H_R)
+            energy, f, k = kernel.assemble(x, q, self.kernel_mesh, mat, tangent)
             return energy, f, k if tangent else None
         m1, m2 = self.end_master[:, 0], self.end_master[:, 1]
         xm1, xm2 = x[m1].T, x[m2].T                                   # (3, n)
@@ -176,7 +198,7 @@ class Structure:
         """Mass matrix (ndof, ndof) in spatial coordinates at the configuration (x, q)."""
         out = self._base_mass.copy()
         if self.compiled:
-            kernel.mass_blocks(out, q, self._rotating, self.dof_of_master, self.first_moment, self.inertia)
+            kernel.mass_blocks(out, q, self.kernel_inertia)
         else:
             for m in self._rotating:
                 i = 6 * self.dof_of_master[m]
@@ -186,34 +208,10 @@ class Structure:
                 out[i + 3:i + 6, i + 3:i + 6] = q[m] @ self.inertia[m] @ q[m].T
         if self.consistent_mass:
             if self.compiled:
-                kernel.consistent_correction(out, x, q, self.end_master, self.end_offset,
-                                             self.element_mass, self._kernel_dofs)
+                kernel.consistent_correction(out, x, q, self.kernel_mesh, self.kernel_inertia.element_mass)
             else:
                 out += self._assemble_matrix(np.transpose(self._consistent_correction(x, q), (1, 2, 0)))
         return out
-
-    def fast_step(self, state: DynamicState, dt: float, alpha: float, damping: tuple[float, float],
-                  mat: ElementMaterial, g_vec: np.ndarray, wrench_dofs: np.ndarray, tol: float,
-                  options: NewtonOptions) -> tuple | None:
-        """One HHT-alpha step from `state` by the compiled plain Newton (kernel.hht_step,
-        which also builds the step's mass and damping matrices); (x, q, v, a, residual,
-        tangent) of the end state, or None if there is no compiled kernel or it did not
-        converge (the caller then takes the safeguarded path).
-        wrench_dofs: dead external load (ndof,) besides gravity."""
-        if not self.compiled:
-            return None
-        ext = wrench_dofs + self._lumped_gravity(g_vec).ravel()
-        if len(self._offset_moment_dofs):
-            ext[self._offset_moment_dofs] = 0.0  # rotation-dependent: recomputed inside
-        ok, x, q, vel, acc, r, k, _ = kernel.hht_step(
-            state.x, state.q, state.v, state.a, state.residual, state.tangent, self._base_mass,
-            self._rotating, self.dof_of_master, self.first_moment, self.inertia,
-            self._kernel_element_mass, float(damping[0]), float(damping[1]), dt, alpha, ext,
-            np.asarray(g_vec, dtype=float), self._offset_masses, self._offset_first_moments, self.free,
-            self.end_master, self.end_offset, mat.l0, mat.ei, mat.gj, mat.ea, mat.eps_rest,
-            mat.n_stiff, self._kernel_dofs, self.ndof, self._kernel_pert, _H_X, _H_R, tol,
-            _FAST_ITERATIONS, _FAST_STEP_ROTATION, options.max_translation_m, options.length_scale_m)
-        return (x, q, vel, acc, r, k) if ok else None
 
     def _consistent_correction(self, x: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Per element, consistent minus lumped mass in master coordinates, (n_el, 12, 12).
