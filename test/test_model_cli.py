@@ -210,3 +210,33 @@ print(json.dumps(shapes))
 def test_plot_backbones_needs_frames(tmp_path):
     with pytest.raises(ValueError, match="at least one frame"):
         plot_backbones([], tmp_path / "x.png", "empty")
+
+
+# ---- loads and states the models refuse ---------------------------------------------------
+def _bha(*argv: str) -> subprocess.CompletedProcess:
+    """`bha ...` in a shell that sourced scripts/env.sh (as `python -m bha_ros`: this
+    checkout's env.sh does not put the console script on PATH)."""
+    command = ". scripts/env.sh >/dev/null && python -m bha_ros " + " ".join(argv)
+    return subprocess.run(["bash", "-c", command], capture_output=True, text=True, cwd=ROOT, timeout=300)
+
+
+@pytest.mark.parametrize("config", ["config/arm.yaml", "config/paper.yaml"])
+def test_a_wrench_beyond_its_limit_is_refused_in_one_line(config, tmp_path):
+    proc = _bha("simulate", "--config", config, "--tip-force", "1e308", "0", "0", "--duration", "0.05",
+                "--out", str(tmp_path))
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "bha: error: tip force of 1e+308 N not allowed: at most 100 N"
+
+
+def test_a_state_outside_the_models_bounds_stops_simulate_and_static_in_one_line(tmp_path):
+    # 90 N on the tip of the linear paper model at zero pressure: metres of deflection
+    proc = _bha("simulate", "--config", "config/paper.yaml", "--pressures-bar", *["0"] * 6, "--tip-force", "90", "0",
+                "0", "--duration", "2", "--out", str(tmp_path))
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("bha: error: time step at t = ")
+    assert "outside the model's bounds" in lines[0]
+    proc = _bha("static", "--config", "config/paper.yaml", "--pressures-bar", *["0"] * 6, "--tip-force", "90", "0",
+                "0")
+    assert proc.returncode == 2
+    assert proc.stderr.strip().startswith("bha: error: static solve: largest ")

@@ -8,6 +8,7 @@ import pytest
 from bha_ros.analysis.signal import dominant_period_s
 from bha_ros.errors import BhaError
 from bha_ros.model.build import build_model
+from bha_ros.model.health import NumericalFault
 from bha_ros.model.newmark import HHTIntegrator
 from bha_ros.model.paper import PaperModel, build_arm_structure
 
@@ -146,8 +147,15 @@ def test_dominant_period_refuses_bad_records(t, y, match):
 
 def test_unstable_arm_still_integrates_and_grows(params):
     # Far beyond divergence the effective matrix is indefinite (LU instead of Cholesky);
-    # the motion must then grow, as the negative omega^2 says.
+    # the motion must then grow, as the negative omega^2 says, until it leaves the model's
+    # bounds: then the step raises and the model keeps its last good state.
     model = PaperModel(dataclasses.replace(params, flow_velocities_m_s=np.full(6, 2000.0)))
     assert model.eigenvalues(1)[0] < 0
-    tips = [abs(model.step(params.pressures_pa).tip_position_m[0]) for _ in range(20)]
-    assert np.all(np.isfinite(tips)) and tips[-1] > 10 * tips[1]
+    tips = []
+    with pytest.raises(NumericalFault, match="node speed"):
+        for _ in range(100):
+            tips.append(abs(model.step(params.pressures_pa).tip_position_m[0]))
+    assert len(tips) >= 3 and np.all(np.isfinite(tips)) and tips[-1] > 10 * tips[1]
+    last = model.snapshot()
+    assert last.time_s == pytest.approx(len(tips) * model.dt_s)
+    assert abs(last.tip_position_m[0]) == tips[-1]

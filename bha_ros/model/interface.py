@@ -57,6 +57,7 @@ class ArmModel(Protocol):
 
     bellows_names: tuple[str, ...]
     dt_s: float
+    pressure_range_pa: tuple[float, float]  # (lowest, highest) gauge pressure it takes, Pa
 
     def static(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
         """Equilibrium under the given pressures (Pa, (6,)) plus the configured loads and
@@ -69,7 +70,9 @@ class ArmModel(Protocol):
         """Return to rest at t = 0 (undeformed, or the static equilibrium if given)."""
 
     def step(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
-        """Advance the dynamics by one fixed step `dt_s` with these pressures and loads."""
+        """Advance the dynamics by one fixed step `dt_s` with these pressures and loads.
+        A state that is not finite or outside the model's bounds is never returned: the
+        step raises bha_ros.model.health.NumericalFault and the model keeps its last state."""
 
     def snapshot(self) -> ArmSnapshot:
         """The current dynamic state."""

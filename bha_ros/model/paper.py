@@ -10,7 +10,16 @@ Pressure only changes stiffness, through each bellows' axial force
     N_i = p_i pi R^2 - rho_f A_f V_i^2   (N; pressure stiffens, flow softens, as in the paper)
 entering the geometric stiffness. The paper drops the gyroscopic flow term and damping; so
 does this model (optional Rayleigh damping defaults to zero). Loads: the configured
-transverse forces on the two plates, always on, plus an optional in-plane tip wrench.
+transverse forces on the two plates, always on, plus an optional in-plane tip wrench
+(within the limits of bha_ros.model.health).
+
+State bounds (a step or static solve beyond them raises health.NumericalFault and keeps the
+last good state): a slope dw/dz above 20 (87 deg) anywhere, a transverse displacement
+above five times the arm's length or a node speed above 50 m/s. The model is linear, so
+its answers are accurate for small slopes only, yet its validation uses it well beyond
+(Table 1's plate forces at zero pressure bend the tip by 0.25 m at a slope of 2); the
+bounds catch what no allowed load can produce: a NaN, a blown-up integration, a tip metres
+away.
 """
 from __future__ import annotations
 
@@ -23,6 +32,7 @@ import scipy.linalg
 
 from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
+from bha_ros.model import health
 from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot
 from bha_ros.model.modal import eigenvalues_rad2_s2, frequencies_hz
 from bha_ros.model.newmark import HHTIntegrator, ModalRunner
@@ -33,6 +43,10 @@ BASE, PLATE_1, PLATE_2 = 0, 1, 2
 # Components of a tip wrench (Fx, Fy, Fz, Mx, My, Mz) this planar, inextensible model can take.
 _IN_PLANE = (0, 4)
 _PRESSURE_CACHE_SIZE = 8
+# State bounds (see the module docstring)
+MAX_SLOPE = 20.0           # dw/dz, -
+MAX_DISPLACEMENT_ARM_LENGTHS = 5.0
+MAX_NODE_SPEED_M_S = 50.0
 
 
 @dataclass(frozen=True)
@@ -147,6 +161,8 @@ class PaperModel:
     """
 
     bellows_names: tuple[str, ...] = BELLOWS_NAMES
+    # Any gauge pressure only stiffens this linear model: every value >= 0 is a valid input.
+    pressure_range_pa: tuple[float, float] = (0.0, math.inf)
 
     def __init__(self, params: PaperParameters) -> None:
         self.params = params
@@ -164,6 +180,9 @@ class PaperModel:
         self._plate_theta = reduced[[2 * PLATE_1 + 1, 2 * PLATE_2 + 1]]
         self._plate_z = s.joint_z_m[[PLATE_1, PLATE_2]]
         self._lengths = np.full(len(BELLOWS_NAMES), params.bellows_length_m)
+        self._w_dofs = np.flatnonzero(s.free % 2 == 0)
+        self._theta_dofs = np.flatnonzero(s.free % 2 == 1)
+        self._max_w_m = MAX_DISPLACEMENT_ARM_LENGTHS * 2.0 * params.bellows_length_m
         self._configured_load = s.load_vector({PLATE_1: (params.plate_forces_n[0], 0.0),
                                               PLATE_2: (params.plate_forces_n[1], 0.0)})
         self._cache: OrderedDict[bytes, _PressureState] = OrderedDict()
@@ -198,14 +217,13 @@ class PaperModel:
         """Free-DOF load vector: the configured plate forces plus an in-plane tip wrench.
 
         Raises:
-            BhaError: the wrench is not 6 finite values or has a non-zero component the
-                planar, inextensible model cannot take (Fy, Fz, Mx, Mz).
+            BhaError: the wrench is not 6 finite values, is above the limits of
+                bha_ros.model.health, or has a non-zero component the planar, inextensible
+                model cannot take (Fy, Fz, Mx, Mz).
         """
         if tip_wrench is None:
             return self._configured_load
-        w = np.asarray(tip_wrench, dtype=float)
-        if w.shape != (6,) or not np.all(np.isfinite(w)):
-            raise BhaError(f"tip wrench must be 6 finite values (Fx, Fy, Fz in N, Mx, My, Mz in N m), got {w.tolist()}")
+        w = health.check_tip_wrench(tip_wrench)
         outside = [name for i, name in enumerate(("Fx", "Fy", "Fz", "Mx", "My", "Mz"))
                    if i not in _IN_PLANE and w[i] != 0.0]
         if outside:
@@ -229,10 +247,12 @@ class PaperModel:
         Raises:
             BhaError: bad input, or the arm is unstable here (K not positive definite:
                 flow softening beats bending and pressure stiffness).
+            NumericalFault: the equilibrium lies outside the model's bounds.
         """
         p = self._pressures(pressures_pa)
         u = self._static_displacement(self._state_for(p), self.load(tip_wrench))
         zeros = np.zeros_like(u)
+        self._check_state("static solve", u, zeros)
         return self._make_snapshot(0.0, p, u, zeros, self._state_for(p).extra)
 
     def _static_displacement(self, state: _PressureState, f: np.ndarray) -> np.ndarray:
@@ -283,19 +303,37 @@ class PaperModel:
         return self.snapshot()
 
     def step(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
-        """One HHT step of `dt_s`; the matrices follow the pressures (cached per pressure set)."""
+        """One HHT step of `dt_s`; the matrices follow the pressures (cached per pressure set).
+
+        Raises:
+            BhaError: bad input. NumericalFault: the new state is outside the model's
+                bounds (the model keeps the previous state).
+        """
         p = self._pressures(pressures_pa)
         f = self.load(tip_wrench)
         state = self._state_for(p)
         integ = state.integrator
-        if self._a is None:
-            self._a = integ.initial_acceleration(self._u, self._v, f)
-            self._f = f
-        self._u, self._v, self._a = integ.step(self._u, self._v, self._a, self._f, f)
+        a0, f0 = self._a, self._f
+        if a0 is None:
+            a0 = integ.initial_acceleration(self._u, self._v, f)
+            f0 = f
+        u, v, a = integ.step(self._u, self._v, a0, f0, f)
+        self._check_state(f"time step at t = {self._time_s + self.dt_s:.4f} s", u, v)
+        self._u, self._v, self._a = u, v, a
         self._f, self._p = f, p
         self._steps += 1
         self._time_s = self._steps * self.dt_s
         return self._make_snapshot(self._time_s, p, self._u, self._v, state.extra)
+
+    def _check_state(self, what: str, u: np.ndarray, v: np.ndarray) -> None:
+        """Raise health.NumericalFault unless u, v are finite and within the bounds."""
+        health.check_finite(what, displacements=u, velocities=v)
+        health.check_bound(what, "largest slope dw/dz", float(np.abs(u[self._theta_dofs]).max()),
+                           0.0, MAX_SLOPE, "")
+        health.check_bound(what, "largest transverse displacement", float(np.abs(u[self._w_dofs]).max()),
+                           0.0, self._max_w_m, "m")
+        health.check_bound(what, "largest node speed", float(np.abs(v[self._w_dofs]).max()),
+                           0.0, MAX_NODE_SPEED_M_S, "m/s")
 
     def snapshot(self) -> ArmSnapshot:
         return self._make_snapshot(self._time_s, self._p, self._u, self._v, self._state_for(self._p).extra)
@@ -324,6 +362,11 @@ class PaperModel:
         rows = np.zeros((1, self.structure.ndof))
         rows[0, self._tip_w] = 1.0
         run = state.runner(self).run(self._u, self._v, self._a, f, remaining, rows)
+        what = f"constant-input run to t = {(self._steps + remaining) * self.dt_s:.4f} s"
+        health.check_finite(what, tip_displacements=run.outputs)
+        health.check_bound(what, "largest tip displacement", float(np.abs(run.outputs).max()), 0.0,
+                           self._max_w_m, "m")
+        self._check_state(what, run.u, run.v)
         self._u, self._v, self._a, self._f, self._p = run.u, run.v, run.a, f, p
         time_s = (self._steps + 1 + np.arange(remaining)) * self.dt_s
         self._steps += remaining

@@ -4,6 +4,13 @@ Subscribes `sim/pressure_command` (BellowsPressures) and `tip_wrench` (WrenchSta
 publishes `pressure` (measured, after the valve model), `arm_state`, `tip_pose`,
 `joint_states`, `markers`, optionally `/clock`, and `/diagnostics`; services `reset`
 (std_srvs/Trigger) and `pause` (std_srvs/SetBool).
+
+Commands above the model's or the hardware's pressure range and wrenches the model cannot
+take are refused (the previous input stays). When a model step fails (no convergence, a
+state that is not finite or outside the model's bounds) the node stops integrating and
+publishes no state at all (neither from the failed step nor the last good one, which would
+look fresh), reports ERROR with the cause on /diagnostics, and carries on from rest after
+`reset`.
 """
 from __future__ import annotations
 
@@ -63,7 +70,7 @@ _MAX_CATCH_UP_PERIODS = 5
 # the plate radius estimated in config/arm.yaml.
 _DRAWN_BELLOWS_RADIUS_M = 0.0341
 _DRAWN_PLATE_RADIUS_M = 0.075
-# While paused (or stopped by a model failure) the frozen state is repeated this often, s.
+# While paused the frozen state is repeated this often, s.
 _FROZEN_REPEAT_S = 1.0
 
 
@@ -77,6 +84,8 @@ class SimulatorNode(Node):
         self.names = tuple(self.model.bellows_names)
         self.dt = float(self.model.dt_s)
         self.valves = ValveModel(len(self.names), self.p["valve_time_constant"], self.p["valve_rate_limit"])
+        # the highest command both the hardware and the model take
+        self.max_command_pa = min(HARDWARE_MAX_PRESSURE_PA, self.model.pressure_range_pa[1])
         self.command_pa = np.zeros(len(self.names))
         self.wrench = np.zeros(6)
         self.paused = bool(self.p["start_paused"])
@@ -119,7 +128,9 @@ class SimulatorNode(Node):
         self.sim0 = self.snap.time_s
 
     def _tick(self) -> None:
-        if self.paused or self.failed:
+        if self.failed:
+            return  # nothing to publish: the last good state is not the arm's state now
+        if self.paused:
             # Frozen: the state is repeated once a second only, so a viewer or node that
             # joins now sees the arm, and a bag gets no flood of identical frames.
             now = time.monotonic()
@@ -161,7 +172,7 @@ class SimulatorNode(Node):
     def _on_command(self, msg: BellowsPressures) -> None:
         # The gateway validated it already; the same check here keeps a stray publisher on
         # sim/pressure_command from stopping the model with a value it cannot take.
-        values = validate_setpoint(list(msg.names), list(msg.pressures), self.names, HARDWARE_MAX_PRESSURE_PA)
+        values = validate_setpoint(list(msg.names), list(msg.pressures), self.names, self.max_command_pa)
         if isinstance(values, Rejection):
             self.counts["rejected"] += 1
             self.get_logger().warning(f"sim/pressure_command rejected: {values}", throttle_duration_sec=1.0)
@@ -197,7 +208,8 @@ class SimulatorNode(Node):
         self.paused = bool(request.data)
         if not self.paused:
             self._anchor()
-        self._publish_all(markers=True)
+        if not self.failed:
+            self._publish_all(markers=True)
         response.success, response.message = True, "paused" if self.paused else "running"
         return response
 
@@ -232,7 +244,7 @@ class SimulatorNode(Node):
         passes commands through unchanged), else the valves' current output.
         """
         last = self._state_msg
-        if last is None:
+        if last is None or self.failed:
             return
         lag_off = self.p["valve_time_constant"] == 0 and self.p["valve_rate_limit"] == 0
         pressures = [float(v) for v in (command_pa if lag_off else self.valves.pressure_pa)]

@@ -4,6 +4,15 @@ Pressure acts on each bellows through an active (rest-length) strain from its el
 law and through the seed paper's stiffening tension; statics by safeguarded Newton with
 adaptive load stepping, warm-started from the last equilibrium; dynamics by HHT-alpha.
 Frames: base frame with z along the undeformed arm; outputs are in the base frame.
+
+State bounds (a step or static solve beyond them raises health.NumericalFault and keeps the
+last good state): finite positions, rotations and velocities; every element's axial strain
+(Hermite arc length over its unpressurised length, minus 1) within [-0.8, 3] (a bellows at a
+fifth or four times its length is folded or torn; the pressure box reaches about 1.0, an
+instant full step about 1.5); every element's end tangents turning by at most 2 rad against
+each other (115 deg: beyond that the mesh no longer resolves the shape; an instant full
+step reaches about 0.9 rad at 6 elements per bellows); node speeds up to 50 m/s (that
+step peaks near 7 m/s).
 """
 from __future__ import annotations
 
@@ -13,6 +22,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from bha_ros.errors import BhaError
+from bha_ros.model import health
 from bha_ros.model.full.corotational import ElementMaterial, element_backbone
 from bha_ros.model.full.dynamics import DynamicState, StepLoads, hht_step
 from bha_ros.model.full.kinematics import Arc, fit_arc
@@ -25,6 +35,10 @@ from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot
 _MIN_LOAD_STEP = 1.0 / 256.0
 _MAX_SUBSTEPS = 8
 _BACKBONE_SAMPLES = 4  # points per element for the arc fit
+# State bounds (see the module docstring)
+STRAIN_RANGE = (-0.8, 3.0)
+MAX_ELEMENT_TURN_RAD = 2.0
+MAX_NODE_SPEED_M_S = 50.0
 
 
 class FullArmModel:
@@ -39,6 +53,7 @@ class FullArmModel:
 
     def __init__(self, params: FullParams, gravity: bool = True) -> None:
         self.params = params
+        self.pressure_range_pa = (0.0, float(params.max_pressure_pa))  # what _check_pressures takes
         self.dt_s = params.dt_s
         self.structure, self.layout = arm_structure(params)
         world_g = np.array([0.0, 0.0, -params.gravity_m_s2 if gravity else 0.0])
@@ -113,6 +128,7 @@ class FullArmModel:
         Raises:
             BhaError: a pressure or wrench value is not allowed.
             ConvergenceError: no equilibrium found (names the pressures).
+            NumericalFault: the equilibrium lies outside the model's bounds.
         """
         p = self._check_pressures(pressures_pa)
         w = self._check_wrench(tip_wrench)
@@ -157,6 +173,7 @@ class FullArmModel:
             iterations += res.iterations
             lam = trial
             step = min(2.0 * step, 1.0)
+        self._check_state(self._describe("static solve", p), x, q, None)
         self._eq = {"x": x, "q": q, "p": p.copy(), "w": w.copy(), "g": 1.0, "tangent": tangent,
                     "fresh": fresh, "iterations": iterations}
 
@@ -224,6 +241,8 @@ class FullArmModel:
 
         Raises:
             ConvergenceError: even the substeps failed (names the time and pressures).
+            NumericalFault: the new state is outside the model's bounds (the model keeps
+                the previous state).
         """
         p = self._check_pressures(pressures_pa)
         w = self._check_wrench(tip_wrench)
@@ -238,10 +257,15 @@ class FullArmModel:
                 break
             except ConvergenceError:
                 pieces *= 2
+            except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as exc:
+                raise health.NumericalFault(
+                    f"{self._describe(f'time step at t = {self._time:.4f} s', p)}: {exc}") from None
                 if pieces > _MAX_SUBSTEPS:
                     raise ConvergenceError(
                         f"{self._describe(f'time step at t = {self._time:.4f} s', p)}: Newton failed "
                         f"even with {_MAX_SUBSTEPS} substeps") from None
+        self._check_state(self._describe(f"time step at t = {self._time + self.dt_s:.4f} s", p),
+                          state.x, state.q, state.v)
         self._dyn = state
         self._dyn_p, self._dyn_w = p.copy(), w.copy()
         self._time += self.dt_s
@@ -330,17 +354,29 @@ class FullArmModel:
         return p
 
     def check_tip_wrench(self, tip_wrench: np.ndarray) -> None:
-        """Raise BhaError unless the wrench is 6 finite values (any direction is fine)."""
+        """Raise BhaError unless the wrench is 6 finite values within the limits of
+        bha_ros.model.health (any direction is fine)."""
         self._check_wrench(tip_wrench)
 
     @staticmethod
     def _check_wrench(tip_wrench) -> np.ndarray:
-        if tip_wrench is None:
-            return np.zeros(6)
-        w = np.asarray(tip_wrench, dtype=float).reshape(-1)
-        if w.shape != (6,) or not np.all(np.isfinite(w)):
-            raise BhaError(f"tip wrench must be 6 finite numbers (force N, moment N m), got {tip_wrench!r}")
-        return w
+        return np.zeros(6) if tip_wrench is None else health.check_tip_wrench(tip_wrench)
+
+    def _check_state(self, what: str, x: np.ndarray, q: np.ndarray, v: np.ndarray | None) -> None:
+        """Raise health.NumericalFault unless the state is finite and within the bounds."""
+        health.check_finite(what, positions=x, rotations=q, velocities=np.zeros(0) if v is None else v)
+        st = self.structure
+        _, arc = st.end_points(x, q)
+        strain = arc / self._l0 - 1.0
+        health.check_bound(what, "smallest element strain", float(strain.min()), *STRAIN_RANGE, "")
+        health.check_bound(what, "largest element strain", float(strain.max()), *STRAIN_RANGE, "")
+        t = q[:, :, 2]
+        cos_turn = np.einsum("ni,ni->n", t[st.end_master[:, 0]], t[st.end_master[:, 1]])
+        turn = float(np.arccos(min(1.0, max(-1.0, float(cos_turn.min())))))
+        health.check_bound(what, "largest element bend", turn, 0.0, MAX_ELEMENT_TURN_RAD, "rad")
+        if v is not None:
+            speed = float(np.sqrt((v.reshape(-1, 6)[:, :3] ** 2).sum(axis=1).max()))
+            health.check_bound(what, "largest node speed", speed, 0.0, MAX_NODE_SPEED_M_S, "m/s")
 
     @staticmethod
     def _describe(what: str, p: np.ndarray) -> str:

@@ -1,0 +1,68 @@
+"""Numerical health of the models: the loads they take and the states they may return.
+
+A model never hands out a state that is not finite or lies outside the bounds it states
+(strains, slopes or curvatures, node speeds): such a step or solve raises NumericalFault
+instead and the model keeps its last good state, so a caller (the simulator node, the CLI)
+stops on a clear message rather than passing NaN or an absurd shape on as a result.
+
+Tip wrenches are loads a hand or a gripped object can put on the arm; anything larger is
+refused at the interface as a mistake, not integrated:
+    |force| <= TIP_FORCE_LIMIT_N (100 N, twenty times the arm's weight),
+    |moment| <= TIP_MOMENT_LIMIT_NM (10 N m, that force at 0.1 m).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from bha_ros.errors import BhaError
+
+TIP_FORCE_LIMIT_N = 100.0
+TIP_MOMENT_LIMIT_NM = 10.0
+_WRENCH_NAMES = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+
+
+class NumericalFault(BhaError):
+    """A step or solve produced a state that is not finite or outside the model's bounds;
+    the message names the quantity, its value and the bound. The model's state is the last
+    good one; `reset` starts again."""
+
+
+def check_tip_wrench(tip_wrench) -> np.ndarray:
+    """The wrench as a (6,) float array (force N, moment N m).
+
+    Raises:
+        BhaError: not 6 finite numbers, or the force or moment is above its limit.
+    """
+    try:
+        w = np.asarray(tip_wrench, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise BhaError(f"tip wrench must be 6 numbers (force N, moment N m), got {tip_wrench!r}") from None
+    if w.shape != (6,):
+        raise BhaError(f"tip wrench must be 6 numbers ({', '.join(_WRENCH_NAMES)}), got {w.size}")
+    for name, value in zip(_WRENCH_NAMES, w):
+        if not math.isfinite(value):
+            raise BhaError(f"tip wrench {name} is {value}; it must be a finite number")
+    force, moment = math.hypot(*w[:3]), math.hypot(*w[3:])
+    if force > TIP_FORCE_LIMIT_N:
+        raise BhaError(f"tip force of {force:.4g} N not allowed: at most {TIP_FORCE_LIMIT_N:g} N")
+    if moment > TIP_MOMENT_LIMIT_NM:
+        raise BhaError(f"tip moment of {moment:.4g} N m not allowed: at most {TIP_MOMENT_LIMIT_NM:g} N m")
+    return w
+
+
+def check_finite(what: str, **arrays: np.ndarray) -> None:
+    """Raise NumericalFault naming the first array (keyword name) with a NaN or infinity."""
+    for name, values in arrays.items():
+        if not np.isfinite(values).all():
+            raise NumericalFault(f"{what}: {name.replace('_', ' ')} not finite (NaN or infinity); "
+                                 f"state discarded")
+
+
+def check_bound(what: str, quantity: str, value: float, low: float, high: float, unit: str) -> None:
+    """Raise NumericalFault if value is outside [low, high] (or NaN)."""
+    if not low <= value <= high:
+        unit = f" {unit}" if unit else ""
+        raise NumericalFault(f"{what}: {quantity} of {value:.4g}{unit} outside the model's bounds "
+                             f"[{low:g}, {high:g}]{unit}; state discarded")
