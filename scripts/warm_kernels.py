@@ -1,4 +1,4 @@
-"""Compile (and cache on disk) the full model's numba kernels once, at set-up.
+"""Compile (and cache on disk) the models' numba kernels once, at set-up.
 
 A fresh checkout has no numba cache: the first process to solve the full model compiles
 for about 20 s, and processes started together (simulator and controller) would each do
@@ -15,7 +15,8 @@ from bha_ros.model.build import build_model
 
 def main() -> int:
     start = time.monotonic()
-    model = build_model(Path(__file__).resolve().parents[1] / "config" / "arm.yaml")
+    root = Path(__file__).resolve().parents[1]
+    model = build_model(root / "config" / "arm.yaml")
     pressures = np.array([0.5, 0.1, 0.1, 0.2, 0.2, 0.2]) * 1e5
     model.static(pressures)
     model.tip_jacobian(pressures)
@@ -23,7 +24,9 @@ def main() -> int:
     model.reset()
     for _ in range(3):
         model.step(pressures)
-    print(f"[setup] full model kernels compiled and cached ({time.monotonic() - start:.0f} s)")
+    paper = build_model(root / "config" / "paper.yaml")
+    paper.advance(np.tile(paper.params.pressures_pa, (3, 1)))
+    print(f"[setup] model kernels compiled and cached ({time.monotonic() - start:.0f} s)")
     return 0
 
 

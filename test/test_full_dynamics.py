@@ -74,7 +74,7 @@ def test_compiled_step_and_python_step_agree_over_a_large_motion():
     wrench = np.array([0.8, -0.5, 0.3, 0.02, 0.01, -0.03])
     state = model._dyn
     start_tip = state.x[model._tip].copy()
-    worst = 0.0
+    worst = worst_q = 0.0
     for k in range(1, 21):
         p = min(1.0, k * model.dt_s / 0.1) * np.array([1.2, 0.0, 0.0, 0.0, 1.2, 0.0]) * 1e5
         loads = model.step_loads(p, wrench)
@@ -88,9 +88,12 @@ def test_compiled_step_and_python_step_agree_over_a_large_motion():
         finally:
             st.compiled = True
         worst = max(worst, np.abs(fast.x - slow.x).max())
-        assert np.abs(fast.q - slow.q).max() < 1e-5
+        worst_q = max(worst_q, np.abs(fast.q - slow.q).max())
         assert np.abs(fast.v - slow.v).max() < 1e-3 * max(1.0, np.abs(slow.v).max())
         state = slow  # both continue from the same state
     moved = np.linalg.norm(state.x[model._tip] - start_tip)
     assert moved > 0.02  # a large motion: centimetres in 0.2 s
-    assert worst < 1e-5  # m; Newton's tolerance is about 1e-5 m in the softest mode
+    # both stop within Newton's tolerance (0.55 mN, 28 uN m): about 1e-5 m and 1e-4 rad
+    # in the softest modes
+    assert worst < 1e-5
+    assert worst_q < 1e-4

@@ -116,3 +116,20 @@ def test_rotation_maps_round_trip_including_near_zero_and_near_pi():
     assert np.abs(exp_so3(log_so3(rot)) - rot).max() < 1e-12
     small = log_so3(exp_so3(np.array([1e-9, -2e-9, 3e-9])))
     assert np.allclose(small, [1e-9, -2e-9, 3e-9], rtol=1e-6, atol=0)
+
+
+@pytest.mark.skipif(not kernel.AVAILABLE, reason="numba not installed: only the numpy path exists")
+def test_banded_lu_solves_like_dense_elimination_and_the_storage_round_trips():
+    st = build_model("config/arm.yaml").structure
+    n, half = st.ndof, st.half_band
+    near = np.abs(np.subtract.outer(np.arange(n), np.arange(n))) <= half
+    dense = np.where(near, RNG.normal(size=(n, n)), 0.0) + 4.0 * np.eye(n)
+    band = st.to_band(dense)
+    assert np.array_equal(st.from_band(band), dense)
+    rhs = RNG.normal(size=n)
+    piv = np.empty(n, dtype=np.int64)
+    kernel.band_factor(band, piv, half)
+    x = rhs.copy()
+    kernel.band_solve(band, piv, x, half)
+    assert np.abs(dense @ x - rhs).max() < 1e-12 * np.abs(rhs).max()
+    assert np.any(piv != np.arange(n))  # the pivoting was exercised

@@ -32,10 +32,10 @@ import scipy.linalg
 
 from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
-from bha_ros.model import health
+from bha_ros.model import banded, health, paper_kernel
 from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot
 from bha_ros.model.modal import eigenvalues_rad2_s2, frequencies_hz
-from bha_ros.model.newmark import HHTIntegrator, ModalRunner
+from bha_ros.model.newmark import HHTCoefficients, HHTIntegrator, ModalRunner
 from bha_ros.model.planar import MASS_MATRICES, BeamSpec, PlanarStructure
 
 # Joints of the arm: the clamped base and the two section plates.
@@ -128,9 +128,6 @@ class _PressureState:
             damping = p.rayleigh_mass_1_s * mass + p.rayleigh_stiffness_s * self.stiffness
         self.integrator = HHTIntegrator(mass, damping, self.stiffness, p.dt_s, p.rho_inf)
         self._runner: ModalRunner | None = None
-        self.extra = {"axial_forces_n": [float(v) for v in self.axial_forces_n],
-                      "flow_velocities_m_s": [float(v) for v in p.flow_velocities_m_s],
-                      "elements_per_bellows": p.elements_per_bellows, "mass_matrix": p.mass_matrix}
 
     def runner(self, model: "PaperModel") -> ModalRunner:
         if self._runner is None:
@@ -186,7 +183,34 @@ class PaperModel:
         self._configured_load = s.load_vector({PLATE_1: (params.plate_forces_n[0], 0.0),
                                               PLATE_2: (params.plate_forces_n[1], 0.0)})
         self._cache: OrderedDict[bytes, _PressureState] = OrderedDict()
+        self.compiled = paper_kernel.AVAILABLE  # False: every step by HHTIntegrator (numpy)
+        self._perm, self._mats, self._scheme = self._compiled_matrices()
         self.reset()
+
+    def _compiled_matrices(self):
+        """DOF order by height along the arm, the banded matrices and the scheme of
+        paper_kernel.advance."""
+        s, p = self.structure, self.params
+        full = s.free
+        order = np.lexsort((full % 2, full // 2, s.node_z_m[full // 2]))  # z, then node, then w/theta
+        perm = np.ix_(order, order)
+        mass, bending = s.mass[perm], s.bending_stiffness[perm]
+        geometric = [g[perm] for g in s.unit_geometric]
+        half = banded.half_bandwidth(mass, bending, *geometric)
+        stacked = np.stack([banded.to_band(g, half) for g in geometric])  # (6, n, width)
+        beams, rows, cols = np.nonzero(stacked)
+        mats = paper_kernel.PaperMatrices(
+            half=half, mass=banded.to_band(mass, half), bending=banded.to_band(bending, half),
+            geo_rows=rows, geo_cols=cols, geo_beams=beams, geo_values=stacked[beams, rows, cols],
+            pressure_area=math.pi * p.mean_radius_m**2,
+            flow_force=p.fluid_density_kg_m3 * p.flow_area_m2 * np.asarray(p.flow_velocities_m_s, float) ** 2,
+            is_slope=(full[order] % 2 == 1))
+        c = HHTCoefficients.from_spectral_radius(p.rho_inf)
+        scheme = paper_kernel.PaperScheme(
+            dt=float(p.dt_s), alpha=c.alpha, beta=c.beta, gamma=c.gamma,
+            rayleigh_mass=float(p.rayleigh_mass_1_s), rayleigh_stiffness=float(p.rayleigh_stiffness_s),
+            max_slope=MAX_SLOPE, max_displacement=self._max_w_m, max_speed=MAX_NODE_SPEED_M_S)
+        return order, mats, scheme
 
     # ---- inputs -------------------------------------------------------------------------
     def _pressures(self, pressures_pa: np.ndarray | None) -> np.ndarray:
@@ -253,7 +277,7 @@ class PaperModel:
         u = self._static_displacement(self._state_for(p), self.load(tip_wrench))
         zeros = np.zeros_like(u)
         self._check_state("static solve", u, zeros)
-        return self._make_snapshot(0.0, p, u, zeros, self._state_for(p).extra)
+        return self._make_snapshot(0.0, p, u, zeros, self._extra(p))
 
     def _static_displacement(self, state: _PressureState, f: np.ndarray) -> np.ndarray:
         try:
@@ -311,8 +335,68 @@ class PaperModel:
         """
         p = self._pressures(pressures_pa)
         f = self.load(tip_wrench)
-        state = self._state_for(p)
-        integ = state.integrator
+        if self.compiled:
+            self._advance_compiled(p[None, :], f)
+        else:
+            self._step_numpy(p, f)
+        return self.snapshot()
+
+    def advance(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
+        """len(pressures_pa) steps, step k with the pressures pressures_pa[k] (Pa, (steps, 6))
+        and the same wrench; the snapshot after the last. The same steps as calling `step`
+        once per row, in one compiled call (the simulator node's path: its valve model
+        changes the pressures every step).
+
+        Raises:
+            BhaError: bad input (nothing is integrated). NumericalFault: a step's state is
+                outside the model's bounds (the model keeps the state before that step).
+        """
+        p = self._pressure_block(pressures_pa)
+        f = self.load(tip_wrench)
+        if self.compiled:
+            self._advance_compiled(p, f)
+        else:
+            for row in p:
+                self._step_numpy(row, f)
+        return self.snapshot()
+
+    def _pressure_block(self, pressures_pa) -> np.ndarray:
+        p = np.array(pressures_pa, dtype=float)
+        if p.ndim != 2 or p.shape[1] != len(BELLOWS_NAMES) or len(p) == 0:
+            raise BhaError(f"pressures must be (steps, {len(BELLOWS_NAMES)}) values in Pa, got shape {p.shape}")
+        if not (p.min() >= 0.0 and math.isfinite(p.max())):
+            bad = next(row for row in p if not (row.min() >= 0.0 and math.isfinite(row.max())))
+            self._pressures(bad)  # raises, naming the values
+        return p
+
+    def _advance_compiled(self, pressures: np.ndarray, f: np.ndarray) -> None:
+        perm = self._perm
+        u, v = self._u[perm], self._v[perm]
+        start = self._a is None
+        a = np.zeros_like(u) if start else self._a[perm]
+        f_old = f if start else self._f
+        done = paper_kernel.advance(u, v, a, f_old[perm], f[perm], pressures, self._mats, self._scheme, start)
+        if done == -1:
+            raise health.NumericalFault(f"time step at t = {self._time_s + self.dt_s:.4f} s: the HHT "
+                                        "effective matrix is singular at these pressures")
+        if done > 0:
+            self._u[perm], self._v[perm] = u, v
+            if self._a is None:
+                self._a = np.empty_like(u)
+            self._a[perm] = a
+            self._f, self._p = f, pressures[done - 1].copy()
+            self._steps += done
+            self._time_s = self._steps * self.dt_s
+        if done < len(pressures):
+            # the same step by the numpy path raises, naming the bound (should round-off
+            # put it just inside, the step is taken and the block goes on)
+            self._step_numpy(pressures[done], f)
+            if done + 1 < len(pressures):
+                self._advance_compiled(pressures[done + 1:], f)
+
+    def _step_numpy(self, p: np.ndarray, f: np.ndarray) -> None:
+        """One step by HHTIntegrator (dense, numpy)."""
+        integ = self._state_for(p).integrator
         a0, f0 = self._a, self._f
         if a0 is None:
             a0 = integ.initial_acceleration(self._u, self._v, f)
@@ -323,7 +407,6 @@ class PaperModel:
         self._f, self._p = f, p
         self._steps += 1
         self._time_s = self._steps * self.dt_s
-        return self._make_snapshot(self._time_s, p, self._u, self._v, state.extra)
 
     def _check_state(self, what: str, u: np.ndarray, v: np.ndarray) -> None:
         """Raise health.NumericalFault unless u, v are finite and within the bounds."""
@@ -336,7 +419,13 @@ class PaperModel:
                            0.0, MAX_NODE_SPEED_M_S, "m/s")
 
     def snapshot(self) -> ArmSnapshot:
-        return self._make_snapshot(self._time_s, self._p, self._u, self._v, self._state_for(self._p).extra)
+        return self._make_snapshot(self._time_s, self._p, self._u, self._v, self._extra(self._p))
+
+    def _extra(self, pressures_pa: np.ndarray) -> dict:
+        p = self.params
+        return {"axial_forces_n": p.axial_forces_n(pressures_pa).tolist(),
+                "flow_velocities_m_s": [float(v) for v in p.flow_velocities_m_s],
+                "elements_per_bellows": p.elements_per_bellows, "mass_matrix": p.mass_matrix}
 
     # ---- beyond the protocol ------------------------------------------------------------
     def run_constant(self, steps: int, pressures_pa: np.ndarray | None = None,

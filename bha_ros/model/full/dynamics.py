@@ -21,14 +21,17 @@ from bha_ros.model.full.newton import NewtonOptions, solve
 from bha_ros.model.full.structure import Structure
 
 # The compiled step hands over to the safeguarded one beyond these (a hard step):
-_FAST_ITERATIONS = 8
+_FAST_ITERATIONS = 12
 _FAST_STEP_ROTATION = 0.3  # rad per master and step
+# ... and recomputes its Jacobian when an iteration cuts the residual by less than this
+_FAST_CONTRACTION = 0.5
 
 
 class DynamicState(NamedTuple):
     """x, q: master configuration; v, a: (ndof,) velocity and acceleration (spatial);
     residual: (ndof,) static residual r(q) at this state; tangent: the static tangent
-    stiffness last computed (at or near this state; Rayleigh damping uses it)."""
+    stiffness last computed (at or near this state; Rayleigh damping uses it), in the
+    kernel's banded storage (Structure.to_band / from_band)."""
 
     x: np.ndarray
     q: np.ndarray
@@ -59,6 +62,7 @@ class StepSettings(NamedTuple):
     max_rotation: float        # rad per master, per iteration and per step
     max_translation: float     # m per master and iteration
     length_scale: float        # m, moments are compared as forces times this length
+    contraction: float         # a kept Jacobian must cut the residual by this per iteration
 
 
 def static_residual(structure: Structure, loads: StepLoads, x: np.ndarray, q: np.ndarray,
@@ -92,15 +96,17 @@ def hht_step(structure: Structure, state: DynamicState, dt_s: float, alpha: floa
 def compiled_step(structure: Structure, state: DynamicState, dt_s: float, alpha: float,
                   damping: tuple[float, float], loads: StepLoads, force_scale_n: float,
                   options: NewtonOptions = NewtonOptions()) -> DynamicState | None:
-    """The step as one call of kernel.hht_step (plain Newton, at most 8 iterations, no
-    master turning more than 0.3 rad); None without numba or if it did not converge."""
+    """The step as one call of kernel.hht_step (Newton keeping its Jacobian while it
+    converges fast, at most 12 iterations, no master turning more than 0.3 rad); None
+    without numba or if it did not converge."""
     if not structure.compiled:
         return None
     settings = StepSettings(
         dt=float(dt_s), alpha=float(alpha), damping_mass=float(damping[0]),
         damping_stiffness=float(damping[1]), tol=options.force_tolerance * max(force_scale_n, 1.0),
         max_iterations=_FAST_ITERATIONS, max_rotation=_FAST_STEP_ROTATION,
-        max_translation=float(options.max_translation_m), length_scale=float(options.length_scale_m))
+        max_translation=float(options.max_translation_m), length_scale=float(options.length_scale_m),
+        contraction=_FAST_CONTRACTION)
     ok, *end, _ = kernel.hht_step(state, structure.kernel_inertia, structure.kernel_mesh, loads, settings)
     return DynamicState(*end) if ok else None
 
@@ -117,7 +123,8 @@ def safeguarded_step(structure: Structure, state: DynamicState, dt_s: float, alp
     beta = 0.25 * (1.0 - alpha) ** 2
     gamma = 0.5 - alpha
     mass = structure.mass_matrix(state.x, state.q)
-    damp = damping[0] * mass + damping[1] * 0.5 * (state.tangent + state.tangent.T)
+    tangent = structure.from_band(state.tangent)
+    damp = damping[0] * mass + damping[1] * 0.5 * (tangent + tangent.T)
     old = -alpha * (damp @ state.v + state.residual)
     v0, a0 = state.v, state.a
     c_a = 1.0 / (beta * dt_s**2)
@@ -149,6 +156,4 @@ def safeguarded_step(structure: Structure, state: DynamicState, dt_s: float, alp
     x, q, delta = result.state
     acc, vel = kinematics(delta)
     r, k = last["rk"] if last["z"] is result.state else static_residual(structure, loads, x, q, False)
-    if k is None:
-        k = state.tangent
-    return DynamicState(x, q, vel, acc, r, k)
+    return DynamicState(x, q, vel, acc, r, state.tangent if k is None else structure.to_band(k))

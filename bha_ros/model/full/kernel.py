@@ -13,19 +13,19 @@ them as typed records): `mesh` (Structure.kernel_mesh: element ends, offsets, DO
 finite-difference steps), `inertia` (Structure.kernel_inertia), `mat` (an ElementMaterial),
 `loads` (dynamics.StepLoads), `settings` (dynamics.StepSettings) and the `state` of the
 step (dynamics.DynamicState).
+
+Matrices of the time step are banded (an element couples two neighbouring masters, so
+entry (i, j) is zero for |i - j| > mesh.half_band, whatever the mesh size): they are stored
+as (ndof, 3 half + 1) arrays with entry (i, j) at [i, j - i + half], room for the fill of
+the banded LU with row pivoting (j - i up to 2 half). Every loop of a step then runs over
+the band only, so its cost grows linearly with the mesh. The static solver's matrices
+(assemble) stay dense.
 """
 from __future__ import annotations
 
 import numpy as np
 
-try:
-    from numba import njit
-    AVAILABLE = True
-except ImportError:  # numba is optional: the numpy implementation is the fallback
-    AVAILABLE = False
-
-    def njit(*args, **kwargs):
-        return lambda f: f
+from bha_ros.model.banded import AVAILABLE, band_factor, band_solve, njit
 
 
 @njit(inline="always", cache=True)
@@ -53,6 +53,22 @@ def _rotate(r, s):
 @njit(inline="always", cache=True)
 def _col(r, j):
     return (r[0, j], r[1, j], r[2, j])
+
+
+@njit(inline="always", cache=True)
+def _at(row, col, half):
+    """Storage column of matrix entry (row, col): dense if half < 0, else banded with half
+    bandwidth `half` (entry at [row, col - row + half]; see the module docstring)."""
+    return col if half < 0 else col - row + half
+
+
+@njit(inline="always", cache=True)
+def _row_dot(a, i, vec, half):
+    """Row i of the banded matrix a (half bandwidth `half`) times vec."""
+    acc = 0.0
+    for j in range(max(0, i - half), min(vec.shape[0], i + half + 1)):
+        acc += a[i, j - i + half] * vec[j]
+    return acc
 
 
 @njit(inline="always", cache=True)  # inlined: no array refcounting per call
@@ -127,14 +143,15 @@ def assemble(x, q, mesh, mat, tangent):
     (ndof, ndof) of all elements."""
     force = np.empty(mesh.ndof)
     stiff = np.empty((mesh.ndof, mesh.ndof) if tangent else (0, 0))
-    total = assemble_into(force, stiff, x, q, mesh, mat, tangent)
+    total = assemble_into(force, stiff, x, q, mesh, mat, tangent, -1)
     return total, force, stiff
 
 
 @njit(cache=True)
-def assemble_into(force, stiff, x, q, mesh, mat, tangent):
-    """assemble() into given arrays (overwritten; stiff untouched unless `tangent`), so that
-    the time step reuses its work arrays; returns the energy (J)."""
+def assemble_into(force, stiff, x, q, mesh, mat, tangent, half):
+    """assemble() into given arrays (overwritten; stiff untouched unless `tangent`; stiff
+    dense if half < 0, else banded), so that the time step reuses its work arrays; returns
+    the energy (J)."""
     end_master, offsets, dofs, pert = mesh.end_master, mesh.offsets, mesh.dofs, mesh.pert
     hx, hr = mesh.h_x, mesh.h_r
     n_el = end_master.shape[0]
@@ -184,7 +201,7 @@ def assemble_into(force, stiff, x, q, mesh, mat, tangent):
             for i in range(12):
                 row = dofs[n, i]
                 if row >= 0:
-                    stiff[row, col] += (fk[i] - f0[i]) / h
+                    stiff[row, _at(row, col, half)] += (fk[i] - f0[i]) / h
             if comp < 3:
                 moved_x[comp] = x[mk, comp]
             else:
@@ -232,9 +249,9 @@ def update(x, q, free, delta):
 
 
 @njit(cache=True)
-def mass_blocks(out, q, inertia):
-    """Write the rotation-dependent blocks of the spatial mass matrix into out:
-    -[Q s]x, [Q s]x and Q J Q^T for each master in inertia.rotating."""
+def mass_blocks(out, q, inertia, half):
+    """Write the rotation-dependent blocks of the spatial mass matrix into out (dense if
+    half < 0, else banded): -[Q s]x, [Q s]x and Q J Q^T for each master in inertia.rotating."""
     masters, j_master = inertia.rotating, inertia.inertia
     for j in range(masters.shape[0]):
         m = masters[j]
@@ -244,13 +261,13 @@ def mass_blocks(out, q, inertia):
         sk = ((0.0, -a[2], a[1]), (a[2], 0.0, -a[0]), (-a[1], a[0], 0.0))
         for r in range(3):
             for c in range(3):
-                out[i0 + r, i0 + 3 + c] = -sk[r][c]
-                out[i0 + 3 + r, i0 + c] = sk[r][c]
+                out[i0 + r, _at(i0 + r, i0 + 3 + c, half)] = -sk[r][c]
+                out[i0 + 3 + r, _at(i0 + 3 + r, i0 + c, half)] = sk[r][c]
                 acc = 0.0
                 for u in range(3):
                     for v in range(3):
                         acc += qm[r, u] * j_master[m, u, v] * qm[c, v]
-                out[i0 + 3 + r, i0 + 3 + c] = acc
+                out[i0 + 3 + r, _at(i0 + 3 + r, i0 + 3 + c, half)] = acc
 
 
 @njit(cache=True)
@@ -283,9 +300,9 @@ def geometry(x, q, mesh):
 
 
 @njit(cache=True)
-def consistent_correction(out, x, q, mesh, element_mass):
-    """Add, per element, consistent minus lumped mass in master coordinates to out (see
-    Structure._consistent_correction for the blocks)."""
+def consistent_correction(out, x, q, mesh, element_mass, half):
+    """Add, per element, consistent minus lumped mass in master coordinates to out (dense
+    if half < 0, else banded; see Structure._consistent_correction for the blocks)."""
     end_master, offsets, dofs = mesh.end_master, mesh.offsets, mesh.dofs
     n_el = end_master.shape[0]
     cu = ((22.0, -13.0), (13.0, -22.0))   # w_i theta_j
@@ -345,7 +362,7 @@ def consistent_correction(out, x, q, mesh, element_mass):
             for j in range(12):
                 col = dofs[n, j]
                 if col >= 0:
-                    out[row, col] += blk[i, j]
+                    out[row, _at(row, col, half)] += blk[i, j]
 
 @njit(cache=True)
 def _gravity_residual(r, q, free, inertia, g_vec):
@@ -361,130 +378,114 @@ def _gravity_residual(r, q, free, inertia, g_vec):
 
 
 @njit(cache=True)
-def _gravity_tangent(kt, q, free, inertia, g_vec):
-    """Add the derivative of those moments' residual, a g^T - (a.g) I with a = Q s, to kt."""
+def _gravity_tangent(kt, q, free, inertia, g_vec, half):
+    """Add the derivative of those moments' residual, a g^T - (a.g) I with a = Q s, to the
+    banded kt."""
     g_masters = inertia.offset_masses
     for j in range(g_masters.shape[0]):
         i0 = 6 * g_masters[j]
         arm = _rotate(q[free[g_masters[j]]], inertia.offset_moments[j])
         ag = _dot(arm, g_vec)
         for u in range(3):
-            kt[i0 + 3 + u, i0 + 3 + u] += ag
+            kt[i0 + 3 + u, half] += ag
             for w in range(3):
-                kt[i0 + 3 + u, i0 + 3 + w] -= arm[u] * g_vec[w]
+                kt[i0 + 3 + u, w - u + half] -= arm[u] * g_vec[w]
 
-
-@njit(cache=True)
-def _bandwidths(a):
-    """(lower, upper) bandwidth of a: the largest i - j and j - i of its nonzero entries."""
-    n = a.shape[0]
-    lower, upper = 0, 0
-    for i in range(n):
-        for j in range(i - lower):
-            if a[i, j] != 0.0:
-                lower = i - j
-                break
-        for j in range(n - 1, i + upper, -1):
-            if a[i, j] != 0.0:
-                upper = j - i
-                break
-    return lower, upper
 
 
 @njit(cache=True)
-def _solve_in_place(a, b):
-    """b <- a^-1 b by Gaussian elimination with partial pivoting (a is overwritten).
+def _step_jacobian(jac, piv, lead, kt, alpha, half):
+    """jac = lead + (1 + alpha) kt (banded), factorised."""
+    jac[:, :] = 0.0
+    for i in range(jac.shape[0]):
+        for c in range(2 * half + 1):
+            jac[i, c] = lead[i, c] + (1.0 + alpha) * kt[i, c]
+    band_factor(jac, piv, half)
 
-    The structures' matrices are banded (an element couples two neighbouring masters), so
-    the elimination runs only over the band (widened by the row swaps): the same operations
-    as on the dense matrix minus those on entries known to be zero, hence the same result,
-    at n (lower + upper)^2 instead of n^3 cost and without LAPACK's call overhead."""
-    n = b.shape[0]
-    lower, upper = _bandwidths(a)
-    width = lower + upper  # of U, after the row swaps
-    for k in range(n):
-        last_row = min(n - 1, k + lower)
-        last_col = min(n - 1, k + width)
-        p = k
-        big = abs(a[k, k])
-        for i in range(k + 1, last_row + 1):
-            if abs(a[i, k]) > big:
-                big = abs(a[i, k])
-                p = i
-        if p != k:
-            for j in range(k, last_col + 1):
-                a[k, j], a[p, j] = a[p, j], a[k, j]
-            b[k], b[p] = b[p], b[k]
-        pivot = a[k, k]
-        for i in range(k + 1, last_row + 1):
-            f = a[i, k] / pivot
-            if f != 0.0:
-                for j in range(k + 1, last_col + 1):
-                    a[i, j] -= f * a[k, j]
-                b[i] -= f * b[k]
-    for k in range(n - 1, -1, -1):
-        acc = b[k]
-        for j in range(k + 1, min(n - 1, k + width) + 1):
-            acc -= a[k, j] * b[j]
-        b[k] = acc / a[k, k]
+
+@njit(cache=True)
+def state_extremes(x, q, v, mesh, l0):
+    """(finite, smallest and largest element strain, largest element bend (rad), largest
+    node speed (m/s)) of a state: strain = Hermite arc length / l0 - 1, bend = angle
+    between an element's end tangents, speed of the masters' translation (v may be empty)."""
+    finite = np.isfinite(x).all() and np.isfinite(q).all() and np.isfinite(v).all()
+    if not finite:
+        return False, 0.0, 0.0, 0.0, 0.0
+    _, arc = geometry(x, q, mesh)
+    low, high, turn = np.inf, -np.inf, 0.0
+    for n in range(arc.shape[0]):
+        strain = arc[n] / l0[n] - 1.0
+        low = min(low, strain)
+        high = max(high, strain)
+        c = _dot(_col(q[mesh.end_master[n, 0]], 2), _col(q[mesh.end_master[n, 1]], 2))
+        turn = max(turn, np.arccos(min(1.0, max(-1.0, c))))
+    speed = 0.0
+    for j in range(v.shape[0] // 6):
+        speed = max(speed, np.sqrt(v[6 * j] ** 2 + v[6 * j + 1] ** 2 + v[6 * j + 2] ** 2))
+    return True, low, high, turn, speed
 
 
 @njit(cache=True)
 def hht_step(state, inertia, mesh, loads, settings):
-    """One HHT-alpha step by plain Newton (the fast path of dynamics.hht_step) from `state`
-    (x, q, v, a, static residual, static tangent) under the end-of-step `loads`
-    (material, gravity field, dead external forces on the DOF, gravity of the master-point
-    masses not included: it is added here).
+    """One HHT-alpha step by Newton with a kept Jacobian (the fast path of
+    dynamics.hht_step) from `state` (x, q, v, a, static residual, banded static tangent)
+    under the end-of-step `loads` (material, gravity field, dead external forces on the
+    DOF; the gravity of the master masses is added here).
 
     Builds the step's matrices as the Python path does: the mass matrix at the start of
     the step (inertia.base_mass plus the rotation-dependent blocks, plus the consistent-mass
     correction if inertia.element_mass is not empty) and Rayleigh damping
-    C = damping_mass M + damping_stiffness sym(tangent). settings.max_rotation (rad) caps
-    both a Newton iteration and the whole step of any master. Returns (converged, x, q, v,
-    a, static residual, static tangent, iterations); on failure the caller takes the
-    safeguarded path. The returned tangent is the one at the end state if damping_stiffness
-    is not zero (the next step's damping needs it), else the last one Newton computed."""
+    C = damping_mass M + damping_stiffness sym(tangent), all banded. Newton starts with the
+    state's tangent in its Jacobian and recomputes it only when an iteration fails to cut
+    the residual by settings.contraction (an element tangent is 13 element evaluations: most
+    steps then need none but the one at the end, which the next step's damping needs).
+    settings.max_rotation (rad) caps both an iteration and the whole step of any master.
+    Returns (converged, x, q, v, a, static residual, banded static tangent, iterations); on
+    failure the caller takes the safeguarded path. The returned tangent is the one at the
+    end state if damping_stiffness is not zero, else the last one computed."""
     x0, q0, v0, a0, r0, k0 = state
     mat, g_vec = loads.material, loads.gravity
-    free, ndof = mesh.free, mesh.ndof
+    free, ndof, half = mesh.free, mesh.ndof, mesh.half_band
     dt, alpha = settings.dt, settings.alpha
     ext = loads.external.copy()
     for j in range(free.shape[0]):  # weight of the master masses
         for u in range(3):
             ext[6 * j + u] += inertia.mass[free[j]] * g_vec[u]
     mass = inertia.base_mass.copy()
-    mass_blocks(mass, q0, inertia)
+    mass_blocks(mass, q0, inertia, half)
     if inertia.element_mass.shape[0] > 0:
-        consistent_correction(mass, x0, q0, mesh, inertia.element_mass)
+        consistent_correction(mass, x0, q0, mesh, inertia.element_mass, half)
     beta = 0.25 * (1.0 - alpha) ** 2
     gamma = 0.5 - alpha
     c_a = 1.0 / (beta * dt * dt)
     c_v = gamma / (beta * dt)
     b_half = settings.damping_stiffness * 0.5
-    damp = np.empty((ndof, ndof))
-    lead = np.empty((ndof, ndof))
+    width = k0.shape[1]
+    damp = np.zeros((ndof, width))
+    lead = np.zeros((ndof, width))
     for i in range(ndof):
-        for j in range(ndof):
-            damp[i, j] = settings.damping_mass * mass[i, j] + b_half * (k0[i, j] + k0[j, i])
-            lead[i, j] = c_a * mass[i, j] + (1.0 + alpha) * c_v * damp[i, j]
+        for c in range(max(0, half - i), min(2 * half + 1, ndof - i + half)):
+            j = i + c - half
+            damp[i, c] = settings.damping_mass * mass[i, c] + b_half * (k0[i, c] + k0[j, i - j + half])
+            lead[i, c] = c_a * mass[i, c] + (1.0 + alpha) * c_v * damp[i, c]
     old = np.empty(ndof)
     for i in range(ndof):
-        acc_i = 0.0
-        for j in range(ndof):
-            acc_i += damp[i, j] * v0[j]
-        old[i] = -alpha * (acc_i + r0[i])
+        old[i] = -alpha * (_row_dot(damp, i, v0, half) + r0[i])
     delta = dt * v0 + 0.5 * dt * dt * a0
     x, q = update(x0, q0, free, delta)
     f = np.empty(ndof)
     r = np.empty(ndof)
     kt = k0.copy()
-    jac = np.empty((ndof, ndof))
+    jac = np.empty((ndof, width))
+    piv = np.empty(ndof, dtype=np.int64)
+    _step_jacobian(jac, piv, lead, kt, alpha, half)
     acc = np.empty(ndof)
     vel = np.empty(ndof)
     res = np.empty(ndof)
     step = np.empty(ndof)
+    last_size = np.inf
     for it in range(settings.max_iterations):
-        assemble_into(f, kt, x, q, mesh, mat, False)
+        assemble_into(f, kt, x, q, mesh, mat, False, half)
         for i in range(ndof):
             r[i] = f[i] - ext[i]
         _gravity_residual(r, q, free, inertia, g_vec)
@@ -493,12 +494,8 @@ def hht_step(state, inertia, mesh, loads, settings):
             vel[i] = v0[i] + dt * ((1.0 - gamma) * a0[i] + gamma * acc[i])
         size = 0.0
         for i in range(ndof):
-            inertial = 0.0
-            damping = 0.0
-            for j in range(ndof):
-                inertial += mass[i, j] * acc[j]
-                damping += damp[i, j] * vel[j]
-            res[i] = inertial + (1.0 + alpha) * (damping + r[i]) + old[i]
+            res[i] = (_row_dot(mass, i, acc, half)
+                      + (1.0 + alpha) * (_row_dot(damp, i, vel, half) + r[i]) + old[i])
             val = abs(res[i]) if i % 6 < 3 else abs(res[i]) / settings.length_scale
             if val > size:
                 size = val
@@ -512,17 +509,19 @@ def hht_step(state, inertia, mesh, loads, settings):
                 if turn > settings.max_rotation:
                     return False, x, q, vel, acc, r, kt, it
             if settings.damping_stiffness != 0.0:
-                assemble_into(f, kt, x, q, mesh, mat, True)
-                _gravity_tangent(kt, q, free, inertia, g_vec)
+                assemble_into(f, kt, x, q, mesh, mat, True, half)
+                _gravity_tangent(kt, q, free, inertia, g_vec, half)
             return True, x, q, vel, acc, r, kt, it
-        # the residual is known here: only the tangent is needed (f is recomputed, equal)
-        assemble_into(f, kt, x, q, mesh, mat, True)
-        _gravity_tangent(kt, q, free, inertia, g_vec)
+        if size > settings.contraction * last_size:
+            # the kept Jacobian no longer converges fast: the tangent here (f is
+            # recomputed, equal)
+            assemble_into(f, kt, x, q, mesh, mat, True, half)
+            _gravity_tangent(kt, q, free, inertia, g_vec, half)
+            _step_jacobian(jac, piv, lead, kt, alpha, half)
+        last_size = size
         for i in range(ndof):
-            for j in range(ndof):
-                jac[i, j] = lead[i, j] + (1.0 + alpha) * kt[i, j]
             step[i] = -res[i]
-        _solve_in_place(jac, step)
+        band_solve(jac, piv, step, half)
         rot, trans = 0.0, 0.0
         for j in range(ndof // 6):
             tr = np.sqrt(step[6 * j] ** 2 + step[6 * j + 1] ** 2 + step[6 * j + 2] ** 2)

@@ -17,6 +17,7 @@ step peaks near 7 m/s).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import scipy.linalg as sla
@@ -24,7 +25,7 @@ import scipy.linalg as sla
 from bha_ros.errors import BhaError
 from bha_ros.model import health
 from bha_ros.model.full.corotational import ElementMaterial, element_backbone
-from bha_ros.model.full.dynamics import DynamicState, StepLoads, hht_step
+from bha_ros.model.full.dynamics import DynamicState, StepLoads, compiled_step, safeguarded_step
 from bha_ros.model.full.kinematics import Arc, fit_arc
 from bha_ros.model.full.newton import ConvergenceError, NewtonOptions, Tangent, solve
 from bha_ros.model.full.params import FullParams
@@ -61,6 +62,11 @@ class FullArmModel:
         n_e = params.elements_per_bellows
         section_of = self.layout.element_bellows // 3
         self._l0 = np.array(params.section_lengths_m)[section_of] / n_e
+        self._no_speed = np.zeros(0)  # a static state has no velocities to check
+        self._bellows_length = np.repeat(np.asarray(params.section_lengths_m, dtype=float), 3)
+        n_el = len(self.layout.element_bellows)
+        self._ei = np.full(n_el, params.bending_stiffness_nm2)
+        self._gj = np.full(n_el, params.torsional_stiffness_nm2)
         self._flow_tension = (params.air_density_kg_m3 * params.flow_area_m2
                               * np.asarray(params.flow_velocity_m_s) ** 2)
         self._tip = int(self.layout.plate_masters[-1])
@@ -79,7 +85,7 @@ class FullArmModel:
         self._eq = {"x": x, "q": q, "p": np.zeros(6), "w": np.zeros(6), "g": 0.0,
                     "tangent": Tangent(k), "fresh": True, "iterations": 0}
         self._time = 0.0
-        self._dyn = DynamicState(x, q, zero.copy(), zero.copy(), zero.copy(), k)
+        self._dyn = DynamicState(x, q, zero.copy(), zero.copy(), zero.copy(), self.structure.to_band(k))
         self._dyn_p, self._dyn_w = np.zeros(6), np.zeros(6)
 
     # ---- loads ---------------------------------------------------------------------
@@ -87,17 +93,11 @@ class FullArmModel:
         """Element constants at these bellows pressures (Pa, (6,))."""
         p = np.asarray(pressures_pa, dtype=float)
         prm = self.params
-        eps = np.empty(6)
-        ea = np.empty(6)
-        for s in range(2):
-            eps[3 * s:3 * s + 3], ea[3 * s:3 * s + 3] = prm.axial_law(p[3 * s:3 * s + 3], prm.section_lengths_m[s])
+        eps, ea = prm.axial_law(p, self._bellows_length)
         eb = self.layout.element_bellows
         n_stiff = p * prm.stiffening_area_m2 - self._flow_tension
-        n_el = len(eb)
-        return ElementMaterial(
-            l0=self._l0, ei=np.full(n_el, prm.bending_stiffness_nm2),
-            gj=np.full(n_el, prm.torsional_stiffness_nm2), ea=ea[eb], eps_rest=eps[eb],
-            n_stiff=n_stiff[eb])
+        return ElementMaterial(l0=self._l0, ei=self._ei, gj=self._gj, ea=ea[eb], eps_rest=eps[eb],
+                               n_stiff=n_stiff[eb])
 
     def _evaluate(self, p: np.ndarray, wrench: np.ndarray, g_scale: float):
         """Static residual closure: (x, q, tangent) -> (energy or None, residual, tangent)."""
@@ -173,7 +173,7 @@ class FullArmModel:
             iterations += res.iterations
             lam = trial
             step = min(2.0 * step, 1.0)
-        self._check_state(self._describe("static solve", p), x, q, None)
+        self._check_state(lambda: self._describe("static solve", p), x, q, None)
         self._eq = {"x": x, "q": q, "p": p.copy(), "w": w.copy(), "g": 1.0, "tangent": tangent,
                     "fresh": fresh, "iterations": iterations}
 
@@ -230,7 +230,8 @@ class FullArmModel:
         eq = self._eq
         r0 = self._evaluate(p, np.zeros(6), 1.0)(eq["x"], eq["q"], False)[1]
         zero = np.zeros(self.structure.ndof)
-        self._dyn = DynamicState(eq["x"], eq["q"], zero.copy(), zero.copy(), r0, self._eq_stiffness())
+        self._dyn = DynamicState(eq["x"], eq["q"], zero.copy(), zero.copy(), r0,
+                                 self.structure.to_band(self._eq_stiffness()))
         self._dyn_p, self._dyn_w = p.copy(), np.zeros(6)
         self._time = 0.0
         return self.snapshot()
@@ -257,25 +258,30 @@ class FullArmModel:
                 break
             except ConvergenceError:
                 pieces *= 2
-            except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as exc:
-                raise health.NumericalFault(
-                    f"{self._describe(f'time step at t = {self._time:.4f} s', p)}: {exc}") from None
                 if pieces > _MAX_SUBSTEPS:
                     raise ConvergenceError(
-                        f"{self._describe(f'time step at t = {self._time:.4f} s', p)}: Newton failed "
-                        f"even with {_MAX_SUBSTEPS} substeps") from None
-        self._check_state(self._describe(f"time step at t = {self._time + self.dt_s:.4f} s", p),
-                          state.x, state.q, state.v)
+                        f"{self._step_name(p)}: Newton failed even with {_MAX_SUBSTEPS} substeps") from None
+            except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as exc:
+                raise health.NumericalFault(f"{self._step_name(p)}: {exc}") from None
+        self._check_state(lambda: self._step_name(p), state.x, state.q, state.v)
         self._dyn = state
         self._dyn_p, self._dyn_w = p.copy(), w.copy()
         self._time += self.dt_s
         return self.snapshot()
 
+    def _step_name(self, p: np.ndarray) -> str:
+        """The current step for messages (built only when one is needed)."""
+        return self._describe(f"time step at t = {self._time + self.dt_s:.4f} s", p)
+
     def _substep(self, state: DynamicState, p: np.ndarray, w: np.ndarray, dt: float) -> DynamicState:
-        return hht_step(self.structure, state, dt, self.params.hht_alpha,
-                        (self.params.damping_mass_1_s, self.params.damping_stiffness_s),
-                        self.step_loads(p, w), self._force_scale,
-                        self._describe(f"time step at t = {self._time:.4f} s", p), self._dyn_options)
+        loads = self.step_loads(p, w)
+        damping = (self.params.damping_mass_1_s, self.params.damping_stiffness_s)
+        fast = compiled_step(self.structure, state, dt, self.params.hht_alpha, damping, loads,
+                             self._force_scale, self._dyn_options)
+        if fast is not None:
+            return fast
+        return safeguarded_step(self.structure, state, dt, self.params.hht_alpha, damping, loads,
+                                self._force_scale, self._step_name(p), self._dyn_options)
 
     def step_loads(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray) -> StepLoads:
         """The loads of a time step at these pressures (Pa, (6,)) and tip wrench (6,), with
@@ -347,6 +353,8 @@ class FullArmModel:
             raise BhaError(f"pressures must be 6 numbers in Pa, got {pressures_pa!r}") from None
         if p.shape != (6,):
             raise BhaError(f"pressures must be 6 values (order {', '.join(BELLOWS_NAMES)}), got {p.size}")
+        if p.min() >= 0.0 and p.max() <= self.params.max_pressure_pa:  # False with a NaN
+            return p
         for name, value in zip(BELLOWS_NAMES, p):
             if not (math.isfinite(value) and 0.0 <= value <= self.params.max_pressure_pa):
                 raise BhaError(f"pressure of {name} is {value:g} Pa; allowed: 0 to "
@@ -362,21 +370,21 @@ class FullArmModel:
     def _check_wrench(tip_wrench) -> np.ndarray:
         return np.zeros(6) if tip_wrench is None else health.check_tip_wrench(tip_wrench)
 
-    def _check_state(self, what: str, x: np.ndarray, q: np.ndarray, v: np.ndarray | None) -> None:
-        """Raise health.NumericalFault unless the state is finite and within the bounds."""
-        health.check_finite(what, positions=x, rotations=q, velocities=np.zeros(0) if v is None else v)
-        st = self.structure
-        _, arc = st.end_points(x, q)
-        strain = arc / self._l0 - 1.0
-        health.check_bound(what, "smallest element strain", float(strain.min()), *STRAIN_RANGE, "")
-        health.check_bound(what, "largest element strain", float(strain.max()), *STRAIN_RANGE, "")
-        t = q[:, :, 2]
-        cos_turn = np.einsum("ni,ni->n", t[st.end_master[:, 0]], t[st.end_master[:, 1]])
-        turn = float(np.arccos(min(1.0, max(-1.0, float(cos_turn.min())))))
+    def _check_state(self, name: Callable[[], str], x: np.ndarray, q: np.ndarray, v: np.ndarray | None) -> None:
+        """Raise health.NumericalFault (its message starting with name()) unless the state
+        is finite and within the bounds."""
+        finite, low, high, turn, speed = self.structure.state_extremes(
+            x, q, self._no_speed if v is None else v, self._l0)
+        if (finite and STRAIN_RANGE[0] <= low and high <= STRAIN_RANGE[1] and turn <= MAX_ELEMENT_TURN_RAD
+                and speed <= MAX_NODE_SPEED_M_S):
+            return
+        what = name()
+        if not finite:
+            health.check_finite(what, positions=x, rotations=q, velocities=self._no_speed if v is None else v)
+        health.check_bound(what, "smallest element strain", low, *STRAIN_RANGE, "")
+        health.check_bound(what, "largest element strain", high, *STRAIN_RANGE, "")
         health.check_bound(what, "largest element bend", turn, 0.0, MAX_ELEMENT_TURN_RAD, "rad")
-        if v is not None:
-            speed = float(np.sqrt((v.reshape(-1, 6)[:, :3] ** 2).sum(axis=1).max()))
-            health.check_bound(what, "largest node speed", speed, 0.0, MAX_NODE_SPEED_M_S, "m/s")
+        health.check_bound(what, "largest node speed", speed, 0.0, MAX_NODE_SPEED_M_S, "m/s")
 
     @staticmethod
     def _describe(what: str, p: np.ndarray) -> str:

@@ -106,7 +106,7 @@ class ClampedRod:
         r_zero = np.zeros(6)
         _, r, k = self._evaluate(r_zero)(self.x, self.q, True)
         z = np.zeros(self.structure.ndof)
-        self.state = DynamicState(self.x, self.q, z.copy(), z.copy(), r, k)
+        self.state = DynamicState(self.x, self.q, z.copy(), z.copy(), r, self.structure.to_band(k))
 
     def step(self, dt_s: float, tip_wrench: np.ndarray) -> np.ndarray:
         """One HHT-alpha step under a dead tip wrench; returns the tip position, m."""

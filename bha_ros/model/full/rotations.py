@@ -82,6 +82,13 @@ def matrix_to_quaternion(rot: np.ndarray) -> np.ndarray:
 def quaternion_to_rotvec(quat: np.ndarray) -> np.ndarray:
     """(..., 4) quaternion (qx, qy, qz, qw) -> (..., 3) rotation vector, rad."""
     quat = np.asarray(quat, dtype=float)
+    if quat.shape == (4,):  # one quaternion (every snapshot's tip): scalar math is faster
+        x, y, z, w = quat.tolist()
+        if w < 0.0:
+            x, y, z, w = -x, -y, -z, -w
+        s = math.sqrt(x * x + y * y + z * z)
+        factor = 2.0 / w if s < 1e-12 else 2.0 * math.atan2(s, w) / s
+        return np.array([x * factor, y * factor, z * factor])
     quat = np.where(quat[..., 3:4] < 0, -quat, quat)
     vec = quat[..., :3]
     s = np.linalg.norm(vec, axis=-1)

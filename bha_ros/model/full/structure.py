@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from bha_ros.model import banded
 from bha_ros.model.full import kernel
 from bha_ros.model.full.corotational import ElementMaterial, cross, element_arc_length, element_energy_forces
 from bha_ros.model.full.rotations import exp_so3, skew
@@ -34,6 +35,7 @@ class KernelMesh(NamedTuple):
     dofs: np.ndarray        # (n_el, 12) DOF index of each element DOF, -1 if clamped
     free: np.ndarray        # (n_free,) free masters
     ndof: int
+    half_band: int          # largest |i - j| of a non-zero entry of the step's matrices
     pert: np.ndarray        # (3, 3, 3) rotations by +h_r about x, y, z
     h_x: float              # finite-difference steps, m and rad
     h_r: float
@@ -42,7 +44,7 @@ class KernelMesh(NamedTuple):
 class KernelInertia(NamedTuple):
     """The mass distribution in the form the compiled kernel takes (see Structure)."""
 
-    base_mass: np.ndarray       # (ndof, ndof) rotation-independent part of the mass matrix
+    base_mass: np.ndarray       # rotation-independent part of the mass matrix, banded
     mass: np.ndarray            # (n_masters,) kg
     rotating: np.ndarray        # free masters whose mass blocks depend on their rotation
     dof_of_master: np.ndarray   # (n_masters,) free index, -1 if clamped
@@ -111,12 +113,15 @@ class Structure:
         self._base_mass = base_mass
         self._gravity_cache: tuple = (None, None)
         self.compiled = kernel.AVAILABLE  # False: use the numpy implementation
+        kernel_dofs = np.where(self.element_dofs == self.ndof, -1, self.element_dofs)
+        spread = [row[row >= 0].max() - row[row >= 0].min() for row in kernel_dofs if np.any(row >= 0)]
+        self.half_band = int(max([5, *spread]))  # a master's own 6 x 6 block at least
         self.kernel_mesh = KernelMesh(
             end_master=self.end_master, offsets=np.asarray(self.end_offset, dtype=float),
-            dofs=np.where(self.element_dofs == self.ndof, -1, self.element_dofs), free=free,
-            ndof=self.ndof, pert=np.ascontiguousarray(self._rot[4:7, 0]), h_x=_H_X, h_r=_H_R)
+            dofs=kernel_dofs, free=free, ndof=self.ndof, half_band=self.half_band,
+            pert=np.ascontiguousarray(self._rot[4:7, 0]), h_x=_H_X, h_r=_H_R)
         self.kernel_inertia = KernelInertia(
-            base_mass=base_mass, mass=np.asarray(self.mass, dtype=float), rotating=self._rotating,
+            base_mass=self.to_band(base_mass), mass=np.asarray(self.mass, dtype=float), rotating=self._rotating,
             dof_of_master=self.dof_of_master, first_moment=np.asarray(self.first_moment, dtype=float),
             inertia=np.asarray(self.inertia, dtype=float),
             element_mass=(np.asarray(self.element_mass, dtype=float) if self.consistent_mass
@@ -124,6 +129,32 @@ class Structure:
             offset_masses=self._offset_masses,
             offset_moments=np.ascontiguousarray(self.first_moment[free[self._offset_masses]],
                                                 dtype=float).reshape(-1, 3))
+
+    # ---- banded storage ------------------------------------------------------------
+    def to_band(self, dense: np.ndarray) -> np.ndarray:
+        """(ndof, ndof) matrix -> the kernel's banded storage (entries outside the band,
+        zero for every matrix of this structure, dropped)."""
+        return banded.to_band(dense, self.half_band)
+
+    def from_band(self, band: np.ndarray) -> np.ndarray:
+        """The kernel's banded storage -> (ndof, ndof) matrix."""
+        return banded.from_band(band, self.half_band)
+
+    def state_extremes(self, x: np.ndarray, q: np.ndarray, v: np.ndarray,
+                       l0: np.ndarray) -> tuple[bool, float, float, float, float]:
+        """(finite, smallest and largest element strain, largest element bend in rad,
+        largest node speed in m/s) of a state (see kernel.state_extremes; v may be empty)."""
+        if self.compiled:
+            return kernel.state_extremes(x, q, v, self.kernel_mesh, l0)
+        if not (np.isfinite(x).all() and np.isfinite(q).all() and np.isfinite(v).all()):
+            return False, 0.0, 0.0, 0.0, 0.0
+        _, arc = self.end_points(x, q)
+        strain = arc / l0 - 1.0
+        t = q[:, :, 2]
+        cos_turn = np.einsum("ni,ni->n", t[self.end_master[:, 0]], t[self.end_master[:, 1]])
+        turn = float(np.arccos(np.clip(cos_turn, -1.0, 1.0)).max())
+        speed = float(np.sqrt((v.reshape(-1, 6)[:, :3] ** 2).sum(axis=1)).max(initial=0.0))
+        return True, float(strain.min()), float(strain.max()), turn, speed
 
     # ---- configuration -------------------------------------------------------------
     def reference(self) -> tuple[np.ndarray, np.ndarray]:
@@ -198,7 +229,7 @@ class Structure:
         """Mass matrix (ndof, ndof) in spatial coordinates at the configuration (x, q)."""
         out = self._base_mass.copy()
         if self.compiled:
-            kernel.mass_blocks(out, q, self.kernel_inertia)
+            kernel.mass_blocks(out, q, self.kernel_inertia, -1)
         else:
             for m in self._rotating:
                 i = 6 * self.dof_of_master[m]
@@ -208,7 +239,7 @@ class Structure:
                 out[i + 3:i + 6, i + 3:i + 6] = q[m] @ self.inertia[m] @ q[m].T
         if self.consistent_mass:
             if self.compiled:
-                kernel.consistent_correction(out, x, q, self.kernel_mesh, self.kernel_inertia.element_mass)
+                kernel.consistent_correction(out, x, q, self.kernel_mesh, self.kernel_inertia.element_mass, -1)
             else:
                 out += self._assemble_matrix(np.transpose(self._consistent_correction(x, q), (1, 2, 0)))
         return out
