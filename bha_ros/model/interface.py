@@ -51,6 +51,26 @@ class ArmSnapshot:
         return self.plate_poses[-1, 3:]
 
 
+@dataclass
+class Trajectory:
+    """What `run` records after every step of a run of `steps` steps.
+
+    Attributes:
+        time_s: (steps,) simulated time after each step, s.
+        pressures_pa: (steps, 6) the pressures of each step, Pa.
+        tip_position_m: (steps, 3) tip (centre of the last plate), m, base frame.
+        tip_rotation: (steps, 3, 3) rotation matrix of the tip plate (columns: its axes in
+            the base frame; the third is the approach direction).
+        bellows_lengths_m: (steps, 6) arc length of each bellows backbone, m.
+    """
+
+    time_s: np.ndarray
+    pressures_pa: np.ndarray
+    tip_position_m: np.ndarray
+    tip_rotation: np.ndarray
+    bellows_lengths_m: np.ndarray
+
+
 @runtime_checkable
 class ArmModel(Protocol):
     """A model of the arm that can be solved statically, modally and in time."""
@@ -73,6 +93,14 @@ class ArmModel(Protocol):
         """Advance the dynamics by one fixed step `dt_s` with these pressures and loads.
         A state that is not finite or outside the model's bounds is never returned: the
         step raises bha_ros.model.health.NumericalFault and the model keeps its last state."""
+
+    def advance(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
+        """len(pressures_pa) steps, step k at pressures_pa[k] ((steps, 6), Pa) with the same
+        wrench: the same steps as calling `step` once per row, in one compiled call where the
+        model has one; the snapshot after the last step."""
+
+    def run(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> Trajectory:
+        """As `advance`, recording the tip and bellows after every step (see Trajectory)."""
 
     def snapshot(self) -> ArmSnapshot:
         """The current dynamic state."""

@@ -33,7 +33,7 @@ import scipy.linalg
 from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
 from bha_ros.model import banded, health, paper_kernel
-from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot
+from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot, Trajectory
 from bha_ros.model.modal import eigenvalues_rad2_s2, frequencies_hz
 from bha_ros.model.newmark import HHTCoefficients, HHTIntegrator, ModalRunner
 from bha_ros.model.planar import MASS_MATRICES, BeamSpec, PlanarStructure
@@ -185,6 +185,8 @@ class PaperModel:
         self._cache: OrderedDict[bytes, _PressureState] = OrderedDict()
         self.compiled = paper_kernel.AVAILABLE  # False: every step by HHTIntegrator (numpy)
         self._perm, self._mats, self._scheme = self._compiled_matrices()
+        position = np.argsort(self._perm)  # of each DOF in the compiled order
+        self._record_dofs = position[[self._tip_w, self._tip_theta]]
         self.reset()
 
     def _compiled_matrices(self):
@@ -369,13 +371,40 @@ class PaperModel:
             self._pressures(bad)  # raises, naming the values
         return p
 
-    def _advance_compiled(self, pressures: np.ndarray, f: np.ndarray) -> None:
+    def run(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> Trajectory:
+        """As `advance`, recording the tip after every step (the bellows lengths are
+        constant: this model is inextensible)."""
+        p = self._pressure_block(pressures_pa)
+        f = self.load(tip_wrench)
+        steps = len(p)
+        time0 = self._time_s
+        record = np.empty((steps, 2))  # tip w, tip slope
+        if self.compiled:
+            self._advance_compiled(p, f, record)
+        else:
+            for k, row in enumerate(p):
+                self._step_numpy(row, f)
+                record[k] = self._u[[self._tip_w, self._tip_theta]]
+        tip = np.zeros((steps, 3))
+        tip[:, 0] = record[:, 0]
+        tip[:, 2] = self._plate_z[-1]
+        angle = np.arctan(record[:, 1])  # rotation about +y turning +z towards +x
+        c, s = np.cos(angle), np.sin(angle)
+        rot = np.zeros((steps, 3, 3))
+        rot[:, 0, 0], rot[:, 0, 2], rot[:, 1, 1], rot[:, 2, 0], rot[:, 2, 2] = c, s, 1.0, -s, c
+        return Trajectory(time_s=time0 + self.dt_s * np.arange(1, steps + 1), pressures_pa=p,
+                          tip_position_m=tip, tip_rotation=rot,
+                          bellows_lengths_m=np.tile(self._lengths, (steps, 1)))
+
+    def _advance_compiled(self, pressures: np.ndarray, f: np.ndarray, record: np.ndarray | None = None) -> None:
         perm = self._perm
         u, v = self._u[perm], self._v[perm]
         start = self._a is None
         a = np.zeros_like(u) if start else self._a[perm]
         f_old = f if start else self._f
-        done = paper_kernel.advance(u, v, a, f_old[perm], f[perm], pressures, self._mats, self._scheme, start)
+        rows = np.empty((0, 2)) if record is None else record
+        done = paper_kernel.advance(u, v, a, f_old[perm], f[perm], pressures, self._mats, self._scheme, start,
+                                    rows, self._record_dofs)
         if done == -1:
             raise health.NumericalFault(f"time step at t = {self._time_s + self.dt_s:.4f} s: the HHT "
                                         "effective matrix is singular at these pressures")
@@ -391,8 +420,10 @@ class PaperModel:
             # the same step by the numpy path raises, naming the bound (should round-off
             # put it just inside, the step is taken and the block goes on)
             self._step_numpy(pressures[done], f)
+            if record is not None:
+                record[done] = self._u[[self._tip_w, self._tip_theta]]
             if done + 1 < len(pressures):
-                self._advance_compiled(pressures[done + 1:], f)
+                self._advance_compiled(pressures[done + 1:], f, None if record is None else record[done + 1:])
 
     def _step_numpy(self, p: np.ndarray, f: np.ndarray) -> None:
         """One step by HHTIntegrator (dense, numpy)."""

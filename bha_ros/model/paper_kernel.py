@@ -85,11 +85,12 @@ def _state_ok(u, v, mats, scheme):
 
 
 @njit(cache=True)
-def advance(u, v, a, f_old, f_new, pressures, mats, scheme, start):
+def advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, record_dofs):
     """Run len(pressures) HHT steps from (u, v, a) in place; f_old: the load of the previous
     step, f_new: the (constant) load of these steps, pressures (steps, 6) Pa. start: the
     state has no acceleration yet (a is then solved from the equation of motion at the
-    first step's pressures, as HHTIntegrator.initial_acceleration does).
+    first step's pressures, as HHTIntegrator.initial_acceleration does). If record has
+    rows, record[s] gets u[record_dofs] after step s.
 
     Returns the number of steps done: fewer than asked if a step's state is not finite or
     outside the bounds (u, v, a are then the state before that step), or -1 if an
@@ -157,4 +158,7 @@ def advance(u, v, a, f_old, f_new, pressures, mats, scheme, start):
         v[:] = v_mix
         a[:] = r
         f_old = f_new
+        if record.shape[0] > 0:
+            for j in range(record_dofs.shape[0]):
+                record[s, j] = u[record_dofs[j]]
     return pressures.shape[0]

@@ -150,22 +150,26 @@ class SimulatorNode(Node):
             # At most one publish period per call, so commands are taken in between; a
             # simulation that is behind is called again at once by the timer.
             steps = min(steps, int(behind / self.dt + 1e-9))
-        for _ in range(steps):
-            if not self._step():
+        while steps > 0:
+            # up to the next publish point in one model call
+            block = min(steps, self.steps_per_publish - self.counts["steps"] % self.steps_per_publish)
+            if not self._advance(block):
                 break
+            steps -= block
             if self.counts["steps"] % self.steps_per_publish == 0:
                 markers = bool(self.steps_per_markers) and self.counts["steps"] % self.steps_per_markers == 0
                 self._publish_all(markers=markers)
 
-    def _step(self) -> bool:
-        pressures = self.valves.step(self.command_pa, self.dt)
+    def _advance(self, steps: int) -> bool:
+        """`steps` steps, the valve model's pressure changing every step."""
+        pressures = np.array([self.valves.step(self.command_pa, self.dt) for _ in range(steps)])
         try:
-            self.snap = self.model.step(pressures, self.wrench)
+            self.snap = self.model.advance(pressures, self.wrench)
         except BhaError as exc:
             self.failed = str(exc)
             self.get_logger().error(f"model step failed, simulation stopped (call reset): {exc}")
             return False
-        self.counts["steps"] += 1
+        self.counts["steps"] += steps
         return True
 
     # --- inputs ------------------------------------------------------------------------

@@ -101,14 +101,20 @@ def compiled_step(structure: Structure, state: DynamicState, dt_s: float, alpha:
     without numba or if it did not converge."""
     if not structure.compiled:
         return None
-    settings = StepSettings(
+    settings = step_settings(dt_s, alpha, damping, force_scale_n, options)
+    ok, *end, _ = kernel.hht_step(state, structure.kernel_inertia, structure.kernel_mesh, loads, settings)
+    return DynamicState(*end) if ok else None
+
+
+def step_settings(dt_s: float, alpha: float, damping: tuple[float, float], force_scale_n: float,
+                  options: NewtonOptions) -> StepSettings:
+    """The compiled step's settings for these scheme, damping and Newton options."""
+    return StepSettings(
         dt=float(dt_s), alpha=float(alpha), damping_mass=float(damping[0]),
         damping_stiffness=float(damping[1]), tol=options.force_tolerance * max(force_scale_n, 1.0),
         max_iterations=_FAST_ITERATIONS, max_rotation=_FAST_STEP_ROTATION,
         max_translation=float(options.max_translation_m), length_scale=float(options.length_scale_m),
         contraction=_FAST_CONTRACTION)
-    ok, *end, _ = kernel.hht_step(state, structure.kernel_inertia, structure.kernel_mesh, loads, settings)
-    return DynamicState(*end) if ok else None
 
 
 def safeguarded_step(structure: Structure, state: DynamicState, dt_s: float, alpha: float,

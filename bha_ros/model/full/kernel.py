@@ -536,3 +536,62 @@ def hht_step(state, inertia, mesh, loads, settings):
         for i in range(ndof):
             delta[i] += step[i]
     return False, x, q, vel, acc, r, kt, settings.max_iterations
+
+
+@njit(cache=True)
+def _material_at(mat, law, p):
+    """Write the element constants at bellows pressures p (Pa, (6,)) into mat's arrays
+    (the axial law of FullParams.axial_law; see FullArmModel.material)."""
+    eps = np.empty(6)
+    ea = np.empty(6)
+    tension = np.empty(6)
+    for b in range(6):
+        q = p[b] * law.effective_area / law.ea0[b]
+        if law.stiffening_strain > 0.0:
+            eps[b] = 2.0 * q / (1.0 + np.sqrt(1.0 + 2.0 * q / law.stiffening_strain))
+            ea[b] = law.ea0[b] * (1.0 + eps[b] / law.stiffening_strain)
+        else:
+            eps[b] = q
+            ea[b] = law.ea0[b]
+        tension[b] = p[b] * law.stiffening_area - law.flow_tension[b]
+    for e in range(law.element_bellows.shape[0]):
+        b = law.element_bellows[e]
+        mat.ea[e] = ea[b]
+        mat.eps_rest[e] = eps[b]
+        mat.n_stiff[e] = tension[b]
+
+
+@njit(cache=True)
+def run_steps(state, inertia, mesh, loads, settings, law, bounds, pressures, first, tip, lengths, tip_x,
+              tip_q, bellows_m):
+    """Steps first, first + 1, ... of a run, step k at the pressures pressures[k] (loads:
+    its material arrays are overwritten per step; gravity and external forces as given),
+    each by hht_step, each state checked against bounds (smallest and largest strain,
+    largest bend, largest speed). Records per step the tip master's position tip_x[k] and
+    rotation tip_q[k] and the bellows lengths bellows_m[k] (sum of the arc lengths of the
+    elements of lengths[b], which lists each bellows' elements).
+
+    Returns (steps done, why stopped: 0 finished, 1 not converged (the caller takes that
+    step the safeguarded way), 2 the new state is outside the bounds, the state after the
+    last step done (x, q, v, a, residual, tangent), and the rejected state's x, q, v)."""
+    x, q, v, a, r, k = state
+    for s in range(first, pressures.shape[0]):
+        _material_at(loads.material, law, pressures[s])
+        ok, x1, q1, v1, a1, r1, k1, _ = hht_step((x, q, v, a, r, k), inertia, mesh, loads, settings)
+        if not ok:
+            return s, 1, x, q, v, a, r, k, x1, q1, v1
+        finite, low, high, turn, speed = state_extremes(x1, q1, v1, mesh, loads.material.l0)
+        if not (finite and bounds[0] <= low and high <= bounds[1] and turn <= bounds[2] and speed <= bounds[3]):
+            return s, 2, x, q, v, a, r, k, x1, q1, v1
+        x, q, v, a, r, k = x1, q1, v1, a1, r1, k1
+        _, arc = geometry(x, q, mesh)
+        for i in range(3):
+            tip_x[s, i] = x[tip, i]
+            for j in range(3):
+                tip_q[s, i, j] = q[tip, i, j]
+        for b in range(lengths.shape[0]):
+            acc = 0.0
+            for e in range(lengths.shape[1]):
+                acc += arc[lengths[b, e]]
+            bellows_m[s, b] = acc
+    return pressures.shape[0], 0, x, q, v, a, r, k, x, q, v

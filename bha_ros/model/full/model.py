@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg as sla
@@ -25,13 +26,15 @@ import scipy.linalg as sla
 from bha_ros.errors import BhaError
 from bha_ros.model import health
 from bha_ros.model.full.corotational import ElementMaterial, element_backbone
-from bha_ros.model.full.dynamics import DynamicState, StepLoads, compiled_step, safeguarded_step
+from bha_ros.model.full import kernel
+from bha_ros.model.full.dynamics import (DynamicState, StepLoads, compiled_step, safeguarded_step,
+                                         step_settings)
 from bha_ros.model.full.kinematics import Arc, fit_arc
 from bha_ros.model.full.newton import ConvergenceError, NewtonOptions, Tangent, solve
 from bha_ros.model.full.params import FullParams
 from bha_ros.model.full.rotations import exp_so3, matrix_to_quaternion, quaternion_to_rotvec
 from bha_ros.model.full.topology import arm_structure
-from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot
+from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot, Trajectory
 
 _MIN_LOAD_STEP = 1.0 / 256.0
 _MAX_SUBSTEPS = 8
@@ -40,6 +43,17 @@ _BACKBONE_SAMPLES = 4  # points per element for the arc fit
 STRAIN_RANGE = (-0.8, 3.0)
 MAX_ELEMENT_TURN_RAD = 2.0
 MAX_NODE_SPEED_M_S = 50.0
+
+
+class AxialLaw(NamedTuple):
+    """FullParams.axial_law and the element constants in the form kernel.run_steps takes."""
+
+    ea0: np.ndarray               # (6,) unpressurised EA = k_axial L per bellows, N
+    effective_area: float         # m^2
+    stiffening_strain: float      # <= 0: linear law
+    stiffening_area: float        # m^2
+    flow_tension: np.ndarray      # (6,) rho A V^2, N
+    element_bellows: np.ndarray   # (n_el,) bellows of each element
 
 
 class FullArmModel:
@@ -62,13 +76,20 @@ class FullArmModel:
         n_e = params.elements_per_bellows
         section_of = self.layout.element_bellows // 3
         self._l0 = np.array(params.section_lengths_m)[section_of] / n_e
+        self._flow_tension = (params.air_density_kg_m3 * params.flow_area_m2
+                              * np.asarray(params.flow_velocity_m_s) ** 2)
         self._no_speed = np.zeros(0)  # a static state has no velocities to check
         self._bellows_length = np.repeat(np.asarray(params.section_lengths_m, dtype=float), 3)
         n_el = len(self.layout.element_bellows)
         self._ei = np.full(n_el, params.bending_stiffness_nm2)
         self._gj = np.full(n_el, params.torsional_stiffness_nm2)
-        self._flow_tension = (params.air_density_kg_m3 * params.flow_area_m2
-                              * np.asarray(params.flow_velocity_m_s) ** 2)
+        self._law = AxialLaw(
+            ea0=params.axial_stiffness_n_m * self._bellows_length, effective_area=float(params.effective_area_m2),
+            stiffening_strain=float(params.axial_stiffening_strain or 0.0),
+            stiffening_area=float(params.stiffening_area_m2),
+            flow_tension=np.asarray(self._flow_tension, dtype=float) * np.ones(6),
+            element_bellows=np.asarray(self.layout.element_bellows))
+        self._bounds = np.array([*STRAIN_RANGE, MAX_ELEMENT_TURN_RAD, MAX_NODE_SPEED_M_S])
         self._tip = int(self.layout.plate_masters[-1])
         self._tip_dof = 6 * int(self.structure.dof_of_master[self._tip])
         weight = float(self.structure.mass.sum()) * params.gravity_m_s2
@@ -268,6 +289,70 @@ class FullArmModel:
         self._dyn_p, self._dyn_w = p.copy(), w.copy()
         self._time += self.dt_s
         return self.snapshot()
+
+    def advance(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
+        """len(pressures_pa) steps, step k at pressures_pa[k] ((steps, 6), Pa) with the same
+        wrench: the steps `step` takes, in one compiled call (see `run`); the snapshot after
+        the last step.
+
+        Raises:
+            BhaError: bad input (nothing is integrated). ConvergenceError, NumericalFault:
+                as `step` (the model keeps the state before the failing step).
+        """
+        self.run(pressures_pa, tip_wrench)
+        return self.snapshot()
+
+    def run(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> Trajectory:
+        """As `advance`, recording the tip and the bellows lengths after every step.
+
+        The steps run in one call of kernel.run_steps (no Python per step); a step the
+        compiled Newton does not converge is taken by `step` (safeguarded, substeps) and
+        the run goes on compiled. Without numba every step is a `step` call."""
+        p = self._pressure_block(pressures_pa)
+        w = self._check_wrench(tip_wrench)
+        steps = len(p)
+        out = Trajectory(time_s=self._time + self.dt_s * np.arange(1, steps + 1), pressures_pa=p,
+                         tip_position_m=np.empty((steps, 3)), tip_rotation=np.empty((steps, 3, 3)),
+                         bellows_lengths_m=np.empty((steps, 6)))
+        st = self.structure
+        first = 0
+        while first < steps:
+            if not st.compiled:
+                done, why = first, 1
+            else:
+                loads = self.step_loads(p[first], w)
+                settings = step_settings(self.dt_s, self.params.hht_alpha,
+                                         (self.params.damping_mass_1_s, self.params.damping_stiffness_s),
+                                         self._force_scale, self._dyn_options)
+                done, why, *state, bad_x, bad_q, bad_v = kernel.run_steps(
+                    self._dyn, st.kernel_inertia, st.kernel_mesh, loads, settings, self._law, self._bounds, p,
+                    first, self._tip, self.layout.bellows_elements, out.tip_position_m, out.tip_rotation,
+                    out.bellows_lengths_m)
+                if done > first:
+                    self._dyn = DynamicState(*state)
+                    self._dyn_p, self._dyn_w = p[done - 1].copy(), w.copy()
+                    self._time = float(out.time_s[done - 1])
+                if why == 0:
+                    break
+                if why == 2:
+                    self._check_state(lambda: self._describe(f"time step at t = {self._time + self.dt_s:.4f} s",
+                                                             p[done]), bad_x, bad_q, bad_v)
+            snap = self.step(p[done], w)  # the safeguarded way (or raises)
+            out.tip_position_m[done] = snap.tip_position_m
+            out.tip_rotation[done] = self._dyn.q[self._tip]
+            out.bellows_lengths_m[done] = snap.bellows_lengths_m
+            first = done + 1
+        return out
+
+    def _pressure_block(self, pressures_pa) -> np.ndarray:
+        """(steps, 6) pressures, each row checked as `step` checks one."""
+        p = np.array(pressures_pa, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 6 or len(p) == 0:
+            raise BhaError(f"pressures must be (steps, 6) values in Pa, got shape {p.shape}")
+        if not (p.min() >= 0.0 and p.max() <= self.params.max_pressure_pa):
+            for row in p:
+                self._check_pressures(row)  # raises, naming the bellows and value
+        return p
 
     def _step_name(self, p: np.ndarray) -> str:
         """The current step for messages (built only when one is needed)."""
