@@ -1,6 +1,6 @@
 """The `full` model's elements against PyElastica (Cosserat rods), reproducibly; prints JSON.
 
-Problem (physics.md): the arm reduced to its equivalent single rod, 3 EI, 3 m, length 2 L
+Problem (docs/validation.md): the arm reduced to its equivalent single rod, 3 EI, 3 m, length 2 L
 of one bellows, clamped; a tip force along x switched on over 1 ms, large enough for
 about 45 deg of static tip rotation; 1 s of undamped dynamics.
 
@@ -10,13 +10,15 @@ about 45 deg of static tip rotation; 1 s of undamped dynamics.
    tip trajectory within 1 % (of the tip deflection amplitude) of its own converged
    reference; wall seconds per simulated second, PyElastica's numba compile time apart.
 
-PyElastica pitfalls handled (physics.md): its clamp acts at the middle of the first
+PyElastica pitfalls handled: its clamp acts at the middle of the first
 element, so the rod is built with length L 2n / (2n - 1) starting at -dl/2; it has shear
 and rotary inertia, so the comparison uses a thin rod (radius 5 mm, error about 0.15 %)
 with the shear modulus given explicitly; its integrate() prints, so the stepper is called
-directly.
+directly. The cost comparison runs at every --radii value (default 5 mm and 1 cm: the
+thicker rod's shear and rotary inertia stiffen its highest modes, so PyElastica's explicit
+step must shrink); the full model's candidates do not depend on it and run once.
 
-Usage: python bench/elastica_compare.py [--quick]
+Usage: python bench/elastica_compare.py [--quick] [--radii 0.005 0.01]
 """
 from __future__ import annotations
 
@@ -66,22 +68,24 @@ def full_static_tip_rotation(force: float, elements: int = 32) -> float:
 
 
 # ---- PyElastica ----------------------------------------------------------------------------
-def elastica_run(elements: int, dt: float, force: float, duration: float = DURATION_S):
-    """Tip positions at t = k dt of the equivalent Cosserat rod, and wall seconds."""
+def elastica_run(elements: int, dt: float, force: float, duration: float = DURATION_S,
+                 radius: float = RADIUS):
+    """Tip positions at t = k dt of the equivalent Cosserat rod of this radius (m), and wall
+    seconds."""
     import elastica as ea
 
     class Sim(ea.BaseSystemCollection, ea.Constraints, ea.Forcing):
         pass
 
-    area = math.pi * RADIUS**2
-    youngs = EI / (math.pi * RADIUS**4 / 4.0)
+    area = math.pi * radius**2
+    youngs = EI / (math.pi * radius**4 / 4.0)
     n = elements
     length = LENGTH * 2 * n / (2 * n - 1)  # clamp at the middle of element 0
     dl = length / n
     sim = Sim()
     rod = ea.CosseratRod.straight_rod(
         n, np.array([0.0, 0.0, -dl / 2.0]), np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]),
-        length, RADIUS, MASS / area, youngs_modulus=youngs, shear_modulus=youngs / 3.0)
+        length, radius, MASS / area, youngs_modulus=youngs, shear_modulus=youngs / 3.0)
     sim.append(rod)
     sim.constrain(rod).using(ea.OneEndFixedBC, constrained_position_idx=(0,), constrained_director_idx=(0,))
     sim.add_forcing_to(rod).using(ea.EndpointForces, np.zeros(3), np.array([force, 0.0, 0.0]), ramp_up_time=RAMP_S)
@@ -137,6 +141,8 @@ def cheapest(run, meshes, steps, force, ref):
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer candidates (for a smoke run)")
+    parser.add_argument("--radii", type=float, nargs="+", default=[0.005, 0.01], metavar="M",
+                        help="PyElastica rod radii of the cost comparison, m")
     args = parser.parse_args(argv)
 
     # numba compile time of PyElastica, apart (first tiny run)
@@ -168,28 +174,35 @@ def main(argv=None) -> dict:
     force = 1.7 * EI / LENGTH**2
     rotation = math.degrees(full_static_tip_rotation(force))
     full_ref = full_run(16, 2.5e-4, force)
-    el_ref = elastica_run(80 if not args.quick else 40, 1e-5, force)
     full_meshes = [2, 3, 4, 6, 8] if not args.quick else [2, 3]
     full_steps = [0.04, 0.028, 0.02, 0.014, 0.01, 0.007, 0.006, 0.005, 0.0042, 0.0035, 0.003, 0.0025, 0.0018]
     el_meshes = [6, 8, 10, 15, 18, 20, 25, 30] if not args.quick else [10]
     el_steps = [1e-3, 7e-4, 5e-4, 3.5e-4, 3e-4, 2.5e-4, 2.1e-4, 1.8e-4, 1.5e-4, 1.25e-4, 1.05e-4, 9e-5,
-                6e-5, 4e-5]
+                6e-5, 4e-5, 3e-5, 2e-5]
     full_best, full_tried = cheapest(full_run, full_meshes, full_steps, force, full_ref[:2])
-    el_best, el_tried = cheapest(elastica_run, el_meshes, el_steps, force, el_ref[:2])
-    refs_apart = trajectory_error(full_ref[0], full_ref[1], el_ref[0], el_ref[1])
+    per_radius = {}
+    for radius in args.radii:
+        def run(n, dt, f, radius=radius):
+            return elastica_run(n, dt, f, radius=radius)
+
+        el_ref = elastica_run(80 if not args.quick else 40, 1e-5, force, radius=radius)
+        el_best, el_tried = cheapest(run, el_meshes, el_steps, force, el_ref[:2])
+        per_radius[f"{radius:g}"] = {
+            "references_differ_by": trajectory_error(full_ref[0], full_ref[1], el_ref[0], el_ref[1]),
+            "pyelastica": {"best": el_best, "reference_wall_s": el_ref[2], "tried": el_tried},
+            "cost_ratio_pyelastica_over_full": (el_best["wall_s_per_sim_s"] / full_best["wall_s_per_sim_s"]
+                                                if full_best and el_best else None),
+        }
     result = {
         "problem": {"EI_nm2": EI, "mass_per_length_kg_m": MASS, "length_m": LENGTH,
-                    "pyelastica_radius_m": RADIUS, "duration_s": DURATION_S, "ramp_s": RAMP_S,
+                    "pyelastica_radius_m_agreement": RADIUS, "duration_s": DURATION_S, "ramp_s": RAMP_S,
                     "tolerance": TOLERANCE},
         "agreement_small_load": agreement,
         "cost": {
             "force_n": force, "static_tip_rotation_deg": rotation,
-            "references_differ_by": refs_apart,
             "full": {"best": full_best, "reference_wall_s": full_ref[2], "tried": full_tried},
-            "pyelastica": {"best": el_best, "numba_compile_s": compile_s,
-                           "reference_wall_s": el_ref[2], "tried": el_tried},
-            "cost_ratio_pyelastica_over_full": (el_best["wall_s_per_sim_s"] / full_best["wall_s_per_sim_s"]
-                                                if full_best and el_best else None),
+            "pyelastica_numba_compile_s": compile_s,
+            "by_pyelastica_radius_m": per_radius,
         },
     }
     return result
