@@ -5,7 +5,9 @@ Three ways to advance the Table 1 scenario (config/paper.yaml, 9 elements per be
   every step); timed from a freshly built model, so its one-off set-up is included;
 - step: `ArmModel.step` once per 1 ms with constant pressures (what `bha simulate` does);
 - step, changing pressures: every step a new pressure set (valves slewing), so the matrices
-  are rebuilt and refactored every step: the worst case for the simulator node.
+  are rebuilt and refactored every step;
+- advance, changing pressures: the same steps in blocks of 10 (`PaperModel.advance`, one
+  call per publish period of the simulator node at 100 Hz): the simulator node's path.
 Each figure is the median of three repeats. Usage: python bench/model_paper.py [--config PATH]
 """
 from __future__ import annotations
@@ -72,15 +74,22 @@ def main() -> None:
         for p in ramp:
             model.step(p)
 
+    def advancing_changing() -> None:
+        model = build_model(args.config)
+        for k in range(0, step_steps, 10):
+            model.advance(ramp[k:k + 10])
+
     build_wall = timed(build_only)
     run_wall = timed(run_constant) - build_wall
     step_wall = timed(stepping) - build_wall
     changing_wall = timed(stepping_changing) - build_wall
+    advance_wall = timed(advancing_changing) - build_wall
     print(json.dumps({
         "benchmark": "model_paper",
         "real_time_factor": run_steps * dt / run_wall,
         "real_time_factor_step": step_steps * dt / step_wall,
         "real_time_factor_step_changing_pressures": step_steps * dt / changing_wall,
+        "real_time_factor_advance_changing_pressures": step_steps * dt / advance_wall,
         "dt_s": dt,
         "dofs": probe.structure.ndof,
         "steps": run_steps,
@@ -89,6 +98,8 @@ def main() -> None:
         "step_wall_s": step_wall,
         "step_us": 1e6 * step_wall / step_steps,
         "step_changing_pressures_us": 1e6 * changing_wall / step_steps,
+        "advance_changing_pressures_us_per_step": 1e6 * advance_wall / step_steps,
+        "load_average_1min": os.getloadavg()[0],
         "model_build_s": build_wall,
         "python": platform.python_version(),
         "numpy": np.__version__,

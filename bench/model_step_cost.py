@@ -4,7 +4,8 @@ Prints one JSON object (never asserted in tests).
 full: `FullArmModel.step` on a controller-like run (from rest, a new random pressure target
 every 0.5 s reached by a 0.2 s ramp, so the pressures change every step) at 3, 6, 12 and 24
 elements per bellows of config/arm.yaml (the default mesh is 6); per mesh the median step,
-the CPU time per step over the run and its cost per degree of freedom (flat = linear).
+the CPU time per step over the run and its cost per degree of freedom (flat = linear); and
+the same run as one `FullArmModel.run` call (the path of simulate_batch).
 paper: the per-step path with a new pressure set every step (the valve model slewing, what
 the simulator node runs), config/paper.yaml at dt = 1 ms: `PaperModel.step` once per step,
 and `PaperModel.advance` in blocks of 10 steps (one publish period of the simulator at
@@ -76,6 +77,11 @@ def measure(seconds: float) -> dict:
         full[str(n)] = {"dof": model.structure.ndof, "steps": len(run),
                         "step_us_median": 1e6 * float(np.median(walls)), "step_us_cpu": 1e6 * cpu,
                         "cpu_ns_per_dof": 1e9 * cpu / model.structure.ndof}
+        if hasattr(model, "run"):  # the whole sequence in one call (simulate_batch's path)
+            model.reset()
+            cpu0 = time.process_time()
+            model.run(run)
+            full[str(n)]["run_us_cpu_per_step"] = 1e6 * (time.process_time() - cpu0) / len(run)
     model = build_model(ROOT / "config" / "paper.yaml")
     dt = model.dt_s
     base = model.params.pressures_pa
@@ -117,8 +123,9 @@ def _best(runs: list[dict]) -> dict:
     best = json.loads(json.dumps(runs[0]))
     for run in runs[1:]:
         for n, row in run["full"].items():
-            for key in ("step_us_median", "step_us_cpu", "cpu_ns_per_dof"):
-                best["full"][n][key] = min(best["full"][n][key], row[key])
+            for key in ("step_us_median", "step_us_cpu", "cpu_ns_per_dof", "run_us_cpu_per_step"):
+                if key in row:
+                    best["full"][n][key] = min(best["full"][n][key], row[key])
         for key, value in run["paper"].items():
             if key.startswith("real_time_factor"):
                 best["paper"][key] = max(best["paper"][key], value)

@@ -27,6 +27,10 @@ import numpy as np
 
 from bha_ros.model.banded import AVAILABLE, band_factor, band_solve, njit
 
+# hht_step recomputes its Jacobian after this many iterations with one (a slowly
+# converging kept Jacobian costs more residual evaluations than a fresh tangent)
+_KEPT_ITERATIONS = 3
+
 
 @njit(inline="always", cache=True)
 def _cross(a, b):
@@ -437,12 +441,12 @@ def hht_step(state, inertia, mesh, loads, settings):
     correction if inertia.element_mass is not empty) and Rayleigh damping
     C = damping_mass M + damping_stiffness sym(tangent), all banded. Newton starts with the
     state's tangent in its Jacobian and recomputes it only when an iteration fails to cut
-    the residual by settings.contraction (an element tangent is 13 element evaluations: most
-    steps then need none but the one at the end, which the next step's damping needs).
+    the residual by settings.contraction or after _KEPT_ITERATIONS iterations with it (an element tangent is 13 element evaluations: most
+    steps then need none but the one at the end, which the next step's damping and first
+    Jacobian need).
     settings.max_rotation (rad) caps both an iteration and the whole step of any master.
-    Returns (converged, x, q, v, a, static residual, banded static tangent, iterations); on
-    failure the caller takes the safeguarded path. The returned tangent is the one at the
-    end state if damping_stiffness is not zero, else the last one computed."""
+    Returns (converged, x, q, v, a, static residual, banded static tangent at the end state,
+    iterations); on failure the caller takes the safeguarded path."""
     x0, q0, v0, a0, r0, k0 = state
     mat, g_vec = loads.material, loads.gravity
     free, ndof, half = mesh.free, mesh.ndof, mesh.half_band
@@ -484,6 +488,7 @@ def hht_step(state, inertia, mesh, loads, settings):
     res = np.empty(ndof)
     step = np.empty(ndof)
     last_size = np.inf
+    kept = 0  # iterations since the Jacobian was built
     for it in range(settings.max_iterations):
         assemble_into(f, kt, x, q, mesh, mat, False, half)
         for i in range(ndof):
@@ -508,16 +513,18 @@ def hht_step(state, inertia, mesh, loads, settings):
                 turn = np.sqrt(delta[6 * j + 3] ** 2 + delta[6 * j + 4] ** 2 + delta[6 * j + 5] ** 2)
                 if turn > settings.max_rotation:
                     return False, x, q, vel, acc, r, kt, it
-            if settings.damping_stiffness != 0.0:
-                assemble_into(f, kt, x, q, mesh, mat, True, half)
-                _gravity_tangent(kt, q, free, inertia, g_vec, half)
+            # the tangent here: the next step's damping and first Jacobian
+            assemble_into(f, kt, x, q, mesh, mat, True, half)
+            _gravity_tangent(kt, q, free, inertia, g_vec, half)
             return True, x, q, vel, acc, r, kt, it
-        if size > settings.contraction * last_size:
-            # the kept Jacobian no longer converges fast: the tangent here (f is
-            # recomputed, equal)
+        kept += 1
+        if size > settings.contraction * last_size or kept > _KEPT_ITERATIONS:
+            # the kept Jacobian does not converge fast: the tangent here (f is recomputed,
+            # equal), then full Newton
             assemble_into(f, kt, x, q, mesh, mat, True, half)
             _gravity_tangent(kt, q, free, inertia, g_vec, half)
             _step_jacobian(jac, piv, lead, kt, alpha, half)
+            kept = 0
         last_size = size
         for i in range(ndof):
             step[i] = -res[i]
