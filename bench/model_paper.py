@@ -8,7 +8,7 @@ Three ways to advance the Table 1 scenario (config/paper.yaml, 9 elements per be
   are rebuilt and refactored every step;
 - advance, changing pressures: the same steps in blocks of 10 (`PaperModel.advance`, one
   call per publish period of the simulator node at 100 Hz): the simulator node's path.
-Each figure is the median of three repeats. Usage: python bench/model_paper.py [--config PATH]
+Each figure is the median of three repeats, wall and CPU time. Usage: python bench/model_paper.py [--config PATH]
 """
 from __future__ import annotations
 
@@ -33,14 +33,16 @@ from bha_ros.model.build import build_model  # noqa: E402
 REPEATS = 3
 
 
-def timed(fn) -> float:
-    """Median wall time (s) of REPEATS calls."""
-    walls = []
+def timed(fn) -> np.ndarray:
+    """Median wall and CPU time (s) of REPEATS calls (the CPU time of this process is what
+    one core costs; the wall time also holds the other jobs' load on the machine)."""
+    walls, cpus = [], []
     for _ in range(REPEATS):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         fn()
         walls.append(time.perf_counter() - start)
-    return statistics.median(walls)
+        cpus.append(time.process_time() - cpu)
+    return np.array([statistics.median(walls), statistics.median(cpus)])
 
 
 def main() -> None:
@@ -79,28 +81,32 @@ def main() -> None:
         for k in range(0, step_steps, 10):
             model.advance(ramp[k:k + 10])
 
-    build_wall = timed(build_only)
-    run_wall = timed(run_constant) - build_wall
-    step_wall = timed(stepping) - build_wall
-    changing_wall = timed(stepping_changing) - build_wall
-    advance_wall = timed(advancing_changing) - build_wall
+    build = timed(build_only)
+    run_wall, run_cpu = timed(run_constant) - build
+    step_wall, step_cpu = timed(stepping) - build
+    changing_wall, changing_cpu = timed(stepping_changing) - build
+    advance_wall, advance_cpu = timed(advancing_changing) - build
+    sim = step_steps * dt
     print(json.dumps({
         "benchmark": "model_paper",
         "real_time_factor": run_steps * dt / run_wall,
-        "real_time_factor_step": step_steps * dt / step_wall,
-        "real_time_factor_step_changing_pressures": step_steps * dt / changing_wall,
-        "real_time_factor_advance_changing_pressures": step_steps * dt / advance_wall,
+        "real_time_factor_cpu": run_steps * dt / run_cpu,
+        "real_time_factor_step": sim / step_wall,
+        "real_time_factor_step_cpu": sim / step_cpu,
+        "real_time_factor_step_changing_pressures": sim / changing_wall,
+        "real_time_factor_step_changing_pressures_cpu": sim / changing_cpu,
+        "real_time_factor_advance_changing_pressures": sim / advance_wall,
+        "real_time_factor_advance_changing_pressures_cpu": sim / advance_cpu,
         "dt_s": dt,
         "dofs": probe.structure.ndof,
         "steps": run_steps,
         "wall_s": run_wall,
         "step_steps": step_steps,
-        "step_wall_s": step_wall,
         "step_us": 1e6 * step_wall / step_steps,
         "step_changing_pressures_us": 1e6 * changing_wall / step_steps,
         "advance_changing_pressures_us_per_step": 1e6 * advance_wall / step_steps,
         "load_average_1min": os.getloadavg()[0],
-        "model_build_s": build_wall,
+        "model_build_s": float(build[0]),
         "python": platform.python_version(),
         "numpy": np.__version__,
         "scipy": scipy.__version__,

@@ -79,6 +79,8 @@ def measure(seconds: float) -> dict:
                         "cpu_ns_per_dof": 1e9 * cpu / model.structure.ndof}
         if hasattr(model, "run"):  # the whole sequence in one call (simulate_batch's path)
             model.reset()
+            model.run(run[:2])  # compiled code loaded
+            model.reset()
             cpu0 = time.process_time()
             model.run(run)
             full[str(n)]["run_us_cpu_per_step"] = 1e6 * (time.process_time() - cpu0) / len(run)

@@ -37,7 +37,7 @@ def _wrench(fx: float) -> WrenchStamped:
 
 def test_failure_stops_publishing_reports_error_and_reset_recovers(ros_domain_id, tmp_path):
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    nodes.start("simulator", "-p", "model:=paper")
+    nodes.run("simulator", "-p", "model:=paper")
     probe = Probe(ros_domain_id)
     probe.subscribe(DiagnosticArray, "/diagnostics")
     probe.subscribe(ArmState, "/bha/arm_state")
@@ -77,4 +77,4 @@ def test_failure_stops_publishing_reports_error_and_reset_recovers(ros_domain_id
         assert _all_finite(probe)
     finally:
         probe.close()
-        assert nodes.stop("simulator") == 0, nodes.log("simulator")
+        assert nodes.stop_node("simulator") == 0, nodes.log("simulator")

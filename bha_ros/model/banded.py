@@ -19,6 +19,15 @@ except ImportError:  # numba is optional: the numpy implementations are the fall
         return lambda f: f
 
 
+@njit(inline="always", cache=True)
+def row_dot(a, i, vec, half):
+    """Row i of the banded a (half bandwidth `half`, at most 2 half + 1 entries) times vec."""
+    acc = 0.0
+    for j in range(max(0, i - half), min(vec.shape[0], i + half + 1)):
+        acc += a[i, j - i + half] * vec[j]
+    return acc
+
+
 @njit(cache=True)
 def band_factor(a, piv, half):
     """LU factorisation with partial pivoting of the banded a (storage of the module

@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bha_ros.model.banded import AVAILABLE, band_cholesky, band_factor, band_solve, cholesky_solve, njit
+from bha_ros.model.banded import AVAILABLE, band_cholesky, band_factor, band_solve, cholesky_solve, njit, row_dot
 
 __all__ = ["AVAILABLE", "PaperMatrices", "PaperScheme", "advance"]
 
@@ -61,14 +61,6 @@ def _stiffness(out, mats, pressures):
         n_forces[b] = pressures[b] * mats.pressure_area - mats.flow_force[b]
     for e in range(mats.geo_rows.shape[0]):
         out[mats.geo_rows[e], mats.geo_cols[e]] += mats.geo_values[e] * n_forces[mats.geo_beams[e]]
-
-
-@njit(inline="always", cache=True)
-def _row_dot(a, i, vec, half):
-    acc = 0.0
-    for j in range(max(0, i - half), min(vec.shape[0], i + half + 1)):
-        acc += a[i, j - i + half] * vec[j]
-    return acc
 
 
 @njit(cache=True)
@@ -116,7 +108,7 @@ def advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, recor
                     c[i, j] = scheme.rayleigh_mass * mats.mass[i, j] + scheme.rayleigh_stiffness * k[i, j]
         if start and s == 0:
             for i in range(n):
-                r[i] = f_new[i] - _row_dot(k, i, u, half) - _row_dot(c, i, v, half)
+                r[i] = f_new[i] - row_dot(k, i, u, half) - row_dot(c, i, v, half)
             eff[:, :] = mats.mass
             band_factor(eff, piv, half)
             band_solve(eff, piv, r, half)
@@ -142,9 +134,9 @@ def advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, recor
             u_mix[i] = (1.0 - al) * u_pred[i] + al * u[i]
             v_mix[i] = (1.0 - al) * v_pred[i] + al * v[i]
         for i in range(n):
-            r[i] = (1.0 - al) * f_new[i] + al * f_old[i] - _row_dot(k, i, u_mix, half)
+            r[i] = (1.0 - al) * f_new[i] + al * f_old[i] - row_dot(k, i, u_mix, half)
             if damped:
-                r[i] -= _row_dot(c, i, v_mix, half)
+                r[i] -= row_dot(c, i, v_mix, half)
         if positive:
             cholesky_solve(eff, r, half)
         else:

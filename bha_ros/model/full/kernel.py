@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bha_ros.model.banded import AVAILABLE, band_factor, band_solve, njit
+from bha_ros.model.banded import AVAILABLE, band_factor, band_solve, njit, row_dot
 
 # hht_step recomputes its Jacobian after this many iterations with one (a slowly
 # converging kept Jacobian costs more residual evaluations than a fresh tangent)
@@ -64,15 +64,6 @@ def _at(row, col, half):
     """Storage column of matrix entry (row, col): dense if half < 0, else banded with half
     bandwidth `half` (entry at [row, col - row + half]; see the module docstring)."""
     return col if half < 0 else col - row + half
-
-
-@njit(inline="always", cache=True)
-def _row_dot(a, i, vec, half):
-    """Row i of the banded matrix a (half bandwidth `half`) times vec."""
-    acc = 0.0
-    for j in range(max(0, i - half), min(vec.shape[0], i + half + 1)):
-        acc += a[i, j - i + half] * vec[j]
-    return acc
 
 
 @njit(inline="always", cache=True)  # inlined: no array refcounting per call
@@ -474,7 +465,7 @@ def hht_step(state, inertia, mesh, loads, settings):
             lead[i, c] = c_a * mass[i, c] + (1.0 + alpha) * c_v * damp[i, c]
     old = np.empty(ndof)
     for i in range(ndof):
-        old[i] = -alpha * (_row_dot(damp, i, v0, half) + r0[i])
+        old[i] = -alpha * (row_dot(damp, i, v0, half) + r0[i])
     delta = dt * v0 + 0.5 * dt * dt * a0
     x, q = update(x0, q0, free, delta)
     f = np.empty(ndof)
@@ -499,8 +490,8 @@ def hht_step(state, inertia, mesh, loads, settings):
             vel[i] = v0[i] + dt * ((1.0 - gamma) * a0[i] + gamma * acc[i])
         size = 0.0
         for i in range(ndof):
-            res[i] = (_row_dot(mass, i, acc, half)
-                      + (1.0 + alpha) * (_row_dot(damp, i, vel, half) + r[i]) + old[i])
+            res[i] = (row_dot(mass, i, acc, half)
+                      + (1.0 + alpha) * (row_dot(damp, i, vel, half) + r[i]) + old[i])
             val = abs(res[i]) if i % 6 < 3 else abs(res[i]) / settings.length_scale
             if val > size:
                 size = val
