@@ -44,6 +44,12 @@ def test_gateway_killed_terminal_ends_vented(shared_bus, ros_domain_id, tmp_path
     probe = Probe(ros_domain_id)
     stop_sending = threading.Event()
     try:
+        # On CAN the gateway starts unconfigured; the operator activates it.
+        env = node_env(ros_domain_id)
+        for transition in ("configure", "activate"):
+            out = subprocess.run([sys.executable, "-m", "bha_ros", "lifecycle", transition, "--wait", "60"],
+                                 env=env, capture_output=True, text=True, timeout=120)
+            assert out.returncode == 0, out.stderr
         wait_until(lambda: emulator.closed_loop, 60, "the gateway's start of the closed loop")
         wait_until(lambda: any(i.node_name == "controller"
                                for i in probe.node.get_subscriptions_info_by_topic("/mocap/bha_tip")),

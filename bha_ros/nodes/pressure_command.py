@@ -1,36 +1,45 @@
 """pressure_command node: the only gate between set-points and the arm.
 
-Subscribes `pressure_setpoint` (BellowsPressures, by name or in full channel order),
-validates it (bha_ros.command.validate), slew-limits it and forwards it to
-- backend `sim`: `sim/pressure_command` for the simulator;
-- backend `can`: the valve terminal over python-can (closed loop started on activation,
-  group set frames for the command, group get polled at `poll_rate`, read-back published on
-  `pressure`; on stop: vent, then closed loop off).
-A watchdog applies `watchdog_action` (vent by default) when set-points stop for
-`watchdog_timeout`. Rejections, trips and CAN link errors are counted on `/diagnostics`.
-Services: `enable` (std_srvs/SetBool: disabled = vented, set-points refused), `vent`
-(std_srvs/Trigger).
+The behaviour is `bha_ros.command.gateway.Gateway` (validation, stamp age, enable/vent,
+watchdog, slew limit, when to forward); this node wires it to ROS and to a backend, as a
+managed (lifecycle) node (see `PressureCommandNode`):
+- backend `sim`: commands go to `sim/pressure_command` for the simulator (with keep-alive);
+- backend `can`: the valve terminal over python-can. On activation the closed loop is switched
+  on and the terminal vented before any set-point is forwarded; all bus I/O then runs in
+  `bha_ros.can.link.TerminalLink`'s worker thread (never in a callback here), which also
+  restarts a terminal whose closed loop went off; read-back is published on `pressure`; on
+  deactivation and every stop: vent, then closed loop off.
+Rejections, watchdog trips, lifecycle and link state and CAN errors are on `/diagnostics`.
+Services: `enable` (std_srvs/SetBool: disabled = vented, set-points refused; enabling also
+re-arms a CAN link that gave up), `vent` (std_srvs/Trigger), and the lifecycle services.
 """
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Header
 from std_srvs.srv import SetBool, Trigger
 
 from bha_msgs.msg import BellowsPressures
-from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S, SlewLimiter
-from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA, Rejection, SetpointValidator
-from bha_ros.command.watchdog import Watchdog, WatchdogAction
+from bha_ros.command.gateway import DEFAULT_MAX_SETPOINT_AGE_S, Gateway, GatewayConfig, NoticeLevel
+from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S
+from bha_ros.command.validate import FUTURE_TOLERANCE_S, Rejection
+from bha_ros.command.watchdog import WatchdogAction
 from bha_ros.errors import BhaError
 from bha_ros.model.interface import BELLOWS_NAMES
 from bha_ros.nodes import DEFAULT_NAMESPACE
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
+from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
+
+# Declared after `backend`, whose value decides the default (the table shows the sim one).
+AUTOSTART = ParamSpec("autostart", True, "Configure and activate at start (managed node); default true with "
+                      "backend sim, false with can (then: bha lifecycle)", read_only=True)
 
 PARAMS = (
     ParamSpec("backend", "sim", "Where commands go: sim (the simulator) or can (the valve terminal)",
@@ -43,8 +52,12 @@ PARAMS = (
               minimum=1.0, maximum=1000.0, read_only=True),
     ParamSpec("keepalive_rate", 2.0, "Resend an unchanged command at this rate, Hz (sim backend)",
               minimum=0.1, maximum=100.0, read_only=True),
-    ParamSpec("watchdog_timeout", 1.0, "No set-point for this long trips the watchdog, s", minimum=0.01,
-              maximum=60.0, read_only=True),
+    ParamSpec("watchdog_timeout", 1.0, "No set-point for this long trips the watchdog, s (changeable at run "
+              "time)", minimum=0.01, maximum=60.0),
+    ParamSpec("max_setpoint_age", DEFAULT_MAX_SETPOINT_AGE_S,
+              "Refuse set-points stamped longer ago than this, s, by this node's clock (simulated "
+              f"with use_sim_time), or over {FUTURE_TOLERANCE_S:g} s ahead; stamp 0 = now; 0 = off",
+              minimum=0.0, maximum=3600.0, read_only=True),
     ParamSpec("watchdog_action", "vent", "On a watchdog trip: vent (all 0 Pa) or hold the last command",
               read_only=True, choices=("vent", "hold")),
     ParamSpec("can_config", "", "CAN settings YAML (bus, link, channel map); empty = share/bha_ros/config/can.yaml",
@@ -61,36 +74,59 @@ PARAMS = (
               maximum=0x7FF, read_only=True),
     ParamSpec("poll_rate", 20.0, "Read-back rate of the terminal's pressures, Hz", minimum=0.5, maximum=200.0,
               read_only=True),
+    AUTOSTART,
 )
 
 
-class PressureCommandNode(Node):
+def _link_level(state) -> int:
+    from bha_ros.can.link import LinkState
+
+    return {LinkState.RUNNING: DiagnosticStatus.OK, LinkState.FAILED: DiagnosticStatus.ERROR,
+            LinkState.CLOSED: DiagnosticStatus.ERROR}.get(state, DiagnosticStatus.WARN)
+
+
+class PressureCommandNode(LifecycleNode):
+    """The gateway as a managed (lifecycle) node.
+
+    unconfigured --configure--> inactive: the backend is opened (CAN: the bus);
+    inactive --activate--> active: CAN: closed loop on, vented, link started; set-points are
+    taken and forwarded; deactivate: vent at once (CAN: and closed loop off), set-points
+    refused (reason inactive); cleanup / shutdown: vented and the backend closed.
+    With ``autostart`` the node configures and activates itself at start; a failure then
+    ends the node with one line.
+    """
+
     def __init__(self, can_settings=None, **node_kwargs) -> None:
         """`can_settings` (bha_ros.can.settings.CanSettings) replaces can_config, and
         `node_kwargs` go to rclpy's Node (context, parameter_overrides, namespace): for
         tests and embedding in one process; `ros2 run` passes neither."""
         node_kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
         super().__init__("pressure_command", **node_kwargs)
-        self.p = declare_all(self, PARAMS)
+        self.p = declare_all(self, tuple(spec for spec in PARAMS if spec is not AUTOSTART))
+        backend_can = self.p["backend"] == "can"
+        self.p.update(declare_all(self, (replace(AUTOSTART, default=not backend_can),)))
         self.names = BELLOWS_NAMES
-        self.validator = SetpointValidator(self.names, self.p["max_pressure"])
-        self.slew = SlewLimiter(self.p["slew_rate"], channels=len(self.names))
-        self.watchdog = Watchdog(self.p["watchdog_timeout"], WatchdogAction.parse(self.p["watchdog_action"]))
-        self.target = np.zeros(len(self.names))
-        self.sent: np.ndarray | None = None
-        self.last_sent_s = -1e9
-        self.enabled = True
-        self.last_error = ""
+        self._can_settings = can_settings
+        self.gateway = Gateway(GatewayConfig(
+            channel_names=self.names, max_pressure_pa=self.p["max_pressure"],
+            slew_rate_pa_per_s=self.p["slew_rate"], watchdog_timeout_s=self.p["watchdog_timeout"],
+            watchdog_action=WatchdogAction.parse(self.p["watchdog_action"]),
+            # The CAN terminal holds its set-point; the simulator is kept alive by resends.
+            keepalive_period_s=None if backend_can else 1.0 / self.p["keepalive_rate"],
+            max_setpoint_age_s=self.p["max_setpoint_age"]), self._now(), active=False)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.terminal = None
+        self.link = None
+        self.channel_map = None
+        self._transition_error = ""
         qos = QoSProfile(depth=10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
-        self.terminal = None
-        if self.p["backend"] == "can":
-            self._open_terminal(can_settings)
+        if backend_can:
             self.pub_readback = self.create_publisher(BellowsPressures, "pressure", qos)
-            self.create_timer(1.0 / self.p["poll_rate"], self._poll)
+            self.create_timer(1.0 / self.p["poll_rate"], self._publish_readback)
         else:
             self.pub_sim = self.create_publisher(BellowsPressures, "sim/pressure_command", qos)
-        self.slew.reset(self.target, self._now())
+        # Subscribed in every state: while not active, set-points are refused and counted.
         self.create_subscription(BellowsPressures, "pressure_setpoint", self._on_setpoint, qos)
         self.create_service(SetBool, "enable", self._on_enable)
         self.create_service(Trigger, "vent", self._on_vent)
@@ -99,11 +135,73 @@ class PressureCommandNode(Node):
         self.get_logger().info(f"backend {self.p['backend']}, max {self.p['max_pressure']:g} Pa, "
                                f"slew {self.p['slew_rate']:g} Pa/s, watchdog {self.p['watchdog_timeout']:g} s "
                                f"-> {self.p['watchdog_action']}")
+        if self.p["autostart"]:
+            for trigger in (self.trigger_configure, self.trigger_activate):
+                if trigger() != TransitionCallbackReturn.SUCCESS:
+                    self.close()
+                    raise BhaError(self._transition_error or "start-up transition failed")
+        else:
+            self.get_logger().info("waiting to be configured and activated (bha lifecycle)")
+
+    # --- lifecycle ------------------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.p["backend"] == "can":
+            try:
+                self._open_terminal(self._can_settings)
+            except BhaError as exc:
+                return self._failed("configure", exc)
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self.terminal is not None:
+            try:
+                self._start_terminal()
+            except BhaError as exc:
+                return self._failed("activate", exc)
+        self.gateway.activate(self._now())
+        self._advance()
+        self.get_logger().info("active: set-points are forwarded")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._stop_forwarding()
+        self.get_logger().info("inactive: vented, set-points refused")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.close()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.close()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.close()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _failed(self, transition: str, exc: BhaError) -> TransitionCallbackReturn:
+        self._transition_error = str(exc)
+        self.get_logger().error(f"{transition} failed: {exc}")
+        return TransitionCallbackReturn.FAILURE
+
+    def _stop_forwarding(self) -> None:
+        """Vent now (no ramp) and stop forwarding; CAN: also switch the closed loop off."""
+        if not self.gateway.active:
+            return
+        vent = self.gateway.deactivate(self._now())
+        if self.link is not None:
+            self.link.stop()
+            self.link = None
+            try:
+                self.terminal.vent_and_stop()
+            except BhaError as exc:
+                self.get_logger().error(f"venting the valve terminal failed: {exc}")
+        elif self.terminal is None:
+            self._forward(vent, self._now())
 
     # --- CAN backend ----------------------------------------------------------------------
     def _open_terminal(self, settings) -> None:
-        from dataclasses import replace
-
         from bha_ros.can.settings import load_can_settings
         from bha_ros.can.transport import TransportError, ValveTerminalClient
         from bha_ros.nodes.model_files import share_config
@@ -119,26 +217,34 @@ class PressureCommandNode(Node):
             changes["reply_id"] = None if self.p["reply_id"] == -1 else self.p["reply_id"]
         settings = replace(settings, **changes)
         self.channel_map = settings.channel_map
+        self._where = f"{settings.interface}:{settings.channel}, request id 0x{settings.request_id:03X}"
         try:
             self.terminal = ValveTerminalClient.from_settings(settings)
-        except Exception as exc:  # python-can raises many types for a missing adapter
+        except TransportError as exc:  # open_bus turns python-can's many error types into this
             raise BhaError(f"cannot open CAN bus {settings.interface}:{settings.channel}: {exc}") from None
-        try:
-            self.terminal.start_closed_loop()
-        except TransportError as exc:
-            self.terminal.close()
-            raise BhaError(f"valve terminal on {settings.interface}:{settings.channel} did not start its "
-                           f"closed loop: {exc}") from None
-        self.get_logger().info(f"valve terminal closed loop on ({settings.interface}:{settings.channel}, "
-                               f"request id 0x{settings.request_id:03X})")
 
-    def _poll(self) -> None:
+    def _start_terminal(self) -> None:
+        """Closed loop on and vented, before any set-point is forwarded; then the link runs."""
+        from bha_ros.can.link import TerminalLink
         from bha_ros.can.transport import TransportError
 
         try:
-            mbar = self.terminal.get_pressures_mbar()
+            self.terminal.start_closed_loop()
+            self.terminal.vent()
         except TransportError as exc:
-            self.last_error = f"read-back failed: {exc}"
+            if self.terminal.closed_loop_started:  # started but not vented: leave it off
+                try:
+                    self.terminal.vent_and_stop()
+                except TransportError:
+                    pass  # the activation fails anyway, with the first error
+            raise BhaError(f"valve terminal ({self._where}) did not start its closed loop and vent: "
+                           f"{exc}") from None
+        self.link = TerminalLink(self.terminal, poll_period_s=1.0 / self.p["poll_rate"]).start()
+        self.get_logger().info(f"valve terminal closed loop on, vented ({self._where})")
+
+    def _publish_readback(self) -> None:
+        mbar = self.link.take_readback() if self.link is not None else None
+        if mbar is None:
             return
         by_name = dict(zip(self.channel_map.names, self.channel_map.from_terminal_mbar(mbar)))
         msg = BellowsPressures(header=Header(stamp=self.get_clock().now().to_msg()), names=list(self.names),
@@ -150,94 +256,108 @@ class PressureCommandNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_setpoint(self, msg: BellowsPressures) -> None:
-        if not self.enabled:
-            self.validator.rejected["disabled"] += 1
-            self.get_logger().warning("set-point refused: gateway disabled (call enable)", throttle_duration_sec=1.0)
-            return
-        result = self.validator(list(msg.names), list(msg.pressures))
+        stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        result = self.gateway.on_setpoint(list(msg.names), list(msg.pressures), stamp_s, self._now())
         if isinstance(result, Rejection):
-            self.get_logger().warning(f"set-point rejected ({result.reason.value}): {result.message}; "
-                                      "last valid command stays in force")
+            self.get_logger().warning(f"set-point rejected ({result.reason.value}): {result.message}",
+                                      throttle_duration_sec=1.0)
             return
-        now = self._now()
-        if self.watchdog.feed(now):
-            self.get_logger().info("set-points again: watchdog cleared")
-        self.target = result
         self._advance()
 
     def _advance(self) -> None:
         now = self._now()
-        if self.watchdog.check(now) and self.watchdog.action is WatchdogAction.VENT and np.any(self.target):
-            self.get_logger().warning(f"no set-point for {self.watchdog.timeout_s:g} s: venting")
-            self.target = np.zeros(len(self.names))
-        out = self.slew.update(self.target, now)
-        changed = self.sent is None or not np.array_equal(out, self.sent)
-        keepalive = now - self.last_sent_s >= 1.0 / self.p["keepalive_rate"]
-        if changed or (keepalive and self.terminal is None):
-            self._forward(out, now)
+        if self.link is not None and self.link.take_restarted():
+            # The terminal came back vented: ramp from 0 Pa to the target at the slew rate.
+            self.gateway.restart_output(np.zeros(len(self.names)), now)
+            self.get_logger().warning("valve terminal closed loop restarted: command ramps up from 0 Pa")
+        command = self.gateway.tick(now)
+        self._log_notices()
+        if command is not None:
+            self._forward(command, now)
+
+    def _log_notices(self) -> None:
+        for notice in self.gateway.take_notices():
+            log = self.get_logger().warning if notice.level is NoticeLevel.WARNING else self.get_logger().info
+            log(notice.text)
 
     def _forward(self, pressures_pa: np.ndarray, now: float) -> None:
-        if self.terminal is not None:
-            from bha_ros.can.transport import TransportError
-
-            try:
-                by_name = dict(zip(self.names, pressures_pa))
-                # Mapped channels beyond the bellows (rotation, gripper) stay vented.
-                mapped = [by_name.get(n, 0.0) for n in self.channel_map.names]
-                self.terminal.set_pressures_mbar(self.channel_map.to_terminal_mbar(mapped))
-            except TransportError as exc:
-                self.last_error = f"set failed: {exc}"
-                return
+        if self.link is not None:
+            by_name = dict(zip(self.names, pressures_pa))
+            # Mapped channels beyond the bellows (rotation, gripper) stay vented.
+            mapped = [by_name.get(n, 0.0) for n in self.channel_map.names]
+            self.link.submit(self.channel_map.to_terminal_mbar(mapped))
         else:
             self.pub_sim.publish(BellowsPressures(header=Header(stamp=self.get_clock().now().to_msg()),
                                                   names=list(self.names),
                                                   pressures=[float(v) for v in pressures_pa]))
-        self.sent = pressures_pa
-        self.last_sent_s = now
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        self.enabled = bool(request.data)
-        if not self.enabled:
-            self.target = np.zeros(len(self.names))
-            self._advance()
-        response.success, response.message = True, "enabled" if self.enabled else "disabled and venting"
+        self.gateway.enable(request.data)
+        if self.gateway.enabled and self.link is not None:
+            self.link.rearm()  # a link that gave up tries again
+        self._advance()
+        enabled = self.gateway.enabled
+        response.success, response.message = True, "enabled" if enabled else "disabled and venting"
         return response
 
     def _on_vent(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self.target = np.zeros(len(self.names))
+        self.gateway.vent()
         self._advance()
         response.success, response.message = True, "venting (slew-limited to 0 Pa)"
         return response
 
+    def _on_set_parameters(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        # Only watchdog_timeout is writable (the others are read-only descriptors, refused by
+        # rclpy); the whole batch is checked before any of it is applied.
+        timeouts = [float(prm.value) for prm in params if prm.name == "watchdog_timeout"]
+        for value in timeouts:
+            if not value > 0:
+                return SetParametersResult(successful=False, reason=f"watchdog_timeout {value}: must be > 0 s")
+        for value in timeouts:
+            self.gateway.set_watchdog_timeout(value)
+            self.p["watchdog_timeout"] = value
+            self.get_logger().info(f"watchdog_timeout now {value:g} s")
+        return SetParametersResult(successful=True)
+
     # --- diagnostics and stop -------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
-        now = self._now()
-        values = {**self.validator.counters(), **self.watchdog.counters()}
-        values["rejected_disabled"] = self.validator.rejected["disabled"]
-        age = self.watchdog.age_s(now)
-        values["setpoint_age_s"] = "" if age is None else f"{age:.3f}"
+        values = self.gateway.counters(self._now())
         level, message = DiagnosticStatus.OK, "ok"
-        if self.terminal is not None:
+        if self.link is not None:
+            link = self.link.status()
             values.update(self.terminal.counters.as_dict())
-            if self.last_error:
-                level, message = DiagnosticStatus.ERROR, self.last_error
-                self.last_error = ""
-        if self.watchdog.tripped and level == DiagnosticStatus.OK:
-            level, message = DiagnosticStatus.WARN, f"watchdog tripped: {self.watchdog.action.value}"
-        if not self.enabled and level == DiagnosticStatus.OK:
+            values.update(link_state=link.state.value, link_restarts=link.restarts, link_attempt=link.attempt)
+            level = _link_level(link.state)
+            if level != DiagnosticStatus.OK:
+                message = f"CAN link {link.state.value}: {link.message}"
+        watchdog = self.gateway.watchdog
+        if watchdog.tripped and level == DiagnosticStatus.OK:
+            level, message = DiagnosticStatus.WARN, f"watchdog tripped: {watchdog.action.value}"
+        if not self.gateway.enabled and level == DiagnosticStatus.OK:
             level, message = DiagnosticStatus.WARN, "disabled (vented)"
+        if not self.gateway.active and level == DiagnosticStatus.OK:
+            level, message = DiagnosticStatus.WARN, "inactive (vented; lifecycle: configure, activate)"
         st = DiagnosticStatus(level=level, name=f"{self.get_namespace().rstrip('/')}/pressure_command",
                               message=message, hardware_id=self.p["backend"])
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        st.values.append(KeyValue(key="command_pa", value=" ".join(f"{v:.0f}" for v in self.slew.output)))
+        st.values.append(KeyValue(key="command_pa", value=" ".join(f"{v:.0f}" for v in self.gateway.command_pa)))
         self.pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[st]))
 
+    def destroy_node(self) -> None:
+        super().destroy_node()
+        # rclpy's LifecycleNode keeps its state machine, which holds the node and its
+        # participant (transition_event stays in the graph) until released here.
+        self._state_machine.destroy_when_not_in_use()
+
     def close(self) -> None:
-        """On every stop: the terminal is vented and its closed loop stopped (CAN backend)."""
+        """On every stop (idempotent): vented; CAN: closed loop off and the bus closed."""
+        self._stop_forwarding()
         if self.terminal is not None:
             try:
                 self.terminal.close()
-                self.get_logger().info("valve terminal vented, closed loop off")
+                self.get_logger().info("valve terminal vented, closed loop off, bus closed")
             except BhaError as exc:
                 self.get_logger().error(f"shutdown of the valve terminal failed: {exc}")
             self.terminal = None
