@@ -4,27 +4,56 @@ Pressure acts on each bellows through an active (rest-length) strain from its el
 law and through the seed paper's stiffening tension; statics by safeguarded Newton with
 adaptive load stepping, warm-started from the last equilibrium; dynamics by HHT-alpha.
 Frames: base frame with z along the undeformed arm; outputs are in the base frame.
+
+State bounds (a step or static solve beyond them raises health.NumericalFault and keeps the
+last good state): finite positions, rotations and velocities; every element's axial strain
+(Hermite arc length over its unpressurised length, minus 1) within [-0.8, 3] (a bellows at a
+fifth or four times its length is folded or torn; the pressure box reaches about 1.0, an
+instant full step about 1.5); every element's end tangents turning by at most 2 rad against
+each other (115 deg: beyond that the mesh no longer resolves the shape; an instant full
+step reaches about 0.9 rad at 6 elements per bellows); node speeds up to 50 m/s (that
+step peaks near 7 m/s).
 """
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg as sla
 
 from bha_ros.errors import BhaError
+from bha_ros.model import health
 from bha_ros.model.full.corotational import ElementMaterial, element_backbone
-from bha_ros.model.full.dynamics import DynamicState, StepLoads, hht_step
+from bha_ros.model.full import kernel
+from bha_ros.model.full.dynamics import (DynamicState, StepLoads, compiled_step, safeguarded_step,
+                                         step_settings)
 from bha_ros.model.full.kinematics import Arc, fit_arc
 from bha_ros.model.full.newton import ConvergenceError, NewtonOptions, Tangent, solve
 from bha_ros.model.full.params import FullParams
 from bha_ros.model.full.rotations import exp_so3, matrix_to_quaternion, quaternion_to_rotvec
 from bha_ros.model.full.topology import arm_structure
-from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot
+from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot, Trajectory
 
 _MIN_LOAD_STEP = 1.0 / 256.0
 _MAX_SUBSTEPS = 8
 _BACKBONE_SAMPLES = 4  # points per element for the arc fit
+# State bounds (see the module docstring)
+STRAIN_RANGE = (-0.8, 3.0)
+MAX_ELEMENT_TURN_RAD = 2.0
+MAX_NODE_SPEED_M_S = 50.0
+
+
+class AxialLaw(NamedTuple):
+    """FullParams.axial_law and the element constants in the form kernel.run_steps takes."""
+
+    ea0: np.ndarray               # (6,) unpressurised EA = k_axial L per bellows, N
+    effective_area: float         # m^2
+    stiffening_strain: float      # <= 0: linear law
+    stiffening_area: float        # m^2
+    flow_tension: np.ndarray      # (6,) rho A V^2, N
+    element_bellows: np.ndarray   # (n_el,) bellows of each element
 
 
 class FullArmModel:
@@ -39,6 +68,7 @@ class FullArmModel:
 
     def __init__(self, params: FullParams, gravity: bool = True) -> None:
         self.params = params
+        self.pressure_range_pa = (0.0, float(params.max_pressure_pa))  # what _check_pressures takes
         self.dt_s = params.dt_s
         self.structure, self.layout = arm_structure(params)
         world_g = np.array([0.0, 0.0, -params.gravity_m_s2 if gravity else 0.0])
@@ -48,6 +78,18 @@ class FullArmModel:
         self._l0 = np.array(params.section_lengths_m)[section_of] / n_e
         self._flow_tension = (params.air_density_kg_m3 * params.flow_area_m2
                               * np.asarray(params.flow_velocity_m_s) ** 2)
+        self._no_speed = np.zeros(0)  # a static state has no velocities to check
+        self._bellows_length = np.repeat(np.asarray(params.section_lengths_m, dtype=float), 3)
+        n_el = len(self.layout.element_bellows)
+        self._ei = np.full(n_el, params.bending_stiffness_nm2)
+        self._gj = np.full(n_el, params.torsional_stiffness_nm2)
+        self._law = AxialLaw(
+            ea0=params.axial_stiffness_n_m * self._bellows_length, effective_area=float(params.effective_area_m2),
+            stiffening_strain=float(params.axial_stiffening_strain or 0.0),
+            stiffening_area=float(params.stiffening_area_m2),
+            flow_tension=np.asarray(self._flow_tension, dtype=float) * np.ones(6),
+            element_bellows=np.asarray(self.layout.element_bellows))
+        self._bounds = np.array([*STRAIN_RANGE, MAX_ELEMENT_TURN_RAD, MAX_NODE_SPEED_M_S])
         self._tip = int(self.layout.plate_masters[-1])
         self._tip_dof = 6 * int(self.structure.dof_of_master[self._tip])
         weight = float(self.structure.mass.sum()) * params.gravity_m_s2
@@ -64,7 +106,7 @@ class FullArmModel:
         self._eq = {"x": x, "q": q, "p": np.zeros(6), "w": np.zeros(6), "g": 0.0,
                     "tangent": Tangent(k), "fresh": True, "iterations": 0}
         self._time = 0.0
-        self._dyn = DynamicState(x, q, zero.copy(), zero.copy(), zero.copy(), k)
+        self._dyn = DynamicState(x, q, zero.copy(), zero.copy(), zero.copy(), self.structure.to_band(k))
         self._dyn_p, self._dyn_w = np.zeros(6), np.zeros(6)
 
     # ---- loads ---------------------------------------------------------------------
@@ -72,17 +114,11 @@ class FullArmModel:
         """Element constants at these bellows pressures (Pa, (6,))."""
         p = np.asarray(pressures_pa, dtype=float)
         prm = self.params
-        eps = np.empty(6)
-        ea = np.empty(6)
-        for s in range(2):
-            eps[3 * s:3 * s + 3], ea[3 * s:3 * s + 3] = prm.axial_law(p[3 * s:3 * s + 3], prm.section_lengths_m[s])
+        eps, ea = prm.axial_law(p, self._bellows_length)
         eb = self.layout.element_bellows
         n_stiff = p * prm.stiffening_area_m2 - self._flow_tension
-        n_el = len(eb)
-        return ElementMaterial(
-            l0=self._l0, ei=np.full(n_el, prm.bending_stiffness_nm2),
-            gj=np.full(n_el, prm.torsional_stiffness_nm2), ea=ea[eb], eps_rest=eps[eb],
-            n_stiff=n_stiff[eb])
+        return ElementMaterial(l0=self._l0, ei=self._ei, gj=self._gj, ea=ea[eb], eps_rest=eps[eb],
+                               n_stiff=n_stiff[eb])
 
     def _evaluate(self, p: np.ndarray, wrench: np.ndarray, g_scale: float):
         """Static residual closure: (x, q, tangent) -> (energy or None, residual, tangent)."""
@@ -113,6 +149,7 @@ class FullArmModel:
         Raises:
             BhaError: a pressure or wrench value is not allowed.
             ConvergenceError: no equilibrium found (names the pressures).
+            NumericalFault: the equilibrium lies outside the model's bounds.
         """
         p = self._check_pressures(pressures_pa)
         w = self._check_wrench(tip_wrench)
@@ -157,6 +194,7 @@ class FullArmModel:
             iterations += res.iterations
             lam = trial
             step = min(2.0 * step, 1.0)
+        self._check_state(lambda: self._describe("static solve", p), x, q, None)
         self._eq = {"x": x, "q": q, "p": p.copy(), "w": w.copy(), "g": 1.0, "tangent": tangent,
                     "fresh": fresh, "iterations": iterations}
 
@@ -213,7 +251,8 @@ class FullArmModel:
         eq = self._eq
         r0 = self._evaluate(p, np.zeros(6), 1.0)(eq["x"], eq["q"], False)[1]
         zero = np.zeros(self.structure.ndof)
-        self._dyn = DynamicState(eq["x"], eq["q"], zero.copy(), zero.copy(), r0, self._eq_stiffness())
+        self._dyn = DynamicState(eq["x"], eq["q"], zero.copy(), zero.copy(), r0,
+                                 self.structure.to_band(self._eq_stiffness()))
         self._dyn_p, self._dyn_w = p.copy(), np.zeros(6)
         self._time = 0.0
         return self.snapshot()
@@ -224,6 +263,8 @@ class FullArmModel:
 
         Raises:
             ConvergenceError: even the substeps failed (names the time and pressures).
+            NumericalFault: the new state is outside the model's bounds (the model keeps
+                the previous state).
         """
         p = self._check_pressures(pressures_pa)
         w = self._check_wrench(tip_wrench)
@@ -240,27 +281,99 @@ class FullArmModel:
                 pieces *= 2
                 if pieces > _MAX_SUBSTEPS:
                     raise ConvergenceError(
-                        f"{self._describe(f'time step at t = {self._time:.4f} s', p)}: Newton failed "
-                        f"even with {_MAX_SUBSTEPS} substeps") from None
+                        f"{self._step_name(p)}: Newton failed even with {_MAX_SUBSTEPS} substeps") from None
+            except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as exc:
+                raise health.NumericalFault(f"{self._step_name(p)}: {exc}") from None
+        self._check_state(lambda: self._step_name(p), state.x, state.q, state.v)
         self._dyn = state
         self._dyn_p, self._dyn_w = p.copy(), w.copy()
         self._time += self.dt_s
         return self.snapshot()
 
+    def advance(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
+        """len(pressures_pa) steps, step k at pressures_pa[k] ((steps, 6), Pa) with the same
+        wrench: the steps `step` takes, in one compiled call (see `run`); the snapshot after
+        the last step.
+
+        Raises:
+            BhaError: bad input (nothing is integrated). ConvergenceError, NumericalFault:
+                as `step` (the model keeps the state before the failing step).
+        """
+        self.run(pressures_pa, tip_wrench)
+        return self.snapshot()
+
+    def run(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> Trajectory:
+        """As `advance`, recording the tip and the bellows lengths after every step.
+
+        The steps run in one call of kernel.run_steps (no Python per step); a step the
+        compiled Newton does not converge is taken by `step` (safeguarded, substeps) and
+        the run goes on compiled. Without numba every step is a `step` call."""
+        p = self._pressure_block(pressures_pa)
+        w = self._check_wrench(tip_wrench)
+        steps = len(p)
+        out = Trajectory(time_s=self._time + self.dt_s * np.arange(1, steps + 1), pressures_pa=p,
+                         tip_position_m=np.empty((steps, 3)), tip_rotation=np.empty((steps, 3, 3)),
+                         bellows_lengths_m=np.empty((steps, 6)))
+        st = self.structure
+        first = 0
+        while first < steps:
+            if not st.compiled:
+                done, why = first, 1
+            else:
+                loads = self.step_loads(p[first], w)
+                settings = step_settings(self.dt_s, self.params.hht_alpha,
+                                         (self.params.damping_mass_1_s, self.params.damping_stiffness_s),
+                                         self._force_scale, self._dyn_options)
+                done, why, *state, bad_x, bad_q, bad_v = kernel.run_steps(
+                    self._dyn, st.kernel_inertia, st.kernel_mesh, loads, settings, self._law, self._bounds, p,
+                    first, self._tip, self.layout.bellows_elements, out.tip_position_m, out.tip_rotation,
+                    out.bellows_lengths_m)
+                if done > first:
+                    self._dyn = DynamicState(*state)
+                    self._dyn_p, self._dyn_w = p[done - 1].copy(), w.copy()
+                    self._time = float(out.time_s[done - 1])
+                if why == 0:
+                    break
+                if why == 2:
+                    self._check_state(lambda: self._describe(f"time step at t = {self._time + self.dt_s:.4f} s",
+                                                             p[done]), bad_x, bad_q, bad_v)
+            snap = self.step(p[done], w)  # the safeguarded way (or raises)
+            out.tip_position_m[done] = snap.tip_position_m
+            out.tip_rotation[done] = self._dyn.q[self._tip]
+            out.bellows_lengths_m[done] = snap.bellows_lengths_m
+            first = done + 1
+        return out
+
+    def _pressure_block(self, pressures_pa) -> np.ndarray:
+        """(steps, 6) pressures, each row checked as `step` checks one."""
+        p = np.array(pressures_pa, dtype=float)
+        if p.ndim != 2 or p.shape[1] != 6 or len(p) == 0:
+            raise BhaError(f"pressures must be (steps, 6) values in Pa, got shape {p.shape}")
+        if not (p.min() >= 0.0 and p.max() <= self.params.max_pressure_pa):
+            for row in p:
+                self._check_pressures(row)  # raises, naming the bellows and value
+        return p
+
+    def _step_name(self, p: np.ndarray) -> str:
+        """The current step for messages (built only when one is needed)."""
+        return self._describe(f"time step at t = {self._time + self.dt_s:.4f} s", p)
+
     def _substep(self, state: DynamicState, p: np.ndarray, w: np.ndarray, dt: float) -> DynamicState:
-        evaluate = self._evaluate(p, w, 1.0)
+        loads = self.step_loads(p, w)
+        damping = (self.params.damping_mass_1_s, self.params.damping_stiffness_s)
+        fast = compiled_step(self.structure, state, dt, self.params.hht_alpha, damping, loads,
+                             self._force_scale, self._dyn_options)
+        if fast is not None:
+            return fast
+        return safeguarded_step(self.structure, state, dt, self.params.hht_alpha, damping, loads,
+                                self._force_scale, self._step_name(p), self._dyn_options)
+
+    def step_loads(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray) -> StepLoads:
+        """The loads of a time step at these pressures (Pa, (6,)) and tip wrench (6,), with
+        gravity."""
         ext = np.zeros(self.structure.ndof)
-        ext[self._tip_dof:self._tip_dof + 6] = w
-        loads = StepLoads(self.material(p), self.gravity_base, ext)
-
-        def static(x, q, tangent):
-            _, r, k = evaluate(x, q, tangent)
-            return r, k
-
-        return hht_step(self.structure, state, dt, self.params.hht_alpha,
-                        (self.params.damping_mass_1_s, self.params.damping_stiffness_s), static,
-                        self._force_scale, self._describe(f"time step at t = {self._time:.4f} s", p),
-                        self._dyn_options, loads)
+        ext[self._tip_dof:self._tip_dof + 6] = tip_wrench
+        return StepLoads(self.material(pressures_pa), self.gravity_base, ext)
 
     def snapshot(self) -> ArmSnapshot:
         """The current dynamic state (without the arc fit; see `fitted_arcs`)."""
@@ -325,6 +438,8 @@ class FullArmModel:
             raise BhaError(f"pressures must be 6 numbers in Pa, got {pressures_pa!r}") from None
         if p.shape != (6,):
             raise BhaError(f"pressures must be 6 values (order {', '.join(BELLOWS_NAMES)}), got {p.size}")
+        if p.min() >= 0.0 and p.max() <= self.params.max_pressure_pa:  # False with a NaN
+            return p
         for name, value in zip(BELLOWS_NAMES, p):
             if not (math.isfinite(value) and 0.0 <= value <= self.params.max_pressure_pa):
                 raise BhaError(f"pressure of {name} is {value:g} Pa; allowed: 0 to "
@@ -332,17 +447,29 @@ class FullArmModel:
         return p
 
     def check_tip_wrench(self, tip_wrench: np.ndarray) -> None:
-        """Raise BhaError unless the wrench is 6 finite values (any direction is fine)."""
+        """Raise BhaError unless the wrench is 6 finite values within the limits of
+        bha_ros.model.health (any direction is fine)."""
         self._check_wrench(tip_wrench)
 
     @staticmethod
     def _check_wrench(tip_wrench) -> np.ndarray:
-        if tip_wrench is None:
-            return np.zeros(6)
-        w = np.asarray(tip_wrench, dtype=float).reshape(-1)
-        if w.shape != (6,) or not np.all(np.isfinite(w)):
-            raise BhaError(f"tip wrench must be 6 finite numbers (force N, moment N m), got {tip_wrench!r}")
-        return w
+        return np.zeros(6) if tip_wrench is None else health.check_tip_wrench(tip_wrench)
+
+    def _check_state(self, name: Callable[[], str], x: np.ndarray, q: np.ndarray, v: np.ndarray | None) -> None:
+        """Raise health.NumericalFault (its message starting with name()) unless the state
+        is finite and within the bounds."""
+        finite, low, high, turn, speed = self.structure.state_extremes(
+            x, q, self._no_speed if v is None else v, self._l0)
+        if (finite and STRAIN_RANGE[0] <= low and high <= STRAIN_RANGE[1] and turn <= MAX_ELEMENT_TURN_RAD
+                and speed <= MAX_NODE_SPEED_M_S):
+            return
+        what = name()
+        if not finite:
+            health.check_finite(what, positions=x, rotations=q, velocities=self._no_speed if v is None else v)
+        health.check_bound(what, "smallest element strain", low, *STRAIN_RANGE, "")
+        health.check_bound(what, "largest element strain", high, *STRAIN_RANGE, "")
+        health.check_bound(what, "largest element bend", turn, 0.0, MAX_ELEMENT_TURN_RAD, "rad")
+        health.check_bound(what, "largest node speed", speed, 0.0, MAX_NODE_SPEED_M_S, "m/s")
 
     @staticmethod
     def _describe(what: str, p: np.ndarray) -> str:
