@@ -33,6 +33,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "record": ("bha_ros.ros_cli", "record topics to a rosbag2 MCAP bag (the recorder node, in the foreground)"),
     "lifecycle": ("bha_ros.lifecycle_cli", "show or change the lifecycle state of the gateway (pressure_command)"),
     "demo": ("bha_ros.demo", "the main job: both scenarios, bags and plots under out/demo/"),
+    "identify": ("bha_ros.identify.cli", "fit the full model's parameters to a recorded bag (nonlinear least squares)"),
+    "excite": ("bha_ros.excite", "play the identification excitation through pressure_command and record a bag"),
 }
 
 
