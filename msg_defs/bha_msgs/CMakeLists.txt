@@ -9,6 +9,7 @@ find_package(geometry_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BellowsPressures.msg"
   "msg/ArmState.msg"
+  "msg/StringPotReadings.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -1,0 +1,61 @@
+"""The full model's deviation from constant curvature, as a correction to an arc estimate.
+
+Under gravity a section's bending moment varies along it, so the arm is not exactly two
+arcs: the constant-curvature (CC) pose computed from the bellows lengths misses the real
+plate poses by a few millimetres. The full model predicts that miss. At the measured
+pressures p it solves the equilibrium, then compares its plate poses with the CC poses
+computed from its own bellows lengths:
+    dx_k = x_model,k(p) - x_cc,k(L_model(p)),   dR_k = R_model,k(p) R_cc,k(L_model(p))^T
+and the estimate from the measured lengths L becomes x = x_cc,k(L) + dx_k, R = dR_k R_cc,k(L).
+The miss depends on the shape and the loads, hardly on the stiffnesses (which scale the
+shape, not its departure from an arc), so a model that is somewhat wrong still corrects well
+(docs/validation.md, "Tip estimator", measures both).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bha_ros.estimation.constant_curvature import plate_frames, section_arcs
+from bha_ros.model.full.model import FullArmModel
+from bha_ros.model.full.rotations import quaternion_to_matrix
+
+
+@dataclass(frozen=True)
+class PlateCorrection:
+    """Per section end plate: position offset (m, base frame) and rotation offset (3, 3)."""
+
+    offsets_m: np.ndarray       # (2, 3)
+    rotations: np.ndarray       # (2, 3, 3)
+    pressures_pa: np.ndarray    # (6,) the pressures it was computed at
+
+    @staticmethod
+    def none() -> "PlateCorrection":
+        return PlateCorrection(np.zeros((2, 3)), np.stack([np.eye(3)] * 2), np.zeros(6))
+
+
+class ModelCorrection:
+    """Computes `PlateCorrection`s with a full model (warm-started static solves).
+
+    Args:
+        model: the estimator's full model (its own config; it need not be the plant's).
+        offsets_m: bellows offsets per section used by the CC kinematics, m.
+    """
+
+    def __init__(self, model: FullArmModel, offsets_m: tuple[float, float]) -> None:
+        self.model = model
+        self.offsets_m = offsets_m
+
+    def at(self, pressures_pa: np.ndarray) -> PlateCorrection:
+        """The correction at these pressures (Pa, (6,), within the model's range).
+
+        Raises:
+            BhaError: a pressure is out of the model's range; ConvergenceError: no equilibrium.
+        """
+        p = np.asarray(pressures_pa, float)
+        snap = self.model.static(p)
+        cc = plate_frames(section_arcs(snap.bellows_lengths_m, self.offsets_m))
+        offsets = np.array([snap.plate_poses[k, :3] - cc[k][0] for k in range(2)])
+        rotations = np.array([quaternion_to_matrix(snap.plate_poses[k, 3:]) @ cc[k][1].T for k in range(2)])
+        return PlateCorrection(offsets, rotations, p.copy())
