@@ -8,7 +8,7 @@ PACKAGE = "bha_ros"
 # ROS executables: `ros2 run bha_ros <name>` finds them in lib/bha_ros (see setup.cfg).
 NODE_EXECUTABLES = [
     f"{name} = {PACKAGE}.nodes.{name}:main"
-    for name in ("simulator", "pressure_command", "controller", "recorder")
+    for name in ("simulator", "pressure_command", "controller", "recorder", "estimator")
 ]
 
 setup(

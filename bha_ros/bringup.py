@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -127,13 +128,26 @@ def installed_node(executable: str, namespace: str, overrides: dict[str, object]
 
 
 def suite_nodes(backend: str, model: str, namespace: str, controller: bool,
-                record: str | None) -> list[NodeProcess]:
-    """The processes `bha bringup` starts, with their installed params files."""
+                record: str | None, bus_url: str | None = None) -> list[NodeProcess]:
+    """The processes `bha bringup` starts, with their installed params files.
+
+    `bus_url` (backend can only): the loopback CAN bus of a virtual arm; the simulator is
+    then the valve terminal on it and the gateway talks to it as to the real one.
+    """
     nodes = []
     if backend == "sim":
         nodes.append(installed_node("simulator", namespace, {"model": model}))
-    nodes.append(installed_node("pressure_command", namespace, {"backend": backend}))
+    elif bus_url is not None:
+        nodes.append(installed_node("simulator", namespace, {"model": model, "can_terminal": f"remote:{bus_url}"}))
+    gateway = {"backend": backend}
+    if bus_url is not None:
+        gateway.update(interface="remote", channel=bus_url)
+    nodes.append(installed_node("pressure_command", namespace, gateway))
     if controller:
+        # The controller closes the loop on the estimate (string pots + measured pressures):
+        # in simulation on the terminal-like read-back, over CAN on the gateway's read-back.
+        pressures = "pressure_readback" if backend == "sim" else "pressure"
+        nodes.append(installed_node("estimator", namespace, {"pressure_topic": pressures}))
         nodes.append(installed_node("controller", namespace, {"model": "full"}))
     if record:
         nodes.append(installed_node("recorder", namespace, {"output": record}))
@@ -151,6 +165,9 @@ def register(subparsers) -> None:
     p.add_argument("--model", choices=("full", "paper"), default="full", help="simulator model (default full)")
     p.add_argument("--namespace", default="bha", help="ROS namespace of every node (default bha)")
     p.add_argument("--no-controller", action="store_true", help="do not start the tip controller")
+    p.add_argument("--virtual-arm", action="store_true",
+                   help="with --backend can: the simulated arm as the valve terminal on a CAN bus shared over "
+                        "127.0.0.1 (python-can-remote), instead of hardware")
     p.add_argument("--record", metavar="BAG", help="also record every topic under the namespace to BAG")
     p.add_argument("--log-dir", type=Path, help="write each node's output to DIR/<node>.log")
     p.set_defaults(handler=_bringup)
@@ -160,7 +177,38 @@ def _bringup(args) -> int:
     if args.model == "paper" and not args.no_controller:
         raise BhaError("the controller needs the full model (the paper model cannot bend the arm "
                        "with pressure): use --no-controller with --model paper")
-    nodes = suite_nodes(args.backend, args.model, args.namespace, not args.no_controller, args.record)
+    if args.virtual_arm and args.backend != "can":
+        raise BhaError("--virtual-arm needs --backend can (the sim backend has no CAN bus)")
+    with virtual_bus(args.virtual_arm, args.log_dir) as bus_url:
+        return _run_suite(args, bus_url)
+
+
+@contextmanager
+def virtual_bus(enabled: bool, log_dir: Path | None):
+    """The loopback CAN bus server of a virtual arm while the block runs (its URL), or None."""
+    if not enabled:
+        yield None
+        return
+    from bha_ros.can.virtual_arm import free_loopback_port, loopback_bus_url, start_bus_server
+
+    port = free_loopback_port()
+    if log_dir is not None:
+        log_dir.mkdir(parents=True, exist_ok=True)
+    server = start_bus_server(port, log=None if log_dir is None else log_dir / "can_bus_server.log")
+    print(f"bha bringup: virtual CAN bus on {loopback_bus_url(port)} (127.0.0.1 only)", file=sys.stderr)
+    try:
+        yield loopback_bus_url(port)
+    finally:
+        server.terminate()
+        try:
+            server.wait(5.0)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait()
+
+
+def _run_suite(args, bus_url: str | None) -> int:
+    nodes = suite_nodes(args.backend, args.model, args.namespace, not args.no_controller, args.record, bus_url)
     with Suite(nodes, log_dir=args.log_dir) as suite:
         print(f"bha bringup: started {', '.join(n.executable for n in nodes)} in /{args.namespace}; "
               "Ctrl-C stops them", file=sys.stderr)

@@ -206,20 +206,43 @@ _HOLD_S = 3.0
 _PUSH_N = (1.0, 0.0, 0.0)
 
 
-def scenario_full(out: Path) -> dict:
+def scenario_full(out: Path, backend: str = "sim") -> dict:
     """The controller steers the full model through reachable targets, then holds one
-    against a lateral load step (simulated time from /clock)."""
+    against a lateral load step (simulated time from /clock). It closes the loop on the
+    estimator's tip estimate (string pots and measured pressures), as on the real arm.
+    Backend `can`: the simulated arm is the valve terminal on a loopback CAN bus and the
+    gateway drives it over CAN (bha_ros.can.virtual_arm)."""
+    from bha_ros.bringup import virtual_bus
     from bha_ros.model.build import build_model
 
     model = build_model(share_file("config/arm.yaml"))
     targets = [model.static(np.array(p) * 1e5).tip_position_m.copy() for p in _TARGET_PRESSURES_BAR]
     bag = out / "bag"
-    nodes = {
-        "simulator": {"model": "full", "publish_clock": True},
-        "pressure_command": {"use_sim_time": True},
-        "controller": {"use_sim_time": True},
-        "recorder": {"output": str(bag)},
-    }
+    with virtual_bus(backend == "can", out / "logs") as bus_url:
+        simulator: dict[str, object] = {"model": "full", "publish_clock": True}
+        gateway: dict[str, object] = {"use_sim_time": True}
+        if bus_url is not None:
+            simulator["can_terminal"] = f"remote:{bus_url}"
+            gateway.update(backend="can", interface="remote", channel=bus_url)
+        nodes = {
+            "simulator": simulator,
+            "pressure_command": gateway,
+            "estimator": {"use_sim_time": True,
+                          "pressure_topic": "pressure" if bus_url else "pressure_readback"},
+            "controller": {"use_sim_time": True},
+            "recorder": {"output": str(bag)},
+        }
+        errors = _drive_full(out, nodes, targets)
+    _say(f"(b) bag written: {bag}; plotting")
+    summary = _plot(bag, out)
+    summary["backend"] = backend
+    summary["settled_errors_mm"] = errors
+    return summary
+
+
+def _drive_full(out: Path, nodes: dict, targets: list[np.ndarray]) -> dict[str, list[float]]:
+    """Scenario (b)'s sequence; the true tip errors after each hold, mm."""
+    errors: dict[str, list[float]] = {"targets": [], "push": [], "released": []}
     with _running(out, nodes, ["arm_state", "tip_pose", "tip_target", "tip_wrench"], "target") as driver:
 
         def error_after(target: np.ndarray, seconds: float) -> float:
@@ -229,24 +252,26 @@ def scenario_full(out: Path) -> dict:
 
         for i, target in enumerate(targets, 1):
             driver.send_target(target)
+            errors["targets"].append(round(error_after(target, _HOLD_S) * 1e3, 2))
             _say(f"(b) target {i}/{len(targets)} {np.round(target * 1e3).astype(int).tolist()} mm: "
-                 f"error after {_HOLD_S:g} s = {error_after(target, _HOLD_S) * 1e3:.2f} mm")
+                 f"error after {_HOLD_S:g} s = {errors['targets'][-1]:.2f} mm")
         driver.send_wrench(_PUSH_N)
-        _say(f"(b) 1 N push on the tip: error after {_HOLD_S:g} s = {error_after(target, _HOLD_S) * 1e3:.2f} mm")
+        errors["push"].append(round(error_after(target, _HOLD_S) * 1e3, 2))
+        _say(f"(b) 1 N push on the tip: error after {_HOLD_S:g} s = {errors['push'][-1]:.2f} mm")
         driver.send_wrench((0.0, 0.0, 0.0))
-        _say(f"(b) push released: error after {_HOLD_S:g} s = {error_after(target, _HOLD_S) * 1e3:.2f} mm")
-    _say(f"(b) bag written: {bag}; plotting")
-    return _plot(bag, out)
+        errors["released"].append(round(error_after(target, _HOLD_S) * 1e3, 2))
+        _say(f"(b) push released: error after {_HOLD_S:g} s = {errors['released'][-1]:.2f} mm")
+    return errors
 
 
-def run(out: Path, scenarios: list[str]) -> int:
+def run(out: Path, scenarios: list[str], backend: str = "sim") -> int:
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     results = {}
     started = time.monotonic()
-    runners = {"paper": scenario_paper, "full": scenario_full}
+    runners = {"paper": scenario_paper, "full": lambda o: scenario_full(o, backend)}
     for name in scenarios:
         t0 = time.monotonic()
         results[name] = runners[name](out / name)
@@ -269,4 +294,7 @@ def register(subparsers) -> None:
                               description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory (replaced)")
     p.add_argument("--only", choices=("paper", "full"), help="run one scenario only")
-    p.set_defaults(handler=lambda a: run(a.out, [a.only] if a.only else ["paper", "full"]))
+    p.add_argument("--backend", choices=("sim", "can"), default="sim",
+                   help="scenario (b) through the simulator topic (sim) or over a loopback CAN bus to the "
+                        "virtual arm (can; scenario (a) is always sim)")
+    p.set_defaults(handler=lambda a: run(a.out, [a.only] if a.only else ["paper", "full"], a.backend))

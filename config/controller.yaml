@@ -12,4 +12,5 @@
     nominal_pressure: 30000.0  # Pa; redundant inputs are pulled towards it
     reach_tolerance: 0.001     # m
     feedback_timeout: 0.5      # s
+    feedback: estimate         # estimate (tip_estimate) | truth (tip_pose, simulation) | a PoseStamped topic
     start_enabled: true

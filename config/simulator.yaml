@@ -14,3 +14,25 @@
     valve_rate_limit: 1.5e6    # Pa/s, estimate
     frame_id: bha_base
     start_paused: false
+    # The arm's own sensors as the hardware reports them (ground truth stays on arm_state,
+    # tip_pose and pressure). Defaults marked "hardware" come from the hardware description
+    # (docs/hardware.md, "Sensors"); the others are estimates.
+    sensors:
+      seed: 0
+      pressure:                # -> pressure_readback (BellowsPressures, Pa in whole mbar)
+        enabled: true
+        rate: 20.0             # Hz, hardware: the vendor daemon polls every 50 ms
+        resolution: 1.0        # mbar, hardware: integer mbar on the wire
+        noise: 2.0             # mbar standard deviation, estimate
+        delay: 0.02            # s, estimate
+      pots:                    # -> string_pots (StringPotReadings: raw counts + lengths)
+        enabled: true
+        rate: 20.0             # Hz, hardware: the LPC board streams its status every 50 ms
+        noise: 0.5             # ADC counts standard deviation, estimate
+        delay: 0.0             # s, estimate
+        saturate: true         # clip at the 10-bit ADC's ends, 0 and 1023 counts
+        calibration: ""        # "" = share/bha_ros/config/string_pots.yaml
+    # Virtual arm: be the valve terminal on this CAN bus (interface:channel) instead of taking
+    # sim/pressure_command; `bha bringup --backend can --virtual-arm` sets it.
+    can_terminal: ""
+    can_config: ""             # "" = share/bha_ros/config/can.yaml (ids, channel map)

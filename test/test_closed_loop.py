@@ -80,7 +80,7 @@ def loop(tmp_path_factory, module_domain_id):
     nodes.start("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
     nodes.start("pressure_command", "-p", "use_sim_time:=true")
     nodes.start("controller", "-p", f"model_config:={_wrong_model_config(tmp / 'wrong.yaml')}",
-                "-p", "use_sim_time:=true")
+                "-p", "use_sim_time:=true", "-p", "feedback:=truth")
     probe = Probe(domain)
     lp = Loop(probe)
     try:

@@ -1,7 +1,9 @@
 """controller node: closes the loop on the tip position.
 
-Subscribes `tip_target` (PointStamped, base frame) and `tip_pose` (PoseStamped; remap it to
-motion capture on hardware); publishes `pressure_setpoint` (BellowsPressures, by name) at
+Subscribes `tip_target` (PointStamped, base frame) and the measured tip named by `feedback`
+(bha_ros.nodes.feedback: the estimator's `tip_estimate` by default, the simulator's truth
+`tip_pose`, or any PoseStamped topic such as motion capture); publishes
+`pressure_setpoint` (BellowsPressures, by name) at
 `rate` and `/diagnostics`; service `enable` (std_srvs/SetBool). The law is in
 bha_ros.control.tip_controller; this node only wires it to topics.
 """
@@ -11,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PointStamped, PoseStamped
+from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Header
@@ -23,6 +25,7 @@ from bha_ros.control.tip_controller import ControllerGains, TipController
 from bha_ros.errors import BhaError
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.nodes import DEFAULT_NAMESPACE
+from bha_ros.nodes.feedback import subscribe_feedback
 from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
@@ -45,8 +48,10 @@ PARAMS = (
               minimum=0.0, maximum=1.5e5, read_only=True),
     ParamSpec("reach_tolerance", 1e-3, "A target farther than this from the model's best tip is unreachable, m",
               minimum=0.0, maximum=0.1, read_only=True),
-    ParamSpec("feedback_timeout", 0.5, "No tip_pose for this long stops the output, s", minimum=0.01,
+    ParamSpec("feedback_timeout", 0.5, "No feedback for this long stops the output, s", minimum=0.01,
               maximum=10.0),
+    ParamSpec("feedback", "estimate", "Measured tip: estimate (tip_estimate), truth (tip_pose, simulation) "
+              "or a PoseStamped topic name", read_only=True),
     ParamSpec("start_enabled", True, "Start enabled (output only once a target has arrived)", read_only=True),
 )
 
@@ -71,7 +76,7 @@ class ControllerNode(Node):
         self.pub = self.create_publisher(BellowsPressures, "pressure_setpoint", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         self.create_subscription(PointStamped, "tip_target", self._on_target, qos)
-        self.create_subscription(PoseStamped, "tip_pose", self._on_tip, qos)
+        self.feedback_topic = subscribe_feedback(self, self.p["feedback"], self._on_tip, qos)
         self.create_service(SetBool, "enable", self._on_enable)
         self.create_timer(1.0 / self.p["rate"], self._control)
         self.create_timer(1.0, self._publish_diagnostics)
@@ -92,9 +97,8 @@ class ControllerNode(Node):
                            f"going to the nearest reachable point {np.round(ff.reference_m, 4).tolist()} m")
             self.get_logger().warning(self.status[1])
 
-    def _on_tip(self, msg: PoseStamped) -> None:
-        p = msg.pose.position
-        self.tip = np.array([p.x, p.y, p.z], float)
+    def _on_tip(self, position_m: np.ndarray) -> None:
+        self.tip = position_m
         self.tip_time = self.get_clock().now()
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
@@ -109,7 +113,7 @@ class ControllerNode(Node):
         if not self.enabled or self.law.ff is None:
             return
         if self.tip_time is None or (now - self.tip_time).nanoseconds * 1e-9 > self.p["feedback_timeout"]:
-            self.status = (DiagnosticStatus.ERROR, "no tip_pose feedback: output stopped")
+            self.status = (DiagnosticStatus.ERROR, f"no feedback on {self.feedback_topic}: output stopped")
             self.last_update = None
             return
         dt = 1.0 / self.p["rate"] if self.last_update is None else (now - self.last_update).nanoseconds * 1e-9

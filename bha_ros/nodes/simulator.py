@@ -2,7 +2,9 @@
 
 Subscribes `sim/pressure_command` (BellowsPressures) and `tip_wrench` (WrenchStamped);
 publishes `pressure` (measured, after the valve model), `arm_state`, `tip_pose`,
-`joint_states`, `markers`, optionally `/clock`, and `/diagnostics`; services `reset`
+`joint_states`, `markers`, optionally `/clock`, and `/diagnostics` (all of them ground
+truth), and the arm's own sensors as the hardware reports them, `pressure_readback` and
+`string_pots` (bha_ros.nodes.simulated_sensors); services `reset`
 (std_srvs/Trigger) and `pause` (std_srvs/SetBool).
 """
 from __future__ import annotations
@@ -31,6 +33,8 @@ from bha_ros.nodes import DEFAULT_NAMESPACE, convert
 from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
+from bha_ros.nodes.simulated_sensors import SENSOR_PARAMS, SimulatedSensors
+from bha_ros.nodes.virtual_terminal import TERMINAL_PARAMS, VirtualTerminal
 
 PARAMS = (
     ParamSpec("model", "full", "Arm model: full (3-D, pressure-driven) or paper (the seed's planar model)",
@@ -54,7 +58,7 @@ PARAMS = (
               minimum=0.0, maximum=1e9),
     ParamSpec("frame_id", "bha_base", "Frame of every published pose and point", read_only=True),
     ParamSpec("start_paused", False, "Start with the simulation paused", read_only=True),
-)
+) + SENSOR_PARAMS + TERMINAL_PARAMS
 
 # How many publish periods the simulation may lag behind the wall clock before it gives up
 # catching up and re-anchors (a stall must not turn into a long burst of steps).
@@ -86,6 +90,8 @@ class SimulatorNode(Node):
         self._state_msg: ArmState | None = None
         self._last_frozen_publish = -1e9
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.sensors = SimulatedSensors(self, self.p, self.names)
+        self.terminal = VirtualTerminal(self, self.p, self.names) if self.p["can_terminal"] else None
 
         qos = QoSProfile(depth=10)
         self.pub_pressure = self.create_publisher(BellowsPressures, "pressure", qos)
@@ -147,6 +153,8 @@ class SimulatorNode(Node):
                 self._publish_all(markers=markers)
 
     def _step(self) -> bool:
+        if self.terminal is not None:
+            self.command_pa = self.terminal.command_pa(self.valves.pressure_pa)
         pressures = self.valves.step(self.command_pa, self.dt)
         try:
             self.snap = self.model.step(pressures, self.wrench)
@@ -155,10 +163,17 @@ class SimulatorNode(Node):
             self.get_logger().error(f"model step failed, simulation stopped (call reset): {exc}")
             return False
         self.counts["steps"] += 1
+        if self.terminal is not None:
+            self.terminal.report(self.snap.time_s, pressures)
         return True
 
     # --- inputs ------------------------------------------------------------------------
     def _on_command(self, msg: BellowsPressures) -> None:
+        if self.terminal is not None:
+            self.counts["rejected"] += 1
+            self.get_logger().warning("sim/pressure_command ignored: commands come over CAN (can_terminal)",
+                                      throttle_duration_sec=5.0)
+            return
         # The gateway validated it already; the same check here keeps a stray publisher on
         # sim/pressure_command from stopping the model with a value it cannot take.
         values = validate_setpoint(list(msg.names), list(msg.pressures), self.names, HARDWARE_MAX_PRESSURE_PA)
@@ -184,6 +199,8 @@ class SimulatorNode(Node):
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.snap = self.model.reset()
         self.valves.reset()
+        if self.terminal is not None:
+            self.terminal.reset()
         self.command_pa = np.zeros(len(self.names))
         self.wrench = np.zeros(6)
         self.failed = None
@@ -253,6 +270,7 @@ class SimulatorNode(Node):
         self.pub_pressure.publish(convert.pressures_msg(header, self.names, snap.pressures_pa))
         self.pub_tip.publish(convert.tip_pose_msg(header, snap))
         self.pub_joints.publish(convert.joint_state_msg(header, self.names, snap))
+        self.sensors.offer(header, snap)
         if markers:
             self.pub_markers.publish(convert.markers_msg(header, self.names, snap, _DRAWN_BELLOWS_RADIUS_M, _DRAWN_PLATE_RADIUS_M))
         if self.pub_clock:
@@ -266,6 +284,11 @@ class SimulatorNode(Node):
         status.values = [KeyValue(key=k, value=str(v)) for k, v in self.counts.items()]
         status.values.append(KeyValue(key="sim_time_s", value=f"{self.snap.time_s:.3f}"))
         self.pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))
+
+
+    def close(self) -> None:
+        if self.terminal is not None:
+            self.terminal.close()
 
 
 def main(args: Sequence[str] | None = None) -> int:

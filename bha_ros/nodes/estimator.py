@@ -1,0 +1,198 @@
+"""estimator node: tip pose and section shapes from the string pots (and pressures).
+
+Subscribes `string_pots` (StringPotReadings, from any pot driver or the simulator) and,
+unless `pressure_topic` is empty, measured pressures (BellowsPressures); publishes
+`tip_estimate` (geometry_msgs/PoseWithCovarianceStamped), `plate_estimates`
+(geometry_msgs/PoseArray, each section's end plate) and `/diagnostics` (the arcs of both
+sections). The method is in bha_ros.estimation: constant curvature from the filtered
+lengths, corrected by the full model's deviation from it at the measured pressures (the
+correction is recomputed at most `correction_rate` times a second; without pressures the
+estimate is constant curvature only).
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseArray, PoseWithCovarianceStamped
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from std_msgs.msg import Header
+
+from bha_msgs.msg import BellowsPressures, StringPotReadings
+from bha_ros.errors import BhaError
+from bha_ros.estimation.estimator import EstimatorConfig, LengthFilter, estimate
+from bha_ros.estimation.model_correction import ModelCorrection, PlateCorrection
+from bha_ros.model.build import build_model
+from bha_ros.model.full.model import FullArmModel
+from bha_ros.nodes import DEFAULT_NAMESPACE, convert
+from bha_ros.nodes.model_files import model_config_path, share_config
+from bha_ros.nodes.parameters import ParamSpec, declare_all
+from bha_ros.nodes.runner import run_node
+from bha_ros.sensors.calibration_file import load_pot_calibration
+
+PARAMS = (
+    ParamSpec("model_config", "", "Full model config for the correction; empty = share/bha_ros/config/arm.yaml",
+              read_only=True),
+    ParamSpec("pot_calibration", "", "Pot calibration YAML (bha calibrate-pots); empty = share/bha_ros/config/"
+              "string_pots.yaml", read_only=True),
+    ParamSpec("use_raw_counts", False, "Apply pot_calibration to raw_counts instead of the driver's lengths",
+              read_only=True),
+    ParamSpec("pressure_topic", "pressure", "Measured pressures for the model correction; empty = none "
+              "(constant curvature only)", read_only=True),
+    ParamSpec("correction", True, "Apply the full model's correction when pressures are available",
+              read_only=True),
+    ParamSpec("correction_rate", 5.0, "Largest rate of the correction's static solves, Hz", minimum=0.1,
+              maximum=100.0, read_only=True),
+    ParamSpec("correction_tolerance", 500.0, "Pressure change that triggers a new correction, Pa", minimum=0.0,
+              maximum=1.5e5, read_only=True),
+    ParamSpec("filter", 0.1, "Time constant of the low-pass on the measured lengths, s", minimum=0.0,
+              maximum=5.0, read_only=True),
+    ParamSpec("pot_noise", 0.5, "Pot noise standard deviation for the covariance, ADC counts", minimum=0.0,
+              maximum=100.0, read_only=True),
+    ParamSpec("method_error", 0.0015, "Standard deviation floor of the method's position error, m "
+              "(docs/validation.md)", minimum=0.0, maximum=1.0, read_only=True),
+    ParamSpec("method_error_angle", 0.01, "Standard deviation floor of the method's angle error, rad",
+              minimum=0.0, maximum=3.2, read_only=True),
+    ParamSpec("pressure_timeout", 1.0, "Pressures older than this no longer correct the estimate, s",
+              minimum=0.01, maximum=60.0),
+    ParamSpec("frame_id", "bha_base", "Frame of the published poses", read_only=True),
+)
+
+
+class EstimatorNode(Node):
+    def __init__(self) -> None:
+        super().__init__("estimator", namespace=DEFAULT_NAMESPACE)
+        self.p = declare_all(self, PARAMS)
+        model = build_model(model_config_path("full", self.p["model_config"]))
+        if not isinstance(model, FullArmModel):
+            raise BhaError("parameter model_config: the estimator needs a `model: full` config")
+        self.names = tuple(model.bellows_names)
+        self.calibration = load_pot_calibration(self.p["pot_calibration"] or share_config("string_pots.yaml"))
+        offsets = tuple(model.params.bellows_offset_m)
+        self.filter = LengthFilter(self.p["filter"])
+        raw_std = np.sqrt(self.p["pot_noise"] ** 2 + 1.0 / 12.0) * self.calibration.metres_per_count
+        self.raw_std_m = raw_std
+        self.offsets = offsets
+        self.correction_model = ModelCorrection(model, offsets) if self.p["correction"] else None
+        self.correction: PlateCorrection | None = None
+        self.pressures: np.ndarray | None = None
+        self.pressure_time = None
+        self.last_correction_wall = -1e9
+        self.last_estimate = None
+        self.last_period_s = 0.05
+        self.last_time_s: float | None = None
+        self.counts = {"readings": 0, "rejected": 0, "corrections": 0, "correction_failures": 0}
+        self.status = (DiagnosticStatus.WARN, "waiting for string_pots")
+        qos = QoSProfile(depth=10)
+        self.pub_tip = self.create_publisher(PoseWithCovarianceStamped, "tip_estimate", qos)
+        self.pub_plates = self.create_publisher(PoseArray, "plate_estimates", qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
+        self.create_subscription(StringPotReadings, "string_pots", self._on_pots, qos)
+        if self.p["pressure_topic"]:
+            self.create_subscription(BellowsPressures, self.p["pressure_topic"], self._on_pressures, qos)
+        self.create_timer(1.0, self._publish_diagnostics)
+
+    # --- inputs ------------------------------------------------------------------------
+    def _reject(self, what: str) -> None:
+        self.counts["rejected"] += 1
+        self.get_logger().warning(what, throttle_duration_sec=2.0)
+
+    def _on_pressures(self, msg: BellowsPressures) -> None:
+        names = list(msg.names) or list(self.names)
+        if sorted(names) != sorted(self.names) or len(msg.pressures) != len(names):
+            return self._reject(f"{self.p['pressure_topic']}: need one pressure per bellows {self.names}, got "
+                                f"names {names} with {len(msg.pressures)} values")
+        by_name = dict(zip(names, msg.pressures))
+        p = np.array([by_name[n] for n in self.names], float)
+        if not np.all(np.isfinite(p)):
+            return self._reject(f"{self.p['pressure_topic']}: non-finite pressure {p.tolist()}")
+        # A read-back can be a few mbar outside the model's range (noise); the model needs it inside.
+        self.pressures = np.clip(p, 0.0, self.correction_model.model.params.max_pressure_pa
+                                 if self.correction_model else np.inf)
+        self.pressure_time = self.get_clock().now()
+
+    def _lengths(self, msg: StringPotReadings) -> np.ndarray | None:
+        names = list(msg.names)
+        if sorted(names) != sorted(self.names):
+            self._reject(f"string_pots: need pots {self.names}, got {names}")
+            return None
+        use_counts = self.p["use_raw_counts"] or not msg.lengths
+        values = msg.raw_counts if use_counts else msg.lengths
+        if len(values) != len(names):
+            self._reject(f"string_pots: {len(names)} names but {len(values)} "
+                         f"{'raw_counts' if use_counts else 'lengths'}")
+            return None
+        by_name = dict(zip(names, values))
+        v = np.array([by_name[n] for n in self.names], float)
+        lengths = self.calibration.lengths_m(v) if use_counts else v
+        if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
+            self._reject(f"string_pots: lengths {np.round(lengths, 4).tolist()} m not usable (must be > 0)")
+            return None
+        return lengths
+
+    def _on_pots(self, msg: StringPotReadings) -> None:
+        lengths = self._lengths(msg)
+        if lengths is None:
+            return
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if self.last_time_s is not None and t > self.last_time_s:
+            self.last_period_s = t - self.last_time_s
+        self.last_time_s = t
+        filtered = self.filter.update(t, lengths)
+        self.counts["readings"] += 1
+        self._update_correction()
+        std = self.raw_std_m * self.filter.std_factor(self.last_period_s)
+        config = EstimatorConfig(self.offsets, std, self.p["method_error"], self.p["method_error_angle"])
+        est = estimate(filtered, config, self.correction)
+        self.last_estimate = est
+        header = Header(stamp=msg.header.stamp, frame_id=self.p["frame_id"])
+        out = PoseWithCovarianceStamped(header=header)
+        out.pose.pose = convert.pose_from_array(est.plate_poses[-1])
+        out.pose.covariance = [float(v) for v in est.tip_covariance.reshape(-1)]
+        self.pub_tip.publish(out)
+        self.pub_plates.publish(PoseArray(header=header, poses=[convert.pose_from_array(p) for p in est.plate_poses]))
+        self.status = (DiagnosticStatus.OK, "model-corrected constant curvature" if est.corrected
+                       else "constant curvature (no pressures for the correction)")
+
+    def _update_correction(self) -> None:
+        if self.correction_model is None or self.pressures is None:
+            self.correction = None
+            return
+        if (self.get_clock().now() - self.pressure_time).nanoseconds * 1e-9 > self.p["pressure_timeout"]:
+            self.correction = None
+            return
+        now = time.monotonic()
+        fresh = (self.correction is not None and np.max(np.abs(self.pressures - self.correction.pressures_pa))
+                 <= self.p["correction_tolerance"])
+        if fresh or now - self.last_correction_wall < 1.0 / self.p["correction_rate"]:
+            return
+        self.last_correction_wall = now
+        try:
+            self.correction = self.correction_model.at(self.pressures)
+            self.counts["corrections"] += 1
+        except BhaError as exc:
+            self.counts["correction_failures"] += 1
+            self.get_logger().warning(f"model correction failed, keeping the last one: {exc}",
+                                      throttle_duration_sec=5.0)
+
+    def _publish_diagnostics(self) -> None:
+        level, message = self.status
+        st = DiagnosticStatus(level=level, name=f"{self.get_namespace().rstrip('/')}/estimator", message=message)
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in self.counts.items()]
+        if self.last_estimate is not None:
+            for s, arc in enumerate(self.last_estimate.arcs, 1):
+                st.values += [KeyValue(key=f"section{s}_length_m", value=f"{arc.length_m:.5f}"),
+                              KeyValue(key=f"section{s}_curvature_1_m", value=f"{arc.curvature_1_m:.4f}"),
+                              KeyValue(key=f"section{s}_bending_plane_rad", value=f"{arc.plane_rad:.4f}")]
+        self.pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[st]))
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node("estimator", EstimatorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

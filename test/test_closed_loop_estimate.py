@@ -1,0 +1,76 @@
+"""Closed loop over DDS on the estimate only: what the real arm can do without motion capture.
+
+simulator (full model, valve lag, 20 Hz pots and pressure read-back), pressure_command,
+estimator (pots + read-back) and controller as processes; the controller's model is wrong
+as in test_closed_loop (axial stiffness +20 %, effective area -20 %, bending +20 %) and it
+sees only `tip_estimate`. The errors are measured against the simulator's truth (tip_pose).
+Simulated time throughout (/clock).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseWithCovarianceStamped
+
+from ros_harness import NodeProcesses, Probe, wait_until
+from test_closed_loop import SETTLE_S, Loop, _reachable_targets, _wrong_model_config
+
+pytestmark = pytest.mark.ros
+
+TOLERANCE_M = 5e-3  # the issue's bound on the estimate (pots: 1.6 mm a count)
+
+
+@pytest.fixture(scope="module")
+def loop(tmp_path_factory, module_domain_id):
+    domain = module_domain_id
+    tmp = tmp_path_factory.mktemp("closed_loop_estimate")
+    nodes = NodeProcesses(domain, tmp)
+    nodes.start("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
+    nodes.start("pressure_command", "-p", "use_sim_time:=true")
+    nodes.start("estimator", "-p", "use_sim_time:=true", "-p", "pressure_topic:=pressure_readback")
+    nodes.start("controller", "-p", f"model_config:={_wrong_model_config(tmp / 'wrong.yaml')}",
+                "-p", "use_sim_time:=true", "-p", "feedback:=estimate")
+    probe = Probe(domain)
+    lp = Loop(probe)
+    probe.subscribe(PoseWithCovarianceStamped, "/bha/tip_estimate", depth=50)
+    try:
+        wait_until(lambda: lp.target_pub.get_subscription_count() > 0 and probe.messages("/bha/tip_pose")
+                   and probe.messages("/bha/tip_estimate"), 120, "the suite to come up")
+        yield lp
+    finally:
+        probe.close()
+        for name in ("controller", "estimator", "pressure_command", "simulator"):
+            assert nodes.stop(name) == 0, nodes.log(name)
+
+
+def _swing(loop, seconds: float) -> float:
+    """Largest distance of the true tip from its mean over the next `seconds` (m)."""
+    start, _ = loop.tip()
+    wait_until(lambda: loop.tip()[0] >= start + seconds, 30 * seconds + 30, f"{seconds} s of simulated time")
+    stamp = lambda m: m.header.stamp.sec + m.header.stamp.nanosec * 1e-9  # noqa: E731
+    tips = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z]
+                     for m in loop.probe.messages("/bha/tip_pose") if stamp(m) >= start])
+    return float(np.linalg.norm(tips - tips.mean(axis=0), axis=1).max())
+
+
+def test_ten_seeded_targets_within_5mm_of_truth_after_3s_on_the_estimate(loop):
+    errors = []
+    for target in _reachable_targets(10, seed=2026):
+        loop.send_target(target)
+        errors.append(loop.error_after(target, SETTLE_S))
+    print("true tip errors after 3 s on the estimate (mm):", " ".join(f"{e * 1e3:.2f}" for e in errors))
+    assert max(errors) <= TOLERANCE_M, [f"{e * 1e3:.2f} mm" for e in errors]
+    # Settled means settled: with the 20 Hz pots, the filters and the valve lag in the loop,
+    # the tip stays within the settled bound while it holds (no growing oscillation); what
+    # remains is the wander the estimate's noise (about 1-2 mm) drives.
+    swing = _swing(loop, 3.0)
+    print(f"swing while holding the last target: {swing * 1e3:.2f} mm")
+    assert swing < TOLERANCE_M
+
+
+def test_unreachable_then_reachable_without_windup_on_the_estimate(loop):
+    loop.send_target([0.5, 0.0, 0.1])
+    assert loop.error_after([0.5, 0.0, 0.1], SETTLE_S) > 0.1
+    target = _reachable_targets(1, seed=11)[0]
+    loop.send_target(target)
+    assert loop.error_after(target, SETTLE_S) <= TOLERANCE_M
