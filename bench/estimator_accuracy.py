@@ -8,7 +8,9 @@ cc, cc+model (the plant's own config), cc+wrong (axial stiffness +20 %, effectiv
 -20 %, bending and torsion +20 %). Goal: median <= 3 mm, p95 <= 8 mm. docs/validation.md
 ("Tip estimator") quotes these figures.
 
-Usage: python bench/estimator_accuracy.py [--samples 500] [--seed 12] [--filter 0.25]
+One entry per estimator length-filter time constant (--filters; the node's default first).
+
+Usage: python bench/estimator_accuracy.py [--samples 500] [--seed 12] [--filters 0.05 0.1 0.25]
 """
 from __future__ import annotations
 
@@ -33,21 +35,23 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--samples", type=int, default=500)
     ap.add_argument("--seed", type=int, default=12)
-    ap.add_argument("--filter", type=float, default=0.25, help="estimator length filter, s")
+    ap.add_argument("--filters", type=float, nargs="+", default=[0.05, 0.1, 0.25],
+                    help="estimator length-filter time constants, s")
     args = ap.parse_args()
     params = build_model(ROOT / "config/arm.yaml").params
     cal = load_pot_calibration(ROOT / "config/string_pots.yaml")
     pots, readback = PotSensorSpec(rate_hz=20.0, noise_counts=0.5), PressureReadbackSpec()
     out = {"samples_requested": args.samples, "pressure_range_bar": [0.0, params.max_pressure_pa / 1e5],
-           "filter_s": args.filter, "pot": pots.__dict__, "readback": readback.__dict__,
+           "pot": pots.__dict__, "readback": readback.__dict__,
            "metres_per_count": float(cal.metres_per_count[0]), "goal": {"median_mm": 3.0, "p95_mm": 8.0}}
-    for gravity in (True, False):
-        t0 = time.perf_counter()
-        plant = FullArmModel(params, gravity=gravity)
-        result = evaluate(plant, cal, pots, readback, args.filter, args.samples, args.seed, gravity)
-        summary = result.summary()
-        summary["wall_s"] = round(time.perf_counter() - t0, 1)
-        out["gravity" if gravity else "no_gravity"] = summary
+    for filter_s in args.filters:
+        entry = out.setdefault("filter_s", {}).setdefault(f"{filter_s:g}", {})
+        for gravity in (True, False):
+            t0 = time.perf_counter()
+            plant = FullArmModel(params, gravity=gravity)
+            summary = evaluate(plant, cal, pots, readback, filter_s, args.samples, args.seed, gravity).summary()
+            summary["wall_s"] = round(time.perf_counter() - t0, 1)
+            entry["gravity" if gravity else "no_gravity"] = summary
     print(json.dumps(out, indent=2))
     return 0
 

@@ -24,6 +24,7 @@ _GROUPS: tuple[str, ...] = (
     "bha_ros.bringup",
     "bha_ros.ros_cli",
     "bha_ros.demo",
+    "bha_ros.sensors.cli",
 )
 
 

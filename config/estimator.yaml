@@ -6,9 +6,10 @@
     use_raw_counts: false      # true: apply pot_calibration to raw_counts, ignore the driver's lengths
     pressure_topic: pressure   # measured pressures for the correction; "" = constant curvature only
     correction: true
-    correction_rate: 5.0       # Hz, largest rate of the correction's static solves
-    correction_tolerance: 500.0  # Pa
-    filter: 0.1                # s, low-pass on the measured lengths (longer: less noise, more lag in the loop)
+    correction_rate: 50.0      # Hz, largest rate of the correction's static solves (in practice: the pot rate)
+    correction_tolerance: 100.0  # Pa
+    filter: 0.1                # s, low-pass on the measured lengths without pressures (longer: less noise, more lag)
+    residual_filter: 0.5       # s, with pressures: low-pass on measured minus model lengths
     pot_noise: 0.5             # ADC counts, for the covariance
     method_error: 0.0015       # m, covariance floor (measured accuracy of the corrected method)
     method_error_angle: 0.01   # rad

@@ -104,3 +104,24 @@ def test_accuracy_goal_on_a_few_samples_with_gravity(params):
     s = r.summary()["filtered"]
     assert s["cc+model"]["median_mm"] <= 3.0 and s["cc+model"]["p95_mm"] <= 8.0, s
     assert s["cc+model"]["median_mm"] < s["cc"]["median_mm"], s
+
+
+def test_pressure_aided_filter_passes_what_the_model_explains_at_once():
+    from bha_ros.estimation.estimator import PressureAidedFilter
+
+    f = PressureAidedFilter(plain_s=0.1, residual_s=0.5)
+    model = np.full(6, 0.10)
+    for k in range(100):
+        out = f.update(k * 0.05, model + 0.002, model)  # the pots read 2 mm more than the model
+    assert np.allclose(out, model + 0.002, atol=1e-6)
+    # The pressures change: the model's lengths jump by 30 mm and the pots follow. The
+    # estimate follows at once, with the learnt 2 mm offset kept.
+    out = f.update(5.0, model + 0.032, model + 0.03)
+    assert np.allclose(out, model + 0.032, atol=1e-6)
+    plain = PressureAidedFilter(plain_s=0.5, residual_s=0.5)
+    for k in range(100):
+        plain.update(k * 0.05, model, None)
+    lagged = plain.update(5.0, model + 0.03, None)
+    assert np.all(lagged < model + 0.005)  # a plain filter of the same length lags far behind
+    # Without model lengths it is the plain filter again.
+    assert not plain.aided

@@ -116,3 +116,45 @@ class LengthFilter:
             return 1.0
         a = 1.0 - np.exp(-sample_period_s / self.time_constant_s)
         return float(np.sqrt(a / (2.0 - a)))
+
+
+class PressureAidedFilter:
+    """Length filter that uses the model's lengths at the measured pressures to avoid lag.
+
+    Without model lengths it is a `LengthFilter` (`plain_s`). With them (the correction's
+    static solve at the latest measured pressures), only the residual measured - model is
+    low-passed, with the longer `residual_s`, and the model's lengths are added back:
+        L = L_model(p) + lowpass(L_measured - L_model(p)).
+    What the pressures explain passes at once (no filter lag in a control loop); the pots'
+    noise and quantisation and the model's own error are averaged over `residual_s`. At
+    rest both give the same average (the model term is constant there).
+    """
+
+    def __init__(self, plain_s: float, residual_s: float) -> None:
+        self.plain = LengthFilter(plain_s)
+        self.residual = LengthFilter(residual_s)
+        self.aided = False
+
+    def reset(self) -> None:
+        self.plain.reset()
+        self.residual.reset()
+
+    def update(self, time_s: float, lengths_m: np.ndarray, model_lengths_m: np.ndarray | None) -> np.ndarray:
+        plain = self.plain.update(time_s, lengths_m)
+        if model_lengths_m is None:
+            if self.aided:
+                self.residual.reset()
+            self.aided = False
+            return plain
+        model = np.asarray(model_lengths_m, float)
+        if not self.aided:
+            # Start the residual from the plain filter's state, not from one noisy reading.
+            self.residual.reset()
+            self.residual.update(time_s, plain - model)
+            self.aided = True
+            return plain
+        return model + self.residual.update(time_s, np.asarray(lengths_m, float) - model)
+
+    def std_factor(self, sample_period_s: float) -> float:
+        active = self.residual if self.aided else self.plain
+        return active.std_factor(sample_period_s)

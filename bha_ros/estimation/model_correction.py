@@ -24,15 +24,13 @@ from bha_ros.model.full.rotations import quaternion_to_matrix
 
 @dataclass(frozen=True)
 class PlateCorrection:
-    """Per section end plate: position offset (m, base frame) and rotation offset (3, 3)."""
+    """Per section end plate: position offset (m, base frame) and rotation offset (3, 3);
+    and the model's bellows lengths (m) at the pressures it was computed at."""
 
     offsets_m: np.ndarray       # (2, 3)
     rotations: np.ndarray       # (2, 3, 3)
     pressures_pa: np.ndarray    # (6,) the pressures it was computed at
-
-    @staticmethod
-    def none() -> "PlateCorrection":
-        return PlateCorrection(np.zeros((2, 3)), np.stack([np.eye(3)] * 2), np.zeros(6))
+    lengths_m: np.ndarray       # (6,) the model's bellows lengths there
 
 
 class ModelCorrection:
@@ -58,4 +56,4 @@ class ModelCorrection:
         cc = plate_frames(section_arcs(snap.bellows_lengths_m, self.offsets_m))
         offsets = np.array([snap.plate_poses[k, :3] - cc[k][0] for k in range(2)])
         rotations = np.array([quaternion_to_matrix(snap.plate_poses[k, 3:]) @ cc[k][1].T for k in range(2)])
-        return PlateCorrection(offsets, rotations, p.copy())
+        return PlateCorrection(offsets, rotations, p.copy(), snap.bellows_lengths_m.copy())

@@ -23,7 +23,7 @@ from std_msgs.msg import Header
 
 from bha_msgs.msg import BellowsPressures, StringPotReadings
 from bha_ros.errors import BhaError
-from bha_ros.estimation.estimator import EstimatorConfig, LengthFilter, estimate
+from bha_ros.estimation.estimator import EstimatorConfig, PressureAidedFilter, estimate
 from bha_ros.estimation.model_correction import ModelCorrection, PlateCorrection
 from bha_ros.model.build import build_model
 from bha_ros.model.full.model import FullArmModel
@@ -44,12 +44,14 @@ PARAMS = (
               "(constant curvature only)", read_only=True),
     ParamSpec("correction", True, "Apply the full model's correction when pressures are available",
               read_only=True),
-    ParamSpec("correction_rate", 5.0, "Largest rate of the correction's static solves, Hz", minimum=0.1,
+    ParamSpec("correction_rate", 50.0, "Largest rate of the correction's static solves, Hz", minimum=0.1,
               maximum=100.0, read_only=True),
-    ParamSpec("correction_tolerance", 500.0, "Pressure change that triggers a new correction, Pa", minimum=0.0,
+    ParamSpec("correction_tolerance", 100.0, "Pressure change that triggers a new correction, Pa", minimum=0.0,
               maximum=1.5e5, read_only=True),
-    ParamSpec("filter", 0.1, "Time constant of the low-pass on the measured lengths, s", minimum=0.0,
-              maximum=5.0, read_only=True),
+    ParamSpec("filter", 0.1, "Time constant of the low-pass on the measured lengths without pressures, s",
+              minimum=0.0, maximum=5.0, read_only=True),
+    ParamSpec("residual_filter", 0.5, "With pressures: time constant of the low-pass on measured minus model "
+              "lengths, s", minimum=0.0, maximum=10.0, read_only=True),
     ParamSpec("pot_noise", 0.5, "Pot noise standard deviation for the covariance, ADC counts", minimum=0.0,
               maximum=100.0, read_only=True),
     ParamSpec("method_error", 0.0015, "Standard deviation floor of the method's position error, m "
@@ -72,7 +74,7 @@ class EstimatorNode(Node):
         self.names = tuple(model.bellows_names)
         self.calibration = load_pot_calibration(self.p["pot_calibration"] or share_config("string_pots.yaml"))
         offsets = tuple(model.params.bellows_offset_m)
-        self.filter = LengthFilter(self.p["filter"])
+        self.filter = PressureAidedFilter(self.p["filter"], self.p["residual_filter"])
         raw_std = np.sqrt(self.p["pot_noise"] ** 2 + 1.0 / 12.0) * self.calibration.metres_per_count
         self.raw_std_m = raw_std
         self.offsets = offsets
@@ -141,9 +143,9 @@ class EstimatorNode(Node):
         if self.last_time_s is not None and t > self.last_time_s:
             self.last_period_s = t - self.last_time_s
         self.last_time_s = t
-        filtered = self.filter.update(t, lengths)
         self.counts["readings"] += 1
         self._update_correction()
+        filtered = self.filter.update(t, lengths, None if self.correction is None else self.correction.lengths_m)
         std = self.raw_std_m * self.filter.std_factor(self.last_period_s)
         config = EstimatorConfig(self.offsets, std, self.p["method_error"], self.p["method_error_angle"])
         est = estimate(filtered, config, self.correction)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import importlib
 
-NODES = ("simulator", "pressure_command", "controller", "recorder")
+NODES = ("simulator", "pressure_command", "controller", "estimator", "recorder")
 
 
 def _fmt(value) -> str:
