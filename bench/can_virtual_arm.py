@@ -53,6 +53,29 @@ def _plant(terminal: PhysicsTerminal, stop: threading.Event) -> None:
         time.sleep(max(0.0, t0 + k * 0.01 - time.monotonic()))
 
 
+def _latencies(client: ValveTerminalClient, steps: int, poll_s: float) -> dict:
+    """Send a 0 -> 500 mbar step; time to the first read-back at >= 50 % of it, polled every poll_s."""
+    out = []
+    for _ in range(steps):
+        client.set_pressures_mbar([0] * 8)
+        deadline = time.monotonic() + 2.0
+        while max(client.get_pressures_mbar()[:6]) > 5 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.3)
+        t_step = time.monotonic()
+        client.set_pressures_mbar([500] * 6 + [0, 0])
+        while time.monotonic() < t_step + 2.0:
+            if min(client.get_pressures_mbar()[:6]) >= 250:
+                out.append(time.monotonic() - t_step)
+                break
+            time.sleep(max(0.0, poll_s - (time.monotonic() - t_step) % poll_s))
+    lat = np.array(out) * 1e3
+    if not lat.size:
+        return {"steps": 0}
+    return {"median_ms": round(float(np.median(lat)), 1), "p95_ms": round(float(np.percentile(lat, 95)), 1),
+            "min_ms": round(float(lat.min()), 1), "max_ms": round(float(lat.max()), 1), "steps": int(lat.size)}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="traffic measurement length, s")
@@ -84,36 +107,21 @@ def main() -> int:
             sent = client.counters.frames_sent - frames0
             replies = terminal.replies_sent - replies0
             fps = (sent + replies) / elapsed
-            # set-point -> measured-pressure latency through the CAN path, polled at 20 Hz
-            latencies = []
-            for _ in range(args.steps):
-                client.set_pressures_mbar([0] * 8)
-                deadline = time.monotonic() + 2.0
-                while max(client.get_pressures_mbar()[:6]) > 5 and time.monotonic() < deadline:
-                    time.sleep(0.05)
-                time.sleep(0.3)
-                t_step = time.monotonic()
-                client.set_pressures_mbar([500] * 6 + [0, 0])
-                while time.monotonic() < t_step + 2.0:
-                    if min(client.get_pressures_mbar()[:6]) >= 250:
-                        latencies.append(time.monotonic() - t_step)
-                        break
-                    time.sleep(max(0.0, 0.05 - (time.monotonic() - t_step) % 0.05))
+            # set-point -> measured-pressure latency through the CAN path: polled at the
+            # gateway's 20 Hz, and at 200 Hz to see the terminal's own share
+            latencies = {f"poll_{1 / period:g}_hz": _latencies(client, args.steps, period) for period in (0.05, 0.005)}
             client.close()
     finally:
         stop.set()
         server.terminate()
         server.wait(10)
-    lat = np.array(latencies) * 1e3
     print(json.dumps({
         "bus": "python-can-remote on 127.0.0.1 (virtual bus), 1 Mbit/s assumed for the load",
         "rates": {"set_hz": 100.0, "poll_hz": 20.0},
         "seconds": round(elapsed, 2), "requests_sent": sent, "replies": replies,
         "frames_per_s": round(fps, 1),
         "bus_load_percent_at_1mbit": [round(fps * b / 1e6 * 100, 2) for b in BITS_8_BYTE_FRAME],
-        "latency_50pct_of_step_ms": {"median": round(float(np.median(lat)), 1), "p95": round(float(np.percentile(lat, 95)), 1),
-                                     "min": round(float(lat.min()), 1), "max": round(float(lat.max()), 1),
-                                     "steps": int(lat.size)} if lat.size else None,
+        "latency_to_50pct_of_a_500_mbar_step": latencies,
         "timeouts": client.counters.timeouts,
     }, indent=2))
     return 0

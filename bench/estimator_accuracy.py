@@ -8,9 +8,12 @@ cc, cc+model (the plant's own config), cc+wrong (axial stiffness +20 %, effectiv
 -20 %, bending and torsion +20 %). Goal: median <= 3 mm, p95 <= 8 mm. docs/validation.md
 ("Tip estimator") quotes these figures.
 
-One entry per estimator length-filter time constant (--filters; the node's default first).
+One entry per length-filter time constant (--filters): 0.1 s is the estimator node's filter
+without pressures (constant curvature only), 0.5 s its residual filter with pressures, which
+at rest averages the pots exactly as a plain filter of that length (the model term is
+constant there), so the "cc+model" figures of the 0.5 s entry are the node's with pressures.
 
-Usage: python bench/estimator_accuracy.py [--samples 500] [--seed 12] [--filters 0.05 0.1 0.25]
+Usage: python bench/estimator_accuracy.py [--samples 500] [--seed 12] [--filters 0.1 0.5]
 """
 from __future__ import annotations
 
@@ -35,7 +38,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--samples", type=int, default=500)
     ap.add_argument("--seed", type=int, default=12)
-    ap.add_argument("--filters", type=float, nargs="+", default=[0.05, 0.1, 0.25],
+    ap.add_argument("--filters", type=float, nargs="+", default=[0.1, 0.5],
                     help="estimator length-filter time constants, s")
     args = ap.parse_args()
     params = build_model(ROOT / "config/arm.yaml").params

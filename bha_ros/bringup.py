@@ -13,6 +13,7 @@ import subprocess
 import sys
 import time
 from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -54,6 +55,9 @@ class NodeProcess:
     executable: str
     ros_args: list[str] = field(default_factory=list)
     process: subprocess.Popen | None = None
+    # Called with the started process; returns once the node is ready for the next ones.
+    ready: Callable[[subprocess.Popen], None] | None = None
+    stop_last: bool = False
 
     def command(self) -> list[str]:
         return [str(find_executable(self.executable)), "--ros-args", *self.ros_args]
@@ -90,6 +94,8 @@ class Suite:
                 node.process = subprocess.Popen(node.command(), env=self.env, stdout=out,
                                                 stderr=subprocess.STDOUT if out else None,
                                                 start_new_session=True)
+                if node.ready is not None:
+                    node.ready(node.process)
         except BaseException:
             self.stop()
             raise
@@ -104,8 +110,16 @@ class Suite:
                 if n.process is not None and n.process.poll() is not None]
 
     def stop(self, grace_s: float = 5.0) -> dict[str, int]:
-        """SIGINT every child, then SIGTERM and SIGKILL those that do not exit in time."""
-        running = [n for n in self.nodes if n.process is not None and n.process.poll() is None]
+        """SIGINT every child, then SIGTERM and SIGKILL those that do not exit in time.
+        Nodes marked `stop_last` (the virtual arm: the gateway vents through it) go after
+        the others."""
+        for last in (False, True):
+            self._stop([n for n in self.nodes if n.stop_last == last], grace_s)
+        return {n.executable: n.process.returncode for n in self.nodes if n.process is not None}
+
+    @staticmethod
+    def _stop(nodes: list[NodeProcess], grace_s: float) -> None:
+        running = [n for n in nodes if n.process is not None and n.process.poll() is None]
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             for n in running:
                 if n.process.poll() is None:
@@ -118,13 +132,23 @@ class Suite:
                 break
             print(f"bha bringup: {', '.join(n.executable for n in running)} did not stop on {sig.name}",
                   file=sys.stderr)
-        return {n.executable: n.process.returncode for n in self.nodes if n.process is not None}
 
 
 def installed_node(executable: str, namespace: str, overrides: dict[str, object]) -> NodeProcess:
     """An installed executable with its installed params file (if any) and overrides."""
     params = share_file(f"config/{executable}.yaml")
     return NodeProcess(executable, node_args(namespace, params if params.is_file() else None, overrides))
+
+
+def virtual_arm_node(namespace: str, overrides: dict[str, object], bus_url: str) -> NodeProcess:
+    """The simulator as the valve terminal on the loopback bus; the nodes after it start once
+    its terminal answers (the gateway's start-up would otherwise find no terminal)."""
+    from bha_ros.can.virtual_arm import wait_for_terminal
+
+    node = installed_node("simulator", namespace, {**overrides, "can_terminal": f"remote:{bus_url}"})
+    node.ready = lambda process: wait_for_terminal(bus_url, 120.0, process)
+    node.stop_last = True
+    return node
 
 
 def suite_nodes(backend: str, model: str, namespace: str, controller: bool,
@@ -138,7 +162,7 @@ def suite_nodes(backend: str, model: str, namespace: str, controller: bool,
     if backend == "sim":
         nodes.append(installed_node("simulator", namespace, {"model": model}))
     elif bus_url is not None:
-        nodes.append(installed_node("simulator", namespace, {"model": model, "can_terminal": f"remote:{bus_url}"}))
+        nodes.append(virtual_arm_node(namespace, {"model": model}, bus_url))
     gateway = {"backend": backend}
     if bus_url is not None:
         gateway.update(interface="remote", channel=bus_url)

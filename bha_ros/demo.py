@@ -139,8 +139,16 @@ class _Driver:
 
 
 def _suite(out: Path, nodes: dict[str, dict[str, object]]) -> Suite:
-    return Suite([installed_node(exe, NAMESPACE, overrides) for exe, overrides in nodes.items()],
-                 log_dir=out / "logs")
+    from bha_ros.bringup import virtual_arm_node
+
+    def build(exe: str, overrides: dict[str, object]):
+        terminal = str(overrides.get("can_terminal", ""))
+        if exe == "simulator" and terminal.startswith("remote:"):
+            rest = {k: v for k, v in overrides.items() if k != "can_terminal"}
+            return virtual_arm_node(NAMESPACE, rest, terminal.removeprefix("remote:"))
+        return installed_node(exe, NAMESPACE, overrides)
+
+    return Suite([build(exe, overrides) for exe, overrides in nodes.items()], log_dir=out / "logs")
 
 
 @contextmanager

@@ -29,6 +29,13 @@ def generate_launch_description() -> LaunchDescription:
         Node(package="bha_ros", executable="pressure_command", namespace=ns,
              parameters=[PathJoinSubstitution([config, "pressure_command.yaml"]),
                          {"backend": LaunchConfiguration("backend")}]),
+        # The controller closes the loop on the estimate: pots plus the terminal-like read-back
+        # in simulation, plus the gateway's CAN read-back on hardware.
+        Node(package="bha_ros", executable="estimator", namespace=ns,
+             condition=IfCondition(LaunchConfiguration("controller")),
+             parameters=[PathJoinSubstitution([config, "estimator.yaml"]),
+                         {"pressure_topic": PythonExpression(["'pressure_readback' if '", LaunchConfiguration("backend"),
+                                                              "' == 'sim' else 'pressure'"])}]),
         Node(package="bha_ros", executable="controller", namespace=ns,
              condition=IfCondition(LaunchConfiguration("controller")),
              parameters=[PathJoinSubstitution([config, "controller.yaml"])]),

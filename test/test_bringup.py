@@ -36,7 +36,8 @@ def test_bringup_starts_the_suite_and_ctrl_c_stops_all(ros_domain_id, tmp_path):
 
 def test_bringup_suite_composition():
     names = lambda nodes: [n.executable for n in nodes]  # noqa: E731
-    assert names(suite_nodes("sim", "full", "bha", True, None)) == ["simulator", "pressure_command", "controller"]
+    assert names(suite_nodes("sim", "full", "bha", True, None)) == ["simulator", "pressure_command", "estimator",
+                                                                     "controller"]
     assert names(suite_nodes("can", "full", "bha", False, "bag")) == ["pressure_command", "recorder"]
     can = suite_nodes("can", "full", "bha", False, None)[0]
     assert "backend:=can" in can.ros_args and "__ns:=/bha" in can.ros_args
@@ -45,3 +46,17 @@ def test_bringup_suite_composition():
 def test_paper_model_with_controller_is_refused(capsys):
     assert bha(["bringup", "--model", "paper"]) == 2
     assert "controller needs the full model" in capsys.readouterr().err
+
+
+def test_virtual_arm_needs_the_can_backend(capsys):
+    assert bha(["bringup", "--virtual-arm"]) == 2
+    assert "--virtual-arm needs --backend can" in capsys.readouterr().err
+
+
+def test_virtual_arm_suite_talks_over_the_loopback_bus():
+    nodes = suite_nodes("can", "full", "bha", True, None, bus_url="ws://127.0.0.1:5000/")
+    assert [n.executable for n in nodes] == ["simulator", "pressure_command", "estimator", "controller"]
+    sim, gateway, estimator = (" ".join(n.ros_args) for n in nodes[:3])
+    assert "can_terminal:=remote:ws://127.0.0.1:5000/" in sim
+    assert "backend:=can" in gateway and "interface:=remote" in gateway and "channel:=ws://127.0.0.1:5000/" in gateway
+    assert "pressure_topic:=pressure" in estimator  # the gateway's CAN read-back, as on hardware

@@ -97,10 +97,11 @@ def test_length_filter_converges_and_its_noise_factor_is_right():
 
 def test_accuracy_goal_on_a_few_samples_with_gravity(params):
     """The benchmark's measurement (bench/estimator_accuracy.py runs 500 samples) on 30:
-    filtered pots, corrected estimate within the goal (median 3 mm, p95 8 mm)."""
+    pots averaged as the node does with pressures at rest (0.5 s), corrected estimate within
+    the goal (median 3 mm, p95 8 mm)."""
     plant = FullArmModel(params, gravity=True)
     r = evaluate(plant, load_pot_calibration("config/string_pots.yaml"), PotSensorSpec(rate_hz=20.0),
-                 PressureReadbackSpec(), filter_s=0.25, samples=30, seed=9, gravity=True)
+                 PressureReadbackSpec(), filter_s=0.5, samples=30, seed=9, gravity=True)
     s = r.summary()["filtered"]
     assert s["cc+model"]["median_mm"] <= 3.0 and s["cc+model"]["p95_mm"] <= 8.0, s
     assert s["cc+model"]["median_mm"] < s["cc"]["median_mm"], s

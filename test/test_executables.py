@@ -18,7 +18,7 @@ from bha_ros.bringup import find_executable, share_file
 from bha_ros.errors import BhaError
 from ros_harness import NodeProcesses, Probe, wait_until
 
-EXECUTABLES = ("simulator", "pressure_command", "controller", "recorder")
+EXECUTABLES = ("simulator", "pressure_command", "controller", "recorder", "estimator")
 
 
 @pytest.mark.parametrize("name", EXECUTABLES)
@@ -39,6 +39,7 @@ def test_unknown_executable_is_a_clear_error():
     ("simulator", ["-p", "model:=paper"]),
     ("pressure_command", []),
     ("controller", []),
+    ("estimator", []),
     ("recorder", ["-p", "output:={tmp}/bag"]),
 ])
 def test_started_executable_comes_up_on_the_graph(name, args, ros_domain_id, tmp_path):

@@ -112,3 +112,28 @@ def start_bus_server(port: int, channel: str = "bha_virtual_arm", log: Path | No
         proc.wait()
         raise
     return proc
+
+
+def wait_for_terminal(url: str, timeout_s: float, process: subprocess.Popen | None = None) -> None:
+    """Until a valve terminal answers a status request on the loopback bus at `url` (the
+    virtual arm is up: its model is built and it listens), as the real terminal is powered
+    before the gateway starts.
+
+    Raises:
+        BhaError: no answer within timeout_s, or `process` (the simulator) exited.
+    """
+    from bha_ros.can.codec import ChannelCode, Command, encode_simple
+    from bha_ros.can.transport import CanTransport, TransportError
+
+    deadline = time.monotonic() + timeout_s
+    with CanTransport("remote", url) as transport:
+        while time.monotonic() < deadline:
+            if process is not None and process.poll() is not None:
+                raise BhaError(f"the virtual arm (simulator) exited with status {process.returncode} "
+                               "before its terminal answered")
+            try:
+                transport.request(encode_simple(Command.STATUS, ChannelCode.ALL), timeout_s=0.2, retries=0)
+                return
+            except TransportError:
+                continue
+    raise BhaError(f"no valve terminal answered on {url} within {timeout_s:g} s")

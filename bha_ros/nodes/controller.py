@@ -56,6 +56,10 @@ PARAMS = (
 )
 
 
+# Longest time one control update accounts for, in control periods.
+_MAX_PERIODS_PER_UPDATE = 2.0
+
+
 class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("controller", namespace=DEFAULT_NAMESPACE)
@@ -117,6 +121,10 @@ class ControllerNode(Node):
             self.last_update = None
             return
         dt = 1.0 / self.p["rate"] if self.last_update is None else (now - self.last_update).nanoseconds * 1e-9
+        # A stalled period (a long inverse-statics solve, a loaded machine) must not advance
+        # the target blend and the integral by its whole length in one step: that kicks the
+        # trunk like a pressure step.
+        dt = min(dt, _MAX_PERIODS_PER_UPDATE / self.p["rate"])
         self.last_update = now
         if dt <= 0:
             return

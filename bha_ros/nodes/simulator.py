@@ -94,7 +94,10 @@ class SimulatorNode(Node):
         self.terminal = VirtualTerminal(self, self.p, self.names) if self.p["can_terminal"] else None
 
         qos = QoSProfile(depth=10)
-        self.pub_pressure = self.create_publisher(BellowsPressures, "pressure", qos)
+        # As the virtual arm the gateway publishes `pressure` (its CAN read-back, as on
+        # hardware); the valves' true output then goes to sim/true_pressure.
+        self.pub_pressure = self.create_publisher(BellowsPressures, "sim/true_pressure" if self.p["can_terminal"]
+                                                  else "pressure", qos)
         self.pub_state = self.create_publisher(ArmState, "arm_state", qos)
         self.pub_tip = self.create_publisher(PoseStamped, "tip_pose", qos)
         self.pub_joints = self.create_publisher(JointState, "joint_states", qos)

@@ -1,0 +1,69 @@
+"""The whole suite through the CAN backend with the virtual arm: `bha bringup --backend can
+--virtual-arm` and `bha demo --backend can` (scenario (b)), as a user runs them."""
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseWithCovarianceStamped
+
+from bha_msgs.msg import BellowsPressures, StringPotReadings
+from bha_ros.bringup import find_executable
+from ros_harness import Probe, node_env, wait_until
+
+pytestmark = pytest.mark.ros
+
+SETTLED_BOUND_MM = 5.0  # scenario (b) on the estimate, the same bound as the sim backend's
+
+
+def test_bringup_virtual_arm_reads_back_over_can(ros_domain_id, tmp_path):
+    proc = subprocess.Popen([str(find_executable("bha")), "bringup", "--backend", "can", "--virtual-arm",
+                             "--no-controller", "--log-dir", str(tmp_path)], env=node_env(ros_domain_id),
+                            stderr=subprocess.PIPE, text=True)
+    probe = Probe(ros_domain_id)
+    probe.subscribe(BellowsPressures, "/bha/pressure")
+    probe.subscribe(StringPotReadings, "/bha/string_pots")
+    pub = probe.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 10)
+    target = np.array([30000.0, 10000.0, 0.0, 20000.0, 0.0, 5000.0])
+    try:
+        wait_until(lambda: pub.get_subscription_count() > 0 and probe.messages("/bha/pressure")
+                   and probe.messages("/bha/string_pots"), 90, "the gateway's read-back and the pots")
+
+        def measured():
+            pub.publish(BellowsPressures(pressures=list(target)))  # keeps the watchdog fed
+            msg = probe.last("/bha/pressure")
+            return np.array(msg.pressures)
+
+        # The gateway's read-back comes from the simulated valves over CAN: whole mbar, noisy.
+        wait_until(lambda: np.allclose(measured(), target, atol=1000.0), 60, "read-back near the set-point")
+        values = np.array(probe.last("/bha/pressure").pressures)
+        assert np.allclose(values / 100.0, np.round(values / 100.0))
+        sim_log = (tmp_path / "simulator.log").read_text()
+        assert "virtual arm: valve terminal on remote:ws://127.0.0.1:" in sim_log
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+        assert proc.returncode == 0, err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        probe.close()
+
+
+def test_demo_over_can_meets_the_settled_bounds(ros_domain_id, tmp_path):
+    out = tmp_path / "demo"
+    run = subprocess.run([str(find_executable("bha")), "demo", "--only", "full", "--backend", "can", "--out",
+                          str(out)], env=node_env(ros_domain_id), capture_output=True, text=True, timeout=400)
+    assert run.returncode == 0, run.stderr[-3000:]
+    summary = json.loads((out / "summary.json").read_text())["full"]
+    assert summary["backend"] == "can"
+    errors = summary["settled_errors_mm"]
+    print("scenario (b) over CAN, true tip errors (mm):", errors)
+    assert max(errors["targets"] + errors["released"]) <= SETTLED_BOUND_MM, errors
+    assert max(errors["push"]) <= SETTLED_BOUND_MM, errors
+    counts = summary["message_counts"]
+    assert counts.get("/demo/sim/pressure_command", 0) == 0  # commands went over CAN, not the topic
+    assert counts["/demo/tip_estimate"] > 0 and counts["/demo/pressure"] > 0
+    assert "virtual arm: valve terminal on remote:ws://127.0.0.1:" in (out / "full/logs/simulator.log").read_text()
