@@ -25,10 +25,10 @@ def loop(tmp_path_factory, module_domain_id):
     domain = module_domain_id
     tmp = tmp_path_factory.mktemp("closed_loop_estimate")
     nodes = NodeProcesses(domain, tmp)
-    nodes.start("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
-    nodes.start("pressure_command", "-p", "use_sim_time:=true")
-    nodes.start("estimator", "-p", "use_sim_time:=true", "-p", "pressure_topic:=pressure_readback")
-    nodes.start("controller", "-p", f"model_config:={_wrong_model_config(tmp / 'wrong.yaml')}",
+    nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
+    nodes.run("pressure_command", "-p", "use_sim_time:=true")
+    nodes.run("estimator", "-p", "use_sim_time:=true", "-p", "pressure_topic:=pressure_readback")
+    nodes.run("controller", "-p", f"model_config:={_wrong_model_config(tmp / 'wrong.yaml')}",
                 "-p", "use_sim_time:=true", "-p", "feedback:=estimate")
     probe = Probe(domain)
     lp = Loop(probe)
@@ -40,7 +40,7 @@ def loop(tmp_path_factory, module_domain_id):
     finally:
         probe.close()
         for name in ("controller", "estimator", "pressure_command", "simulator"):
-            assert nodes.stop(name) == 0, nodes.log(name)
+            assert nodes.stop_node(name) == 0, nodes.log(name)
 
 
 def _swing(loop, seconds: float) -> float:
