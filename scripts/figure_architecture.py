@@ -21,12 +21,14 @@ ROOT = Path(__file__).resolve().parents[1]
 # Box positions (x, y in axes units) per backend; names in brackets are not ROS nodes.
 _COMMON_NODES = {"you / bha send": (0.13, 0.88), "controller": (0.13, 0.42), "pressure_command": (0.50, 0.70)}
 NODES = {
-    "sim": {**_COMMON_NODES, "simulator": (0.86, 0.42), "recorder": (0.86, 0.10)},
+    "sim": {**_COMMON_NODES, "simulator": (0.86, 0.42), "recorder": (0.86, 0.10), "estimator": (0.50, 0.22)},
     "can": {**_COMMON_NODES, "[valve terminal]": (0.86, 0.70), "[motion capture]": (0.13, 0.10),
-            "[bringup supervisor]": (0.86, 0.30), "recorder": (0.50, 0.30)},
+            "[bringup supervisor]": (0.86, 0.42), "recorder": (0.61, 0.42), "estimator": (0.42, 0.10),
+            "[pot driver]": (0.86, 0.10)},
 }
 HALF_W, HALF_H = 0.11, 0.05  # box half sizes, axes units
-# (source, destination, label, kind): kind "topic" edges are checked against the code.
+# (source, destination, label, kind): kind "topic" edges are checked against the code; kind
+# "param" is a topic the destination takes from a parameter (the estimator's pressure_topic).
 _COMMON_EDGES = [
     ("you / bha send", "pressure_command", "pressure_setpoint", "external"),
     ("controller", "pressure_command", "pressure_setpoint", "topic"),
@@ -35,12 +37,17 @@ _COMMON_EDGES = [
 GRAPH = {
     "sim": _COMMON_EDGES + [
         ("pressure_command", "simulator", "sim/pressure_command", "topic"),
-        ("simulator", "controller", "tip_pose", "topic"),
+        ("simulator", "estimator", "string_pots", "topic"),
+        ("simulator", "estimator", "pressure_readback", "param"),
+        ("estimator", "controller", "tip_estimate", "topic"),
         ("simulator", "recorder", "arm_state, tip_pose, pressure, ...", "all"),
     ],
     "can": _COMMON_EDGES + [
         ("pressure_command", "[valve terminal]", "CAN: set-points,\nread-back", "can link"),
-        ("[motion capture]", "controller", "tip_pose (remapped)", "external"),
+        ("[motion capture]", "controller", "or feedback:=TOPIC", "external"),
+        ("[pot driver]", "estimator", "string_pots", "external"),
+        ("pressure_command", "estimator", "pressure", "param"),
+        ("estimator", "controller", "tip_estimate", "topic"),
         ("[bringup supervisor]", "[valve terminal]", "failsafe vent if the gateway dies", "can"),
         ("pressure_command", "recorder", "pressure, pressure_setpoint, ...", "all"),
     ],
@@ -70,7 +77,7 @@ def _draw(ax, backend: str) -> None:
         pair = tuple(sorted((src, dst)))
         bend = 0.25 * seen.get(pair, 0)
         seen[pair] = seen.get(pair, 0) + 1
-        style = {"can": "-", "can link": "-", "topic": "-", "external": "--", "all": ":"}[kind]
+        style = {"can": "-", "can link": "-", "topic": "-", "param": "-", "external": "--", "all": ":"}[kind]
         ax.add_patch(FancyArrowPatch((x0, y0), (x1, y1), arrowstyle="<|-|>" if kind == "can link" else "-|>",
                                      mutation_scale=12,
                                      shrinkA=3, shrinkB=3, ls=style, lw=1.2,

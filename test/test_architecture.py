@@ -24,10 +24,17 @@ def _topic_edges():
                    if kind == "topic"})
 
 
+def _node_code(node: str) -> str:
+    """A node's source plus the bha_ros.nodes modules it imports (its helpers' publishers)."""
+    text = (ROOT / "bha_ros" / "nodes" / f"{node}.py").read_text()
+    helpers = set(re.findall(r"^from bha_ros\.nodes\.(\w+) import", text, re.M))
+    return "\n".join([text] + [(ROOT / "bha_ros" / "nodes" / f"{h}.py").read_text() for h in sorted(helpers)])
+
+
 @pytest.mark.parametrize("source, destination, topic", _topic_edges())
 def test_topic_edge_is_in_the_nodes_code(source, destination, topic):
-    pub = (ROOT / "bha_ros" / "nodes" / f"{source}.py").read_text()
-    sub = (ROOT / "bha_ros" / "nodes" / f"{destination}.py").read_text()
+    pub = _node_code(source)
+    sub = _node_code(destination)
     assert re.search(rf'create_publisher\(\s*\w+,\s*"{re.escape(topic)}"', pub), f"{source} does not publish {topic}"
     assert re.search(rf'create_subscription\(\s*\w+,\s*"{re.escape(topic)}"', sub), \
         f"{destination} does not subscribe {topic}"

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import PointStamped, PoseStamped, PoseWithCovarianceStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Header
@@ -25,7 +25,7 @@ from bha_ros.control.tip_controller import ControllerGains, TipController
 from bha_ros.errors import BhaError
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.nodes import DEFAULT_NAMESPACE
-from bha_ros.nodes.feedback import subscribe_feedback
+from bha_ros.nodes.feedback import feedback_topic, position_of
 from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
@@ -80,7 +80,14 @@ class ControllerNode(Node):
         self.pub = self.create_publisher(BellowsPressures, "pressure_setpoint", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         self.create_subscription(PointStamped, "tip_target", self._on_target, qos)
-        self.feedback_topic = subscribe_feedback(self, self.p["feedback"], self._on_tip, qos)
+        topic = feedback_topic(self.p["feedback"])
+        if topic is None:
+            self.feedback_topic = "tip_estimate"
+            self.create_subscription(PoseWithCovarianceStamped, "tip_estimate",
+                                     lambda m: self._on_tip(position_of(m.pose.pose)), qos)
+        else:
+            self.feedback_topic = topic
+            self.create_subscription(PoseStamped, topic, lambda m: self._on_tip(position_of(m.pose)), qos)
         self.create_service(SetBool, "enable", self._on_enable)
         self.create_timer(1.0 / self.p["rate"], self._control)
         self.create_timer(1.0, self._publish_diagnostics)
