@@ -214,7 +214,7 @@ _HOLD_S = 3.0
 _PUSH_N = (1.0, 0.0, 0.0)
 
 
-def scenario_full(out: Path, backend: str = "sim") -> dict:
+def scenario_full(out: Path, backend: str = "sim", real_time_factor: float = 1.0) -> dict:
     """The controller steers the full model through reachable targets, then holds one
     against a lateral load step (simulated time from /clock). It closes the loop on the
     estimator's tip estimate (string pots and measured pressures), as on the real arm.
@@ -227,7 +227,7 @@ def scenario_full(out: Path, backend: str = "sim") -> dict:
     targets = [model.static(np.array(p) * 1e5).tip_position_m.copy() for p in _TARGET_PRESSURES_BAR]
     bag = out / "bag"
     with virtual_bus(backend == "can", out / "logs") as bus_url:
-        simulator: dict[str, object] = {"model": "full", "publish_clock": True}
+        simulator: dict[str, object] = {"model": "full", "publish_clock": True, "real_time_factor": real_time_factor}
         gateway: dict[str, object] = {"use_sim_time": True}
         if bus_url is not None:
             simulator["can_terminal"] = f"remote:{bus_url}"
@@ -272,14 +272,14 @@ def _drive_full(out: Path, nodes: dict, targets: list[np.ndarray]) -> dict[str, 
     return errors
 
 
-def run(out: Path, scenarios: list[str], backend: str = "sim") -> int:
+def run(out: Path, scenarios: list[str], backend: str = "sim", real_time_factor: float = 1.0) -> int:
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     results = {}
     started = time.monotonic()
-    runners = {"paper": scenario_paper, "full": lambda o: scenario_full(o, backend)}
+    runners = {"paper": scenario_paper, "full": lambda o: scenario_full(o, backend, real_time_factor)}
     for name in scenarios:
         t0 = time.monotonic()
         results[name] = runners[name](out / name)
@@ -305,4 +305,20 @@ def register(subparsers) -> None:
     p.add_argument("--backend", choices=("sim", "can"), default="sim",
                    help="scenario (b) through the simulator topic (sim) or over a loopback CAN bus to the "
                         "virtual arm (can; scenario (a) is always sim)")
-    p.set_defaults(handler=lambda a: run(a.out, [a.only] if a.only else ["paper", "full"], a.backend))
+    p.add_argument("--real-time-factor", type=_positive_factor, default=1.0, metavar="F",
+                   help="scenario (b)'s simulated seconds per wall second (default 1; below 1 gives the "
+                        "nodes more wall time per simulated second on a slow or loaded machine)")
+    p.set_defaults(handler=lambda a: run(a.out, [a.only] if a.only else ["paper", "full"], a.backend,
+                                         a.real_time_factor))
+
+
+def _positive_factor(text: str) -> float:
+    import argparse
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.01 <= value <= 10.0:
+        raise argparse.ArgumentTypeError(f"{value:g} not allowed: must be within 0.01..10")
+    return value

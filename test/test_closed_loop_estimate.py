@@ -4,7 +4,11 @@ simulator (full model, valve lag, 20 Hz pots and pressure read-back), pressure_c
 estimator (pots + read-back) and controller as processes; the controller's model is wrong
 as in test_closed_loop (axial stiffness +20 %, effective area -20 %, bending +20 %) and it
 sees only `tip_estimate`. The errors are measured against the simulator's truth (tip_pose).
-Simulated time throughout (/clock).
+Simulated time throughout (/clock), and the simulator paced at half the wall clock
+(real_time_factor 0.5): every node then has twice the wall time per simulated second, as on
+a machine twice as fast as this shared 2-core one. The estimator's and controller's
+computing time is loop latency in simulated time; at full pace on a machine loaded by other
+test runs it alone pushed single errors to 5-10 mm (docs/validation.md).
 """
 from __future__ import annotations
 
@@ -25,7 +29,7 @@ def loop(tmp_path_factory, module_domain_id):
     domain = module_domain_id
     tmp = tmp_path_factory.mktemp("closed_loop_estimate")
     nodes = NodeProcesses(domain, tmp)
-    nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
+    nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true", "-p", "real_time_factor:=0.5")
     nodes.run("pressure_command", "-p", "use_sim_time:=true")
     nodes.run("estimator", "-p", "use_sim_time:=true", "-p", "pressure_topic:=pressure_readback")
     nodes.run("controller", "-p", f"model_config:={_wrong_model_config(tmp / 'wrong.yaml')}",

@@ -6,11 +6,14 @@ unless `pressure_topic` is empty, measured pressures (BellowsPressures); publish
 (geometry_msgs/PoseArray, each section's end plate) and `/diagnostics` (the arcs of both
 sections). The method is in bha_ros.estimation: constant curvature from the filtered
 lengths, corrected by the full model's deviation from it at the measured pressures (the
-correction is recomputed at most `correction_rate` times a second; without pressures the
-estimate is constant curvature only).
+correction's static solve runs in a worker thread, at most `correction_rate` times a second,
+so a reading is never held up by it: each uses the latest correction; without pressures the
+estimate is constant curvature only). Only the newest reading of each input is kept (queue
+depth 1): on a loaded machine stale readings are dropped, not queued into the loop's lag.
 """
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Sequence
 
@@ -79,22 +82,28 @@ class EstimatorNode(Node):
         self.raw_std_m = raw_std
         self.offsets = offsets
         self.correction_model = ModelCorrection(model, offsets) if self.p["correction"] else None
-        self.correction: PlateCorrection | None = None
+        self.correction: PlateCorrection | None = None  # the worker's latest (under _lock)
         self.pressures: np.ndarray | None = None
         self.pressure_time = None
-        self.last_correction_wall = -1e9
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._worker = threading.Thread(target=self._correction_worker, name="estimator-correction", daemon=True)
         self.last_estimate = None
         self.last_period_s = 0.05
         self.last_time_s: float | None = None
         self.counts = {"readings": 0, "rejected": 0, "corrections": 0, "correction_failures": 0}
         self.status = (DiagnosticStatus.WARN, "waiting for string_pots")
         qos = QoSProfile(depth=10)
+        newest = QoSProfile(depth=1)
         self.pub_tip = self.create_publisher(PoseWithCovarianceStamped, "tip_estimate", qos)
         self.pub_plates = self.create_publisher(PoseArray, "plate_estimates", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
-        self.create_subscription(StringPotReadings, "string_pots", self._on_pots, qos)
+        self.create_subscription(StringPotReadings, "string_pots", self._on_pots, newest)
         if self.p["pressure_topic"]:
-            self.create_subscription(BellowsPressures, self.p["pressure_topic"], self._on_pressures, qos)
+            self.create_subscription(BellowsPressures, self.p["pressure_topic"], self._on_pressures, newest)
+        if self.correction_model is not None:
+            self._worker.start()
         self.create_timer(1.0, self._publish_diagnostics)
 
     # --- inputs ------------------------------------------------------------------------
@@ -112,9 +121,11 @@ class EstimatorNode(Node):
         if not np.all(np.isfinite(p)):
             return self._reject(f"{self.p['pressure_topic']}: non-finite pressure {p.tolist()}")
         # A read-back can be a few mbar outside the model's range (noise); the model needs it inside.
-        self.pressures = np.clip(p, 0.0, self.correction_model.model.params.max_pressure_pa
-                                 if self.correction_model else np.inf)
+        with self._lock:
+            self.pressures = np.clip(p, 0.0, self.correction_model.model.params.max_pressure_pa
+                                     if self.correction_model else np.inf)
         self.pressure_time = self.get_clock().now()
+        self._wake.set()
 
     def _lengths(self, msg: StringPotReadings) -> np.ndarray | None:
         names = list(msg.names)
@@ -144,11 +155,11 @@ class EstimatorNode(Node):
             self.last_period_s = t - self.last_time_s
         self.last_time_s = t
         self.counts["readings"] += 1
-        self._update_correction()
-        filtered = self.filter.update(t, lengths, None if self.correction is None else self.correction.lengths_m)
+        correction = self._current_correction()
+        filtered = self.filter.update(t, lengths, None if correction is None else correction.lengths_m)
         std = self.raw_std_m * self.filter.std_factor(self.last_period_s)
         config = EstimatorConfig(self.offsets, std, self.p["method_error"], self.p["method_error_angle"])
-        est = estimate(filtered, config, self.correction)
+        est = estimate(filtered, config, correction)
         self.last_estimate = est
         header = Header(stamp=msg.header.stamp, frame_id=self.p["frame_id"])
         out = PoseWithCovarianceStamped(header=header)
@@ -159,26 +170,44 @@ class EstimatorNode(Node):
         self.status = (DiagnosticStatus.OK, "model-corrected constant curvature" if est.corrected
                        else "constant curvature (no pressures for the correction)")
 
-    def _update_correction(self) -> None:
-        if self.correction_model is None or self.pressures is None:
-            self.correction = None
-            return
+    def _current_correction(self) -> PlateCorrection | None:
+        """The latest correction, or None without (recent) pressures."""
+        if self.correction_model is None or self.pressure_time is None:
+            return None
         if (self.get_clock().now() - self.pressure_time).nanoseconds * 1e-9 > self.p["pressure_timeout"]:
-            self.correction = None
-            return
-        now = time.monotonic()
-        fresh = (self.correction is not None and np.max(np.abs(self.pressures - self.correction.pressures_pa))
-                 <= self.p["correction_tolerance"])
-        if fresh or now - self.last_correction_wall < 1.0 / self.p["correction_rate"]:
-            return
-        self.last_correction_wall = now
-        try:
-            self.correction = self.correction_model.at(self.pressures)
-            self.counts["corrections"] += 1
-        except BhaError as exc:
-            self.counts["correction_failures"] += 1
-            self.get_logger().warning(f"model correction failed, keeping the last one: {exc}",
-                                      throttle_duration_sec=5.0)
+            return None
+        with self._lock:
+            return self.correction
+
+    def _correction_worker(self) -> None:
+        """Static solves at the newest pressures, off the callbacks' thread."""
+        period = 1.0 / self.p["correction_rate"]
+        while not self._stop.is_set():
+            if not self._wake.wait(0.2):
+                continue
+            self._wake.clear()
+            started = time.monotonic()
+            with self._lock:
+                p, last = self.pressures, self.correction
+            if p is None or (last is not None and np.max(np.abs(p - last.pressures_pa))
+                             <= self.p["correction_tolerance"]):
+                continue
+            try:
+                result = self.correction_model.at(p)
+            except BhaError as exc:
+                self.counts["correction_failures"] += 1
+                self.get_logger().warning(f"model correction failed, keeping the last one: {exc}",
+                                          throttle_duration_sec=5.0)
+            else:
+                with self._lock:
+                    self.correction = result
+                self.counts["corrections"] += 1
+            self._stop.wait(max(0.0, period - (time.monotonic() - started)))
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._worker.is_alive():
+            self._worker.join(5.0)
 
     def _publish_diagnostics(self) -> None:
         level, message = self.status
