@@ -227,6 +227,8 @@ def suite_nodes(backend: str, model: str, namespace: str, controller: bool, reco
     gateway = {"backend": backend}
     if backend == "can":
         gateway.update((can_bus or CanBus()).overrides())
+    if bus_url is not None:
+        gateway["autostart"] = True  # the virtual arm is a simulation: no manual activation step
     nodes.append(installed_node("pressure_command", namespace, gateway))
     if controller:
         # The estimator works from the pots and the measured pressures: in simulation the

@@ -231,7 +231,7 @@ def scenario_full(out: Path, backend: str = "sim", real_time_factor: float = 1.0
         gateway: dict[str, object] = {"use_sim_time": True}
         if bus_url is not None:
             simulator["can_terminal"] = f"remote:{bus_url}"
-            gateway.update(backend="can", interface="remote", channel=bus_url)
+            gateway.update(backend="can", interface="remote", channel=bus_url, autostart=True)
         nodes = {
             "simulator": simulator,
             "pressure_command": gateway,

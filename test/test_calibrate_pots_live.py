@@ -71,7 +71,9 @@ def test_refuses_while_the_arm_stays_pressurised(ros_domain_id, tmp_path):
         out = tmp_path / "pots.yaml"
         run = _calibrate(ros_domain_id, out, "--travel-mm-per-volt", "328.9", "--timeout", "3")
         assert run.returncode != 0
-        assert "still pressurised" in run.stderr and "nothing written" in run.stderr, run.stderr
+        last = probe.last("/bha/pressure")
+        assert "still pressurised" in run.stderr and "nothing written" in run.stderr, \
+            (run.stderr, list(last.pressures))
         assert "Traceback" not in run.stderr and not out.exists()
     finally:
         probe.close()
