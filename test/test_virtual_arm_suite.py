@@ -54,10 +54,12 @@ def test_bringup_virtual_arm_reads_back_over_can(ros_domain_id, tmp_path):
 
 def test_demo_over_can_meets_the_settled_bounds(ros_domain_id, tmp_path):
     out = tmp_path / "demo"
-    # Half pace, as test_closed_loop_estimate: the nodes' computing time on this shared machine
-    # must not count as loop latency in simulated time.
+    # Quarter pace (test_closed_loop_estimate: half): the nodes' computing time on this shared
+    # machine must not count as loop latency in simulated time; the CAN path adds a worker
+    # thread and a bus server, and at half pace under a full test run the first target came
+    # out at 6.9 mm once.
     run = subprocess.run([str(find_executable("bha")), "demo", "--only", "full", "--backend", "can",
-                          "--real-time-factor", "0.5", "--out", str(out)],
+                          "--real-time-factor", "0.25", "--out", str(out)],
                          env=node_env(ros_domain_id), capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())["full"]
