@@ -12,6 +12,8 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -55,6 +57,9 @@ class NodeProcess:
     ros_args: list[str] = field(default_factory=list)
     process: subprocess.Popen | None = None
     name: str = ""  # log file and lookup name; empty = the executable's
+    # Called with the started process; returns once the node is ready for the next ones.
+    ready: Callable[[subprocess.Popen], None] | None = None
+    stop_last: bool = False  # stopped after the others (the virtual arm: the gateway vents through it)
 
     def __post_init__(self) -> None:
         self.name = self.name or self.executable
@@ -120,6 +125,8 @@ class Suite:
         if out is not None:
             out.close()  # the child holds its own copy
         self.nodes.append(node)
+        if node.ready is not None:
+            node.ready(node.process)
         return node.process
 
     def node(self, name: str) -> NodeProcess:
@@ -147,8 +154,10 @@ class Suite:
         return node.process.returncode
 
     def stop(self, grace_s: float = 5.0) -> dict[str, int]:
-        """SIGINT every child, then SIGTERM and SIGKILL those that do not exit in time."""
-        self._stop(self.nodes, grace_s)
+        """SIGINT every child, then SIGTERM and SIGKILL those that do not exit in time; nodes
+        marked `stop_last` after the others."""
+        for last in (False, True):
+            self._stop([n for n in self.nodes if n.stop_last == last], grace_s)
         return {n.name: n.process.returncode for n in self.nodes if n.process is not None}
 
     @staticmethod
@@ -189,23 +198,45 @@ class CanBus:
                                   ("channel", self.channel)) if v}
 
 
+def virtual_arm_node(namespace: str, overrides: dict[str, object], bus_url: str) -> NodeProcess:
+    """The simulator as the valve terminal on the loopback bus; the nodes after it start once
+    its terminal answers (the gateway's start-up would otherwise find no terminal)."""
+    from bha_ros.can.virtual_arm import wait_for_terminal
+
+    node = installed_node("simulator", namespace, {**overrides, "can_terminal": f"remote:{bus_url}"})
+    node.ready = lambda process: wait_for_terminal(bus_url, 120.0, process)
+    node.stop_last = True
+    return node
+
+
 def suite_nodes(backend: str, model: str, namespace: str, controller: bool, record: str | None,
-                tip_pose: str = "", can_bus: CanBus | None = None) -> list[NodeProcess]:
+                tip_pose: str = "", can_bus: CanBus | None = None,
+                bus_url: str | None = None) -> list[NodeProcess]:
     """The processes `bha bringup` starts, with their installed params files.
 
     tip_pose: topic the controller reads the measured tip from (e.g. motion capture);
-    empty = the simulator's `tip_pose`.
+    empty = the estimator's `tip_estimate` (from the pots and the measured pressures).
+    bus_url (backend can): the loopback CAN bus of a virtual arm; the simulator is then the
+    valve terminal on it and the gateway talks to it as to the real one.
     """
     nodes = []
     if backend == "sim":
         nodes.append(installed_node("simulator", namespace, {"model": model}))
+    elif bus_url is not None:
+        nodes.append(virtual_arm_node(namespace, {"model": model}, bus_url))
+        can_bus = CanBus(interface="remote", channel=bus_url)
     gateway = {"backend": backend}
     if backend == "can":
         gateway.update((can_bus or CanBus()).overrides())
+    if bus_url is not None:
+        gateway["autostart"] = True  # the virtual arm is a simulation: no manual activation step
     nodes.append(installed_node("pressure_command", namespace, gateway))
     if controller:
-        nodes.append(installed_node("controller", namespace, {"model": "full"},
-                                    {"tip_pose": tip_pose} if tip_pose else None))
+        # The estimator works from the pots and the measured pressures: in simulation the
+        # terminal-like read-back, over CAN the gateway's read-back (as on hardware).
+        pressures = "pressure_readback" if backend == "sim" else "pressure"
+        nodes.append(installed_node("estimator", namespace, {"pressure_topic": pressures}))
+        nodes.append(installed_node("controller", namespace, {"model": "full", "feedback": tip_pose or "estimate"}))
     if record:
         nodes.append(installed_node("recorder", namespace, {"output": record}))
     return nodes
@@ -231,7 +262,11 @@ def register(subparsers) -> None:
     p.add_argument("--no-controller", action="store_true", help="do not start the tip controller")
     p.add_argument("--tip-pose", default="", metavar="TOPIC",
                    help="topic the controller reads the measured tip pose from, e.g. motion capture "
-                        "(geometry_msgs/PoseStamped; default: tip_pose in the namespace)")
+                        "(geometry_msgs/PoseStamped; default: the estimator's tip_estimate, from the "
+                        "string pots; tip_pose = the simulator's truth)")
+    p.add_argument("--virtual-arm", action="store_true",
+                   help="with --backend can: the simulated arm as the valve terminal on a CAN bus shared over "
+                        "127.0.0.1 (python-can-remote), instead of hardware")
     p.add_argument("--record", metavar="BAG", help="also record every topic under the namespace to BAG")
     p.add_argument("--log-dir", type=Path, help="write each node's output to DIR/<node>.log")
     add_bus_options(p)
@@ -239,6 +274,39 @@ def register(subparsers) -> None:
 
 
 def _bringup(args) -> int:
+    if args.virtual_arm and args.backend != "can":
+        raise BhaError("--virtual-arm needs --backend can (the sim backend has no CAN bus)")
+    if args.virtual_arm and (args.can_config or args.interface or args.channel):
+        raise BhaError("--virtual-arm brings its own loopback bus: drop --can-config, --interface and --channel")
+    with virtual_bus(args.virtual_arm, args.log_dir) as bus_url:
+        return _run_suite(args, bus_url)
+
+
+@contextmanager
+def virtual_bus(enabled: bool, log_dir: Path | None):
+    """The loopback CAN bus server of a virtual arm while the block runs (its URL), or None."""
+    if not enabled:
+        yield None
+        return
+    from bha_ros.can.virtual_arm import free_loopback_port, loopback_bus_url, start_bus_server
+
+    port = free_loopback_port()
+    if log_dir is not None:
+        log_dir.mkdir(parents=True, exist_ok=True)
+    server = start_bus_server(port, log=None if log_dir is None else log_dir / "can_bus_server.log")
+    print(f"bha bringup: virtual CAN bus on {loopback_bus_url(port)} (127.0.0.1 only)", file=sys.stderr)
+    try:
+        yield loopback_bus_url(port)
+    finally:
+        server.terminate()
+        try:
+            server.wait(5.0)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait()
+
+
+def _run_suite(args, bus_url: str | None) -> int:
     controller = not args.no_controller
     if args.backend == "sim" and args.model == "paper" and controller:
         controller = False
@@ -247,10 +315,12 @@ def _bringup(args) -> int:
     if args.backend == "sim" and (args.can_config or args.interface or args.channel):
         raise BhaError("--can-config, --interface and --channel need --backend can")
     can_bus = CanBus(args.can_config or "", args.interface or "", args.channel or "")
+    if bus_url is not None:
+        can_bus = CanBus(interface="remote", channel=bus_url)
     if args.backend == "can":
         failsafe_settings(can_bus)  # a bad CAN settings file is refused before anything starts
     nodes = suite_nodes(args.backend, args.model, args.namespace, controller, args.record,
-                        args.tip_pose, can_bus)
+                        args.tip_pose, can_bus, bus_url)
     status = 0
     with Suite(nodes, log_dir=args.log_dir) as suite:
         print(f"bha bringup: started {', '.join(f'{n.name} (pid {n.process.pid})' for n in nodes)} "

@@ -21,7 +21,7 @@ from bha_ros.can.transport import CanTransport, ValveTerminalClient
 from bha_ros.errors import BhaError
 from ros_harness import NodeProcesses, Probe, node_env, shared_can_bus, wait_until
 
-EXECUTABLES = ("simulator", "pressure_command", "controller", "recorder")
+EXECUTABLES = ("simulator", "pressure_command", "controller", "recorder", "estimator")
 
 
 @pytest.mark.parametrize("name", EXECUTABLES)
@@ -42,6 +42,7 @@ def test_unknown_executable_is_a_clear_error():
     ("simulator", ["-p", "model:=paper"]),
     ("pressure_command", []),
     ("controller", []),
+    ("estimator", []),
     ("recorder", ["-p", "output:={tmp}/bag"]),
 ])
 def test_started_executable_comes_up_on_the_graph(name, args, ros_domain_id, tmp_path):

@@ -1,7 +1,9 @@
 """controller node: closes the loop on the tip position.
 
-Subscribes `tip_target` (PointStamped, base frame) and `tip_pose` (PoseStamped; remap it to
-motion capture on hardware); publishes `pressure_setpoint` (BellowsPressures, by name) at
+Subscribes `tip_target` (PointStamped, base frame) and the measured tip named by `feedback`
+(bha_ros.nodes.feedback: the estimator's `tip_estimate` by default, the simulator's truth
+`tip_pose`, or any PoseStamped topic such as motion capture); publishes
+`pressure_setpoint` (BellowsPressures, by name) at
 `rate` and `/diagnostics`; service `enable` (std_srvs/SetBool). The law is in
 bha_ros.control.tip_controller; this node only wires it to topics.
 """
@@ -11,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PointStamped, PoseStamped
+from geometry_msgs.msg import PointStamped, PoseStamped, PoseWithCovarianceStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Header
@@ -23,6 +25,7 @@ from bha_ros.control.tip_controller import ControllerGains, TipController
 from bha_ros.errors import BhaError
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.nodes import DEFAULT_NAMESPACE
+from bha_ros.nodes.feedback import feedback_topic, position_of
 from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
@@ -46,10 +49,16 @@ PARAMS = (
               minimum=0.0, maximum=HARDWARE_MAX_PRESSURE_PA, read_only=True),
     ParamSpec("reach_tolerance", 1e-3, "A target farther than this from the model's best tip is unreachable, m",
               minimum=0.0, maximum=0.1, read_only=True),
-    ParamSpec("feedback_timeout", 0.5, "No tip_pose for this long stops the output, s", minimum=0.01,
+    ParamSpec("feedback_timeout", 0.5, "No feedback for this long stops the output, s", minimum=0.01,
               maximum=10.0),
+    ParamSpec("feedback", "estimate", "Measured tip: estimate (tip_estimate), truth (tip_pose, simulation) "
+              "or a PoseStamped topic name", read_only=True),
     ParamSpec("start_enabled", True, "Start enabled (output only once a target has arrived)", read_only=True),
 )
+
+
+# Longest time one control update accounts for, in control periods.
+_MAX_PERIODS_PER_UPDATE = 2.0
 
 
 class ControllerNode(Node):
@@ -72,7 +81,14 @@ class ControllerNode(Node):
         self.pub = self.create_publisher(BellowsPressures, "pressure_setpoint", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         self.create_subscription(PointStamped, "tip_target", self._on_target, qos)
-        self.create_subscription(PoseStamped, "tip_pose", self._on_tip, qos)
+        topic = feedback_topic(self.p["feedback"])
+        if topic is None:
+            self.feedback_topic = "tip_estimate"
+            self.create_subscription(PoseWithCovarianceStamped, "tip_estimate",
+                                     lambda m: self._on_tip(position_of(m.pose.pose)), qos)
+        else:
+            self.feedback_topic = topic
+            self.create_subscription(PoseStamped, topic, lambda m: self._on_tip(position_of(m.pose)), qos)
         self.create_service(SetBool, "enable", self._on_enable)
         self.create_timer(1.0 / self.p["rate"], self._control)
         self.create_timer(1.0, self._publish_diagnostics)
@@ -93,9 +109,8 @@ class ControllerNode(Node):
                            f"going to the nearest reachable point {np.round(ff.reference_m, 4).tolist()} m")
             self.get_logger().warning(self.status[1])
 
-    def _on_tip(self, msg: PoseStamped) -> None:
-        p = msg.pose.position
-        self.tip = np.array([p.x, p.y, p.z], float)
+    def _on_tip(self, position_m: np.ndarray) -> None:
+        self.tip = position_m
         self.tip_time = self.get_clock().now()
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
@@ -110,10 +125,14 @@ class ControllerNode(Node):
         if not self.enabled or self.law.ff is None:
             return
         if self.tip_time is None or (now - self.tip_time).nanoseconds * 1e-9 > self.p["feedback_timeout"]:
-            self.status = (DiagnosticStatus.ERROR, "no tip_pose feedback: output stopped")
+            self.status = (DiagnosticStatus.ERROR, f"no feedback on {self.feedback_topic}: output stopped")
             self.last_update = None
             return
         dt = 1.0 / self.p["rate"] if self.last_update is None else (now - self.last_update).nanoseconds * 1e-9
+        # A stalled period (a long inverse-statics solve, a loaded machine) must not advance
+        # the target blend and the integral by its whole length in one step: that kicks the
+        # trunk like a pressure step.
+        dt = min(dt, _MAX_PERIODS_PER_UPDATE / self.p["rate"])
         self.last_update = now
         if dt <= 0:
             return
