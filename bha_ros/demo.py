@@ -126,7 +126,7 @@ class _Driver:
         self.wrench.publish(msg)
 
     def pause(self, paused: bool) -> None:
-        client = self.node.create_client(self.types["SetBool"], "pause")
+        client = self.node.create_client(self.types["SetBool"], "simulator/pause")
         if not client.wait_for_service(timeout_sec=10.0):
             raise BhaError("demo: simulator pause service not available")
         future = client.call_async(self.types["SetBool"].Request(data=paused))

@@ -39,9 +39,23 @@ fi
 if [ "$(cat "$VENV/.requirements-hash" 2>/dev/null)" != "$req_hash" ]; then
   say "installing pinned requirements (first run: about a minute)"
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e . 2>&1 | grep -v -e BuildBackendWarning -e "be careful" -e "warnings.warn" -e "^ *$" || true
   echo "$req_hash" > "$VENV/.requirements-hash"
   rm -f "$VENV/.cmake-fixed"
+fi
+
+# --- bha_ros itself in the venv, editable -------------------------------------------------
+# As an ordinary Python package (PEP 660 editable wheel): its console scripts, `bha` among
+# them, go to .venv/bin, on PATH once the venv is active. setup.cfg's lib/bha_ros script
+# directory is the ROS layout, for colcon's build into install/ (where `ros2 run` and
+# `bha bringup` look the nodes up); the legacy `setup.py develop` that pip would otherwise
+# run reads it too and hid `bha` in .venv/lib/bha_ros.
+pkg_hash=$(hash_of setup.py setup.cfg)
+if [ "$(cat "$VENV/.package-hash" 2>/dev/null)" != "$pkg_hash" ] || [ ! -x "$VENV/bin/bha" ]; then
+  say "installing bha_ros into the venv (editable)"
+  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+    --use-pep517 -e . > "$VENV/.package-install.log" 2>&1 \
+    || { cat "$VENV/.package-install.log" >&2; die "pip install -e . failed"; }
+  echo "$pkg_hash" > "$VENV/.package-hash"
 fi
 
 # --- CMake path fix: the wheels' exported CMake files name the wheel builder's Python ----------

@@ -111,13 +111,13 @@ def _stamp(msg) -> float:
 def test_pause_freezes_and_reset_returns_to_time_zero(suite):
     _, probe, _, _ = suite
     wait_until(lambda: _stamp(probe.last("/bha/arm_state")) > 0.5, 20, "0.5 s of simulated time")
-    assert probe.call(SetBool, "/bha/pause", SetBool.Request(data=True)).success
+    assert probe.call(SetBool, "/bha/simulator/pause", SetBool.Request(data=True)).success
     frozen = _stamp(probe.last("/bha/arm_state"))
     probe.clear("/bha/arm_state")
     time.sleep(0.5)  # an observation window, not a synchronisation: nothing may move in it
     assert all(_stamp(m) == frozen for m in probe.messages("/bha/arm_state"))
-    assert probe.call(Trigger, "/bha/reset", Trigger.Request()).success
-    assert probe.call(SetBool, "/bha/pause", SetBool.Request(data=False)).success
+    assert probe.call(Trigger, "/bha/simulator/reset", Trigger.Request()).success
+    assert probe.call(SetBool, "/bha/simulator/pause", SetBool.Request(data=False)).success
     wait_until(lambda: probe.messages("/bha/arm_state"), 15, "arm_state after the reset")
     restarted = [_stamp(m) for m in probe.messages("/bha/arm_state")]
     assert min(restarted) < 0.1 < frozen

@@ -2,7 +2,7 @@
 
 Subscribes `tip_target` (PointStamped, base frame) and `tip_pose` (PoseStamped; remap it to
 motion capture on hardware); publishes `pressure_setpoint` (BellowsPressures, by name) at
-`rate` and `/diagnostics`; service `enable` (std_srvs/SetBool). The law is in
+`rate` and `/diagnostics`; private service `~/enable` (std_srvs/SetBool). The law is in
 bha_ros.control.tip_controller; this node only wires it to topics.
 """
 from __future__ import annotations
@@ -72,7 +72,7 @@ class ControllerNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         self.create_subscription(PointStamped, "tip_target", self._on_target, qos)
         self.create_subscription(PoseStamped, "tip_pose", self._on_tip, qos)
-        self.create_service(SetBool, "enable", self._on_enable)
+        self.create_service(SetBool, "~/enable", self._on_enable)
         self.create_timer(1.0 / self.p["rate"], self._control)
         self.create_timer(1.0, self._publish_diagnostics)
 

@@ -8,8 +8,9 @@ validates it (bha_ros.command.validate), slew-limits it and forwards it to
   `pressure`; on stop: vent, then closed loop off).
 A watchdog applies `watchdog_action` (vent by default) when set-points stop for
 `watchdog_timeout`. Rejections, trips and CAN link errors are counted on `/diagnostics`.
-Services: `enable` (std_srvs/SetBool: disabled = vented, set-points refused), `vent`
-(std_srvs/Trigger).
+Private services (one node, one name: /bha/pressure_command/enable is this gateway's
+switch, never the controller's): `~/enable` (std_srvs/SetBool: disabled = vented,
+set-points refused), `~/vent` (std_srvs/Trigger).
 """
 from __future__ import annotations
 
@@ -92,8 +93,8 @@ class PressureCommandNode(Node):
             self.pub_sim = self.create_publisher(BellowsPressures, "sim/pressure_command", qos)
         self.slew.reset(self.target, self._now())
         self.create_subscription(BellowsPressures, "pressure_setpoint", self._on_setpoint, qos)
-        self.create_service(SetBool, "enable", self._on_enable)
-        self.create_service(Trigger, "vent", self._on_vent)
+        self.create_service(SetBool, "~/enable", self._on_enable)
+        self.create_service(Trigger, "~/vent", self._on_vent)
         self.create_timer(1.0 / self.p["output_rate"], self._advance)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"backend {self.p['backend']}, max {self.p['max_pressure']:g} Pa, "

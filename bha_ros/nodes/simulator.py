@@ -2,8 +2,8 @@
 
 Subscribes `sim/pressure_command` (BellowsPressures) and `tip_wrench` (WrenchStamped);
 publishes `pressure` (measured, after the valve model), `arm_state`, `tip_pose`,
-`joint_states`, `markers`, optionally `/clock`, and `/diagnostics`; services `reset`
-(std_srvs/Trigger) and `pause` (std_srvs/SetBool).
+`joint_states`, `markers`, optionally `/clock`, and `/diagnostics`; its own (private)
+services `~/reset` (std_srvs/Trigger) and `~/pause` (std_srvs/SetBool).
 """
 from __future__ import annotations
 
@@ -97,8 +97,8 @@ class SimulatorNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", qos) if self.p["publish_clock"] else None
         self.create_subscription(BellowsPressures, "sim/pressure_command", self._on_command, qos)
         self.create_subscription(WrenchStamped, "tip_wrench", self._on_wrench, qos)
-        self.create_service(Trigger, "reset", self._on_reset)
-        self.create_service(SetBool, "pause", self._on_pause)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(SetBool, "~/pause", self._on_pause)
 
         self.publish_period = 1.0 / self.p["publish_rate"]
         self.steps_per_publish = max(1, int(round(self.publish_period / self.dt)))
