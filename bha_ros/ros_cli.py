@@ -10,17 +10,26 @@ from bha_ros.errors import BhaError
 from bha_ros.model.interface import BELLOWS_NAMES
 
 HARDWARE_MAX_BAR = 1.5
+DEFAULT_RATE_HZ = 10.0
+MIN_RATE_HZ, MAX_RATE_HZ = 1.0, 1000.0  # below 1 Hz the gateway's 1 s watchdog vents between messages
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "send", help="publish one pressure set-point to pressure_setpoint",
-        description="Publish one bha_msgs/BellowsPressures set-point (bar in, Pa on the wire) to "
-                    "<namespace>/pressure_setpoint, the gateway's input, after it is matched by a "
-                    "subscriber. Order without --names: " + " ".join(BELLOWS_NAMES) + ".")
+        "send", help="publish a pressure set-point to pressure_setpoint (once, or held at a rate)",
+        description="Publish a bha_msgs/BellowsPressures set-point (bar in, Pa on the wire) to "
+                    "<namespace>/pressure_setpoint, the gateway's input, once it is matched by a "
+                    "subscriber. The gateway vents the arm when set-points stop for its watchdog_timeout "
+                    "(1 s): --hold S repeats the set-point at --rate for S seconds (inf: until Ctrl-C). "
+                    "Order without --names: " + " ".join(BELLOWS_NAMES) + ".")
     p.add_argument("--bar", type=float, nargs="+", required=True, metavar="P",
                    help=f"gauge pressures in bar, 0 to {HARDWARE_MAX_BAR}")
     p.add_argument("--names", nargs="+", metavar="NAME", help="channel names of the values (default: full order)")
+    p.add_argument("--hold", type=float, default=0.0, metavar="S",
+                   help="keep publishing for S seconds, inf = until Ctrl-C (default 0: one message)")
+    p.add_argument("--rate", type=float, default=DEFAULT_RATE_HZ, metavar="HZ",
+                   help=f"repeat rate while holding, {MIN_RATE_HZ:g}..{MAX_RATE_HZ:g} Hz (default {DEFAULT_RATE_HZ:g}; "
+                        "the watchdog needs at least one set-point a second)")
     p.add_argument("--namespace", default="bha")
     p.add_argument("--wait", type=float, default=5.0, metavar="S",
                    help="seconds to wait for a subscriber (default 5)")
@@ -47,13 +56,22 @@ def _check_bar(values: list[float], names: list[str] | None) -> None:
         raise BhaError(f"--names: {len(names)} names for {len(values)} --bar values")
 
 
+def _check_timing(hold_s: float, rate_hz: float) -> None:
+    if math.isnan(hold_s) or hold_s < 0:
+        raise BhaError(f"--hold: {hold_s} not allowed: seconds >= 0 (0 = one message, inf = until Ctrl-C)")
+    if not MIN_RATE_HZ <= rate_hz <= MAX_RATE_HZ:
+        raise BhaError(f"--rate: {rate_hz} not allowed: must be within {MIN_RATE_HZ:g}..{MAX_RATE_HZ:g} Hz")
+
+
 def _send(args) -> int:
     _check_bar(args.bar, args.names)
+    _check_timing(args.hold, args.rate)
     import rclpy
 
     from bha_msgs.msg import BellowsPressures
 
     topic = f"/{args.namespace.strip('/')}/pressure_setpoint"
+    bar = " ".join(f"{v:g}" for v in args.bar)
     with rclpy.init():
         node = rclpy.create_node("bha_send")
         pub = node.create_publisher(BellowsPressures, topic, 10)
@@ -64,11 +82,26 @@ def _send(args) -> int:
                                f"(in ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')})?")
             time.sleep(0.05)
         msg = BellowsPressures(names=list(args.names or []), pressures=[v * 1e5 for v in args.bar])
-        msg.header.stamp = node.get_clock().now().to_msg()
-        pub.publish(msg)
+        if args.hold > 0:
+            print(f"holding {bar} bar on {topic} at {args.rate:g} Hz "
+                  + ("until Ctrl-C" if math.isinf(args.hold) else f"for {args.hold:g} s"), file=sys.stderr)
+        end = time.monotonic() + args.hold
+        period = 1.0 / args.rate
+        sent = 0
+        try:
+            while True:
+                msg.header.stamp = node.get_clock().now().to_msg()
+                pub.publish(msg)
+                sent += 1
+                next_at = time.monotonic() + period
+                if next_at > end:
+                    break
+                time.sleep(max(0.0, next_at - time.monotonic()))
+        except KeyboardInterrupt:
+            pass  # Ctrl-C ends a hold: the gateway vents after its watchdog_timeout
         time.sleep(0.2)  # let DDS deliver before the participant goes away
         node.destroy_node()
-    print(f"sent {' '.join(f'{v:g}' for v in args.bar)} bar to {topic}", file=sys.stderr)
+    print(f"sent {bar} bar to {topic}" + (f" ({sent} messages)" if args.hold > 0 else ""), file=sys.stderr)
     return 0
 
 

@@ -126,3 +126,16 @@ def test_bha_send_refuses_bad_values_before_sending():
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     assert out.stderr.strip() == "bha: error: --bar value 1: 2.0 not allowed: must be within 0..1.5 bar"
+
+
+@pytest.mark.parametrize("extra,message", [
+    (["--hold", "-1"], "--hold: -1.0 not allowed: seconds >= 0 (0 = one message, inf = until Ctrl-C)"),
+    (["--hold", "nan"], "--hold: nan not allowed"),
+    (["--rate", "0.5"], "--rate: 0.5 not allowed: must be within 1..1000 Hz"),
+    (["--rate", "inf"], "--rate: inf not allowed"),
+])
+def test_bha_send_refuses_bad_timing_before_sending(extra, message, capsys):
+    from bha_ros.cli import main as bha
+
+    assert bha(["send", "--bar", "1", "0", "0", "0", "0", "0", *extra]) == 2
+    assert capsys.readouterr().err.startswith(f"bha: error: {message}")

@@ -75,6 +75,8 @@ class ControllerNode(Node):
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.create_timer(1.0 / self.p["rate"], self._control)
         self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(f"model {self.p['model']}, {self.p['rate']:g} Hz, "
+                               f"{'enabled' if self.enabled else 'disabled'}: waiting for tip_target")
 
     def _on_target(self, msg: PointStamped) -> None:
         target = np.array([msg.point.x, msg.point.y, msg.point.z], float)
