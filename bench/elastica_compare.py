@@ -1,6 +1,6 @@
 """The `full` model's elements against PyElastica (Cosserat rods), reproducibly; prints JSON.
 
-Problem (physics.md): the arm reduced to its equivalent single rod, 3 EI, 3 m, length 2 L
+Problem (docs/validation.md, reference problems): the arm reduced to its equivalent single rod, 3 EI, 3 m, length 2 L
 of one bellows, clamped; a tip force along x switched on over 1 ms, large enough for
 about 45 deg of static tip rotation; 1 s of undamped dynamics.
 
@@ -10,7 +10,7 @@ about 45 deg of static tip rotation; 1 s of undamped dynamics.
    tip trajectory within 1 % (of the tip deflection amplitude) of its own converged
    reference; wall seconds per simulated second, PyElastica's numba compile time apart.
 
-PyElastica pitfalls handled (physics.md): its clamp acts at the middle of the first
+PyElastica pitfalls handled (docs/validation.md, reference problems): its clamp acts at the middle of the first
 element, so the rod is built with length L 2n / (2n - 1) starting at -dl/2; it has shear
 and rotary inertia, so the comparison uses a thin rod (radius 5 mm, error about 0.15 %)
 with the shear modulus given explicitly; its integrate() prints, so the stepper is called

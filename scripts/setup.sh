@@ -36,11 +36,31 @@ if [ ! -x "$VENV/bin/python" ]; then
   say "creating $VENV"
   "$PY" -m venv "$VENV"
 fi
+# Every pinned wheel is kept in a wheelhouse outside the checkout, so that once this machine
+# has set up with PyPI reachable, fresh clones set up with no network at all (an air-gapped
+# lab PC, CI inside a network namespace) and without an index query per package.
+WHEELS=${BHA_WHEELHOUSE:-${XDG_CACHE_HOME:-$HOME/.cache}/bha_ros/wheels}
+wheels_complete=$WHEELS/.complete-$req_hash
+pip_q() { "$VENV/bin/python" -m pip --disable-pip-version-check "$@"; }
 if [ "$(cat "$VENV/.requirements-hash" 2>/dev/null)" != "$req_hash" ]; then
-  say "installing pinned requirements (first run: about a minute)"
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt
+  if [ -f "$wheels_complete" ]; then
+    say "installing pinned requirements from $WHEELS (offline, about a minute)"
+    pip_q install --quiet --no-index --find-links "$WHEELS" -r requirements.txt
+  else
+    say "installing pinned requirements from PyPI (first run: about a minute)"
+    pip_q install --quiet -r requirements.txt
+  fi
   echo "$req_hash" > "$VENV/.requirements-hash"
   rm -f "$VENV/.cmake-fixed"
+fi
+if [ ! -f "$wheels_complete" ]; then
+  say "keeping every pinned wheel in $WHEELS (for offline set-ups; about 200 MB)"
+  mkdir -p "$WHEELS"
+  if pip_q wheel --quiet --retries 0 --no-deps -r requirements.txt -w "$WHEELS" > "$VENV/.wheelhouse.log" 2>&1; then
+    touch "$wheels_complete"
+  else
+    say "warning: could not fill $WHEELS (see $VENV/.wheelhouse.log); set-up still needs PyPI next time"
+  fi
 fi
 
 # --- bha_ros itself in the venv, editable -------------------------------------------------
@@ -52,8 +72,7 @@ fi
 pkg_hash=$(hash_of setup.py setup.cfg)
 if [ "$(cat "$VENV/.package-hash" 2>/dev/null)" != "$pkg_hash" ] || [ ! -x "$VENV/bin/bha" ]; then
   say "installing bha_ros into the venv (editable)"
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
-    --use-pep517 -e . > "$VENV/.package-install.log" 2>&1 \
+  pip_q install --quiet --no-deps --no-build-isolation --use-pep517 -e . > "$VENV/.package-install.log" 2>&1 \
     || { cat "$VENV/.package-install.log" >&2; die "pip install -e . failed"; }
   echo "$pkg_hash" > "$VENV/.package-hash"
 fi

@@ -58,4 +58,4 @@ def test_modes_fall_with_pressure_without_the_stiffening_term():
     low = model.modes(3)
     high = model.modes(3, np.full(6, 1.0e5))
     assert np.all(np.diff(low) >= -1e-9) and low[0] > 0
-    assert high[0] < low[0]  # longer and equally stiff (physics.md: 3.4 Hz -> 2.1 Hz trend)
+    assert high[0] < low[0]  # longer and equally stiff (docs/validation.md: the 3.4 Hz -> 2.1 Hz trend)

@@ -16,7 +16,7 @@ from bha_ros.model.full.rod import ClampedRod, RodSpec
 
 # beta_1 L of the clamped-free beam, the root of cos(x) cosh(x) = -1 (1.87510...)
 BETA1 = brentq(lambda x: math.cos(x) * math.cosh(x) + 1.0, 1.5, 2.5, xtol=1e-14)
-# The arm's equivalent rod (physics.md): 3 EI, 3 m, length 2 L of one bellows.
+# The arm's equivalent rod (docs/validation.md, reference problems): 3 EI, 3 m, length 2 L of one bellows.
 EI = 3 * 155000.0 * math.pi * 0.0341**3 * 0.0007
 MASS = 3 * 1.643
 LENGTH = 2 * 0.1014

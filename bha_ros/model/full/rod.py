@@ -1,7 +1,7 @@
 """A single clamped rod built from the `full` model's elements and solvers.
 
 It is the reference problem of the validation and the benchmark: the arm reduced to its
-equivalent rod (physics.md), the end-moment roll-up, the comparison with PyElastica.
+equivalent rod (docs/validation.md, reference problems), the end-moment roll-up, the comparison with PyElastica.
 """
 from __future__ import annotations
 
