@@ -152,3 +152,38 @@ def test_monitor_stops_cleanly_on_ctrl_c():
             proc.wait()
     assert proc.returncode == 0, err
     assert "Traceback" not in err
+
+
+def _monitor_args(*argv: str):
+    from bha_ros.cli import build_parser
+
+    return build_parser().parse_args(["can", "monitor", *argv])
+
+
+def test_monitor_takes_bus_and_ids_from_the_installed_can_yaml():
+    from bha_ros.can.cli import monitor_settings
+    from bha_ros.can.settings import load_can_settings
+
+    settings, path = monitor_settings(_monitor_args())
+    repo = load_can_settings(ROOT / "config" / "can.yaml")
+    assert path.name == "can.yaml"
+    keys = ("interface", "channel", "bitrate", "request_id", "reply_id")
+    assert [getattr(settings, k) for k in keys] == [getattr(repo, k) for k in keys]
+    overridden, _ = monitor_settings(_monitor_args("--channel", "can1", "--reply-id", "0x581"))
+    assert (overridden.interface, overridden.channel, overridden.reply_id) == (settings.interface, "can1", 0x581)
+
+
+def test_monitor_without_interface_and_channel_listens_where_the_config_says(bha, tmp_path):
+    channel = f"mon-{uuid.uuid4().hex}"
+    config = (ROOT / "config" / "can.yaml").read_text()
+    config = config.replace("  interface: socketcan\n", "  interface: virtual\n").replace(
+        "  channel: can0\n", f"  channel: {channel}\n")
+    (tmp_path / "can.yaml").write_text(config)
+    code, out, err = bha("can", "monitor", "--config", str(tmp_path / "can.yaml"), "--duration", "0.3")
+    assert code == 0 and out == ""
+    assert f"listening on virtual {channel} (settings from {tmp_path / 'can.yaml'}" in err
+
+
+def test_monitor_with_a_bad_config_is_one_line_error(bha, tmp_path):
+    code, out, err = bha("can", "monitor", "--config", str(tmp_path / "missing.yaml"))
+    assert code == 2 and err.startswith("bha: error: ") and err.count("\n") == 1 and "missing.yaml" in err

@@ -93,6 +93,28 @@ def test_invalid_setpoints_rejected_last_valid_kept(gateway, bad):
     assert np.allclose(_last_command(probe), good)
 
 
+def test_a_flood_of_bad_setpoints_logs_the_first_then_summaries(gateway):
+    import time
+
+    probe, pub, nodes = gateway
+    before = int(_diag_value(probe, "rejected_not_finite") or 0)
+    start = time.monotonic()
+    for _ in range(200):  # a 100 Hz bad publisher for 2 s
+        _send(pub, [np.nan, 0, 0, 0, 0, 0])
+        time.sleep(0.01)  # pacing the publisher, not a synchronisation
+    _send(pub, [-1.0, 0, 0, 0, 0, 0])  # a new reason, after the flood (DDS keeps the order)
+    wait_until(lambda: int(_diag_value(probe, "rejected_negative") or 0) == 1, 15, "the last rejection counted")
+    elapsed = time.monotonic() - start
+    flooded = int(_diag_value(probe, "rejected_not_finite") or 0) - before
+    assert flooded >= 100  # the flood arrived (a loaded machine may drop some of the depth-10 queue)
+    lines = [line for line in nodes.log("pressure_command").splitlines() if "not_finite" in line]
+    # The first in full, then at most one summary per 5 s period.
+    assert "set-point rejected (not_finite)" in lines[0] and "more in the last" not in lines[0]
+    assert len(lines) <= 1 + int(elapsed / 5.0) + 1, lines
+    negative = [line for line in nodes.log("pressure_command").splitlines() if "(negative)" in line]
+    assert len(negative) == 1, negative
+
+
 @pytest.mark.parametrize("gateway", [0.6], indirect=True)
 def test_watchdog_vents_when_setpoints_stop(gateway):
     probe, pub, _ = gateway

@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
+from pathlib import Path
 from collections.abc import Callable, Sequence
 from typing import TextIO
 
@@ -25,7 +27,7 @@ from bha_ros.can.codec import (
     encode_simple,
     split_command_byte,
 )
-from bha_ros.can.settings import DEFAULT_BITRATE, DEFAULT_REQUEST_ID, MAX_STANDARD_ID
+from bha_ros.can.settings import DEFAULT_REQUEST_ID, MAX_STANDARD_ID, CanSettings, load_can_settings
 from bha_ros.can.transport import open_bus
 from bha_ros.errors import BhaError
 
@@ -207,12 +209,26 @@ def run_monitor(bus: can.BusABC, decoder: TrafficDecoder, out: TextIO,
     return shown
 
 
+def monitor_settings(args: argparse.Namespace) -> tuple[CanSettings, Path]:
+    """The bus settings of `bha can monitor`: its --config file, overridden by its options."""
+    path = args.config
+    if path is None:
+        from bha_ros.bringup import share_file
+
+        path = share_file("config/can.yaml")
+    settings = load_can_settings(path)
+    given = {"interface": args.interface, "channel": args.channel, "bitrate": args.bitrate,
+             "request_id": args.request_id, "reply_id": args.reply_id}
+    return replace(settings, **{k: v for k, v in given.items() if v is not None}), Path(path)
+
+
 def _monitor(args: argparse.Namespace) -> int:
-    bus = open_bus(args.interface, args.channel, args.bitrate)
+    settings, path = monitor_settings(args)
+    bus = open_bus(settings.interface, settings.channel, settings.bitrate)
     try:
-        print(f"bha can monitor: listening on {args.interface} {args.channel} "
-              f"(Ctrl-C stops)", file=sys.stderr, flush=True)
-        run_monitor(bus, TrafficDecoder(args.request_id, args.reply_id), sys.stdout,
+        print(f"bha can monitor: listening on {settings.interface} {settings.channel} (settings from {path}; "
+              f"Ctrl-C stops)", file=sys.stderr, flush=True)
+        run_monitor(bus, TrafficDecoder(settings.request_id, settings.reply_id), sys.stdout,
                     duration_s=args.duration, count=args.count)
     except KeyboardInterrupt:
         pass  # Ctrl-C is the normal way to stop watching
@@ -261,16 +277,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="byte 0 of the request a reply answers, hex (e.g. 3D)")
     decode.set_defaults(handler=_decode)
 
-    monitor = actions.add_parser("monitor", help="print decoded traffic on a bus (Ctrl-C stops)")
-    monitor.add_argument("--interface", required=True,
-                         help="python-can interface: socketcan, pcan, virtual, ...")
-    monitor.add_argument("--channel", required=True, help="e.g. can0 or PCAN_USBBUS1")
-    monitor.add_argument("--bitrate", type=int, default=DEFAULT_BITRATE,
-                         help="bit/s (default 1000000; socketcan takes it from `ip link`)")
-    monitor.add_argument("--request-id", type=_parse_id, default=DEFAULT_REQUEST_ID,
-                         help="id of host requests (default 0x601)")
+    monitor = actions.add_parser(
+        "monitor", help="print decoded traffic on a bus (Ctrl-C stops)",
+        description="Print every frame on the bus, decoded. Bus and ids come from --config (default: "
+                    "the installed config/can.yaml, which pressure_command reads too); an option given "
+                    "here overrides its value.")
+    monitor.add_argument("--config", type=Path, default=None, metavar="FILE",
+                         help="CAN settings YAML (default: share/bha_ros/config/can.yaml)")
+    monitor.add_argument("--interface", help="python-can interface: socketcan, pcan, virtual, ... (default: from --config)")
+    monitor.add_argument("--channel", help="e.g. can0 or PCAN_USBBUS1 (default: from --config)")
+    monitor.add_argument("--bitrate", type=int, default=None,
+                         help="bit/s (default: from --config; socketcan takes it from `ip link`)")
+    monitor.add_argument("--request-id", type=_parse_id, default=None,
+                         help="id of host requests (default: from --config)")
     monitor.add_argument("--reply-id", type=_parse_id, default=None,
-                         help="id of terminal replies (default: any other id)")
+                         help="id of terminal replies (default: from --config; there null = any other id)")
     monitor.add_argument("--duration", type=float, default=None, metavar="S",
                          help="stop after S seconds (default: run until Ctrl-C)")
     monitor.add_argument("--count", type=int, default=None, metavar="N",

@@ -21,6 +21,7 @@ from bha_msgs.msg import BellowsPressures
 from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.control.tip_controller import ControllerGains, TipController
 from bha_ros.errors import BhaError
+from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.nodes import DEFAULT_NAMESPACE
 from bha_ros.nodes.model_files import model_config_path
@@ -67,6 +68,8 @@ class ControllerNode(Node):
         self.tip_time = None
         self.last_update = None
         self.status = (DiagnosticStatus.OK, "waiting for a target")
+        self.warnings = LogThrottle(self.get_logger().warning)  # counts are on /diagnostics
+        self.targets = {"targets_rejected": 0, "targets_unreachable": 0}
         qos = QoSProfile(depth=10)
         self.pub = self.create_publisher(BellowsPressures, "pressure_setpoint", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
@@ -84,7 +87,8 @@ class ControllerNode(Node):
             ff = self.law.set_target(target)
         except BhaError as exc:
             self.status = (DiagnosticStatus.WARN, f"target rejected: {exc}")
-            self.get_logger().warning(self.status[1])
+            self.targets["targets_rejected"] += 1
+            self.warnings.warn("rejected", self.status[1])
             return
         if ff.reachable:
             self.status = (DiagnosticStatus.OK, f"tracking target {np.round(target, 4).tolist()} m")
@@ -92,7 +96,8 @@ class ControllerNode(Node):
             self.status = (DiagnosticStatus.WARN,
                            f"target unreachable ({ff.distance_m * 1e3:.1f} mm beyond the model's reach): "
                            f"going to the nearest reachable point {np.round(ff.reference_m, 4).tolist()} m")
-            self.get_logger().warning(self.status[1])
+            self.targets["targets_unreachable"] += 1
+            self.warnings.warn("unreachable", self.status[1])
 
     def _on_tip(self, msg: PoseStamped) -> None:
         p = msg.pose.position
@@ -124,6 +129,7 @@ class ControllerNode(Node):
         self.pub.publish(msg)
 
     def _publish_diagnostics(self) -> None:
+        self.warnings.flush()
         level, message = self.status
         st = DiagnosticStatus(level=level, name=f"{self.get_namespace().rstrip('/')}/controller", message=message)
         err = None if self.tip is None or self.law.ff is None else np.linalg.norm(self.law.ff.reference_m - self.tip)
@@ -131,6 +137,7 @@ class ControllerNode(Node):
                      KeyValue(key="tip_error_m", value="" if err is None else f"{err:.5f}"),
                      KeyValue(key="saturated_channels", value=" ".join(
                          n for n, s in zip(self.names, self.law.saturated) if s))]
+        st.values += [KeyValue(key=k, value=str(v)) for k, v in self.targets.items()]
         self.pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[st]))
 
 

@@ -28,6 +28,7 @@ from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S, SlewLimiter
 from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA, Rejection, SetpointValidator
 from bha_ros.command.watchdog import Watchdog, WatchdogAction
 from bha_ros.errors import BhaError
+from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.interface import BELLOWS_NAMES
 from bha_ros.nodes import DEFAULT_NAMESPACE
 from bha_ros.nodes.parameters import ParamSpec, declare_all
@@ -82,6 +83,7 @@ class PressureCommandNode(Node):
         self.last_sent_s = -1e9
         self.enabled = True
         self.last_error = ""
+        self.rejections = LogThrottle(self.get_logger().warning)  # counts are on /diagnostics
         qos = QoSProfile(depth=10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         self.terminal = None
@@ -153,12 +155,12 @@ class PressureCommandNode(Node):
     def _on_setpoint(self, msg: BellowsPressures) -> None:
         if not self.enabled:
             self.validator.rejected["disabled"] += 1
-            self.get_logger().warning("set-point refused: gateway disabled (call enable)", throttle_duration_sec=1.0)
+            self.rejections.warn("disabled", "set-point refused: gateway disabled (call ~/enable)")
             return
         result = self.validator(list(msg.names), list(msg.pressures))
         if isinstance(result, Rejection):
-            self.get_logger().warning(f"set-point rejected ({result.reason.value}): {result.message}; "
-                                      "last valid command stays in force")
+            self.rejections.warn(result.reason.value, f"set-point rejected ({result.reason.value}): "
+                                 f"{result.message}; last valid command stays in force")
             return
         now = self._now()
         if self.watchdog.feed(now):
@@ -212,6 +214,7 @@ class PressureCommandNode(Node):
 
     # --- diagnostics and stop -------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
+        self.rejections.flush()
         now = self._now()
         values = {**self.validator.counters(), **self.watchdog.counters()}
         values["rejected_disabled"] = self.validator.rejected["disabled"]

@@ -24,6 +24,7 @@ from visualization_msgs.msg import MarkerArray
 from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA, Rejection, validate_setpoint
 from bha_ros.errors import BhaError
+from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.model.interface import ArmSnapshot
 from bha_ros.model.valves import ValveModel
@@ -81,7 +82,8 @@ class SimulatorNode(Node):
         self.wrench = np.zeros(6)
         self.paused = bool(self.p["start_paused"])
         self.failed: str | None = None
-        self.counts = {"commands": 0, "rejected": 0, "steps": 0, "overruns": 0}
+        self.counts = {"commands": 0, "rejected": 0, "rejected_wrenches": 0, "steps": 0, "overruns": 0}
+        self.warnings = LogThrottle(self.get_logger().warning)  # counts are on /diagnostics
         self.snap: ArmSnapshot = self.model.reset()
         self._state_msg: ArmState | None = None
         self._last_frozen_publish = -1e9
@@ -133,8 +135,7 @@ class SimulatorNode(Node):
             behind = self.sim0 + rtf * (time.monotonic() - self.wall0) - self.snap.time_s
             if behind > _MAX_CATCH_UP_PERIODS * self.publish_period * rtf:
                 self.counts["overruns"] += 1
-                self.get_logger().warning("simulation cannot keep up with real_time_factor; re-anchoring",
-                                          throttle_duration_sec=5.0)
+                self.warnings.warn("overrun", "simulation cannot keep up with real_time_factor; re-anchoring")
                 self._anchor()
             # At most one publish period per call, so commands are taken in between; a
             # simulation that is behind is called again at once by the timer.
@@ -164,7 +165,7 @@ class SimulatorNode(Node):
         values = validate_setpoint(list(msg.names), list(msg.pressures), self.names, HARDWARE_MAX_PRESSURE_PA)
         if isinstance(values, Rejection):
             self.counts["rejected"] += 1
-            self.get_logger().warning(f"sim/pressure_command rejected: {values}", throttle_duration_sec=1.0)
+            self.warnings.warn(f"command {values.reason.value}", f"sim/pressure_command rejected: {values}")
             return
         self.counts["commands"] += 1
         self.command_pa = values
@@ -177,7 +178,8 @@ class SimulatorNode(Node):
         try:
             self.model.check_tip_wrench(w)
         except BhaError as exc:
-            self.get_logger().warning(f"tip_wrench rejected, previous one stays: {exc}", throttle_duration_sec=1.0)
+            self.counts["rejected_wrenches"] += 1
+            self.warnings.warn("tip_wrench", f"tip_wrench rejected, previous one stays: {exc}")
             return
         self.wrench = w
 
@@ -259,6 +261,7 @@ class SimulatorNode(Node):
             self.pub_clock.publish(Clock(clock=convert.stamp(snap.time_s)))
 
     def _publish_diagnostics(self) -> None:
+        self.warnings.flush()
         level = DiagnosticStatus.ERROR if self.failed else DiagnosticStatus.OK
         message = self.failed or ("paused" if self.paused else "running")
         status = DiagnosticStatus(level=level, name=f"{self.get_namespace().rstrip('/')}/simulator",
