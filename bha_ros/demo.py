@@ -255,13 +255,35 @@ def run(out: Path, scenarios: list[str]) -> int:
     print(f"\nbha demo: finished in {time.monotonic() - started:.0f} s; everything is under {out}/")
     for name, summary in results.items():
         print(f"  {name}: {out / name}/  (bag, *.png, summary.json, logs/)")
-        print("    " + ", ".join(f"{k} = {v}" for k, v in _headline(summary).items()))
+        for line in headline(summary):
+            print(f"    {line}")
     return 0
 
 
-def _headline(summary: dict) -> dict:
-    keys = ("duration_s", "dominant_period_s", "tracking_rms_m", "tracking_max_m")
-    return {k: summary[k] for k in keys if summary.get(k) is not None}
+def _mm(values: list[float]) -> str:
+    return "[" + ", ".join(str(round(v)) for v in values) + "] mm"  # round(): no "-0"
+
+
+def headline(summary: dict) -> list[str]:
+    """The figures of a `bha plot` summary worth reading at the end of a run, one a line,
+    to their meaningful digits."""
+    lines = [f"{summary['duration_s']:.3f} s recorded"]
+    if summary.get("dominant_period_s") is not None:
+        lines[0] += f", dominant period of the tip {summary['dominant_period_s']:.3f} s (free vibration)"
+    for i, row in enumerate(summary.get("targets", []), 1):
+        settle = row["time_to_2mm_s"]
+        lines.append(f"target {i} {_mm(row['target_mm'])} (a {row['step_mm']:.1f} mm step): "
+                     + (f"within 2 mm after {settle:.3f} s" if settle is not None else "never within 2 mm")
+                     + f", overshoot {row['overshoot_mm']:.2f} mm, error {row['settled_error_mm']:.2f} mm "
+                       f"at the end of its {row['hold_s']:.1f} s hold")
+    for row in summary.get("tip_loads", []):
+        force = row["force_n"]
+        what = "load released" if not any(force) else f"push ({', '.join(f'{f:g}' for f in force)}) N"
+        back = row["recovery_to_2mm_s"]
+        lines.append(f"{what}: peak deviation {row['peak_deviation_mm']:.2f} mm, "
+                     + (f"back within 2 mm after {back:.3f} s" if back is not None else "not back within 2 mm")
+                     + f", {row['final_deviation_mm']:.2f} mm at the end")
+    return lines
 
 
 def register(subparsers) -> None:

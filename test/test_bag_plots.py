@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib.image import imread
+from scipy.optimize import brentq
 
 import bha_ros.cli
 from bha_ros.analysis.bag_plots import TopicSeries, plot_bag, time_axis, tip_period
@@ -109,9 +110,10 @@ def test_plot_reads_the_bag_recovered(free_vibration_bag, tmp_path):
     assert summary["dominant_period_s"] == pytest.approx(PERIOD_S, rel=0.02)
 
 
-def test_tracking_error_of_a_known_offset(tmp_path, bha):
-    """Tip 3 mm beside the held target: RMS = max = 3 mm; the targets step every 2 s and
-    the 5 tip samples before the first target are not counted."""
+def test_step_targets_held_3_mm_off(tmp_path, bha):
+    """Tip 3 mm beside each held target: each target's settled error is 3 mm, it never
+    comes within 2 mm; the 5 tip samples before the first target belong to no target, and
+    a controlled run has no dominant period."""
     offset = np.array([0.0, 0.003, 0.0])
     path = tmp_path / "track"
     with BagWriter(path) as bag:
@@ -127,11 +129,59 @@ def test_tracking_error_of_a_known_offset(tmp_path, bha):
     assert status == 0
     assert "backbone.png not drawn" in err
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["tracking_samples"] == 595
-    assert summary["tracking_targets"] == 3
-    assert summary["tracking_rms_m"] == pytest.approx(0.003, abs=1e-12)
-    assert summary["tracking_max_m"] == pytest.approx(0.003, abs=1e-12)
+    assert [t["at_s"] for t in summary["targets"]] == [0.05, 2.05, 4.05]
+    assert [t["hold_s"] for t in summary["targets"]] == [2.0, 2.0, 1.94]  # the last ends with the record
+    for row in summary["targets"]:
+        assert row["settled_error_mm"] == 3.0 and row["time_to_2mm_s"] is None and row["overshoot_mm"] == 0.0
+    assert summary["dominant_period_s"] is None
+    assert "not a free vibration (step targets)" in summary["dominant_period_note"]
     assert imread(tmp_path / "out" / "tracking.png").shape[0] > 200
+
+
+def _wrench(force_n, stamp_ns):
+    t = default_typestore().types
+    vector3 = t["geometry_msgs/msg/Vector3"]
+    wrench = t["geometry_msgs/msg/Wrench"](force=vector3(x=force_n[0], y=force_n[1], z=force_n[2]),
+                                           torque=vector3(x=0.0, y=0.0, z=0.0))
+    return t["geometry_msgs/msg/WrenchStamped"](header=msgs.header(stamp_ns), wrench=wrench)
+
+
+def test_step_target_and_push_figures_from_a_bag(tmp_path, bha):
+    """A first-order approach to one target (50 mm step, tau 0.3 s) for 3 s, then a push at
+    3 s that moves the tip P (t/tau) e^(1 - t/tau) sideways (P = 8 mm, tau = 0.25 s) for 3 s:
+    the summary holds the analytic figures at the bag's 100 Hz resolution."""
+    target = np.array([0.10, 0.0, 0.30])
+    path = tmp_path / "push"
+    with BagWriter(path) as bag:
+        for i in range(600):
+            t, stamp = i / RATE_HZ, SIM_T0_NS + i * 10_000_000
+            tip = target.copy()
+            if t < 3.0:
+                tip[0] -= 0.05 * math.exp(-t / 0.3)
+            else:
+                s = t - 3.0
+                tip[1] += 0.008 * (s / 0.25) * math.exp(1 - s / 0.25)
+            if i == 0:
+                bag.write("/bha/tip_target", msgs.POINT_STAMPED, msgs.serialize(msgs.point_stamped(target, stamp)), stamp)
+            if i == 300:
+                bag.write("/bha/tip_wrench", "geometry_msgs/msg/WrenchStamped",
+                          msgs.serialize(_wrench([0.0, 1.0, 0.0], stamp)), stamp)
+            bag.write("/bha/tip_pose", msgs.POSE_STAMPED, msgs.serialize(msgs.pose_stamped([*tip, 0, 0, 0, 1], stamp)),
+                      stamp + 1)
+    status, _, err = bha("plot", path, "--out", tmp_path / "out")
+    assert status == 0, err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    (step,) = summary["targets"]
+    assert step["at_s"] == 0.0 and step["hold_s"] == 3.0 and step["step_mm"] == 50.0
+    assert step["time_to_2mm_s"] == pytest.approx(0.3 * math.log(50 / 2), abs=0.01)
+    assert step["settled_error_mm"] == pytest.approx(50 * math.exp(-2.99 / 0.3), abs=0.005)
+    assert step["overshoot_mm"] == 0.0
+    (push,) = summary["tip_loads"]
+    assert push["at_s"] == 3.0 and push["force_n"] == [0.0, 1.0, 0.0]
+    assert push["peak_deviation_mm"] == pytest.approx(8.0, abs=0.01)
+    recovery = brentq(lambda s: 0.008 * (s / 0.25) * math.exp(1 - s / 0.25) - 0.002, 0.25, 3.0)
+    assert push["recovery_to_2mm_s"] == pytest.approx(recovery, abs=0.01)
+    assert "tip load changes" in summary["dominant_period_note"]
 
 
 def test_plot_errors(tmp_path, bha):

@@ -3,7 +3,7 @@
 Topics are found by message type and name suffix (any namespace): `.../arm_state`
 (bha_msgs/ArmState), `.../tip_pose` (geometry_msgs/PoseStamped), `.../pressure` and
 `.../pressure_setpoint` (bha_msgs/BellowsPressures), `.../tip_target`
-(geometry_msgs/PointStamped).
+(geometry_msgs/PointStamped), `.../tip_wrench` (geometry_msgs/WrenchStamped).
 
 Time axis: the messages' header stamps when they form one clock (the simulator stamps with
 simulated time, so periods are the model's even when it ran slower than real time), else
@@ -11,8 +11,11 @@ the receive times; in seconds from the earliest message used.
 
 Writes tip_response.png and backbone.png (the seed paper's figures, from
 bha_ros.analysis.plots), pressures.png, tracking.png when tip targets were recorded, and
-summary.json: duration, message counts, dominant period of the tip response, tracking RMS
-and maximum error.
+summary.json, a report for people (figures rounded to what they mean: ms, 0.01 mm):
+duration and message counts; for a free vibration (no targets, no load changes, a constant
+set-point) the dominant period of the tip; for step targets, per target the error at the end
+of its hold, the time to within 2 mm and the overshoot; per tip load step the peak deviation
+and the recovery time (bha_ros.analysis.step_response).
 """
 from __future__ import annotations
 
@@ -27,6 +30,7 @@ from matplotlib.figure import Figure
 
 from bha_ros.analysis.plots import plot_backbones, plot_tip_response
 from bha_ros.analysis.signal import dominant_period_s
+from bha_ros.analysis.step_response import DEFAULT_TOLERANCE_M, disturbance_metrics, step_metrics
 from bha_ros.bag.errors import BagError
 from bha_ros.bag.reader import BagReader
 from bha_ros.errors import BhaError
@@ -37,6 +41,7 @@ ARM_STATE = "bha_msgs/msg/ArmState"
 TIP_POSE = "geometry_msgs/msg/PoseStamped"
 PRESSURES = "bha_msgs/msg/BellowsPressures"
 TIP_TARGET = "geometry_msgs/msg/PointStamped"
+TIP_WRENCH = "geometry_msgs/msg/WrenchStamped"
 # Number of instants drawn in backbone.png, evenly spread over the recording.
 BACKBONE_FRAMES = 6
 # Largest ratio of header-stamp span to receive-time span still taken as one clock.
@@ -64,6 +69,7 @@ class BagTopics:
     pressure: str | None
     pressure_setpoint: str | None
     tip_target: str | None
+    tip_wrench: str | None = None
 
 
 def find_topic(bag: BagReader, msgtype: str, suffix: str, namespace: str | None = None) -> str | None:
@@ -93,6 +99,7 @@ def find_topics(bag: BagReader, namespace: str | None = None) -> BagTopics:
         pressure=find_topic(bag, PRESSURES, "pressure", namespace),
         pressure_setpoint=find_topic(bag, PRESSURES, "pressure_setpoint", namespace),
         tip_target=find_topic(bag, TIP_TARGET, "tip_target", namespace),
+        tip_wrench=find_topic(bag, TIP_WRENCH, "tip_wrench", namespace),
     )
 
 
@@ -118,7 +125,8 @@ def _pressures_in_order(obj: object) -> np.ndarray:
 def read_series(bag: BagReader, topics: BagTopics) -> dict[str, TopicSeries]:
     """One pass over the bag: tip positions (m), pressures (Pa), targets (m) per topic.
 
-    Keys: "tip" (from arm_state, else tip_pose), "pressure", "pressure_setpoint", "tip_target".
+    Keys: "tip" (from arm_state, else tip_pose), "pressure", "pressure_setpoint", "tip_target",
+    "tip_wrench" (force and torque, N and N m).
     """
     tip_topic = topics.arm_state or topics.tip_pose
     wanted = {
@@ -126,6 +134,7 @@ def read_series(bag: BagReader, topics: BagTopics) -> dict[str, TopicSeries]:
         topics.pressure: "pressure",
         topics.pressure_setpoint: "pressure_setpoint",
         topics.tip_target: "tip_target",
+        topics.tip_wrench: "tip_wrench",
     }
     wanted.pop(None, None)
     series = {key: TopicSeries(topic) for topic, key in wanted.items()}
@@ -139,6 +148,8 @@ def read_series(bag: BagReader, topics: BagTopics) -> dict[str, TopicSeries]:
             s.values.append(_position(pose.position))
         elif key == "tip_target":
             s.values.append(_position(obj.point))
+        elif key == "tip_wrench":
+            s.values.append(_position(obj.wrench.force) + _position(obj.wrench.torque))
         else:
             s.values.append(_pressures_in_order(obj))
     return series
@@ -207,6 +218,86 @@ def tracking_error(tip_t: np.ndarray, tip_xyz: np.ndarray, target_t: np.ndarray,
     valid = index >= 0
     error[valid] = np.linalg.norm(tip_xyz[valid] - target_xyz[index[valid]], axis=1)
     return error
+
+
+def _rounded(value: float | None, decimals: int) -> float | None:
+    return None if value is None else round(float(value), decimals)
+
+
+def _mm(value_m: float | None) -> float | None:
+    """Metres as millimetres to 0.01 mm, for the summary."""
+    return None if value_m is None else round(float(value_m) * 1e3, 2) + 0.0  # + 0.0: no -0.0
+
+
+def _change_indices(values: np.ndarray, initial: np.ndarray | None = None) -> list[int]:
+    """Indices of the messages that change the value (the first one always, unless it
+    equals `initial`); repeats of the same value are one event."""
+    previous = initial
+    out = []
+    for i, v in enumerate(values):
+        if previous is None or not np.allclose(v, previous, equal_nan=True):
+            out.append(i)
+        previous = v
+    return out
+
+
+def forcing(series: dict[str, TopicSeries]) -> str:
+    """What makes the run more than a free vibration ("" when nothing does): step targets,
+    tip load changes or a set-point that changes."""
+    reasons = []
+    target, wrench, setpoint = (series.get(k) for k in ("tip_target", "tip_wrench", "pressure_setpoint"))
+    if target is not None and target.values:
+        reasons.append("step targets")
+    if wrench is not None and wrench.values and _change_indices(np.asarray(wrench.values), np.zeros(6)):
+        reasons.append("tip load changes")
+    if setpoint is not None and len(_change_indices(np.asarray(setpoint.values))) > 1:
+        reasons.append("set-point changes")
+    return ", ".join(reasons)
+
+
+def response_report(tip_t: np.ndarray, tip_xyz: np.ndarray, series: dict[str, TopicSeries],
+                    t_of: dict[str, np.ndarray], tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
+    """Per step target and per tip load step, from its time to the next event (or the end of
+    the record): summary entries "targets" and "tip_loads" (empty runs give none)."""
+    target, wrench = series.get("tip_target"), series.get("tip_wrench")
+    targets = [] if target is None or not target.values else [
+        (float(t_of[target.topic][i]), np.asarray(target.values[i])) for i in _change_indices(np.asarray(target.values))]
+    loads = [] if wrench is None or not wrench.values else [
+        (float(t_of[wrench.topic][i]), np.asarray(wrench.values[i]))
+        for i in _change_indices(np.asarray(wrench.values), np.zeros(6))]
+    events = sorted([t for t, _ in targets] + [t for t, _ in loads])
+    record_end = float(tip_t[-1]) + 1e-9
+
+    def next_event(t: float) -> float:
+        return min([e for e in events if e > t] + [record_end])
+
+    report: dict = {}
+    rows = []
+    for t, xyz in targets:
+        if np.count_nonzero((tip_t >= t) & (tip_t < next_event(t))) < 2:
+            continue
+        m = step_metrics(tip_t, tip_xyz, xyz, t, next_event(t), tolerance_m)
+        rows.append({"at_s": _rounded(t, 3), "target_mm": [_mm(v) for v in xyz], "hold_s": _rounded(next_event(t) - t, 3),
+                     "step_mm": _mm(m.step_m), "settled_error_mm": _mm(m.settled_error_m),
+                     f"time_to_{tolerance_m * 1e3:g}mm_s": _rounded(m.time_to_tolerance_s, 3),
+                     "overshoot_mm": _mm(m.overshoot_m)})
+    if rows:
+        report["targets"] = rows
+    rows = []
+    for t, wrench_values in loads:
+        if np.count_nonzero((tip_t >= t) & (tip_t < next_event(t))) < 2:
+            continue
+        held = [xyz for tt, xyz in targets if tt <= t]
+        # With no target the tip should stay where the load found it.
+        reference = held[-1] if held else tip_xyz[np.searchsorted(tip_t, t)]
+        m = disturbance_metrics(tip_t, tip_xyz, reference, t, next_event(t), tolerance_m)
+        rows.append({"at_s": _rounded(t, 3), "force_n": [_rounded(v, 3) for v in wrench_values[:3]],
+                     "peak_deviation_mm": _mm(m.peak_deviation_m),
+                     f"recovery_to_{tolerance_m * 1e3:g}mm_s": _rounded(m.recovery_time_s, 3),
+                     "final_deviation_mm": _mm(m.final_deviation_m)})
+    if rows:
+        report["tip_loads"] = rows
+    return report
 
 
 def plot_pressures(measured: tuple[np.ndarray, np.ndarray] | None, setpoint: tuple[np.ndarray, np.ndarray] | None,
@@ -286,7 +377,7 @@ def plot_bag(bag: BagReader, out_dir: str | Path, *, namespace: str | None = Non
     notes: list[str] = []
     summary: dict = {
         "bag": str(bag.path),
-        "duration_s": bag.duration_ns / 1e9,
+        "duration_s": _rounded(bag.duration_ns / 1e9, 3),
         "message_counts": {t.name: t.message_count for t in sorted(bag.topics.values(), key=lambda t: t.name)},
         "time_source": time_source,
         "topics": {k: v for k, v in vars(topics).items() if v},
@@ -297,11 +388,16 @@ def plot_bag(bag: BagReader, out_dir: str | Path, *, namespace: str | None = Non
         tip_t, tip_xyz = t_of[tip.topic], np.asarray(tip.values)
         written.append(plot_tip_response(tip_t, tip_xyz, out / "tip_response.png",
                                          f"Tip response, {name}", tip.topic))
-        period, axis, why = tip_period(tip_t, tip_xyz)
-        summary["dominant_period_s"] = period
-        summary["dominant_period_axis"] = axis
-        if why:
-            summary["dominant_period_note"] = why
+        forced = forcing(series)
+        if forced:
+            summary["dominant_period_s"] = None
+            summary["dominant_period_note"] = f"not a free vibration ({forced}): no dominant period"
+        else:
+            period, axis, why = tip_period(tip_t, tip_xyz)
+            summary["dominant_period_s"] = _rounded(period, 3)
+            summary["dominant_period_axis"] = axis
+            if why:
+                summary["dominant_period_note"] = why
     else:
         notes.append("tip_response.png not drawn: no .../arm_state or .../tip_pose messages")
         summary["dominant_period_s"] = None
@@ -326,11 +422,8 @@ def plot_bag(bag: BagReader, out_dir: str | Path, *, namespace: str | None = Non
         error = tracking_error(t_of[tip.topic], np.asarray(tip.values), target_t, target_xyz)
         written.append(plot_tracking(t_of[tip.topic], np.asarray(tip.values), target_t, target_xyz, error,
                                      out / "tracking.png", f"Tip tracking, {name}"))
-        valid = error[~np.isnan(error)]
-        summary["tracking_rms_m"] = float(np.sqrt(np.mean(valid**2))) if len(valid) else None
-        summary["tracking_max_m"] = float(np.max(valid)) if len(valid) else None
-        summary["tracking_samples"] = int(len(valid))
-        summary["tracking_targets"] = int(len(target_t))
+    if tip is not None and len(tip.values) >= 2:
+        summary.update(response_report(t_of[tip.topic], np.asarray(tip.values), series, t_of))
 
     if notes:
         summary["notes"] = notes
