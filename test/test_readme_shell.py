@@ -147,6 +147,15 @@ def user(tmp_path, ros_domain_id):
         shell.kill()
 
 
+# The sections whose bash blocks the tests below run, line by line.
+RUN_SECTIONS = ("", "Running the suite", "Bags")
+
+
+def test_every_shell_block_is_in_a_section_run_here():
+    with_shell = {h for h, body in _sections(README) if _blocks(body, "bash")}
+    assert with_shell <= set(RUN_SECTIONS), f"bash blocks no test runs, in: {with_shell - set(RUN_SECTIONS)}"
+
+
 def test_quick_start_make_lines_are_the_ci_job():
     lines = shell_lines("")
     make_lines = [line for line in lines if line.startswith("make ")]

@@ -10,7 +10,6 @@ import argparse
 import sys
 import time
 from dataclasses import replace
-from pathlib import Path
 from collections.abc import Callable, Sequence
 from typing import TextIO
 
@@ -27,7 +26,8 @@ from bha_ros.can.codec import (
     encode_simple,
     split_command_byte,
 )
-from bha_ros.can.settings import DEFAULT_REQUEST_ID, MAX_STANDARD_ID, CanSettings, load_can_settings
+from bha_ros.can.bus_options import add_bus_options, bus_settings
+from bha_ros.can.settings import DEFAULT_REQUEST_ID, MAX_STANDARD_ID, CanSettings
 from bha_ros.can.transport import open_bus
 from bha_ros.errors import BhaError
 
@@ -209,25 +209,20 @@ def run_monitor(bus: can.BusABC, decoder: TrafficDecoder, out: TextIO,
     return shown
 
 
-def monitor_settings(args: argparse.Namespace) -> tuple[CanSettings, Path]:
-    """The bus settings of `bha can monitor`: its --config file, overridden by its options."""
-    path = args.config
-    if path is None:
-        from bha_ros.bringup import share_file
-
-        path = share_file("config/can.yaml")
-    settings = load_can_settings(path)
-    given = {"interface": args.interface, "channel": args.channel, "bitrate": args.bitrate,
-             "request_id": args.request_id, "reply_id": args.reply_id}
-    return replace(settings, **{k: v for k, v in given.items() if v is not None}), Path(path)
+def monitor_settings(args: argparse.Namespace) -> CanSettings:
+    """The bus of `bha can monitor`: its --can-config settings (the gateway's), with every
+    option given on the command line in place of the file's value."""
+    settings = bus_settings(args.can_config, args.interface, args.channel)
+    given = {"bitrate": args.bitrate, "request_id": args.request_id, "reply_id": args.reply_id}
+    return replace(settings, **{k: v for k, v in given.items() if v is not None})
 
 
 def _monitor(args: argparse.Namespace) -> int:
-    settings, path = monitor_settings(args)
+    settings = monitor_settings(args)
     bus = open_bus(settings.interface, settings.channel, settings.bitrate)
     try:
-        print(f"bha can monitor: listening on {settings.interface} {settings.channel} (settings from {path}; "
-              f"Ctrl-C stops)", file=sys.stderr, flush=True)
+        print(f"bha can monitor: listening on {settings.interface} {settings.channel} (settings from "
+              f"{args.can_config or 'the installed config/can.yaml'}; Ctrl-C stops)", file=sys.stderr, flush=True)
         run_monitor(bus, TrafficDecoder(settings.request_id, settings.reply_id), sys.stdout,
                     duration_s=args.duration, count=args.count)
     except KeyboardInterrupt:
@@ -235,6 +230,16 @@ def _monitor(args: argparse.Namespace) -> int:
     finally:
         bus.shutdown()
     return 0
+
+
+def _failsafe_vent(args: argparse.Namespace) -> int:
+    from bha_ros.can.failsafe import failsafe_vent
+
+    settings = bus_settings(args.can_config, args.interface, args.channel)
+    report = failsafe_vent(settings, settle_timeout_s=args.settle_timeout)
+    where = f"{settings.interface}:{settings.channel}"
+    print(f"bha can failsafe-vent ({where}): {report.describe()}", file=sys.stderr)
+    return 0 if report.ok else 1
 
 
 def _show_help(parser: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]:
@@ -279,21 +284,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     monitor = actions.add_parser(
         "monitor", help="print decoded traffic on a bus (Ctrl-C stops)",
-        description="Print every frame on the bus, decoded. Bus and ids come from --config (default: "
-                    "the installed config/can.yaml, which pressure_command reads too); an option given "
-                    "here overrides its value.")
-    monitor.add_argument("--config", type=Path, default=None, metavar="FILE",
-                         help="CAN settings YAML (default: share/bha_ros/config/can.yaml)")
-    monitor.add_argument("--interface", help="python-can interface: socketcan, pcan, virtual, ... (default: from --config)")
-    monitor.add_argument("--channel", help="e.g. can0 or PCAN_USBBUS1 (default: from --config)")
+        description="Print every frame on the bus, decoded. Bus and ids come from --can-config "
+                    "(default: the installed config/can.yaml, which pressure_command reads too); an "
+                    "option given here replaces its value.")
+    add_bus_options(monitor)
     monitor.add_argument("--bitrate", type=int, default=None,
-                         help="bit/s (default: from --config; socketcan takes it from `ip link`)")
+                         help="bit/s (default: from --can-config; socketcan takes it from `ip link`)")
     monitor.add_argument("--request-id", type=_parse_id, default=None,
-                         help="id of host requests (default: from --config)")
+                         help="id of host requests (default: from --can-config)")
     monitor.add_argument("--reply-id", type=_parse_id, default=None,
-                         help="id of terminal replies (default: from --config; there null = any other id)")
+                         help="id of terminal replies (default: from --can-config; there null = any other id)")
     monitor.add_argument("--duration", type=float, default=None, metavar="S",
                          help="stop after S seconds (default: run until Ctrl-C)")
     monitor.add_argument("--count", type=int, default=None, metavar="N",
                          help="stop after N frames (default: no limit)")
     monitor.set_defaults(handler=_monitor)
+
+    failsafe = actions.add_parser(
+        "failsafe-vent", help="vent the terminal and stop its closed loop (after a gateway crash)",
+        description="Last resort when the pressure_command gateway died without its clean stop: "
+                    "command 0 mbar on every channel, wait until the read-back pressures have "
+                    "fallen, stop the closed loop. Not slew-limited. Exit status 1 if any step "
+                    "failed. `bha bringup` and the launch file run it by themselves.")
+    add_bus_options(failsafe)
+    failsafe.add_argument("--settle-timeout", type=float, default=2.0, metavar="S",
+                          help="longest wait for the pressures to fall, s (default 2)")
+    failsafe.set_defaults(handler=_failsafe_vent)
