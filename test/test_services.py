@@ -12,11 +12,11 @@ import pytest
 from rclpy.node import NodeNameNonExistentError
 from std_srvs.srv import SetBool
 
+from bha_ros.bringup import suite_nodes
 from ros_harness import NodeProcesses, Probe, wait_until
 
 pytestmark = pytest.mark.ros
 
-NODES = ("simulator", "pressure_command", "controller", "recorder")
 OWN_SERVICES = {
     "/bha/simulator/reset", "/bha/simulator/pause",
     "/bha/pressure_command/enable", "/bha/pressure_command/vent",
@@ -24,10 +24,10 @@ OWN_SERVICES = {
 }
 
 
-def _servers(probe: Probe) -> dict[str, list[str]]:
-    """Service name -> the nodes (of NODES, in /bha) that offer it."""
+def _servers(probe: Probe, names: list[str]) -> dict[str, list[str]]:
+    """Service name -> the nodes (of `names`, in /bha) that offer it."""
     servers = defaultdict(list)
-    for name in NODES:
+    for name in names:
         try:
             offered = probe.node.get_service_names_and_types_by_node(name, "/bha")
         except NodeNameNonExistentError:  # not (yet) on the graph
@@ -38,17 +38,21 @@ def _servers(probe: Probe) -> dict[str, list[str]]:
 
 
 def test_no_two_nodes_offer_the_same_service(ros_domain_id, tmp_path):
+    # What `bha bringup --record` starts, with its installed params files (the paper model
+    # for the simulator only because it starts fastest; services do not depend on it).
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    nodes.start("simulator", "-p", "model:=paper")
-    nodes.start("pressure_command")
-    nodes.start("controller")
-    nodes.start("recorder", "-p", f"output:={tmp_path / 'bag'}")
+    suite = suite_nodes("sim", "paper", "bha", controller=True, record=str(tmp_path / "bag"))
+    names = [n.executable for n in suite]
+    assert {"simulator", "pressure_command", "controller", "recorder"} <= set(names)
+    for node in suite:
+        nodes.start(node)
     probe = Probe(ros_domain_id)
     try:
         # Each node's parameter services mark it as fully discovered.
-        wait_until(lambda: OWN_SERVICES <= set(_servers(probe)) and all(
-            f"/bha/{n}/get_parameters" in _servers(probe) for n in NODES), 90, "every node's services on the graph")
-        servers = _servers(probe)
+        wait_until(lambda: OWN_SERVICES <= set(_servers(probe, names)) and all(
+            f"/bha/{n}/get_parameters" in _servers(probe, names) for n in names), 90,
+            "every node's services on the graph")
+        servers = _servers(probe, names)
         shared = {service: offered for service, offered in servers.items() if len(offered) > 1}
         assert not shared, f"services with more than one server: {shared}"
         # The gateway's switch reaches the gateway, every time.
@@ -57,5 +61,5 @@ def test_no_two_nodes_offer_the_same_service(ros_domain_id, tmp_path):
             assert reply.success and reply.message == "disabled and venting"
     finally:
         probe.close()
-        for name in NODES:
-            assert nodes.stop(name) == 0, nodes.log(name)
+        for name in names:
+            assert nodes.stop_node(name) == 0, nodes.log(name)
