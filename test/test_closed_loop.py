@@ -77,7 +77,9 @@ def loop(tmp_path_factory, module_domain_id):
     domain = module_domain_id
     tmp = tmp_path_factory.mktemp("closed_loop")
     nodes = NodeProcesses(domain, tmp)
-    nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
+    # Half real time: the test is about the loop in simulated time, and a loaded machine must
+    # not starve the controller of the wall time one simulated second needs.
+    nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true", "-p", "real_time_factor:=0.5")
     nodes.run("pressure_command", "-p", "use_sim_time:=true")
     nodes.run("controller", "-p", f"model_config:={_wrong_model_config(tmp / 'wrong.yaml')}",
                 "-p", "use_sim_time:=true")
