@@ -265,3 +265,12 @@ def test_socketcan_vcan0_round_trip():
         client.start_closed_loop()
         client.set_pressures_mbar([100, 200, 300, 400, 500, 600, 700, 800])
         assert client.get_pressures_mbar() == [100, 200, 300, 400, 500, 600, 700, 800]
+
+
+def test_vent_and_stop_still_stops_the_loop_when_the_vent_is_refused(emulator, channel):
+    with make_client(channel, retries=0) as client:
+        client.start_closed_loop()
+        emulator.inject(Fault.ERROR_REPLY, command=Command.SET_PRESSURE)
+        with pytest.raises(ErrorReply):
+            client.vent_and_stop()
+        assert not emulator.closed_loop
