@@ -1,6 +1,7 @@
 """`bha send` and `bha record`: the two everyday ROS actions, without ros2cli."""
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time
