@@ -280,9 +280,13 @@ class PressureCommandNode(LifecycleNode):
             self._forward(command, now)
 
     def _log_notices(self) -> None:
+        # One call site per severity: rclpy refuses a logging call whose severity differs
+        # from that call site's first (it raised here, in a callback, and killed the node).
         for notice in self.gateway.take_notices():
-            log = self.get_logger().warning if notice.level is NoticeLevel.WARNING else self.get_logger().info
-            log(notice.text)
+            if notice.level is NoticeLevel.WARNING:
+                self.get_logger().warning(notice.text)
+            else:
+                self.get_logger().info(notice.text)
 
     def _forward(self, pressures_pa: np.ndarray, now: float) -> None:
         if self.link is not None:
