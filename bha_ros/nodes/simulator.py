@@ -10,7 +10,7 @@ take are refused (the previous input stays). When a model step fails (no converg
 state that is not finite or outside the model's bounds) the node stops integrating and
 publishes no state at all (neither from the failed step nor the last good one, which would
 look fresh), reports ERROR with the cause on /diagnostics, and carries on from rest after
-`reset`.
+`~/reset`.
 """
 from __future__ import annotations
 
