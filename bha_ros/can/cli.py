@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 from collections.abc import Callable, Sequence
 from typing import TextIO
 
@@ -26,7 +27,7 @@ from bha_ros.can.codec import (
     split_command_byte,
 )
 from bha_ros.can.bus_options import add_bus_options, bus_settings
-from bha_ros.can.settings import DEFAULT_BITRATE, DEFAULT_REQUEST_ID, MAX_STANDARD_ID
+from bha_ros.can.settings import DEFAULT_REQUEST_ID, MAX_STANDARD_ID, CanSettings
 from bha_ros.can.transport import open_bus
 from bha_ros.errors import BhaError
 
@@ -208,12 +209,21 @@ def run_monitor(bus: can.BusABC, decoder: TrafficDecoder, out: TextIO,
     return shown
 
 
+def monitor_settings(args: argparse.Namespace) -> CanSettings:
+    """The bus of `bha can monitor`: its --can-config settings (the gateway's), with every
+    option given on the command line in place of the file's value."""
+    settings = bus_settings(args.can_config, args.interface, args.channel)
+    given = {"bitrate": args.bitrate, "request_id": args.request_id, "reply_id": args.reply_id}
+    return replace(settings, **{k: v for k, v in given.items() if v is not None})
+
+
 def _monitor(args: argparse.Namespace) -> int:
-    bus = open_bus(args.interface, args.channel, args.bitrate)
+    settings = monitor_settings(args)
+    bus = open_bus(settings.interface, settings.channel, settings.bitrate)
     try:
-        print(f"bha can monitor: listening on {args.interface} {args.channel} "
-              f"(Ctrl-C stops)", file=sys.stderr, flush=True)
-        run_monitor(bus, TrafficDecoder(args.request_id, args.reply_id), sys.stdout,
+        print(f"bha can monitor: listening on {settings.interface} {settings.channel} (settings from "
+              f"{args.can_config or 'the installed config/can.yaml'}; Ctrl-C stops)", file=sys.stderr, flush=True)
+        run_monitor(bus, TrafficDecoder(settings.request_id, settings.reply_id), sys.stdout,
                     duration_s=args.duration, count=args.count)
     except KeyboardInterrupt:
         pass  # Ctrl-C is the normal way to stop watching
@@ -272,16 +282,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="byte 0 of the request a reply answers, hex (e.g. 3D)")
     decode.set_defaults(handler=_decode)
 
-    monitor = actions.add_parser("monitor", help="print decoded traffic on a bus (Ctrl-C stops)")
-    monitor.add_argument("--interface", required=True,
-                         help="python-can interface: socketcan, pcan, virtual, ...")
-    monitor.add_argument("--channel", required=True, help="e.g. can0 or PCAN_USBBUS1")
-    monitor.add_argument("--bitrate", type=int, default=DEFAULT_BITRATE,
-                         help="bit/s (default 1000000; socketcan takes it from `ip link`)")
-    monitor.add_argument("--request-id", type=_parse_id, default=DEFAULT_REQUEST_ID,
-                         help="id of host requests (default 0x601)")
+    monitor = actions.add_parser(
+        "monitor", help="print decoded traffic on a bus (Ctrl-C stops)",
+        description="Print every frame on the bus, decoded. Bus and ids come from --can-config "
+                    "(default: the installed config/can.yaml, which pressure_command reads too); an "
+                    "option given here replaces its value.")
+    add_bus_options(monitor)
+    monitor.add_argument("--bitrate", type=int, default=None,
+                         help="bit/s (default: from --can-config; socketcan takes it from `ip link`)")
+    monitor.add_argument("--request-id", type=_parse_id, default=None,
+                         help="id of host requests (default: from --can-config)")
     monitor.add_argument("--reply-id", type=_parse_id, default=None,
-                         help="id of terminal replies (default: any other id)")
+                         help="id of terminal replies (default: from --can-config; there null = any other id)")
     monitor.add_argument("--duration", type=float, default=None, metavar="S",
                          help="stop after S seconds (default: run until Ctrl-C)")
     monitor.add_argument("--count", type=int, default=None, metavar="N",

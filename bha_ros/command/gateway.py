@@ -119,7 +119,7 @@ class Gateway:
                                                   "gateway not active (lifecycle: configure, activate)"))
         if not self.enabled:
             return self.validator.count(Rejection(RejectReason.DISABLED,
-                                                  "gateway disabled (call enable)"))
+                                                  "gateway disabled (call its ~/enable)"))
         late = check_stamp(stamp_s, now_s, self.config.max_setpoint_age_s,
                            self.config.future_tolerance_s)
         if late is not None:

@@ -4,15 +4,15 @@ Subscribes `sim/pressure_command` (BellowsPressures) and `tip_wrench` (WrenchSta
 publishes `pressure` (measured, after the valve model), `arm_state`, `tip_pose`,
 `joint_states`, `markers`, optionally `/clock`, and `/diagnostics` (all of them ground
 truth), and the arm's own sensors as the hardware reports them, `pressure_readback` and
-`string_pots` (bha_ros.nodes.simulated_sensors); services `reset`
-(std_srvs/Trigger) and `pause` (std_srvs/SetBool).
+`string_pots` (bha_ros.nodes.simulated_sensors); its own (private)
+services `~/reset` (std_srvs/Trigger) and `~/pause` (std_srvs/SetBool).
 
 Commands above the model's or the hardware's pressure range and wrenches the model cannot
 take are refused (the previous input stays). When a model step fails (no convergence, a
 state that is not finite or outside the model's bounds) the node stops integrating and
 publishes no state at all (neither from the failed step nor the last good one, which would
 look fresh), reports ERROR with the cause on /diagnostics, and carries on from rest after
-`reset`.
+`~/reset`.
 """
 from __future__ import annotations
 
@@ -33,6 +33,7 @@ from visualization_msgs.msg import MarkerArray
 from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros.command.validate import Rejection, validate_setpoint
 from bha_ros.errors import BhaError
+from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.model.interface import ArmSnapshot
 from bha_ros.model.valves import ValveModel
@@ -93,7 +94,8 @@ class SimulatorNode(Node):
         self.wrench = np.zeros(6)
         self.paused = bool(self.p["start_paused"])
         self.failed: str | None = None
-        self.counts = {"commands": 0, "rejected": 0, "steps": 0, "overruns": 0}
+        self.counts = {"commands": 0, "rejected": 0, "rejected_wrenches": 0, "steps": 0, "overruns": 0}
+        self.warnings = LogThrottle(self.get_logger().warning)  # counts are on /diagnostics
         self.snap: ArmSnapshot = self.model.reset()
         self._state_msg: ArmState | None = None
         self._last_frozen_publish = -1e9
@@ -114,8 +116,8 @@ class SimulatorNode(Node):
         self.pub_clock = self.create_publisher(Clock, "/clock", qos) if self.p["publish_clock"] else None
         self.create_subscription(BellowsPressures, "sim/pressure_command", self._on_command, qos)
         self.create_subscription(WrenchStamped, "tip_wrench", self._on_wrench, qos)
-        self.create_service(Trigger, "reset", self._on_reset)
-        self.create_service(SetBool, "pause", self._on_pause)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(SetBool, "~/pause", self._on_pause)
 
         self.publish_period = 1.0 / self.p["publish_rate"]
         self.steps_per_publish = max(1, int(round(self.publish_period / self.dt)))
@@ -151,8 +153,7 @@ class SimulatorNode(Node):
         due = self.pacer.due(time.monotonic(), self.snap.time_s)
         if due.overrun:
             self.counts["overruns"] += 1
-            self.get_logger().warning("simulation cannot keep up with real_time_factor; re-anchoring",
-                                      throttle_duration_sec=5.0)
+            self.warnings.warn("overrun", "simulation cannot keep up with real_time_factor; re-anchoring")
         steps = due.steps
         while steps > 0:
             # up to the next publish point in one model call
@@ -173,7 +174,7 @@ class SimulatorNode(Node):
             self.snap = self.model.advance(pressures, self.wrench)
         except BhaError as exc:
             self.failed = str(exc)
-            self.get_logger().error(f"model step failed, simulation stopped (call reset): {exc}")
+            self.get_logger().error(f"model step failed, simulation stopped (call ~/reset): {exc}")
             return False
         self.counts["steps"] += steps
         if self.terminal is not None:
@@ -192,7 +193,7 @@ class SimulatorNode(Node):
         values = validate_setpoint(list(msg.names), list(msg.pressures), self.names, self.max_command_pa)
         if isinstance(values, Rejection):
             self.counts["rejected"] += 1
-            self.get_logger().warning(f"sim/pressure_command rejected: {values}", throttle_duration_sec=1.0)
+            self.warnings.warn(f"command {values.reason.value}", f"sim/pressure_command rejected: {values}")
             return
         self.counts["commands"] += 1
         self.command_pa = values
@@ -205,7 +206,8 @@ class SimulatorNode(Node):
         try:
             self.model.check_tip_wrench(w)
         except BhaError as exc:
-            self.get_logger().warning(f"tip_wrench rejected, previous one stays: {exc}", throttle_duration_sec=1.0)
+            self.counts["rejected_wrenches"] += 1
+            self.warnings.warn("tip_wrench", f"tip_wrench rejected, previous one stays: {exc}")
             return
         self.wrench = w
 
@@ -286,6 +288,7 @@ class SimulatorNode(Node):
             self.pub_clock.publish(Clock(clock=convert.stamp(snap.time_s)))
 
     def _publish_diagnostics(self) -> None:
+        self.warnings.flush()
         level = DiagnosticStatus.ERROR if self.failed else DiagnosticStatus.OK
         message = self.failed or ("paused" if self.paused else "running")
         status = DiagnosticStatus(level=level, name=f"{self.get_namespace().rstrip('/')}/simulator",
