@@ -12,5 +12,8 @@
     publish_on_command: false
     valve_time_constant: 0.05  # s, estimate: the terminal's closed pressure loop
     valve_rate_limit: 1.5e6    # Pa/s, estimate
-    frame_id: bha_base
+    frame_prefix: bha_         # frames bha_base, bha_section1_plate, bha_section2_plate, bha_tip
+    mount_frame: world         # parent of bha_base on /tf_static
+    mount_xyz: [0.0, 0.0, 0.0] # m
+    mount_rpy: [0.0, 0.0, 0.0] # rad
     start_paused: false

@@ -54,11 +54,21 @@ fi
 # --- colcon build ------------------------------------------------------------------------
 src_hash=$( { find msg_defs -type f | sort | xargs cat; cat package.xml setup.py setup.cfg; ls config launch 2>/dev/null; } | sha256sum | cut -c1-16)
 if [ "$(cat install/.source-hash 2>/dev/null)" != "$src_hash" ]; then
-  say "colcon build (bha_msgs, bha_ros)"
+  # The repository root is the bha_ros package and colcon does not crawl into a package, so
+  # every package is named by its path. tf2_msgs (only TFMessage, for /tf) is built only
+  # when the prefix we build against has none: no PyPI wheel carries it, a ROS install does.
+  base_paths=(. msg_defs/bha_msgs)
+  if [ -e "$VENV/share/ament_index/resource_index/packages/tf2_msgs" ]; then
+    built="bha_msgs, bha_ros; tf2_msgs installed"
+  else
+    base_paths+=(msg_defs/tf2_msgs)
+    built="bha_msgs, tf2_msgs (TFMessage only), bha_ros"
+  fi
+  say "colcon build ($built)"
   mkdir -p log
   (
     export AMENT_PREFIX_PATH=$VENV CMAKE_PREFIX_PATH=$VENV PATH=$VENV/bin:$PATH
-    "$VENV/bin/colcon" --log-base log build --base-paths . msg_defs --symlink-install \
+    "$VENV/bin/colcon" --log-base log build --base-paths "${base_paths[@]}" --symlink-install \
       --event-handlers console_cohesion- status- summary+ \
       --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF
   ) > log/colcon-build.txt 2>&1 || { tail -40 log/colcon-build.txt >&2; die "colcon build failed (full log: log/colcon-build.txt)"; }

@@ -24,6 +24,7 @@ from visualization_msgs.msg import MarkerArray
 from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA, Rejection, validate_setpoint
 from bha_ros.errors import BhaError
+from bha_ros.frames import ArmFrames, mount_transform
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.model.interface import ArmSnapshot
 from bha_ros.model.valves import ValveModel
@@ -31,6 +32,7 @@ from bha_ros.nodes import DEFAULT_NAMESPACE, convert
 from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
+from bha_ros.nodes.tf_broadcast import ArmTfBroadcaster
 
 PARAMS = (
     ParamSpec("model", "full", "Arm model: full (3-D, pressure-driven) or paper (the seed's planar model)",
@@ -52,7 +54,13 @@ PARAMS = (
               minimum=0.0, maximum=5.0),
     ParamSpec("valve_rate_limit", 1.5e6, "Largest pressure slope of the valve terminal, Pa/s (0 = none; estimate)",
               minimum=0.0, maximum=1e9),
-    ParamSpec("frame_id", "bha_base", "Frame of every published pose and point", read_only=True),
+    ParamSpec("frame_prefix", "bha_", "Prefix of the arm's frame ids: <prefix>base (every pose and point "
+              "is in it), <prefix>section1_plate, <prefix>section2_plate, <prefix>tip", read_only=True),
+    ParamSpec("mount_frame", "world", "Parent of <prefix>base on /tf_static (e.g. the robot's base_link)",
+              read_only=True),
+    ParamSpec("mount_xyz", [0.0, 0.0, 0.0], "Position of <prefix>base in mount_frame, m", read_only=True),
+    ParamSpec("mount_rpy", [0.0, 0.0, 0.0], "Orientation of <prefix>base in mount_frame: roll, pitch, yaw, rad",
+              read_only=True),
     ParamSpec("start_paused", False, "Start with the simulation paused", read_only=True),
 )
 
@@ -104,6 +112,7 @@ class SimulatorNode(Node):
         self.steps_per_publish = max(1, int(round(self.publish_period / self.dt)))
         mr = self.p["markers_rate"]
         self.steps_per_markers = max(1, int(round(1.0 / (mr * self.dt)))) if mr > 0 else 0
+        self._start_tf()
         self._anchor()
         rtf = self.p["real_time_factor"]
         self.timer = self.create_timer(self.publish_period / rtf if rtf > 0 else 0.0, self._tick)
@@ -112,6 +121,12 @@ class SimulatorNode(Node):
         self.get_logger().info(
             f"model {self.p['model']} from {config}, dt {self.dt * 1e3:g} ms, "
             f"real-time factor {rtf:g}, publishing at {self.p['publish_rate']:g} Hz")
+
+    def _start_tf(self) -> None:
+        self.frames = ArmFrames(self.p["frame_prefix"], sections=len(self.snap.plate_poses))
+        mount = mount_transform(self.frames, self.p["mount_frame"], list(self.p["mount_xyz"]),
+                                list(self.p["mount_rpy"]))
+        self.tf = ArmTfBroadcaster(self, self.frames, mount, self._header().stamp)
 
     # --- time keeping -----------------------------------------------------------------
     def _anchor(self) -> None:
@@ -222,7 +237,7 @@ class SimulatorNode(Node):
     # --- outputs -----------------------------------------------------------------------
     def _header(self) -> Header:
         return Header(stamp=convert.stamp(self.snap.time_s) if self.pub_clock else self.get_clock().now().to_msg(),
-                      frame_id=self.p["frame_id"])
+                      frame_id=self.frames.base)
 
     def _publish_state_now(self, command_pa: np.ndarray) -> None:
         """The low-latency path of publish_on_command: arm_state, then pressure, now.
@@ -252,6 +267,7 @@ class SimulatorNode(Node):
         self.pub_state.publish(self._state_msg)
         self.pub_pressure.publish(convert.pressures_msg(header, self.names, snap.pressures_pa))
         self.pub_tip.publish(convert.tip_pose_msg(header, snap))
+        self.tf.publish(header.stamp, snap)
         self.pub_joints.publish(convert.joint_state_msg(header, self.names, snap))
         if markers:
             self.pub_markers.publish(convert.markers_msg(header, self.names, snap, _DRAWN_BELLOWS_RADIUS_M, _DRAWN_PLATE_RADIUS_M))

@@ -1,0 +1,78 @@
+"""/tf and /tf_static from the simulator process, read over DDS as a tf listener would."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from tf2_msgs.msg import TFMessage
+
+from bha_msgs.msg import ArmState, BellowsPressures
+from bha_ros.frames import Transform, compose
+from ros_harness import NodeProcesses, Probe, wait_until
+
+pytestmark = pytest.mark.ros
+
+CHAIN = ["arm7_base", "arm7_section1_plate", "arm7_section2_plate", "arm7_tip"]
+
+
+def _as_transform(ts) -> Transform:
+    t, q = ts.transform.translation, ts.transform.rotation
+    return Transform(ts.header.frame_id, ts.child_frame_id, np.array([t.x, t.y, t.z]), np.array([q.x, q.y, q.z, q.w]))
+
+
+def _stamp(header) -> int:
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def _pose7(pose) -> np.ndarray:
+    p, q = pose.position, pose.orientation
+    return np.array([p.x, p.y, p.z, q.x, q.y, q.z, q.w])
+
+
+def test_tf_chain_matches_arm_state_at_the_same_stamps(ros_domain_id, tmp_path):
+    nodes = NodeProcesses(ros_domain_id, tmp_path)
+    nodes.start("simulator", "-p", "model:=full", "-p", "publish_clock:=true", "-p", "frame_prefix:=arm7_",
+                "-p", "mount_frame:=robot_base_link", "-p", "mount_xyz:=[0.1, 0.0, 0.3]")
+    nodes.start("pressure_command", "-p", "watchdog_timeout:=30.0")
+    probe = Probe(ros_domain_id)
+    try:
+        probe.subscribe(ArmState, "/bha/arm_state", depth=500)
+        probe.subscribe(TFMessage, "/tf", depth=500)
+        static = []
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        pub = probe.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 10)
+        wait_until(lambda: pub.get_subscription_count() > 0 and probe.messages("/tf"), 60, "simulator up")
+        # Joining after the simulator published /tf_static: latching must still deliver it.
+        probe.node.create_subscription(TFMessage, "/tf_static", static.append, latched)
+        pub.publish(BellowsPressures(pressures=[1.2e5, 0.2e5, 0.4e5, 0.1e5, 0.9e5, 0.5e5]))
+        wait_until(lambda: static, 20, "latched /tf_static")
+        (mount,) = static[0].transforms
+        assert (mount.header.frame_id, mount.child_frame_id) == ("robot_base_link", "arm7_base")
+        assert (mount.transform.translation.x, mount.transform.translation.z) == (0.1, 0.3)
+
+        def bent():
+            s = probe.last("/bha/arm_state")
+            return s is not None and abs(s.tip_pose.position.x) > 0.01
+        wait_until(bent, 60, "the arm to bend under the set-point")
+        states = {_stamp(s.header): s for s in probe.messages("/bha/arm_state")}
+        checked = 0
+        for msg in probe.messages("/tf")[-50:]:
+            state = states.get(_stamp(msg.transforms[0].header))
+            if state is None:
+                continue
+            chain = [_as_transform(t) for t in msg.transforms]
+            assert [t.parent for t in chain] == CHAIN[:-1] and [t.child for t in chain] == CHAIN[1:]
+            assert {_stamp(t.header) for t in msg.transforms} == {_stamp(state.header)}
+            poses = [_pose7(p) for p in state.plate_poses] + [_pose7(state.tip_pose)]
+            for k, pose in enumerate(poses):
+                pos, q = compose(chain[:k + 1])
+                assert np.allclose(pos, pose[:3], atol=1e-9)
+                assert abs(abs(np.dot(q, pose[3:])) - 1.0) < 1e-9   # same rotation (q or -q)
+            checked += 1
+        assert checked >= 10, f"only {checked} /tf messages had an arm_state with the same stamp"
+        assert state.header.frame_id == "arm7_base"
+    finally:
+        probe.close()
+        for name in ("pressure_command", "simulator"):
+            assert nodes.stop(name) == 0, nodes.log(name)
