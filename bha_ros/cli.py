@@ -23,6 +23,7 @@ _GROUPS: tuple[str, ...] = (
     "bha_ros.can.cli",
     "bha_ros.bringup",
     "bha_ros.ros_cli",
+    "bha_ros.move_cli",
     "bha_ros.demo",
 )
 

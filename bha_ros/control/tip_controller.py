@@ -98,6 +98,7 @@ class TipController:
         self._from_ref_m: np.ndarray | None = None
         self._from_offset_m: np.ndarray | None = None
         self._elapsed_s = 0.0
+        self._transition_s = self.gains.transition_s
 
     # --- feedforward --------------------------------------------------------------------
     def inverse_statics(self, target_m: np.ndarray, start_pa: np.ndarray | None = None) -> Feedforward:
@@ -126,23 +127,29 @@ class TipController:
         reachable = dist <= g.reach_tolerance_m
         return Feedforward(u, target.copy() if reachable else tip, tip, reachable, dist)
 
-    def set_target(self, target_m: np.ndarray) -> Feedforward:
+    def set_target(self, target_m: np.ndarray, transition_s: float | None = None,
+                   feedforward: Feedforward | None = None) -> Feedforward:
         """New target: recompute the feedforward and the Jacobian there; keep the integral
-        (it holds the learnt model error, which changes little between nearby targets)."""
+        (it holds the learnt model error, which changes little between nearby targets).
+
+        transition_s: length of this move's blend, s (None = the gains' transition_s).
+        feedforward: `inverse_statics` of this target already solved by the caller.
+        """
         previous = self.ff
         start = previous.pressures_pa if previous is not None else None
-        ff = self.inverse_statics(target_m, start)
+        ff = feedforward if feedforward is not None else self.inverse_statics(target_m, start)
         if previous is None:
             # First target: start from the pressures last sent (vented at start-up) and
             # from where the tip is, once it has been measured.
             self._from_pa = self.output_pa.copy()
             self._from_ref_m = None if self.filtered_tip_m is None else self.filtered_tip_m.copy()
         else:
-            blend = _min_jerk(self._elapsed_s / self.gains.transition_s if self.gains.transition_s > 0 else 1.0)
+            blend = self._blend()
             self._from_pa = self._from_pa + blend * (previous.pressures_pa - self._from_pa)
             from_ref = previous.reference_m if self._from_ref_m is None else self._from_ref_m
             self._from_ref_m = from_ref + blend * (previous.reference_m - from_ref)
         self._elapsed_s = 0.0
+        self._transition_s = self.gains.transition_s if transition_s is None else float(transition_s)
         self._from_offset_m = None
         self.ff = ff
         self.jacobian = self.model.tip_jacobian(ff.pressures_pa)
@@ -157,7 +164,7 @@ class TipController:
         the integral only learns the model error, not the curvature of that path.
         """
         ff = self.ff
-        s = _min_jerk(self._elapsed_s / self.gains.transition_s if self.gains.transition_s > 0 else 1.0)
+        s = self._blend()
         u = self._from_pa + s * (ff.pressures_pa - self._from_pa)
         if s >= 1.0:
             return u, ff.reference_m
@@ -166,6 +173,23 @@ class TipController:
             self._from_offset_m = from_ref - self.model.static_tip(self._from_pa)
         end_offset = ff.reference_m - ff.model_tip_m
         return u, self.model.static_tip(u) + (1.0 - s) * self._from_offset_m + s * end_offset
+
+    def _blend(self) -> float:
+        """How far the current transition is, 0 (old target) to 1 (new one)."""
+        return _min_jerk(self._elapsed_s / self._transition_s if self._transition_s > 0 else 1.0)
+
+    def hold(self) -> None:
+        """Stop the transition where it is: the blended pressures and reference of this
+        instant become the target, so the arm keeps its present shape (the integral stays)."""
+        if self.ff is None:
+            return
+        u, reference = self._profile()
+        tip = self.model.static_tip(u)
+        self.ff = Feedforward(u, reference, tip, True, float(np.linalg.norm(tip - reference)))
+        self._from_pa = u.copy()
+        self._from_ref_m = reference.copy()
+        self._from_offset_m = None
+        self._transition_s = 0.0
 
     # --- feedback -----------------------------------------------------------------------
     def reset(self) -> None:

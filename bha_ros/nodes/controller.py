@@ -1,9 +1,12 @@
 """controller node: closes the loop on the tip position.
 
-Subscribes `tip_target` (PointStamped, base frame) and `tip_pose` (PoseStamped; remap it to
-motion capture on hardware); publishes `pressure_setpoint` (BellowsPressures, by name) at
-`rate` and `/diagnostics`; service `enable` (std_srvs/SetBool). The law is in
-bha_ros.control.tip_controller; this node only wires it to topics.
+Subscribes `tip_target` (PointStamped: streamed targets; latched publishers' last target is
+taken too) and `tip_pose` (PoseStamped; remap it to motion capture on hardware); publishes
+`pressure_setpoint` (BellowsPressures, by name) at `rate` and `/diagnostics`; service `enable`
+(std_srvs/SetBool); action `move_tip` (bha_msgs/action/MoveTip). Targets are taken in the
+arm's base frame (<frame_prefix>base), in other frames only through tf2_ros where it is
+installed. The law is in bha_ros.control.tip_controller and the action's logic in
+bha_ros.control.move_tip; this node only wires them to topics.
 """
 from __future__ import annotations
 
@@ -12,42 +15,61 @@ from collections.abc import Sequence
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import Header
 from std_srvs.srv import SetBool
 
 from bha_msgs.msg import BellowsPressures
 from bha_ros.control.model_adapter import ArmTipModel
+from bha_ros.control.move_tip import MoveTipGoal
 from bha_ros.control.tip_controller import ControllerGains, TipController
 from bha_ros.errors import BhaError
+from bha_ros.frames import ArmFrames
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.nodes import DEFAULT_NAMESPACE
 from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all
+from bha_ros.nodes.move_tip_server import MoveTipServer
 from bha_ros.nodes.runner import run_node
+from bha_ros.nodes.target_frames import TargetFrames
+
+# Why the parameters that cannot change at run time are read-only (shown by `ros2 param describe`).
+_FIXED_MODEL = "read-only: the controller's model is built once at start"
+_FIXED_SOLVE = "read-only: the current target's feedforward was solved with it; restart to change"
 
 PARAMS = (
-    ParamSpec("model", "full", "Controller's own model (may differ from the plant on purpose)",
+    ParamSpec("model", "full", f"Controller's own model (may differ from the plant on purpose); {_FIXED_MODEL}",
               read_only=True, choices=MODEL_KINDS),
-    ParamSpec("model_config", "", "Model config YAML; empty = share/bha_ros/config/arm.yaml", read_only=True),
-    ParamSpec("rate", 50.0, "Control and publish rate, Hz", minimum=1.0, maximum=500.0, read_only=True),
+    ParamSpec("model_config", "", f"Model config YAML; empty = share/bha_ros/config/arm.yaml; {_FIXED_MODEL}",
+              read_only=True),
+    ParamSpec("rate", 50.0, "Control and publish rate, Hz; read-only: the control timer is made at start",
+              minimum=1.0, maximum=500.0, read_only=True),
     ParamSpec("kp", 0.0, "Proportional gain (fraction of the tip error corrected at once), 1", minimum=0.0,
-              maximum=5.0, read_only=True),
-    ParamSpec("ki", 2.5, "Integral gain, 1/s", minimum=0.0, maximum=50.0, read_only=True),
-    ParamSpec("transition", 1.5, "Time over which a new target's pressures are blended in (minimum jerk), s",
-              minimum=0.0, maximum=10.0, read_only=True),
+              maximum=5.0),
+    ParamSpec("ki", 2.5, "Integral gain, 1/s", minimum=0.0, maximum=50.0),
+    ParamSpec("transition", 1.5, "Time over which a new target's pressures are blended in (minimum jerk), s; "
+              "a change applies from the next target", minimum=0.0, maximum=10.0),
     ParamSpec("feedback_filter", 0.1, "Time constant of the low-pass filter on the measured tip, s",
-              minimum=0.0, maximum=2.0, read_only=True),
-    ParamSpec("max_pressure", 1.2e5, "Largest pressure the controller asks for, Pa (<= 1.5 bar)",
+              minimum=0.0, maximum=2.0),
+    ParamSpec("max_pressure", 1.2e5, f"Largest pressure the controller asks for, Pa (<= 1.5 bar); {_FIXED_SOLVE}",
               minimum=0.0, maximum=1.5e5, read_only=True),
-    ParamSpec("nominal_pressure", 0.3e5, "Pressure the redundant inputs are pulled towards, Pa",
+    ParamSpec("nominal_pressure", 0.3e5, f"Pressure the redundant inputs are pulled towards, Pa; {_FIXED_SOLVE}",
               minimum=0.0, maximum=1.5e5, read_only=True),
-    ParamSpec("reach_tolerance", 1e-3, "A target farther than this from the model's best tip is unreachable, m",
-              minimum=0.0, maximum=0.1, read_only=True),
+    ParamSpec("reach_tolerance", 1e-3, "A target farther than this from the model's best tip is unreachable, m; "
+              f"{_FIXED_SOLVE}", minimum=0.0, maximum=0.1, read_only=True),
+    ParamSpec("settle_time", 0.3, "move_tip succeeds once the tip has stayed within tolerance this long, s",
+              minimum=0.0, maximum=60.0),
+    ParamSpec("settle_timeout", 10.0, "move_tip is aborted if not settled this long after the move, s",
+              minimum=0.1, maximum=600.0),
+    ParamSpec("frame_prefix", "bha_", "Prefix of the arm's frames (as the simulator's): targets are in "
+              "<prefix>base; read-only: the frames are fixed at start", read_only=True),
     ParamSpec("feedback_timeout", 0.5, "No tip_pose for this long stops the output, s", minimum=0.01,
               maximum=10.0),
-    ParamSpec("start_enabled", True, "Start enabled (output only once a target has arrived)", read_only=True),
+    ParamSpec("start_enabled", True, "Start enabled (output only once a target has arrived); read-only: "
+              "only the start state (use the enable service after)", read_only=True),
 )
 
 
@@ -70,14 +92,65 @@ class ControllerNode(Node):
         qos = QoSProfile(depth=10)
         self.pub = self.create_publisher(BellowsPressures, "pressure_setpoint", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
-        self.create_subscription(PointStamped, "tip_target", self._on_target, qos)
         self.create_subscription(PoseStamped, "tip_pose", self._on_tip, qos)
         self.create_service(SetBool, "enable", self._on_enable)
+        self._start_targets()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0 / self.p["rate"], self._control)
         self.create_timer(1.0, self._publish_diagnostics)
 
-    def _on_target(self, msg: PointStamped) -> None:
-        target = np.array([msg.point.x, msg.point.y, msg.point.z], float)
+    # --- targets: the tip_target topic and the move_tip action ------------------------------
+    def _start_targets(self) -> None:
+        self.frames = TargetFrames(self, ArmFrames(self.p["frame_prefix"]).base)
+        self._last_target: PointStamped | None = None
+        # Two subscriptions: a transient_local one gets a latched publisher's last target
+        # (ros2 topic pub's default QoS), even one sent before this node was discovered; a
+        # volatile one also matches volatile publishers (rclpy's default, streaming nodes),
+        # which the first cannot. A target that arrives on both is taken once. The latched
+        # one's incompatible-QoS notices about volatile publishers are expected: not logged.
+        self.create_subscription(PointStamped, "tip_target", self._on_target_msg, QoSProfile(depth=10))
+        self.create_subscription(PointStamped, "tip_target", self._on_target_msg,
+                                 QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+                                 event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda _: None))
+        self.move_tip = MoveTipServer(self, self.frames.to_base, self._begin_move, self.law.hold,
+                                      lambda: (self.p["transition"], self.p["settle_time"], self.p["settle_timeout"]))
+
+    def _on_target_msg(self, msg: PointStamped) -> None:
+        if msg == self._last_target:
+            return
+        self._last_target = msg
+        try:
+            target = self.frames.to_base(msg)
+        except BhaError as exc:
+            self.status = (DiagnosticStatus.WARN, f"tip_target refused: {exc}")
+            self.get_logger().warning(self.status[1], throttle_duration_sec=1.0)
+            return
+        self.move_tip.preempt("preempted by a target on tip_target")
+        self._on_target(target)
+
+    def _begin_move(self, goal: MoveTipGoal) -> None:
+        if not self.enabled:
+            raise BhaError("the controller is disabled (call its enable service)")
+        start = self.law.ff.pressures_pa if self.law.ff is not None else None
+        ff = self.law.inverse_statics(goal.target_m, start)
+        if not ff.reachable:
+            raise BhaError(f"target {np.round(goal.target_m, 4).tolist()} m is unreachable: "
+                           f"{ff.distance_m * 1e3:.1f} mm beyond the model's reach")
+        self.law.set_target(goal.target_m, transition_s=goal.duration_s, feedforward=ff)
+        self.status = (DiagnosticStatus.OK, f"move_tip to {np.round(goal.target_m, 4).tolist()} m")
+
+    def _on_set_parameters(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        fields = {"kp": "kp", "ki": "ki", "transition": "transition_s", "feedback_filter": "filter_s"}
+        for prm in params:
+            if prm.name in fields:
+                setattr(self.law.gains, fields[prm.name], float(prm.value))
+            if prm.name in self.p:
+                self.p[prm.name] = prm.value
+        return SetParametersResult(successful=True)
+
+    def _on_target(self, target: np.ndarray) -> None:
         try:
             ff = self.law.set_target(target)
         except BhaError as exc:
@@ -107,16 +180,19 @@ class ControllerNode(Node):
     def _control(self) -> None:
         now = self.get_clock().now()
         if not self.enabled or self.law.ff is None:
+            self.move_tip.preempt("the controller was disabled")
             return
         if self.tip_time is None or (now - self.tip_time).nanoseconds * 1e-9 > self.p["feedback_timeout"]:
             self.status = (DiagnosticStatus.ERROR, "no tip_pose feedback: output stopped")
             self.last_update = None
+            self.move_tip.preempt("no tip_pose feedback: output stopped")
             return
         dt = 1.0 / self.p["rate"] if self.last_update is None else (now - self.last_update).nanoseconds * 1e-9
         self.last_update = now
         if dt <= 0:
             return
         u = self.law.update(self.tip, dt)
+        self.move_tip.step(dt, self.tip)
         msg = BellowsPressures(header=Header(stamp=now.to_msg()), names=list(self.names),
                                pressures=[float(v) for v in u])
         self.pub.publish(msg)
@@ -133,7 +209,9 @@ class ControllerNode(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    return run_node("controller", ControllerNode, args)
+    # rclpy 9.1's EventsExecutor crashes serving an action server (seen with move_tip); the
+    # default executor is fast enough for a 50 Hz loop.
+    return run_node("controller", ControllerNode, args, executor_factory=SingleThreadedExecutor)
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 <package format="3">
   <name>bha_msgs</name>
   <version>0.1.0</version>
-  <description>Messages of the Bionic Handling Assistant: bellows pressures and the arm state.</description>
+  <description>Messages of the Bionic Handling Assistant: bellows pressures, the arm state and the MoveTip action.</description>
   <maintainer email="bha-ros@example.org">bha_ros developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,6 +11,7 @@
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>action_msgs</depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>
 

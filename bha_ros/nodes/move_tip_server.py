@@ -1,0 +1,96 @@
+"""The controller's `move_tip` action server (bha_msgs/action/MoveTip) over the pure goal logic.
+
+Every goal is accepted and then checked: one that cannot be run (bad field, frame that
+cannot be transformed, unreachable target, controller disabled) ends aborted at once with
+the reason in result.message (a plain reject would tell the client nothing). The goal's
+phases, settling and preemption are bha_ros.control.move_tip's; this module turns them into
+goal-handle calls and feedback.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from rclpy.action import ActionServer, CancelResponse
+from rclpy.node import Node
+from rclpy.task import Future
+
+from bha_msgs.action import MoveTip
+from bha_ros.control.move_tip import (ABORTED, CANCELED, SUCCEEDED, MoveTipGoal, MoveTipProgress, MoveTipSlot,
+                                      Outcome, check_goal)
+from bha_ros.errors import BhaError
+
+
+class MoveTipServer:
+    """Runs one MoveTip goal at a time; the controller calls `step` every control period.
+
+    Args:
+        to_base: a PointStamped into the base frame, m (raises BhaError if it cannot).
+        begin: start the move to a checked goal (raises BhaError if it cannot, e.g. unreachable).
+        hold: keep the present shape (on cancel).
+        settings: (default duration s, settle time s, settle timeout s), read per goal.
+    """
+
+    def __init__(self, node: Node, to_base: Callable[[object], np.ndarray], begin: Callable[[MoveTipGoal], None],
+                 hold: Callable[[], None], settings: Callable[[], tuple[float, float, float]]) -> None:
+        self.to_base, self.begin, self.hold, self.settings = to_base, begin, hold, settings
+        self.slot = MoveTipSlot()
+        self._running: dict[int, tuple[object, Future]] = {}
+        self._server = ActionServer(node, MoveTip, "move_tip", self._execute,
+                                    cancel_callback=lambda _: CancelResponse.ACCEPT)
+        self._log = node.get_logger()
+
+    @property
+    def active(self) -> bool:
+        return self.slot.current is not None
+
+    def step(self, dt_s: float, tip_m: np.ndarray) -> None:
+        """One control period with the measured tip (base frame, m)."""
+        current = self.slot.current
+        if current is None:
+            return
+        handle, _ = self._running[id(current)]
+        if handle.is_cancel_requested:
+            self.hold()
+            self._end(current, self.slot.cancel())
+            return
+        error = float(np.linalg.norm(np.asarray(tip_m) - current.goal.target_m))
+        outcome = self.slot.step(dt_s, error)
+        handle.publish_feedback(MoveTip.Feedback(error=error, phase=current.phase, elapsed=current.elapsed_s))
+        if outcome is not None:
+            self._end(current, outcome)
+
+    def preempt(self, why: str) -> None:
+        """End the running goal, aborted with `why` (a streamed target, lost feedback, ...)."""
+        current = self.slot.current
+        if current is not None:
+            self._end(current, self.slot.preempt(why))
+
+    async def _execute(self, handle) -> MoveTip.Result:
+        request = handle.request
+        try:
+            duration, settle_s, timeout_s = self.settings()
+            target = self.to_base(request.target)
+            goal = check_goal(target, request.tolerance, request.duration, duration)
+            self.begin(goal)
+        except BhaError as exc:
+            self._log.warning(f"move_tip goal aborted: {exc}")
+            handle.abort()
+            return MoveTip.Result(error=math.nan, elapsed=0.0, message=str(exc))
+        progress = MoveTipProgress(goal, settle_s, timeout_s)
+        done = Future()
+        previous = self.slot.current
+        self._running[id(progress)] = (handle, done)
+        preempted = self.slot.start(progress)
+        if preempted is not None:
+            self._end(previous, preempted)
+        self._log.info(f"move_tip: to {np.round(goal.target_m, 4).tolist()} m within "
+                       f"{goal.tolerance_m * 1e3:g} mm, move {goal.duration_s:g} s")
+        outcome: Outcome = await done
+        {SUCCEEDED: handle.succeed, ABORTED: handle.abort, CANCELED: handle.canceled}[outcome.status]()
+        return MoveTip.Result(error=outcome.error_m, elapsed=outcome.elapsed_s, message=outcome.message)
+
+    def _end(self, progress: MoveTipProgress, outcome: Outcome) -> None:
+        _, done = self._running.pop(id(progress))
+        done.set_result(outcome)
