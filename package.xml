@@ -7,6 +7,11 @@
   <maintainer email="bha-ros@example.org">bha_ros developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Every key is a rosdep key. Keys ending in -pip that rosdistro lacks (mcap, mcap-ros2-support)
+       are defined in rosdep/bha_ros.yaml: see the README's "Workspace build". -->
+  <buildtool_depend>python3-setuptools</buildtool_depend>
+
+  <!-- ROS packages -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>bha_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
@@ -16,14 +21,29 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <!-- tf2_ros: targets in frames other than the arm's base (without it they are refused) -->
+  <exec_depend>tf2_ros</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+
+  <!-- Python libraries -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-can</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-mcap-ros2-support-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -1,0 +1,17 @@
+# rosdep keys bha_ros needs that rosdistro's own lists do not define (pip packages, pinned
+# versions in requirements.txt). Register once, then `rosdep update`:
+#   echo "yaml file://$PWD/rosdep/bha_ros.yaml" | sudo tee /etc/ros/rosdep/sources.list.d/50-bha_ros.list
+python3-mcap-pip:
+  debian:
+    pip:
+      packages: [mcap]
+  ubuntu:
+    pip:
+      packages: [mcap]
+python3-mcap-ros2-support-pip:
+  debian:
+    pip:
+      packages: [mcap-ros2-support]
+  ubuntu:
+    pip:
+      packages: [mcap-ros2-support]
