@@ -52,7 +52,7 @@ if [ ! -f "$VENV/.cmake-fixed" ]; then
 fi
 
 # --- colcon build ------------------------------------------------------------------------
-src_hash=$( { find msg_defs -type f | sort | xargs cat; cat package.xml setup.py setup.cfg; ls config launch 2>/dev/null; } | sha256sum | cut -c1-16)
+src_hash=$( { find msg_defs -type f | sort | xargs cat; cat package.xml setup.py setup.cfg; ls config launch rviz foxglove rosdep 2>/dev/null; } | sha256sum | cut -c1-16)
 if [ "$(cat install/.source-hash 2>/dev/null)" != "$src_hash" ]; then
   # The repository root is the bha_ros package and colcon does not crawl into a package, so
   # every package is named by its path. tf2_msgs (only TFMessage, for /tf) is built only

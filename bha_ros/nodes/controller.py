@@ -2,7 +2,8 @@
 
 Subscribes `tip_target` (PointStamped: streamed targets; latched publishers' last target is
 taken too) and `tip_pose` (PoseStamped; remap it to motion capture on hardware); publishes
-`pressure_setpoint` (BellowsPressures, by name) at `rate` and `/diagnostics`; service `enable`
+`pressure_setpoint` (BellowsPressures, by name) at `rate`, `tracking_markers` (current target,
+the tip's recent path) and `/diagnostics`; service `enable`
 (std_srvs/SetBool); action `move_tip` (bha_msgs/action/MoveTip). Targets are taken in the
 arm's base frame (<frame_prefix>base), in other frames only through tf2_ros where it is
 installed. The law is in bha_ros.control.tip_controller and the action's logic in
@@ -19,6 +20,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
+from visualization_msgs.msg import MarkerArray
 from std_msgs.msg import Header
 from std_srvs.srv import SetBool
 
@@ -35,7 +37,11 @@ from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.move_tip_server import MoveTipServer
 from bha_ros.nodes.runner import run_node
 from bha_ros.nodes.target_frames import TargetFrames
+from bha_ros.nodes.viewer_topics import tracking_markers
+from bha_ros.tip_path import TipPath
 
+# Rate of the tracking markers (target, recent tip path), Hz: enough for a viewer.
+_TRACKING_MARKERS_HZ = 10.0
 # Why the parameters that cannot change at run time are read-only (shown by `ros2 param describe`).
 _FIXED_MODEL = "read-only: the controller's model is built once at start"
 _FIXED_SOLVE = "read-only: the current target's feedforward was solved with it; restart to change"
@@ -95,6 +101,7 @@ class ControllerNode(Node):
         self.create_subscription(PoseStamped, "tip_pose", self._on_tip, qos)
         self.create_service(SetBool, "enable", self._on_enable)
         self._start_targets()
+        self._start_tracking_markers()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0 / self.p["rate"], self._control)
         self.create_timer(1.0, self._publish_diagnostics)
@@ -115,6 +122,19 @@ class ControllerNode(Node):
         self.move_tip = MoveTipServer(self, self.frames.to_base, self._begin_move, self.law.hold,
                                       lambda: (self.p["transition"], self.p["settle_time"], self.p["settle_timeout"]))
 
+    def _start_tracking_markers(self) -> None:
+        self.target_m: np.ndarray | None = None
+        self.tip_path = TipPath()
+        self.pub_tracking = self.create_publisher(MarkerArray, "tracking_markers", 10)
+        self.create_timer(1.0 / _TRACKING_MARKERS_HZ, self._publish_tracking_markers)
+
+    def _publish_tracking_markers(self) -> None:
+        now = self.get_clock().now()
+        if self.tip is not None:
+            self.tip_path.add(now.nanoseconds * 1e-9, self.tip)
+        header = Header(stamp=now.to_msg(), frame_id=self.frames.base_frame)
+        self.pub_tracking.publish(tracking_markers(header, self.target_m, self.tip_path.points()))
+
     def _on_target_msg(self, msg: PointStamped) -> None:
         if msg == self._last_target:
             return
@@ -126,6 +146,7 @@ class ControllerNode(Node):
             self.get_logger().warning(self.status[1], throttle_duration_sec=1.0)
             return
         self.move_tip.preempt("preempted by a target on tip_target")
+        self.target_m = target
         self._on_target(target)
 
     def _begin_move(self, goal: MoveTipGoal) -> None:
@@ -137,6 +158,7 @@ class ControllerNode(Node):
             raise BhaError(f"target {np.round(goal.target_m, 4).tolist()} m is unreachable: "
                            f"{ff.distance_m * 1e3:.1f} mm beyond the model's reach")
         self.law.set_target(goal.target_m, transition_s=goal.duration_s, feedforward=ff)
+        self.target_m = goal.target_m
         self.status = (DiagnosticStatus.OK, f"move_tip to {np.round(goal.target_m, 4).tolist()} m")
 
     def _on_set_parameters(self, params):

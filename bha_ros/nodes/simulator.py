@@ -2,7 +2,9 @@
 
 Subscribes `sim/pressure_command` (BellowsPressures) and `tip_wrench` (WrenchStamped);
 publishes `pressure` (measured, after the valve model), `arm_state`, `tip_pose`,
-`joint_states`, `markers`, optionally `/clock`, and `/diagnostics`; services `reset`
+`joint_states`, `markers`, `/tf` (base -> plates -> tip, at the arm_state rate and stamps),
+`/tf_static` (mount -> base), `robot_description` (latched URDF), optionally `/clock`, and
+`/diagnostics`; services `reset`
 (std_srvs/Trigger) and `pause` (std_srvs/SetBool).
 """
 from __future__ import annotations
@@ -33,6 +35,8 @@ from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
 from bha_ros.nodes.tf_broadcast import ArmTfBroadcaster
+from bha_ros.nodes.viewer_topics import publish_robot_description
+from bha_ros.robot_model import rest_geometry, urdf
 
 PARAMS = (
     ParamSpec("model", "full", "Arm model: full (3-D, pressure-driven) or paper (the seed's planar model)",
@@ -112,7 +116,7 @@ class SimulatorNode(Node):
         self.steps_per_publish = max(1, int(round(self.publish_period / self.dt)))
         mr = self.p["markers_rate"]
         self.steps_per_markers = max(1, int(round(1.0 / (mr * self.dt)))) if mr > 0 else 0
-        self._start_tf()
+        self._start_frames()
         self._anchor()
         rtf = self.p["real_time_factor"]
         self.timer = self.create_timer(self.publish_period / rtf if rtf > 0 else 0.0, self._tick)
@@ -122,11 +126,14 @@ class SimulatorNode(Node):
             f"model {self.p['model']} from {config}, dt {self.dt * 1e3:g} ms, "
             f"real-time factor {rtf:g}, publishing at {self.p['publish_rate']:g} Hz")
 
-    def _start_tf(self) -> None:
+    def _start_frames(self) -> None:
+        """/tf, /tf_static and the latched robot_description (URDF of the rest geometry)."""
         self.frames = ArmFrames(self.p["frame_prefix"], sections=len(self.snap.plate_poses))
         mount = mount_transform(self.frames, self.p["mount_frame"], list(self.p["mount_xyz"]),
                                 list(self.p["mount_rpy"]))
         self.tf = ArmTfBroadcaster(self, self.frames, mount, self._header().stamp)
+        geometry = rest_geometry(_DRAWN_PLATE_RADIUS_M, self.snap.plate_poses)
+        self.pub_description = publish_robot_description(self, urdf(self.frames, geometry))
 
     # --- time keeping -----------------------------------------------------------------
     def _anchor(self) -> None:

@@ -1,0 +1,83 @@
+"""The arm's URDF for RViz's RobotModel display and Foxglove's 3D panel (pure, no rclpy).
+
+One link per frame of bha_ros.frames (base, the two section plates, the tip), so the viewer
+places each one from /tf; the joints between them are `floating`, because their poses come
+from the simulator's (or an estimator's) /tf, not from joint angles. The bellows bend and
+stretch, which a URDF cannot describe: they stay markers. Visuals are drawn to the model's
+rest geometry (section lengths from its rest shape) with the plate radius of the config.
+"""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+from bha_ros.frames import ArmFrames
+
+# Drawing sizes only, m (the model has no gripper geometry): disc thicknesses and a
+# two-finger gripper below the tip's 0.05 m end-body offset.
+_PLATE_THICKNESS_M = 0.005
+_BASE_THICKNESS_M = 0.02
+_GRIPPER_PALM_M = (0.04, 0.06, 0.015)
+_FINGER_M = (0.01, 0.012, 0.05)
+_FINGER_GAP_M = 0.03
+
+_COLOURS = {"base": (0.25, 0.25, 0.25, 1.0), "plate": (0.6, 0.6, 0.6, 0.9), "gripper": (0.15, 0.15, 0.15, 1.0)}
+
+
+@dataclass(frozen=True)
+class ArmGeometry:
+    """What the drawing needs: plate radius and each section's rest length, m."""
+
+    plate_radius_m: float
+    section_lengths_m: tuple[float, ...]
+
+
+def _fmt(values) -> str:
+    return " ".join(f"{float(v):.6g}" for v in values)
+
+
+def _visual(link: ET.Element, material: str, geometry: tuple[str, dict], xyz=(0.0, 0.0, 0.0)) -> None:
+    visual = ET.SubElement(link, "visual")
+    ET.SubElement(visual, "origin", xyz=_fmt(xyz), rpy="0 0 0")
+    geom = ET.SubElement(visual, "geometry")
+    ET.SubElement(geom, geometry[0], **geometry[1])
+    ET.SubElement(visual, "material", name=material)
+
+
+def urdf(frames: ArmFrames, geometry: ArmGeometry, robot_name: str = "bha") -> str:
+    """The URDF (XML text) of the arm's rigid parts, link names = the frames' ids."""
+    r = geometry.plate_radius_m
+    robot = ET.Element("robot", name=robot_name)
+    for name, rgba in _COLOURS.items():
+        ET.SubElement(ET.SubElement(robot, "material", name=name), "color", rgba=_fmt(rgba))
+    base = ET.SubElement(robot, "link", name=frames.base)
+    _visual(base, "base", ("cylinder", {"radius": f"{r:.6g}", "length": f"{_BASE_THICKNESS_M:.6g}"}),
+            xyz=(0.0, 0.0, -_BASE_THICKNESS_M / 2))
+    for section in range(1, frames.sections + 1):
+        plate = ET.SubElement(robot, "link", name=frames.plate(section))
+        _visual(plate, "plate", ("cylinder", {"radius": f"{r:.6g}", "length": f"{_PLATE_THICKNESS_M:.6g}"}))
+    tip = ET.SubElement(robot, "link", name=frames.tip)
+    palm_z = _GRIPPER_PALM_M[2] / 2
+    _visual(tip, "gripper", ("box", {"size": _fmt(_GRIPPER_PALM_M)}), xyz=(0.0, 0.0, palm_z))
+    for side in (-1.0, 1.0):
+        _visual(tip, "gripper", ("box", {"size": _fmt(_FINGER_M)}),
+                xyz=(side * _FINGER_GAP_M / 2, 0.0, _GRIPPER_PALM_M[2] + _FINGER_M[2] / 2))
+    # Rest offsets along z, so a tool that ignores /tf still draws the straight arm.
+    offsets = [*geometry.section_lengths_m, 0.0]
+    chain = frames.chain
+    for parent, child, dz in zip(chain[:-1], chain[1:], offsets):
+        joint = ET.SubElement(robot, "joint", name=f"{child}_joint", type="floating")
+        ET.SubElement(joint, "parent", link=parent)
+        ET.SubElement(joint, "child", link=child)
+        ET.SubElement(joint, "origin", xyz=_fmt((0.0, 0.0, dz)), rpy="0 0 0")
+    ET.indent(robot)
+    return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
+
+
+def rest_geometry(plate_radius_m: float, rest_plate_poses) -> ArmGeometry:
+    """Section lengths from the plates' rest poses (base frame, x y z first), m."""
+    lengths, previous = [], (0.0, 0.0, 0.0)
+    for pose in rest_plate_poses:
+        lengths.append(sum((float(a) - b) ** 2 for a, b in zip(pose[:3], previous)) ** 0.5)
+        previous = tuple(float(v) for v in pose[:3])
+    return ArmGeometry(plate_radius_m, tuple(lengths))
