@@ -39,6 +39,7 @@ class _Driver:
         from std_srvs.srv import SetBool
 
         from bha_msgs.msg import ArmState, BellowsPressures
+        from bha_ros.nodes.target_frames import TIP_TARGET_QOS
 
         self.rclpy = rclpy
         self.suite = suite
@@ -55,7 +56,7 @@ class _Driver:
         self.node.create_subscription(BellowsPressures, "sim/pressure_command",
                                       lambda m: setattr(self, "forwarded", np.array(m.pressures)), 10)
         self.setpoint = self.node.create_publisher(BellowsPressures, "pressure_setpoint", 10)
-        self.target = self.node.create_publisher(PointStamped, "tip_target", 10)
+        self.target = self.node.create_publisher(PointStamped, "tip_target", TIP_TARGET_QOS)
         self.wrench = self.node.create_publisher(WrenchStamped, "tip_wrench", 10)
         self.types = {"BellowsPressures": BellowsPressures, "PointStamped": PointStamped,
                       "WrenchStamped": WrenchStamped, "SetBool": SetBool}

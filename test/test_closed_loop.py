@@ -13,6 +13,7 @@ import yaml
 from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 
 from bha_ros.model.build import build_model
+from bha_ros.nodes.target_frames import TIP_TARGET_QOS
 from ros_harness import NodeProcesses, Probe, wait_until
 
 pytestmark = pytest.mark.ros
@@ -45,7 +46,7 @@ class Loop:
     def __init__(self, probe: Probe) -> None:
         self.probe = probe
         probe.subscribe(PoseStamped, "/bha/tip_pose", depth=50)
-        self.target_pub = probe.node.create_publisher(PointStamped, "/bha/tip_target", 10)
+        self.target_pub = probe.node.create_publisher(PointStamped, "/bha/tip_target", TIP_TARGET_QOS)
         self.wrench_pub = probe.node.create_publisher(WrenchStamped, "/bha/tip_wrench", 10)
 
     def tip(self) -> tuple[float, np.ndarray]:

@@ -13,14 +13,13 @@ from geometry_msgs.msg import PointStamped, PoseStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionClient
-from rclpy.qos import DurabilityPolicy, QoSProfile
 
 from bha_msgs.action import MoveTip
 from bha_ros.model.build import build_model
+from bha_ros.nodes.target_frames import TIP_TARGET_QOS
 from ros_harness import NodeProcesses, Probe, node_env, wait_until
 
 pytestmark = pytest.mark.ros
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)   # as ros2 topic pub's default
 
 
 def _targets(count: int, seed: int) -> list[np.ndarray]:
@@ -88,7 +87,7 @@ def test_frame_without_transform_is_refused_with_the_reason(graph):
     run = _bha_move(domain, "0.0", "0.0", "0.25", "--frame", "world")
     assert run.returncode == 1
     assert "aborted" in run.stdout and "tf2_ros is not installed" in run.stdout, run.stdout
-    pub = probe.node.create_publisher(PointStamped, "/bha/tip_target", LATCHED)
+    pub = probe.node.create_publisher(PointStamped, "/bha/tip_target", TIP_TARGET_QOS)
     wait_until(lambda: pub.get_subscription_count() > 1, 30, "controller on tip_target")
     msg = PointStamped()
     msg.header.frame_id = "world"
@@ -129,7 +128,7 @@ def test_one_shot_latched_target_sent_before_discovery_is_taken(graph):
     target = _targets(1, seed=21)[0]
     other = Probe(domain, name="one_shot")   # a new participant: the controller is not matched yet
     try:
-        pub = other.node.create_publisher(PointStamped, "/bha/tip_target", LATCHED)
+        pub = other.node.create_publisher(PointStamped, "/bha/tip_target", TIP_TARGET_QOS)
         msg = PointStamped()
         msg.header.frame_id = "bha_base"
         msg.point.x, msg.point.y, msg.point.z = (float(v) for v in target)

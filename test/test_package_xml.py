@@ -17,8 +17,8 @@ PYTHON_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "numba": "pyt
 ROS_MODULES = {"rclpy", "launch", "launch_ros", "ament_index_python", "tf2_ros", "bha_msgs", "tf2_msgs",
                "std_msgs", "geometry_msgs", "sensor_msgs", "visualization_msgs", "diagnostic_msgs", "std_srvs",
                "rosgraph_msgs", "builtin_interfaces", "rcl_interfaces", "action_msgs"}
-# Tests' own helpers and the benchmark-only comparison (bench/ is not part of the package).
-LOCAL = {"bha_ros", "ros_harness", "test_control_tip", "catkin_pkg", "elastica"}
+# The package itself, the test's own reader and the benchmark-only comparison (bench/ is not installed).
+LOCAL = {"bha_ros", "catkin_pkg", "elastica"}
 
 
 def _imports(paths) -> set[str]:
@@ -29,7 +29,8 @@ def _imports(paths) -> set[str]:
                 found |= {a.name.split(".")[0] for a in node.names}
             elif isinstance(node, ast.ImportFrom) and node.level == 0:
                 found.add(node.module.split(".")[0])
-    return {m for m in found if m not in sys.stdlib_module_names and m not in LOCAL}
+    tests = {p.stem for p in ROOT.joinpath("test").glob("*.py")}
+    return {m for m in found if m not in sys.stdlib_module_names and m not in LOCAL | tests}
 
 
 def _keys(modules: set[str]) -> set[str]:

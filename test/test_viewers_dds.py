@@ -9,18 +9,19 @@ import numpy as np
 import pytest
 import yaml
 from geometry_msgs.msg import PointStamped
-from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
 from bha_ros.model.build import build_model
+from bha_ros.nodes.target_frames import TIP_TARGET_QOS
+from bha_ros.nodes.tf_broadcast import TF_STATIC_QOS
+from bha_ros.nodes.viewer_topics import ROBOT_DESCRIPTION_QOS
 from ros_harness import NodeProcesses, Probe, wait_until
 from test_viewers import urdf_tree
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _view_topics() -> set[str]:
@@ -46,13 +47,13 @@ def test_viewers_find_model_frames_markers_and_topics(ros_domain_id, tmp_path):
     try:
         probe.subscribe(TFMessage, "/tf")
         probe.subscribe(MarkerArray, "/bha/tracking_markers")
-        target_pub = probe.node.create_publisher(PointStamped, "/bha/tip_target", LATCHED)
+        target_pub = probe.node.create_publisher(PointStamped, "/bha/tip_target", TIP_TARGET_QOS)
         wait_until(lambda: target_pub.get_subscription_count() > 1 and probe.messages("/tf"), 120, "the suite up")
         # A viewer that joins late still gets the model and the static frames (latched).
         got = {"/bha/robot_description": [], "/tf_static": []}
         probe.node.create_subscription(String, "/bha/robot_description", got["/bha/robot_description"].append,
-                                       LATCHED)
-        probe.node.create_subscription(TFMessage, "/tf_static", got["/tf_static"].append, LATCHED)
+                                       ROBOT_DESCRIPTION_QOS)
+        probe.node.create_subscription(TFMessage, "/tf_static", got["/tf_static"].append, TF_STATIC_QOS)
         wait_until(lambda: all(got.values()), 30, "latched robot_description and /tf_static")
         links, parent_of = urdf_tree(got["/bha/robot_description"][0].data)
         tf_edges = {t.child_frame_id: t.header.frame_id for t in probe.last("/tf").transforms}

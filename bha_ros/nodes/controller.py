@@ -19,7 +19,7 @@ from geometry_msgs.msg import PointStamped, PoseStamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.qos import QoSProfile
 from visualization_msgs.msg import MarkerArray
 from std_msgs.msg import Header
 from std_srvs.srv import SetBool
@@ -36,7 +36,7 @@ from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.move_tip_server import MoveTipServer
 from bha_ros.nodes.runner import run_node
-from bha_ros.nodes.target_frames import TargetFrames
+from bha_ros.nodes.target_frames import TIP_TARGET_QOS, TargetFrames
 from bha_ros.nodes.viewer_topics import tracking_markers
 from bha_ros.tip_path import TipPath
 
@@ -117,7 +117,7 @@ class ControllerNode(Node):
         # one's incompatible-QoS notices about volatile publishers are expected: not logged.
         self.create_subscription(PointStamped, "tip_target", self._on_target_msg, QoSProfile(depth=10))
         self.create_subscription(PointStamped, "tip_target", self._on_target_msg,
-                                 QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+                                 TIP_TARGET_QOS,
                                  event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda _: None))
         self.move_tip = MoveTipServer(self, self.frames.to_base, self._begin_move, self.law.hold,
                                       lambda: (self.p["transition"], self.p["settle_time"], self.p["settle_timeout"]))
@@ -159,6 +159,7 @@ class ControllerNode(Node):
                            f"{ff.distance_m * 1e3:.1f} mm beyond the model's reach")
         self.law.set_target(goal.target_m, transition_s=goal.duration_s, feedforward=ff)
         self.target_m = goal.target_m
+        self._last_target = None  # the same streamed target sent again must take over again
         self.status = (DiagnosticStatus.OK, f"move_tip to {np.round(goal.target_m, 4).tolist()} m")
 
     def _on_set_parameters(self, params):

@@ -8,10 +8,15 @@ from __future__ import annotations
 import numpy as np
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.time import Time
 
 from bha_ros.errors import BhaError
 from bha_ros.frames import transform_point
+
+# QoS for publishing tip_target: latched, so the controller gets the last target even when it
+# (re)starts or is discovered after the publish (as ros2 topic pub's default).
+TIP_TARGET_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class TargetFrames:
