@@ -29,8 +29,8 @@ def _imports(paths) -> set[str]:
                 found |= {a.name.split(".")[0] for a in node.names}
             elif isinstance(node, ast.ImportFrom) and node.level == 0:
                 found.add(node.module.split(".")[0])
-    tests = {p.stem for p in ROOT.joinpath("test").glob("*.py")}
-    return {m for m in found if m not in sys.stdlib_module_names and m not in LOCAL | tests}
+    scripts = {p.stem for folder in ("test", "examples") for p in ROOT.joinpath(folder).glob("*.py")}
+    return {m for m in found if m not in sys.stdlib_module_names and m not in LOCAL | scripts}
 
 
 def _keys(modules: set[str]) -> set[str]:
@@ -46,7 +46,8 @@ def test_every_import_is_a_declared_dependency():
     code = [*ROOT.joinpath("bha_ros").rglob("*.py"), *ROOT.joinpath("launch").glob("*.py")]
     missing_run = _keys(_imports(code)) - run
     assert not missing_run, f"package.xml lacks exec_depend {sorted(missing_run)}"
-    missing_test = _keys(_imports(ROOT.joinpath("test").glob("*.py"))) - run - test
+    tested = [*ROOT.joinpath("test").glob("*.py"), *ROOT.joinpath("examples").glob("*.py")]  # tests run examples
+    missing_test = _keys(_imports(tested)) - run - test
     assert not missing_test, f"package.xml lacks test_depend {sorted(missing_test)}"
 
 
