@@ -32,9 +32,9 @@ def _targets(count: int, seed: int) -> list[np.ndarray]:
 def graph(tmp_path_factory, module_domain_id):
     tmp = tmp_path_factory.mktemp("move_tip")
     nodes = NodeProcesses(module_domain_id, tmp)
-    nodes.start("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
-    nodes.start("pressure_command", "-p", "use_sim_time:=true")
-    nodes.start("controller", "-p", "use_sim_time:=true")
+    nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
+    nodes.run("pressure_command", "-p", "use_sim_time:=true")
+    nodes.run("controller", "-p", "use_sim_time:=true")
     probe = Probe(module_domain_id)
     probe.subscribe(PoseStamped, "/bha/tip_pose", depth=50)
     client = ActionClient(probe.node, MoveTip, "/bha/move_tip")
@@ -44,7 +44,7 @@ def graph(tmp_path_factory, module_domain_id):
     finally:
         probe.close()
         for name in ("controller", "pressure_command", "simulator"):
-            assert nodes.stop(name) == 0, nodes.log(name)
+            assert nodes.stop_node(name) == 0, nodes.log(name)
 
 
 def _tip(probe) -> tuple[float, np.ndarray]:

@@ -31,9 +31,9 @@ def _pose7(pose) -> np.ndarray:
 
 def test_tf_chain_matches_arm_state_at_the_same_stamps(ros_domain_id, tmp_path):
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    nodes.start("simulator", "-p", "model:=full", "-p", "publish_clock:=true", "-p", "frame_prefix:=arm7_",
+    nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true", "-p", "frame_prefix:=arm7_",
                 "-p", "mount_frame:=robot_base_link", "-p", "mount_xyz:=[0.1, 0.0, 0.3]")
-    nodes.start("pressure_command", "-p", "watchdog_timeout:=30.0")
+    nodes.run("pressure_command", "-p", "watchdog_timeout:=30.0")
     probe = Probe(ros_domain_id)
     try:
         probe.subscribe(ArmState, "/bha/arm_state", depth=500)
@@ -75,4 +75,4 @@ def test_tf_chain_matches_arm_state_at_the_same_stamps(ros_domain_id, tmp_path):
     finally:
         probe.close()
         for name in ("pressure_command", "simulator"):
-            assert nodes.stop(name) == 0, nodes.log(name)
+            assert nodes.stop_node(name) == 0, nodes.log(name)

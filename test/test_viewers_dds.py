@@ -40,9 +40,9 @@ def _view_topics() -> set[str]:
 
 def test_viewers_find_model_frames_markers_and_topics(ros_domain_id, tmp_path):
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    nodes.start("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
-    nodes.start("pressure_command", "-p", "use_sim_time:=true")
-    nodes.start("controller", "-p", "use_sim_time:=true")
+    nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
+    nodes.run("pressure_command", "-p", "use_sim_time:=true")
+    nodes.run("controller", "-p", "use_sim_time:=true")
     probe = Probe(ros_domain_id)
     try:
         probe.subscribe(TFMessage, "/tf")
@@ -86,4 +86,4 @@ def test_viewers_find_model_frames_markers_and_topics(ros_domain_id, tmp_path):
     finally:
         probe.close()
         for name in ("controller", "pressure_command", "simulator"):
-            assert nodes.stop(name) == 0, nodes.log(name)
+            assert nodes.stop_node(name) == 0, nodes.log(name)
