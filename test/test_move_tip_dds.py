@@ -99,7 +99,10 @@ def test_frame_without_transform_is_refused_with_the_reason(graph):
 
 def test_new_goal_preempts_and_cancel_holds_the_shape(graph):
     _, _, probe, client = graph
-    a, b = _targets(2, seed=9)
+    plant = build_model("config/arm.yaml")
+    # Two far-apart targets: bent one way, then the other (tips of the plant itself).
+    a, b = (plant.static(np.array(bar) * 1e5).tip_position_m.copy()
+            for bar in ([0.5, 0.2, 0.2, 0.5, 0.2, 0.2], [0.2, 0.5, 0.5, 0.2, 0.5, 0.5]))
     phases = []
     first = _send(probe, client, a, duration=4.0, feedback=lambda f: phases.append(f.feedback.phase))
     wait_until(lambda: len(phases) > 5, 60, "feedback of the first goal")
@@ -108,7 +111,7 @@ def test_new_goal_preempts_and_cancel_holds_the_shape(graph):
     wait_until(res_a.done, 30, "first goal's result")
     assert res_a.result().status == GoalStatus.STATUS_ABORTED
     assert res_a.result().result.message == "preempted by a newer goal"
-    start, _ = _tip(probe)
+    start, from_m = _tip(probe)
     wait_until(lambda: _tip(probe)[0] > start + 1.5, 120, "1.5 s of the second move")
     cancel = second.cancel_goal_async()
     res_b = second.get_result_async()
@@ -120,7 +123,9 @@ def test_new_goal_preempts_and_cancel_holds_the_shape(graph):
     t1, held = _tip(probe)
     wait_until(lambda: _tip(probe)[0] > t1 + 2.0, 120, "2 s more")
     assert np.linalg.norm(_tip(probe)[1] - held) < 1e-3
-    assert np.linalg.norm(held - b) > 5e-3
+    # 1.5 s into a 4 s minimum-jerk move the command has covered a third of the way: the
+    # held tip is well short of b.
+    assert np.linalg.norm(held - b) > 0.4 * np.linalg.norm(from_m - b), (held, from_m, b)
 
 
 def test_one_shot_latched_target_sent_before_discovery_is_taken(graph):

@@ -17,7 +17,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from visualization_msgs.msg import MarkerArray
@@ -201,6 +200,7 @@ class ControllerNode(Node):
         return response
 
     def _control(self) -> None:
+        self.move_tip.poll()
         now = self.get_clock().now()
         if not self.enabled or self.law.ff is None:
             self.move_tip.preempt("the controller was disabled")
@@ -220,6 +220,9 @@ class ControllerNode(Node):
                                pressures=[float(v) for v in u])
         self.pub.publish(msg)
 
+    def close(self) -> None:
+        self.move_tip.close()
+
     def _publish_diagnostics(self) -> None:
         level, message = self.status
         st = DiagnosticStatus(level=level, name=f"{self.get_namespace().rstrip('/')}/controller", message=message)
@@ -232,9 +235,7 @@ class ControllerNode(Node):
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    # rclpy 9.1's EventsExecutor crashes serving an action server (seen with move_tip); the
-    # default executor is fast enough for a 50 Hz loop.
-    return run_node("controller", ControllerNode, args, executor_factory=SingleThreadedExecutor)
+    return run_node("controller", ControllerNode, args)
 
 
 if __name__ == "__main__":

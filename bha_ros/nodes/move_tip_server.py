@@ -5,14 +5,24 @@ cannot be transformed, unreachable target, controller disabled) ends aborted at 
 the reason in result.message (a plain reject would tell the client nothing). The goal's
 phases, settling and preemption are bha_ros.control.move_tip's; this module turns them into
 goal-handle calls and feedback.
+
+Threads: rclpy 9.1's events executor, which serves the controller's own callbacks, cannot run
+an action server (an async execute callback never resumes). The server therefore lives on a
+node of its own (`<controller>_move_tip`) spun by a default executor in a thread of its own,
+and only queues goals there: the controller's thread takes them in `poll`, so the control law
+is only ever touched by that one thread.
 """
 from __future__ import annotations
 
 import math
+import queue
+import threading
 from collections.abc import Callable
 
 import numpy as np
+import rclpy
 from rclpy.action import ActionServer, CancelResponse
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 
@@ -21,9 +31,12 @@ from bha_ros.control.move_tip import (ABORTED, CANCELED, SUCCEEDED, MoveTipGoal,
                                       Outcome, check_goal)
 from bha_ros.errors import BhaError
 
+# How often the server's thread looks at its stop flag, s.
+_SPIN_POLL_S = 0.1
+
 
 class MoveTipServer:
-    """Runs one MoveTip goal at a time; the controller calls `step` every control period.
+    """Runs one MoveTip goal at a time; the controller calls `poll` and `step` every period.
 
     Args:
         to_base: a PointStamped into the base frame, m (raises BhaError if it cannot).
@@ -37,13 +50,60 @@ class MoveTipServer:
         self.to_base, self.begin, self.hold, self.settings = to_base, begin, hold, settings
         self.slot = MoveTipSlot()
         self._running: dict[int, tuple[object, Future]] = {}
-        self._server = ActionServer(node, MoveTip, "move_tip", self._execute,
-                                    cancel_callback=lambda _: CancelResponse.ACCEPT)
+        self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self._log = node.get_logger()
+        self._node = rclpy.create_node(f"{node.get_name()}_move_tip", namespace=node.get_namespace(),
+                                       context=node.context, start_parameter_services=False,
+                                       use_global_arguments=False)  # no node-name remap: a name of its own
+        self._executor = SingleThreadedExecutor(context=node.context)
+        self._executor.add_node(self._node)
+        self._server = ActionServer(self._node, MoveTip, "move_tip", self._execute,
+                                    cancel_callback=lambda _: CancelResponse.ACCEPT)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, name="move_tip", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set() and self._node.context.ok():
+            self._executor.spin_once(timeout_sec=_SPIN_POLL_S)
+
+    def close(self) -> None:
+        """Abort a running goal, stop the server's thread and node."""
+        self.preempt("the controller is stopping")
+        self._stop.set()
+        self._thread.join(5.0)
+        self._server.destroy()
+        self._executor.shutdown()
+        self._node.destroy_node()
 
     @property
     def active(self) -> bool:
         return self.slot.current is not None
+
+    def poll(self) -> None:
+        """Start the goals that arrived since the last period (the newest preempts the others)."""
+        while True:
+            try:
+                handle, done = self._inbox.get_nowait()
+            except queue.Empty:
+                return
+            request = handle.request
+            try:
+                duration, settle_s, timeout_s = self.settings()
+                goal = check_goal(self.to_base(request.target), request.tolerance, request.duration, duration)
+                self.begin(goal)
+            except BhaError as exc:
+                self._log.warning(f"move_tip goal aborted: {exc}")
+                done.set_result(Outcome(ABORTED, math.nan, 0.0, str(exc)))
+                continue
+            progress = MoveTipProgress(goal, settle_s, timeout_s)
+            previous = self.slot.current
+            self._running[id(progress)] = (handle, done)
+            preempted = self.slot.start(progress)
+            if preempted is not None:
+                self._end(previous, preempted)
+            self._log.info(f"move_tip: to {np.round(goal.target_m, 4).tolist()} m within "
+                           f"{goal.tolerance_m * 1e3:g} mm, move {goal.duration_s:g} s")
 
     def step(self, dt_s: float, tip_m: np.ndarray) -> None:
         """One control period with the measured tip (base frame, m)."""
@@ -68,25 +128,9 @@ class MoveTipServer:
             self._end(current, self.slot.preempt(why))
 
     async def _execute(self, handle) -> MoveTip.Result:
-        request = handle.request
-        try:
-            duration, settle_s, timeout_s = self.settings()
-            target = self.to_base(request.target)
-            goal = check_goal(target, request.tolerance, request.duration, duration)
-            self.begin(goal)
-        except BhaError as exc:
-            self._log.warning(f"move_tip goal aborted: {exc}")
-            handle.abort()
-            return MoveTip.Result(error=math.nan, elapsed=0.0, message=str(exc))
-        progress = MoveTipProgress(goal, settle_s, timeout_s)
-        done = Future()
-        previous = self.slot.current
-        self._running[id(progress)] = (handle, done)
-        preempted = self.slot.start(progress)
-        if preempted is not None:
-            self._end(previous, preempted)
-        self._log.info(f"move_tip: to {np.round(goal.target_m, 4).tolist()} m within "
-                       f"{goal.tolerance_m * 1e3:g} mm, move {goal.duration_s:g} s")
+        # On the server's thread: hand the goal to the controller's thread and wait for its end.
+        done = Future(executor=self._executor)
+        self._inbox.put((handle, done))
         outcome: Outcome = await done
         {SUCCEEDED: handle.succeed, ABORTED: handle.abort, CANCELED: handle.canceled}[outcome.status]()
         return MoveTip.Result(error=outcome.error_m, elapsed=outcome.elapsed_s, message=outcome.message)

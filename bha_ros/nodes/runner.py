@@ -19,8 +19,7 @@ _STOP_POLL_S = 0.1
 
 
 def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None = None,
-             on_stop: Callable[[Executor, Node], None] | None = None,
-             executor_factory: Callable[[], Executor] = EventsExecutor) -> int:
+             on_stop: Callable[[Executor, Node], None] | None = None) -> int:
     """Create the node with `factory`, spin it until SIGINT/SIGTERM, then close it.
 
     rclpy's events executor serves the callbacks: it costs a fraction of the default
@@ -28,8 +27,7 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
     spin() does not end on a signal, so SIGINT/SIGTERM only set a flag (no callback is cut
     off halfway) and the loop ends at the next poll; `on_stop(executor, node)` may then
     still spin (the recorder writes what has already arrived). A node may define `close()`
-    for what must happen on every stop (venting the arm, closing a bag). `executor_factory`
-    replaces the events executor for a node that needs what it lacks (actions).
+    for what must happen on every stop (venting the arm, closing a bag).
     A BhaError while building the node (bad parameter or config) prints one line and
     returns 2: a user mistake is not a crash.
     """
@@ -43,7 +41,7 @@ def run_node(name: str, factory: Callable[[], Node], args: Sequence[str] | None 
         except BhaError as exc:
             print(f"[{name}] error: {exc}", file=sys.stderr)
             return 2
-        executor = executor_factory()
+        executor = EventsExecutor()
         executor.add_node(node)
         try:
             while not stop.is_set():
