@@ -38,6 +38,7 @@ from bha_ros.nodes.runner import run_node
 from bha_ros.nodes.target_frames import TIP_TARGET_QOS, TargetFrames
 from bha_ros.nodes.viewer_topics import tracking_markers
 from bha_ros.tip_path import TipPath
+from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 # Rate of the tracking markers (target, recent tip path), Hz: enough for a viewer.
 _TRACKING_MARKERS_HZ = 10.0
@@ -60,9 +61,9 @@ PARAMS = (
     ParamSpec("feedback_filter", 0.1, "Time constant of the low-pass filter on the measured tip, s",
               minimum=0.0, maximum=2.0),
     ParamSpec("max_pressure", 1.2e5, f"Largest pressure the controller asks for, Pa (<= 1.5 bar); {_FIXED_SOLVE}",
-              minimum=0.0, maximum=1.5e5, read_only=True),
+              minimum=0.0, maximum=HARDWARE_MAX_PRESSURE_PA, read_only=True),
     ParamSpec("nominal_pressure", 0.3e5, f"Pressure the redundant inputs are pulled towards, Pa; {_FIXED_SOLVE}",
-              minimum=0.0, maximum=1.5e5, read_only=True),
+              minimum=0.0, maximum=HARDWARE_MAX_PRESSURE_PA, read_only=True),
     ParamSpec("reach_tolerance", 1e-3, "A target farther than this from the model's best tip is unreachable, m; "
               f"{_FIXED_SOLVE}", minimum=0.0, maximum=0.1, read_only=True),
     ParamSpec("settle_time", 0.3, "move_tip succeeds once the tip has stayed within tolerance this long, s",
