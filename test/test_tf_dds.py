@@ -55,12 +55,16 @@ def test_tf_chain_matches_arm_state_at_the_same_stamps(ros_domain_id, tmp_path):
             s = probe.last("/bha/arm_state")
             return s is not None and abs(s.tip_pose.position.x) > 0.01
         wait_until(bent, 60, "the arm to bend under the set-point")
-        states = {_stamp(s.header): s for s in probe.messages("/bha/arm_state")}
+
+        def pairs():
+            """(/tf, arm_state) with one stamp. A slow reader misses some of either (the
+            publishers keep the last 10), so not every message has its partner."""
+            states = {_stamp(s.header): s for s in probe.messages("/bha/arm_state")}
+            return [(m, states[_stamp(m.transforms[0].header)]) for m in probe.messages("/tf")
+                    if _stamp(m.transforms[0].header) in states]
+        wait_until(lambda: len(pairs()) >= 20, 60, "20 /tf messages with an arm_state of the same stamp")
         checked = 0
-        for msg in probe.messages("/tf")[-50:]:
-            state = states.get(_stamp(msg.transforms[0].header))
-            if state is None:
-                continue
+        for msg, state in pairs():
             chain = [_as_transform(t) for t in msg.transforms]
             assert [t.parent for t in chain] == CHAIN[:-1] and [t.child for t in chain] == CHAIN[1:]
             assert {_stamp(t.header) for t in msg.transforms} == {_stamp(state.header)}
@@ -70,7 +74,7 @@ def test_tf_chain_matches_arm_state_at_the_same_stamps(ros_domain_id, tmp_path):
                 assert np.allclose(pos, pose[:3], atol=1e-9)
                 assert abs(abs(np.dot(q, pose[3:])) - 1.0) < 1e-9   # same rotation (q or -q)
             checked += 1
-        assert checked >= 10, f"only {checked} /tf messages had an arm_state with the same stamp"
+        assert checked >= 20
         assert state.header.frame_id == "arm7_base"
     finally:
         probe.close()
