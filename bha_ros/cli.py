@@ -26,6 +26,8 @@ _GROUPS: tuple[str, ...] = (
     "bha_ros.move_cli",
     "bha_ros.lifecycle_cli",
     "bha_ros.demo",
+    "bha_ros.identify.cli",
+    "bha_ros.excite",
 )
 
 

@@ -10,7 +10,16 @@ Pressure only changes stiffness, through each bellows' axial force
     N_i = p_i pi R^2 - rho_f A_f V_i^2   (N; pressure stiffens, flow softens, as in the paper)
 entering the geometric stiffness. The paper drops the gyroscopic flow term and damping; so
 does this model (optional Rayleigh damping defaults to zero). Loads: the configured
-transverse forces on the two plates, always on, plus an optional in-plane tip wrench.
+transverse forces on the two plates, always on, plus an optional in-plane tip wrench
+(within the limits of bha_ros.model.health).
+
+State bounds (a step or static solve beyond them raises health.NumericalFault and keeps the
+last good state): a slope dw/dz above 20 (87 deg) anywhere, a transverse displacement
+above five times the arm's length or a node speed above 50 m/s. The model is linear, so
+its answers are accurate for small slopes only, yet its validation uses it well beyond
+(Table 1's plate forces at zero pressure bend the tip by 0.25 m at a slope of 2); the
+bounds catch what no allowed load can produce: a NaN, a blown-up integration, a tip metres
+away.
 """
 from __future__ import annotations
 
@@ -23,9 +32,10 @@ import scipy.linalg
 
 from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
-from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot
+from bha_ros.model import banded, health, paper_kernel
+from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot, Trajectory
 from bha_ros.model.modal import eigenvalues_rad2_s2, frequencies_hz
-from bha_ros.model.newmark import HHTIntegrator, ModalRunner
+from bha_ros.model.newmark import HHTCoefficients, HHTIntegrator, ModalRunner
 from bha_ros.model.planar import MASS_MATRICES, BeamSpec, PlanarStructure
 
 # Joints of the arm: the clamped base and the two section plates.
@@ -33,6 +43,10 @@ BASE, PLATE_1, PLATE_2 = 0, 1, 2
 # Components of a tip wrench (Fx, Fy, Fz, Mx, My, Mz) this planar, inextensible model can take.
 _IN_PLANE = (0, 4)
 _PRESSURE_CACHE_SIZE = 8
+# State bounds (see the module docstring)
+MAX_SLOPE = 20.0           # dw/dz, -
+MAX_DISPLACEMENT_ARM_LENGTHS = 5.0
+MAX_NODE_SPEED_M_S = 50.0
 
 
 @dataclass(frozen=True)
@@ -114,9 +128,6 @@ class _PressureState:
             damping = p.rayleigh_mass_1_s * mass + p.rayleigh_stiffness_s * self.stiffness
         self.integrator = HHTIntegrator(mass, damping, self.stiffness, p.dt_s, p.rho_inf)
         self._runner: ModalRunner | None = None
-        self.extra = {"axial_forces_n": [float(v) for v in self.axial_forces_n],
-                      "flow_velocities_m_s": [float(v) for v in p.flow_velocities_m_s],
-                      "elements_per_bellows": p.elements_per_bellows, "mass_matrix": p.mass_matrix}
 
     def runner(self, model: "PaperModel") -> ModalRunner:
         if self._runner is None:
@@ -147,6 +158,8 @@ class PaperModel:
     """
 
     bellows_names: tuple[str, ...] = BELLOWS_NAMES
+    # Any gauge pressure only stiffens this linear model: every value >= 0 is a valid input.
+    pressure_range_pa: tuple[float, float] = (0.0, math.inf)
 
     def __init__(self, params: PaperParameters) -> None:
         self.params = params
@@ -164,10 +177,42 @@ class PaperModel:
         self._plate_theta = reduced[[2 * PLATE_1 + 1, 2 * PLATE_2 + 1]]
         self._plate_z = s.joint_z_m[[PLATE_1, PLATE_2]]
         self._lengths = np.full(len(BELLOWS_NAMES), params.bellows_length_m)
+        self._w_dofs = np.flatnonzero(s.free % 2 == 0)
+        self._theta_dofs = np.flatnonzero(s.free % 2 == 1)
+        self._max_w_m = MAX_DISPLACEMENT_ARM_LENGTHS * 2.0 * params.bellows_length_m
         self._configured_load = s.load_vector({PLATE_1: (params.plate_forces_n[0], 0.0),
                                               PLATE_2: (params.plate_forces_n[1], 0.0)})
         self._cache: OrderedDict[bytes, _PressureState] = OrderedDict()
+        self.compiled = paper_kernel.AVAILABLE  # False: every step by HHTIntegrator (numpy)
+        self._perm, self._mats, self._scheme = self._compiled_matrices()
+        position = np.argsort(self._perm)  # of each DOF in the compiled order
+        self._record_dofs = position[[self._tip_w, self._tip_theta]]
         self.reset()
+
+    def _compiled_matrices(self):
+        """DOF order by height along the arm, the banded matrices and the scheme of
+        paper_kernel.advance."""
+        s, p = self.structure, self.params
+        full = s.free
+        order = np.lexsort((full % 2, full // 2, s.node_z_m[full // 2]))  # z, then node, then w/theta
+        perm = np.ix_(order, order)
+        mass, bending = s.mass[perm], s.bending_stiffness[perm]
+        geometric = [g[perm] for g in s.unit_geometric]
+        half = banded.half_bandwidth(mass, bending, *geometric)
+        stacked = np.stack([banded.to_band(g, half) for g in geometric])  # (6, n, width)
+        beams, rows, cols = np.nonzero(stacked)
+        mats = paper_kernel.PaperMatrices(
+            half=half, mass=banded.to_band(mass, half), bending=banded.to_band(bending, half),
+            geo_rows=rows, geo_cols=cols, geo_beams=beams, geo_values=stacked[beams, rows, cols],
+            pressure_area=math.pi * p.mean_radius_m**2,
+            flow_force=p.fluid_density_kg_m3 * p.flow_area_m2 * np.asarray(p.flow_velocities_m_s, float) ** 2,
+            is_slope=(full[order] % 2 == 1))
+        c = HHTCoefficients.from_spectral_radius(p.rho_inf)
+        scheme = paper_kernel.PaperScheme(
+            dt=float(p.dt_s), alpha=c.alpha, beta=c.beta, gamma=c.gamma,
+            rayleigh_mass=float(p.rayleigh_mass_1_s), rayleigh_stiffness=float(p.rayleigh_stiffness_s),
+            max_slope=MAX_SLOPE, max_displacement=self._max_w_m, max_speed=MAX_NODE_SPEED_M_S)
+        return order, mats, scheme
 
     # ---- inputs -------------------------------------------------------------------------
     def _pressures(self, pressures_pa: np.ndarray | None) -> np.ndarray:
@@ -198,14 +243,13 @@ class PaperModel:
         """Free-DOF load vector: the configured plate forces plus an in-plane tip wrench.
 
         Raises:
-            BhaError: the wrench is not 6 finite values or has a non-zero component the
-                planar, inextensible model cannot take (Fy, Fz, Mx, Mz).
+            BhaError: the wrench is not 6 finite values, is above the limits of
+                bha_ros.model.health, or has a non-zero component the planar, inextensible
+                model cannot take (Fy, Fz, Mx, Mz).
         """
         if tip_wrench is None:
             return self._configured_load
-        w = np.asarray(tip_wrench, dtype=float)
-        if w.shape != (6,) or not np.all(np.isfinite(w)):
-            raise BhaError(f"tip wrench must be 6 finite values (Fx, Fy, Fz in N, Mx, My, Mz in N m), got {w.tolist()}")
+        w = health.check_tip_wrench(tip_wrench)
         outside = [name for i, name in enumerate(("Fx", "Fy", "Fz", "Mx", "My", "Mz"))
                    if i not in _IN_PLANE and w[i] != 0.0]
         if outside:
@@ -229,11 +273,13 @@ class PaperModel:
         Raises:
             BhaError: bad input, or the arm is unstable here (K not positive definite:
                 flow softening beats bending and pressure stiffness).
+            NumericalFault: the equilibrium lies outside the model's bounds.
         """
         p = self._pressures(pressures_pa)
         u = self._static_displacement(self._state_for(p), self.load(tip_wrench))
         zeros = np.zeros_like(u)
-        return self._make_snapshot(0.0, p, u, zeros, self._state_for(p).extra)
+        self._check_state("static solve", u, zeros)
+        return self._make_snapshot(0.0, p, u, zeros, self._extra(p))
 
     def _static_displacement(self, state: _PressureState, f: np.ndarray) -> np.ndarray:
         try:
@@ -283,22 +329,134 @@ class PaperModel:
         return self.snapshot()
 
     def step(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
-        """One HHT step of `dt_s`; the matrices follow the pressures (cached per pressure set)."""
+        """One HHT step of `dt_s`; the matrices follow the pressures (cached per pressure set).
+
+        Raises:
+            BhaError: bad input. NumericalFault: the new state is outside the model's
+                bounds (the model keeps the previous state).
+        """
         p = self._pressures(pressures_pa)
         f = self.load(tip_wrench)
-        state = self._state_for(p)
-        integ = state.integrator
-        if self._a is None:
-            self._a = integ.initial_acceleration(self._u, self._v, f)
-            self._f = f
-        self._u, self._v, self._a = integ.step(self._u, self._v, self._a, self._f, f)
+        if self.compiled:
+            self._advance_compiled(p[None, :], f)
+        else:
+            self._step_numpy(p, f)
+        return self.snapshot()
+
+    def advance(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
+        """len(pressures_pa) steps, step k with the pressures pressures_pa[k] (Pa, (steps, 6))
+        and the same wrench; the snapshot after the last. The same steps as calling `step`
+        once per row, in one compiled call (the simulator node's path: its valve model
+        changes the pressures every step).
+
+        Raises:
+            BhaError: bad input (nothing is integrated). NumericalFault: a step's state is
+                outside the model's bounds (the model keeps the state before that step).
+        """
+        p = self._pressure_block(pressures_pa)
+        f = self.load(tip_wrench)
+        if self.compiled:
+            self._advance_compiled(p, f)
+        else:
+            for row in p:
+                self._step_numpy(row, f)
+        return self.snapshot()
+
+    def _pressure_block(self, pressures_pa) -> np.ndarray:
+        p = np.array(pressures_pa, dtype=float)
+        if p.ndim != 2 or p.shape[1] != len(BELLOWS_NAMES) or len(p) == 0:
+            raise BhaError(f"pressures must be (steps, {len(BELLOWS_NAMES)}) values in Pa, got shape {p.shape}")
+        if not (p.min() >= 0.0 and math.isfinite(p.max())):
+            bad = next(row for row in p if not (row.min() >= 0.0 and math.isfinite(row.max())))
+            self._pressures(bad)  # raises, naming the values
+        return p
+
+    def run(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> Trajectory:
+        """As `advance`, recording the tip after every step (the bellows lengths are
+        constant: this model is inextensible)."""
+        p = self._pressure_block(pressures_pa)
+        f = self.load(tip_wrench)
+        steps = len(p)
+        time0 = self._time_s
+        record = np.empty((steps, 2))  # tip w, tip slope
+        if self.compiled:
+            self._advance_compiled(p, f, record)
+        else:
+            for k, row in enumerate(p):
+                self._step_numpy(row, f)
+                record[k] = self._u[[self._tip_w, self._tip_theta]]
+        tip = np.zeros((steps, 3))
+        tip[:, 0] = record[:, 0]
+        tip[:, 2] = self._plate_z[-1]
+        angle = np.arctan(record[:, 1])  # rotation about +y turning +z towards +x
+        c, s = np.cos(angle), np.sin(angle)
+        rot = np.zeros((steps, 3, 3))
+        rot[:, 0, 0], rot[:, 0, 2], rot[:, 1, 1], rot[:, 2, 0], rot[:, 2, 2] = c, s, 1.0, -s, c
+        return Trajectory(time_s=time0 + self.dt_s * np.arange(1, steps + 1), pressures_pa=p,
+                          tip_position_m=tip, tip_rotation=rot,
+                          bellows_lengths_m=np.tile(self._lengths, (steps, 1)))
+
+    def _advance_compiled(self, pressures: np.ndarray, f: np.ndarray, record: np.ndarray | None = None) -> None:
+        perm = self._perm
+        u, v = self._u[perm], self._v[perm]
+        start = self._a is None
+        a = np.zeros_like(u) if start else self._a[perm]
+        f_old = f if start else self._f
+        rows = np.empty((0, 2)) if record is None else record
+        done = paper_kernel.advance(u, v, a, f_old[perm], f[perm], pressures, self._mats, self._scheme, start,
+                                    rows, self._record_dofs)
+        if done == -1:
+            raise health.NumericalFault(f"time step at t = {self._time_s + self.dt_s:.4f} s: the HHT "
+                                        "effective matrix is singular at these pressures")
+        if done > 0:
+            self._u[perm], self._v[perm] = u, v
+            if self._a is None:
+                self._a = np.empty_like(u)
+            self._a[perm] = a
+            self._f, self._p = f, pressures[done - 1].copy()
+            self._steps += done
+            self._time_s = self._steps * self.dt_s
+        if done < len(pressures):
+            # the same step by the numpy path raises, naming the bound (should round-off
+            # put it just inside, the step is taken and the block goes on)
+            self._step_numpy(pressures[done], f)
+            if record is not None:
+                record[done] = self._u[[self._tip_w, self._tip_theta]]
+            if done + 1 < len(pressures):
+                self._advance_compiled(pressures[done + 1:], f, None if record is None else record[done + 1:])
+
+    def _step_numpy(self, p: np.ndarray, f: np.ndarray) -> None:
+        """One step by HHTIntegrator (dense, numpy)."""
+        integ = self._state_for(p).integrator
+        a0, f0 = self._a, self._f
+        if a0 is None:
+            a0 = integ.initial_acceleration(self._u, self._v, f)
+            f0 = f
+        u, v, a = integ.step(self._u, self._v, a0, f0, f)
+        self._check_state(f"time step at t = {self._time_s + self.dt_s:.4f} s", u, v)
+        self._u, self._v, self._a = u, v, a
         self._f, self._p = f, p
         self._steps += 1
         self._time_s = self._steps * self.dt_s
-        return self._make_snapshot(self._time_s, p, self._u, self._v, state.extra)
+
+    def _check_state(self, what: str, u: np.ndarray, v: np.ndarray) -> None:
+        """Raise health.NumericalFault unless u, v are finite and within the bounds."""
+        health.check_finite(what, displacements=u, velocities=v)
+        health.check_bound(what, "largest slope dw/dz", float(np.abs(u[self._theta_dofs]).max()),
+                           0.0, MAX_SLOPE, "")
+        health.check_bound(what, "largest transverse displacement", float(np.abs(u[self._w_dofs]).max()),
+                           0.0, self._max_w_m, "m")
+        health.check_bound(what, "largest node speed", float(np.abs(v[self._w_dofs]).max()),
+                           0.0, MAX_NODE_SPEED_M_S, "m/s")
 
     def snapshot(self) -> ArmSnapshot:
-        return self._make_snapshot(self._time_s, self._p, self._u, self._v, self._state_for(self._p).extra)
+        return self._make_snapshot(self._time_s, self._p, self._u, self._v, self._extra(self._p))
+
+    def _extra(self, pressures_pa: np.ndarray) -> dict:
+        p = self.params
+        return {"axial_forces_n": p.axial_forces_n(pressures_pa).tolist(),
+                "flow_velocities_m_s": [float(v) for v in p.flow_velocities_m_s],
+                "elements_per_bellows": p.elements_per_bellows, "mass_matrix": p.mass_matrix}
 
     # ---- beyond the protocol ------------------------------------------------------------
     def run_constant(self, steps: int, pressures_pa: np.ndarray | None = None,
@@ -324,6 +482,11 @@ class PaperModel:
         rows = np.zeros((1, self.structure.ndof))
         rows[0, self._tip_w] = 1.0
         run = state.runner(self).run(self._u, self._v, self._a, f, remaining, rows)
+        what = f"constant-input run to t = {(self._steps + remaining) * self.dt_s:.4f} s"
+        health.check_finite(what, tip_displacements=run.outputs)
+        health.check_bound(what, "largest tip displacement", float(np.abs(run.outputs).max()), 0.0,
+                           self._max_w_m, "m")
+        self._check_state(what, run.u, run.v)
         self._u, self._v, self._a, self._f, self._p = run.u, run.v, run.a, f, p
         time_s = (self._steps + 1 + np.arange(remaining)) * self.dt_s
         self._steps += remaining

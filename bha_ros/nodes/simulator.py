@@ -6,6 +6,13 @@ publishes `pressure` (measured, after the valve model), `arm_state`, `tip_pose`,
 `/tf_static` (mount -> base), `robot_description` (latched URDF), optionally `/clock`, and
 `/diagnostics`; services `reset`
 (std_srvs/Trigger) and `pause` (std_srvs/SetBool).
+
+Commands above the model's or the hardware's pressure range and wrenches the model cannot
+take are refused (the previous input stays). When a model step fails (no convergence, a
+state that is not finite or outside the model's bounds) the node stops integrating and
+publishes no state at all (neither from the failed step nor the last good one, which would
+look fresh), reports ERROR with the cause on /diagnostics, and carries on from rest after
+`reset`.
 """
 from __future__ import annotations
 
@@ -74,7 +81,7 @@ PARAMS = (
 # the plate radius estimated in config/arm.yaml.
 _DRAWN_BELLOWS_RADIUS_M = 0.0341
 _DRAWN_PLATE_RADIUS_M = 0.075
-# While paused (or stopped by a model failure) the frozen state is repeated this often, s.
+# While paused the frozen state is repeated this often, s.
 _FROZEN_REPEAT_S = 1.0
 
 
@@ -88,6 +95,8 @@ class SimulatorNode(Node):
         self.names = tuple(self.model.bellows_names)
         self.dt = float(self.model.dt_s)
         self.valves = ValveModel(len(self.names), self.p["valve_time_constant"], self.p["valve_rate_limit"])
+        # the highest command both the hardware and the model take
+        self.max_command_pa = min(HARDWARE_MAX_PRESSURE_PA, self.model.pressure_range_pa[1])
         self.command_pa = np.zeros(len(self.names))
         self.wrench = np.zeros(6)
         self.paused = bool(self.p["start_paused"])
@@ -140,7 +149,9 @@ class SimulatorNode(Node):
         self.pacer.anchor(time.monotonic(), self.snap.time_s)
 
     def _tick(self) -> None:
-        if self.paused or self.failed:
+        if self.failed:
+            return  # nothing to publish: the last good state is not the arm's state now
+        if self.paused:
             # Frozen: the state is repeated once a second only, so a viewer or node that
             # joins now sees the arm, and a bag gets no flood of identical frames.
             now = time.monotonic()
@@ -155,29 +166,34 @@ class SimulatorNode(Node):
             self.counts["overruns"] += 1
             self.get_logger().warning("simulation cannot keep up with real_time_factor; re-anchoring",
                                       throttle_duration_sec=5.0)
-        for _ in range(due.steps):
-            if not self._step():
+        steps = due.steps
+        while steps > 0:
+            # up to the next publish point in one model call
+            block = min(steps, self.steps_per_publish - self.counts["steps"] % self.steps_per_publish)
+            if not self._advance(block):
                 break
+            steps -= block
             if self.counts["steps"] % self.steps_per_publish == 0:
                 markers = bool(self.steps_per_markers) and self.counts["steps"] % self.steps_per_markers == 0
                 self._publish_all(markers=markers)
 
-    def _step(self) -> bool:
-        pressures = self.valves.step(self.command_pa, self.dt)
+    def _advance(self, steps: int) -> bool:
+        """`steps` steps, the valve model's pressure changing every step."""
+        pressures = np.array([self.valves.step(self.command_pa, self.dt) for _ in range(steps)])
         try:
-            self.snap = self.model.step(pressures, self.wrench)
+            self.snap = self.model.advance(pressures, self.wrench)
         except BhaError as exc:
             self.failed = str(exc)
             self.get_logger().error(f"model step failed, simulation stopped (call reset): {exc}")
             return False
-        self.counts["steps"] += 1
+        self.counts["steps"] += steps
         return True
 
     # --- inputs ------------------------------------------------------------------------
     def _on_command(self, msg: BellowsPressures) -> None:
         # The gateway validated it already; the same check here keeps a stray publisher on
         # sim/pressure_command from stopping the model with a value it cannot take.
-        values = validate_setpoint(list(msg.names), list(msg.pressures), self.names, HARDWARE_MAX_PRESSURE_PA)
+        values = validate_setpoint(list(msg.names), list(msg.pressures), self.names, self.max_command_pa)
         if isinstance(values, Rejection):
             self.counts["rejected"] += 1
             self.get_logger().warning(f"sim/pressure_command rejected: {values}", throttle_duration_sec=1.0)
@@ -213,7 +229,8 @@ class SimulatorNode(Node):
         self.paused = bool(request.data)
         if not self.paused:
             self._anchor()
-        self._publish_all(markers=True)
+        if not self.failed:
+            self._publish_all(markers=True)
         response.success, response.message = True, "paused" if self.paused else "running"
         return response
 
@@ -249,7 +266,7 @@ class SimulatorNode(Node):
         passes commands through unchanged), else the valves' current output.
         """
         last = self._state_msg
-        if last is None:
+        if last is None or self.failed:
             return
         lag_off = self.p["valve_time_constant"] == 0 and self.p["valve_rate_limit"] == 0
         pressures = [float(v) for v in (command_pa if lag_off else self.valves.pressure_pa)]
