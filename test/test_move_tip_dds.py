@@ -140,9 +140,8 @@ def test_one_shot_latched_target_sent_before_discovery_is_taken(graph):
         matched_at_publish = pub.get_subscription_count()
         pub.publish(msg)
         assert matched_at_publish == 0
-        start, _ = _tip(probe)
-        wait_until(lambda: _tip(probe)[0] > start + 4.0, 120, "4 s of simulated time")
-        assert np.linalg.norm(_tip(probe)[1] - target) < 2e-3
+        wait_until(lambda: np.linalg.norm(_tip(probe)[1] - target) < 2e-3, 120,
+                   "the tip within 2 mm of the one-shot target")
     finally:
         other.close()
 

@@ -19,6 +19,9 @@ ROS_MODULES = {"rclpy", "launch", "launch_ros", "ament_index_python", "tf2_ros",
                "rosgraph_msgs", "builtin_interfaces", "rcl_interfaces", "action_msgs", "lifecycle_msgs"}
 # The package itself, the test's own reader and the benchmark-only comparison (bench/ is not installed).
 LOCAL = {"bha_ros", "catkin_pkg", "elastica"}
+# Optional extras, imported only when asked for and named in the error when missing; rosdistro
+# has no key for them: the dask extra of `bha identify` (pip install dask distributed).
+OPTIONAL = {"dask", "distributed"}
 
 
 def _imports(paths) -> set[str]:
@@ -30,7 +33,7 @@ def _imports(paths) -> set[str]:
             elif isinstance(node, ast.ImportFrom) and node.level == 0:
                 found.add(node.module.split(".")[0])
     scripts = {p.stem for folder in ("test", "examples") for p in ROOT.joinpath(folder).glob("*.py")}
-    return {m for m in found if m not in sys.stdlib_module_names and m not in LOCAL | scripts}
+    return {m for m in found if m not in sys.stdlib_module_names and m not in LOCAL | OPTIONAL | scripts}
 
 
 def _keys(modules: set[str]) -> set[str]:
