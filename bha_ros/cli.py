@@ -31,6 +31,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bringup": ("bha_ros.bringup", "start the node suite as processes (Ctrl-C stops them all)"),
     "send": ("bha_ros.ros_cli", "publish one pressure set-point to pressure_setpoint"),
     "record": ("bha_ros.ros_cli", "record topics to a rosbag2 MCAP bag (the recorder node, in the foreground)"),
+    "move": ("bha_ros.move_cli", "move the tip to a point (MoveTip action of the controller), printing progress"),
     "lifecycle": ("bha_ros.lifecycle_cli", "show or change the lifecycle state of the gateway (pressure_command)"),
     "demo": ("bha_ros.demo", "the main job: both scenarios, bags and plots under out/demo/"),
     "identify": ("bha_ros.identify.cli", "fit the full model's parameters to a recorded bag (nonlinear least squares)"),

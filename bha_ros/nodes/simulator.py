@@ -2,10 +2,11 @@
 
 Subscribes `sim/pressure_command` (BellowsPressures) and `tip_wrench` (WrenchStamped);
 publishes `pressure` (measured, after the valve model), `arm_state`, `tip_pose`,
-`joint_states`, `markers`, optionally `/clock`, and `/diagnostics` (all of them ground
-truth), and the arm's own sensors as the hardware reports them, `pressure_readback` and
-`string_pots` (bha_ros.nodes.simulated_sensors); its own (private)
-services `~/reset` (std_srvs/Trigger) and `~/pause` (std_srvs/SetBool).
+`joint_states`, `markers`, `/tf` (base -> plates -> tip, at the arm_state rate and stamps),
+`/tf_static` (mount -> base), `robot_description` (latched URDF), optionally `/clock`, and
+`/diagnostics` (all of them ground truth), and the arm's own sensors as the hardware reports
+them, `pressure_readback` and `string_pots` (bha_ros.nodes.simulated_sensors); its own
+(private) services `~/reset` (std_srvs/Trigger) and `~/pause` (std_srvs/SetBool).
 
 Commands above the model's or the hardware's pressure range and wrenches the model cannot
 take are refused (the previous input stays). When a model step fails (no convergence, a
@@ -33,6 +34,7 @@ from visualization_msgs.msg import MarkerArray
 from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros.command.validate import Rejection, validate_setpoint
 from bha_ros.errors import BhaError
+from bha_ros.frames import ArmFrames, mount_transform
 from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.model.interface import ArmSnapshot
@@ -43,7 +45,10 @@ from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
 from bha_ros.nodes.simulated_sensors import SENSOR_PARAMS, SimulatedSensors
 from bha_ros.nodes.virtual_terminal import TERMINAL_PARAMS, VirtualTerminal
+from bha_ros.nodes.tf_broadcast import ArmTfBroadcaster
+from bha_ros.nodes.viewer_topics import publish_robot_description
 from bha_ros.pacer import RealTimePacer
+from bha_ros.robot_model import rest_geometry, urdf
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 PARAMS = (
@@ -66,7 +71,13 @@ PARAMS = (
               minimum=0.0, maximum=5.0),
     ParamSpec("valve_rate_limit", 1.5e6, "Largest pressure slope of the valve terminal, Pa/s (0 = none; estimate)",
               minimum=0.0, maximum=1e9),
-    ParamSpec("frame_id", "bha_base", "Frame of every published pose and point", read_only=True),
+    ParamSpec("frame_prefix", "bha_", "Prefix of the arm's frame ids: <prefix>base (every pose and point "
+              "is in it), <prefix>section1_plate, <prefix>section2_plate, <prefix>tip", read_only=True),
+    ParamSpec("mount_frame", "world", "Parent of <prefix>base on /tf_static (e.g. the robot's base_link)",
+              read_only=True),
+    ParamSpec("mount_xyz", [0.0, 0.0, 0.0], "Position of <prefix>base in mount_frame, m", read_only=True),
+    ParamSpec("mount_rpy", [0.0, 0.0, 0.0], "Orientation of <prefix>base in mount_frame: roll, pitch, yaw, rad",
+              read_only=True),
     ParamSpec("start_paused", False, "Start with the simulation paused", read_only=True),
 ) + SENSOR_PARAMS + TERMINAL_PARAMS
 
@@ -123,6 +134,7 @@ class SimulatorNode(Node):
         self.steps_per_publish = max(1, int(round(self.publish_period / self.dt)))
         mr = self.p["markers_rate"]
         self.steps_per_markers = max(1, int(round(1.0 / (mr * self.dt)))) if mr > 0 else 0
+        self._start_frames()
         rtf = self.p["real_time_factor"]
         self.pacer = RealTimePacer(self.dt, self.steps_per_publish, rtf)
         self._anchor()
@@ -132,6 +144,15 @@ class SimulatorNode(Node):
         self.get_logger().info(
             f"model {self.p['model']} from {config}, dt {self.dt * 1e3:g} ms, "
             f"real-time factor {rtf:g}, publishing at {self.p['publish_rate']:g} Hz")
+
+    def _start_frames(self) -> None:
+        """/tf, /tf_static and the latched robot_description (URDF of the rest geometry)."""
+        self.frames = ArmFrames(self.p["frame_prefix"], sections=len(self.snap.plate_poses))
+        mount = mount_transform(self.frames, self.p["mount_frame"], list(self.p["mount_xyz"]),
+                                list(self.p["mount_rpy"]))
+        self.tf = ArmTfBroadcaster(self, self.frames, mount, self._header().stamp)
+        geometry = rest_geometry(_DRAWN_PLATE_RADIUS_M, self.snap.plate_poses)
+        self.pub_description = publish_robot_description(self, urdf(self.frames, geometry))
 
     # --- time keeping -----------------------------------------------------------------
     def _anchor(self) -> None:
@@ -250,7 +271,7 @@ class SimulatorNode(Node):
     # --- outputs -----------------------------------------------------------------------
     def _header(self) -> Header:
         return Header(stamp=convert.stamp(self.snap.time_s) if self.pub_clock else self.get_clock().now().to_msg(),
-                      frame_id=self.p["frame_id"])
+                      frame_id=self.frames.base)
 
     def _publish_state_now(self, command_pa: np.ndarray) -> None:
         """The low-latency path of publish_on_command: arm_state, then pressure, now.
@@ -280,6 +301,7 @@ class SimulatorNode(Node):
         self.pub_state.publish(self._state_msg)
         self.pub_pressure.publish(convert.pressures_msg(header, self.names, snap.pressures_pa))
         self.pub_tip.publish(convert.tip_pose_msg(header, snap))
+        self.tf.publish(header.stamp, snap)
         self.pub_joints.publish(convert.joint_state_msg(header, self.names, snap))
         self.sensors.offer(header, snap)
         if markers:
