@@ -192,7 +192,6 @@ def _forwarded(probe: Probe) -> np.ndarray:
 
 
 @pytest.mark.ros
-@pytest.mark.slow
 def test_running_the_suite_and_recording(user):
     """`bha bringup`, `bha send`, the own-node example and the recording lines, in order."""
     lines = Lines("Running the suite", "Bags")

@@ -18,7 +18,7 @@ from tf2_msgs.msg import TFMessage
 from bha_msgs.msg import ArmState
 from ros_harness import Probe, wait_until
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV = Path(sys.prefix)
