@@ -7,8 +7,8 @@
   <maintainer email="bha-ros@example.org">bha_ros developers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- Every key is a rosdep key. Keys ending in -pip that rosdistro lacks (mcap, mcap-ros2-support)
-       are defined in rosdep/bha_ros.yaml: see the README's "Workspace build". -->
+  <!-- Every key is a rosdep key. Keys ending in -pip that rosdistro lacks (mcap, mcap-ros2-support, lz4, zstandard)
+       are defined in rosdep/bha_ros.yaml: see the README's "ROS 2 workspace build". -->
   <buildtool_depend>python3-setuptools</buildtool_depend>
 
   <!-- ROS packages -->
@@ -41,6 +41,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-lz4-pip</exec_depend>
+  <exec_depend>python3-zstandard-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

@@ -50,6 +50,12 @@ CONTROL_RATE_HZ = 50.0  # the controller's default rate
 GATEWAY, SIMULATOR = "/bha/pressure_command", "/bha/simulator"
 
 
+def _node_args(name: str, bag: Path) -> list[str]:
+    """The recorder writes `bag`; the controller closes the loop on the simulator's truth
+    (this suite has no estimator: the soak measures the gateway, not the estimate)."""
+    return {"recorder": ["-p", f"output:={bag}"], "controller": ["-p", "feedback:=truth"]}.get(name, [])
+
+
 # --- what soak and flood (bench/flood.py imports these) measure ----------------------------
 def rss_kib(pid: int) -> int:
     """Resident memory of process `pid`, KiB (VmRSS of /proc/<pid>/status)."""
@@ -181,7 +187,7 @@ def main() -> int:
         target_pub = witness.node.create_publisher(PointStamped, "/bha/tip_target", 10)
         codes: dict[str, int] = {}
         try:
-            procs = {name: nodes.run(name, *(["-p", f"output:={bag}"] if name == "recorder" else []))
+            procs = {name: nodes.run(name, *_node_args(name, bag))
                      for name in NODES}
             wait_until(lambda: witness.messages("/bha/tip_pose") and target_pub.get_subscription_count() > 0
                        and {GATEWAY, SIMULATOR, "/bha/controller"} <= set(witness.status), 180,

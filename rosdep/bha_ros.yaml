@@ -15,3 +15,17 @@ python3-mcap-ros2-support-pip:
   ubuntu:
     pip:
       packages: [mcap-ros2-support]
+python3-lz4-pip:
+  debian:
+    pip:
+      packages: [lz4]
+  ubuntu:
+    pip:
+      packages: [lz4]
+python3-zstandard-pip:
+  debian:
+    pip:
+      packages: [zstandard]
+  ubuntu:
+    pip:
+      packages: [zstandard]

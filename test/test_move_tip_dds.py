@@ -34,7 +34,7 @@ def graph(tmp_path_factory, module_domain_id):
     nodes = NodeProcesses(module_domain_id, tmp)
     nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
     nodes.run("pressure_command", "-p", "use_sim_time:=true")
-    nodes.run("controller", "-p", "use_sim_time:=true")
+    nodes.run("controller", "-p", "use_sim_time:=true", "-p", "feedback:=truth")
     probe = Probe(module_domain_id)
     probe.subscribe(PoseStamped, "/bha/tip_pose", depth=50)
     client = ActionClient(probe.node, MoveTip, "/bha/move_tip")

@@ -13,6 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PYTHON_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "numba": "python3-numba", "yaml": "python3-yaml",
                "can": "python3-can", "matplotlib": "python3-matplotlib", "rosbags": "python3-rosbags-pip",
                "mcap": "python3-mcap-pip", "mcap_ros2": "python3-mcap-ros2-support-pip",
+               "lz4": "python3-lz4-pip", "zstandard": "python3-zstandard-pip",
                "pytest": "python3-pytest", "hypothesis": "python3-hypothesis"}
 ROS_MODULES = {"rclpy", "launch", "launch_ros", "ament_index_python", "tf2_ros", "bha_msgs", "tf2_msgs",
                "std_msgs", "geometry_msgs", "sensor_msgs", "visualization_msgs", "diagnostic_msgs", "std_srvs",
@@ -32,7 +33,7 @@ def _imports(paths) -> set[str]:
                 found |= {a.name.split(".")[0] for a in node.names}
             elif isinstance(node, ast.ImportFrom) and node.level == 0:
                 found.add(node.module.split(".")[0])
-    scripts = {p.stem for folder in ("test", "examples") for p in ROOT.joinpath(folder).glob("*.py")}
+    scripts = {p.stem for folder in ("test", "examples", "bench") for p in ROOT.joinpath(folder).glob("*.py")}
     return {m for m in found if m not in sys.stdlib_module_names and m not in LOCAL | OPTIONAL | scripts}
 
 

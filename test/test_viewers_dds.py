@@ -42,7 +42,7 @@ def test_viewers_find_model_frames_markers_and_topics(ros_domain_id, tmp_path):
     nodes = NodeProcesses(ros_domain_id, tmp_path)
     nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
     nodes.run("pressure_command", "-p", "use_sim_time:=true")
-    nodes.run("controller", "-p", "use_sim_time:=true")
+    nodes.run("controller", "-p", "use_sim_time:=true", "-p", "feedback:=truth")
     probe = Probe(ros_domain_id)
     try:
         probe.subscribe(TFMessage, "/tf")

@@ -118,7 +118,7 @@ class _Arm:
         self.pots: list[tuple[dict[str, int]]] = []
         self.node.create_subscription(BellowsPressures, f"{self.ns}/pressure", self._on_pressure, 10)
         self.node.create_subscription(StringPotReadings, f"{self.ns}/string_pots", self._on_pots, 50)
-        self.vent = self.node.create_client(Trigger, f"{self.ns}/vent")
+        self.vent = self.node.create_client(Trigger, f"{self.ns}/pressure_command/vent")
         self.trigger = Trigger
         return self
 
@@ -143,7 +143,7 @@ class _Arm:
 
     def vent_and_wait(self, vented_mbar: float, timeout_s: float) -> None:
         if not self.vent.wait_for_service(timeout_sec=timeout_s):
-            raise BhaError(f"calibrate-pots: no {self.ns}/vent service (is pressure_command running?); nothing written")
+            raise BhaError(f"calibrate-pots: no {self.ns}/pressure_command/vent service (is pressure_command running?); nothing written")
         future = self.vent.call_async(self.trigger.Request())
         self._spin_until(future.done, timeout_s, "the vent service")
         if not future.result().success:
