@@ -23,9 +23,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
-from ros_harness import NodeProcesses, Probe, wait_until  # noqa: E402
-
 from bha_msgs.msg import ArmState, BellowsPressures  # noqa: E402
+from ros_harness import NodeProcesses, Probe, wait_until  # noqa: E402
 
 
 def main() -> int:

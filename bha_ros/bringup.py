@@ -94,7 +94,7 @@ class Suite:
         self.env = env
         self.log_dir = log_dir
 
-    def __enter__(self) -> "Suite":
+    def __enter__(self) -> Suite:
         try:
             for node in self._pending:
                 self.start(node)

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import json
 import os
-from contextlib import contextmanager
 import shutil
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from bha_ros.command.gateway import Gateway, GatewayConfig, NoticeLevel
-from bha_ros.command.validate import RejectReason, Rejection
+from bha_ros.command.validate import Rejection, RejectReason
 from bha_ros.command.watchdog import WatchdogAction
 from bha_ros.errors import BhaError
 from bha_ros.model.interface import BELLOWS_NAMES

@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 
 from bha_ros.command.validate import (
     LimitError,
-    RejectReason,
     Rejection,
+    RejectReason,
     SetpointValidator,
     check_max_pressure,
     validate_setpoint,

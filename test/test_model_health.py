@@ -21,7 +21,7 @@ ANY_FLOAT = st.floats(allow_nan=True, allow_infinity=True)
 WRENCH = st.lists(ANY_FLOAT | st.floats(-200.0, 200.0), min_size=6, max_size=6)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _model(config: str):
     return build_model(config)
 

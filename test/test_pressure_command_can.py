@@ -11,13 +11,13 @@ import uuid
 import numpy as np
 import pytest
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 from bha_msgs.msg import BellowsPressures
 from bha_ros.can.emulator import Fault, ValveTerminalEmulator
 from bha_ros.nodes.pressure_command import PressureCommandNode
-from diagnostic_msgs.msg import DiagnosticArray
 from ros_harness import wait_until
 
 pytestmark = pytest.mark.ros

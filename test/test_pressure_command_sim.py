@@ -8,8 +8,9 @@ from ros_harness import NodeProcesses, Probe, wait_until
 
 pytestmark = pytest.mark.ros
 
-from bha_msgs.msg import BellowsPressures  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+
+from bha_msgs.msg import BellowsPressures  # noqa: E402
 
 NAMES = ["s1_b1", "s1_b2", "s1_b3", "s2_b1", "s2_b2", "s2_b3"]
 

@@ -10,7 +10,6 @@ import time
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
-
 from std_srvs.srv import SetBool, Trigger
 
 from bha_msgs.msg import ArmState, BellowsPressures

@@ -44,7 +44,7 @@ class ChannelMap:
         self._channel = {n: int(mapping[n]) for n in self.names}
 
     @classmethod
-    def from_config(cls, parent: Section, key: str = "channel_map") -> "ChannelMap":
+    def from_config(cls, parent: Section, key: str = "channel_map") -> ChannelMap:
         """Read the ``name: channel`` mapping under ``key`` of a config section.
 
         Raises:

@@ -14,6 +14,7 @@ from typing import TextIO
 
 import can
 
+from bha_ros.can.bus_options import add_bus_options, bus_settings
 from bha_ros.can.codec import (
     ChannelCode,
     CodecError,
@@ -25,7 +26,6 @@ from bha_ros.can.codec import (
     encode_simple,
     split_command_byte,
 )
-from bha_ros.can.bus_options import add_bus_options, bus_settings
 from bha_ros.can.settings import DEFAULT_BITRATE, DEFAULT_REQUEST_ID, MAX_STANDARD_ID
 from bha_ros.can.transport import open_bus
 from bha_ros.errors import BhaError

@@ -113,7 +113,7 @@ class ValveTerminalEmulator:
         self._stop = threading.Event()
 
     # --- lifecycle -------------------------------------------------------------------------
-    def start(self) -> "ValveTerminalEmulator":
+    def start(self) -> ValveTerminalEmulator:
         """Open the bus and start answering (the bus is open when this returns)."""
         if self._thread is not None:
             raise BhaError("emulator already started")
@@ -134,7 +134,7 @@ class ValveTerminalEmulator:
             self._bus.shutdown()
             self._bus = None
 
-    def __enter__(self) -> "ValveTerminalEmulator":
+    def __enter__(self) -> ValveTerminalEmulator:
         return self.start()
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,

@@ -116,7 +116,7 @@ class TerminalLink:
         self._next_attempt_s = now
 
     # --- the node's side: never waits on the bus --------------------------------------------
-    def start(self) -> "TerminalLink":
+    def start(self) -> TerminalLink:
         if self._thread is not None:
             raise BhaError("terminal link already started")
         self._thread = threading.Thread(target=self._run, name="bha-terminal-link", daemon=True)

@@ -110,7 +110,7 @@ class CanTransport:
         self._lock = threading.Lock()
         self._bus: can.BusABC | None = open_bus(interface, channel, bitrate)
 
-    def __enter__(self) -> "CanTransport":
+    def __enter__(self) -> CanTransport:
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
@@ -261,7 +261,7 @@ class ValveTerminalClient:
         self.closed_loop_started = False
 
     @classmethod
-    def from_settings(cls, settings: CanSettings) -> "ValveTerminalClient":
+    def from_settings(cls, settings: CanSettings) -> ValveTerminalClient:
         """Open the bus described by ``settings`` and wrap it in a client."""
         transport = CanTransport(settings.interface, settings.channel, bitrate=settings.bitrate,
                                  request_id=settings.request_id, reply_id=settings.reply_id)
@@ -273,7 +273,7 @@ class ValveTerminalClient:
     def counters(self) -> LinkCounters:
         return self.transport.counters
 
-    def __enter__(self) -> "ValveTerminalClient":
+    def __enter__(self) -> ValveTerminalClient:
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,

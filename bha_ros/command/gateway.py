@@ -22,8 +22,8 @@ import numpy as np
 from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S, SlewLimiter
 from bha_ros.command.validate import (
     FUTURE_TOLERANCE_S,
-    RejectReason,
     Rejection,
+    RejectReason,
     SetpointValidator,
     check_stamp,
 )

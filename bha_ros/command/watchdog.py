@@ -23,7 +23,7 @@ class WatchdogAction(str, Enum):
     VENT = "vent"  # command 0 Pa on every channel
 
     @classmethod
-    def parse(cls, text: str) -> "WatchdogAction":
+    def parse(cls, text: str) -> WatchdogAction:
         """The action named ``text`` (``hold`` or ``vent``).
 
         Raises:

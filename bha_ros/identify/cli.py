@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         evaluator.close()
 
-    date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    date = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     provenance = f"identified from {Path(args.bag).resolve()} on {date} by bha identify"
     estimates = {e.name: e for stage in result.stages for e in stage.estimates}
     factors = {}

@@ -17,8 +17,16 @@ from bha_ros.errors import BhaError
 from bha_ros.identify.fit import StageFit, fit_stage
 from bha_ros.identify.parameters import Fittable, with_factors
 from bha_ros.identify.recording import Recording
-from bha_ros.identify.segments import (DynamicSegment, StaticPoint, dead_time_steps, delayed, dynamic_segments,
-                                      estimated_pressures, static_points, valve_data)
+from bha_ros.identify.segments import (
+    DynamicSegment,
+    StaticPoint,
+    dead_time_steps,
+    delayed,
+    dynamic_segments,
+    estimated_pressures,
+    static_points,
+    valve_data,
+)
 from bha_ros.identify.simulate import Task
 from bha_ros.model.full.params import FullParams
 

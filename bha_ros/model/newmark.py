@@ -36,7 +36,7 @@ class HHTCoefficients:
     gamma: float
 
     @classmethod
-    def from_spectral_radius(cls, rho_inf: float) -> "HHTCoefficients":
+    def from_spectral_radius(cls, rho_inf: float) -> HHTCoefficients:
         if not 0.5 <= rho_inf <= 1.0:
             raise ValueError(f"spectral radius at infinity must be in [0.5, 1], got {rho_inf}")
         alpha = (1.0 - rho_inf) / (1.0 + rho_inf)

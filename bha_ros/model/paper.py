@@ -118,7 +118,7 @@ def build_arm_structure(params: PaperParameters) -> PlanarStructure:
 class _PressureState:
     """Matrices and integrator for one set of pressures (cached, so held pressures reuse them)."""
 
-    def __init__(self, model: "PaperModel", pressures_pa: np.ndarray) -> None:
+    def __init__(self, model: PaperModel, pressures_pa: np.ndarray) -> None:
         p = model.params
         self.axial_forces_n = p.axial_forces_n(pressures_pa)
         self.stiffness = model.structure.stiffness(self.axial_forces_n)
@@ -129,7 +129,7 @@ class _PressureState:
         self.integrator = HHTIntegrator(mass, damping, self.stiffness, p.dt_s, p.rho_inf)
         self._runner: ModalRunner | None = None
 
-    def runner(self, model: "PaperModel") -> ModalRunner:
+    def runner(self, model: PaperModel) -> ModalRunner:
         if self._runner is None:
             p = model.params
             self._runner = ModalRunner(model.structure.mass, self.stiffness, p.rayleigh_mass_1_s,

@@ -31,8 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run_workspace(args: argparse.Namespace) -> int:
     from bha_ros.config_file import Section
-    from bha_ros.model.full import FullArmModel, from_config
-    from bha_ros.model.full import workspace
+    from bha_ros.model.full import FullArmModel, from_config, workspace
 
     if not 1 <= args.samples <= _MAX_SAMPLES:
         raise BhaError(f"--samples {args.samples} not allowed: must be 1 to {_MAX_SAMPLES}")

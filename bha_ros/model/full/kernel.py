@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bha_ros.model.banded import AVAILABLE, band_factor, band_solve, njit, row_dot
+from bha_ros.model.banded import band_factor, band_solve, njit, row_dot
 
 # hht_step recomputes its Jacobian after this many iterations with one (a slowly
 # converging kept Jacobian costs more residual evaluations than a fresh tangent)

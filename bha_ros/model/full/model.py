@@ -25,10 +25,9 @@ import scipy.linalg as sla
 
 from bha_ros.errors import BhaError
 from bha_ros.model import health
-from bha_ros.model.full.corotational import ElementMaterial, element_backbone
 from bha_ros.model.full import kernel
-from bha_ros.model.full.dynamics import (DynamicState, StepLoads, compiled_step, safeguarded_step,
-                                         step_settings)
+from bha_ros.model.full.corotational import ElementMaterial, element_backbone
+from bha_ros.model.full.dynamics import DynamicState, StepLoads, compiled_step, safeguarded_step, step_settings
 from bha_ros.model.full.kinematics import Arc, fit_arc
 from bha_ros.model.full.newton import ConvergenceError, NewtonOptions, Tangent, solve
 from bha_ros.model.full.params import FullParams

@@ -76,7 +76,7 @@ class FullParams:
         if not self.dt_s > 0:
             raise BhaError(f"time step {self.dt_s:g} s not allowed: must be > 0")
 
-    def scaled(self, **factors: float) -> "FullParams":
+    def scaled(self, **factors: float) -> FullParams:
         """A copy with some parameters multiplied, e.g. ``scaled(axial_stiffness=1.2)``.
 
         Allowed names: the keys of SCALABLE. Raises BhaError for an unknown name or a
