@@ -81,7 +81,7 @@ def statics(config: str) -> dict:
     warm = []
     for _ in range(50):
         q = np.clip(p + rng.normal(scale=2000.0, size=6), 0, 1.5e5)
-        ms, s = timed(lambda: model.static(q))
+        ms, s = timed(lambda q=q: model.static(q))
         warm.append((ms, s.extra["newton_iterations"]))
         p = q
     jac_ms, _ = timed(lambda: model.tip_jacobian(p), repeat=20)
@@ -123,7 +123,8 @@ def figures(config: str, out_dir: Path) -> dict:
                     label=f"fitted arc, section {s + 1}" if bar == 0.25 else None)
         ax.annotate(f"{bar:g} bar", snap.tip_position_m[[0, 2]], fontsize=8)
     ax.set(xlabel="x (m)", ylabel="z (m)", aspect="equal",
-           title="Pressure alone (no gravity): bellows backbones (grey)\nand constant-curvature arcs fitted per section")
+           title="Pressure alone (no gravity): bellows backbones (grey)\n"
+                 "and constant-curvature arcs fitted per section")
     ax.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
     files["pcc"] = str(out_dir / "full_pcc_arcs.png")

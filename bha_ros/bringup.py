@@ -36,7 +36,8 @@ def find_executable(name: str, package: str = PACKAGE) -> Path:
                        "run `make setup` and `. scripts/env.sh`") from None
     exe = prefix / "lib" / package / name
     if not (exe.is_file() and os.access(exe, os.X_OK)):
-        available = sorted(p.name for p in (prefix / "lib" / package).glob("*")) if (prefix / "lib" / package).is_dir() else []
+        lib = prefix / "lib" / package
+        available = sorted(p.name for p in lib.glob("*")) if lib.is_dir() else []
         raise BhaError(f"no executable {name!r} in package {package!r} (found: {', '.join(available) or 'none'})")
     return exe
 

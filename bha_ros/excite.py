@@ -58,7 +58,8 @@ def run(args) -> int:
         raise BhaError(f"--out {out}: folder {out.parent} does not exist")
     root = Section.from_file(args.config)
     if root.string("model", allowed=("paper", "full")) != "full":
-        raise BhaError(f"--config {args.config}: the excitation drives the full model's six bellows; give a `model: full` config")
+        raise BhaError(f"--config {args.config}: the excitation drives the full model's six bellows; "
+                       "give a `model: full` config")
     p_max = root.quantity("pressure_max", "Pa", minimum=0.0, exclusive_minimum=True)
     if not (math.isfinite(args.max_bar) and 0 < args.max_bar * 1e5 <= p_max):
         raise BhaError(f"--max-bar {args.max_bar} not allowed: must be in (0, {p_max / 1e5:g}] bar "

@@ -4,7 +4,8 @@ The simulation keeps ``sim_s = sim0 + real_time_factor * (wall_s - wall0)`` from
 (wall0, sim0). At most one publish period of steps is due per call, so the caller handles
 its inputs in between; a simulation that has fallen more than ``max_catch_up_periods``
 publish periods behind (counted in simulated or in wall time, whichever is longer) gives up
-catching up and re-anchors (a stall must not turn into a long burst of steps). Times are passed in (s), so tests use a fake clock.
+catching up and re-anchors (a stall must not turn into a long burst of steps). Times are
+passed in (s), so tests use a fake clock.
 """
 from __future__ import annotations
 

@@ -37,13 +37,13 @@ class LaggedPlant:
         self.arm, self.tau = arm, tau_s
         self.tip = arm.static_tip(np.zeros(6))
 
-    def step(self, u, dt, disturbance=np.zeros(3)):
-        target = self.arm.static_tip(u) + disturbance
+    def step(self, u, dt, disturbance=(0.0, 0.0, 0.0)):
+        target = self.arm.static_tip(u) + np.asarray(disturbance)
         self.tip = target + (self.tip - target) * np.exp(-dt / self.tau)
         return self.tip
 
 
-def run(controller, plant, target, seconds, dt=0.02, disturbance=np.zeros(3)):
+def run(controller, plant, target, seconds, dt=0.02, disturbance=(0.0, 0.0, 0.0)):
     controller.set_target(np.asarray(target))
     errors, outputs = [], []
     tip = plant.tip

@@ -52,7 +52,8 @@ def test_every_value_in_the_arm_config_carries_unit_and_source():
 
 @pytest.mark.parametrize("old, new, key", [
     ("  offset: {value: [0.040, 0.040], unit: m,", "  offsett: {value: [0.040, 0.040], unit: m,", "bellows.offset"),
-    ("axial_stiffness: {value: 5500.0, unit: N/m,", "axial_stiffness: {value: 5500.0, unit: N/mm,", "bellows.axial_stiffness.unit"),
+    ("axial_stiffness: {value: 5500.0, unit: N/m,", "axial_stiffness: {value: 5500.0, unit: N/mm,",
+     "bellows.axial_stiffness.unit"),
     ("pressure_max: {value: 150000.0,", "pressure_max: {value: -1.0,", "pressure_max.value"),
     ("  elements_per_bellows: 6", "  elements_per_bellows: 0", "numerics.elements_per_bellows"),
     ("hht_alpha: {value: -0.3,", "hht_alpha: {value: -0.5,", "numerics.hht_alpha.value"),
@@ -78,7 +79,8 @@ def test_overrides_the_cli_may_pass():
 
 
 def test_gravity_follows_the_base_orientation(tmp_path):
-    path = _variant(tmp_path, "rotation_vector: {value: [0.0, 0.0, 0.0]", "rotation_vector: {value: [0.0, 1.5707963267948966, 0.0]")
+    path = _variant(tmp_path, "rotation_vector: {value: [0.0, 0.0, 0.0]",
+                    "rotation_vector: {value: [0.0, 1.5707963267948966, 0.0]")
     model = build_model(path)  # arm horizontal: base z along world +x, base +x world down
     g = model.gravity_base
     assert g == pytest.approx([9.81, 0.0, 0.0], abs=1e-12)

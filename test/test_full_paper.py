@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from string import Template
 
 import numpy as np
 import pytest
@@ -16,7 +17,7 @@ from bha_ros.model.build import build_model
 PAPER = Path("config/paper.yaml")
 PRESSURES = np.array([500.0, 600.0, 800.0, 500.0, 700.0, 900.0])  # Pa, the paper's Table 1
 
-FULL_AS_PAPER = """
+FULL_AS_PAPER = Template("""
 model: full
 bellows:
   length: {value: [0.1014, 0.1014], unit: m, source: paper}
@@ -29,7 +30,7 @@ bellows:
   mass_per_length: {value: 1.643, unit: kg/m, source: paper}
   axial_stiffness: {value: 1000000.0, unit: N/m, source: "as the paper: axially rigid"}
   effective_area: {value: 0.0, unit: m^2, source: "as the paper: pressure does not lengthen"}
-  stiffening_area: {value: %(area)r, unit: m^2, source: "paper: p pi R^2"}
+  stiffening_area: {value: $area, unit: m^2, source: "paper: p pi R^2"}
   flow_area: {value: 0.00365308, unit: m^2, source: "as config/paper.yaml"}
   air_density: {value: 1.225, unit: kg/m^3, source: paper}
   flow_velocity: {value: [6.0, 6.4, 6.8, 6.0, 7.0, 7.4], unit: m/s, source: paper}
@@ -52,7 +53,7 @@ numerics:
   time_step: {value: 0.001, unit: s, source: test}
   hht_alpha: {value: 0.0, unit: "1", source: test}
 pressure_max: {value: 150000.0, unit: Pa, source: hardware}
-""" % {"area": math.pi * 0.0341**2}
+""").substitute(area=repr(math.pi * 0.0341**2))
 
 
 @pytest.fixture(scope="module")

@@ -137,7 +137,8 @@ def test_tip_force_bends_the_arm_towards_it():
     snap = model.static(np.zeros(6), np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0]))
     # small load: linear response of the two sections of stiffness EI_tot in series
     prm = model.params
-    ei = 3 * prm.bending_stiffness_nm2 + 1.5 * prm.axial_stiffness_n_m * prm.section_lengths_m[0] * prm.bellows_offset_m[0] ** 2
+    ei = (3 * prm.bending_stiffness_nm2
+          + 1.5 * prm.axial_stiffness_n_m * prm.section_lengths_m[0] * prm.bellows_offset_m[0] ** 2)
     length = sum(prm.section_lengths_m)
     bending = 0.3 * length**3 / (3 * ei)
     assert snap.tip_position_m[1] > bending  # bending plus the bellows' shear between rings

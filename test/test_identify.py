@@ -241,7 +241,8 @@ def test_fitted_config_removes_the_controller_bias(clean_fit):
     truth = _truth()
     plant = FullArmModel(truth)
     targets = [plant.static(np.array(p) * 1e5).tip_position_m.copy()
-               for p in ([0.2, 0.6, 0.6, 0.3, 0.5, 0.5], [0.7, 0.2, 0.5, 0.6, 0.3, 0.4], [0.4, 0.5, 0.1, 0.2, 0.6, 0.3])]
+               for p in ([0.2, 0.6, 0.6, 0.3, 0.5, 0.5], [0.7, 0.2, 0.5, 0.6, 0.3, 0.4],
+                         [0.4, 0.5, 0.1, 0.2, 0.6, 0.3])]
     fitted = build_model(out, elements_per_bellows=ELEMENTS).params  # as the controller node builds it
     wrong = _feedforward_errors(_start_params(), truth, targets)
     right = _feedforward_errors(fitted, truth, targets)

@@ -131,7 +131,8 @@ BAD_CONFIGS = {
     "zero E": (edited("{value: 155000.0,", "{value: 0,"), "bellows.youngs_modulus.value", "must be > 0"),
     "NaN": (edited("{value: 1.643,", "{value: .nan,"), "bellows.mass_per_length.value", "finite"),
     "bad model": (edited("model: paper", "model: papier"), "model", "allowed: paper, full"),
-    "zero elements": (edited("elements_per_bellows: 9", "elements_per_bellows: 0"), "mesh.elements_per_bellows", ">= 1"),
+    "zero elements": (edited("elements_per_bellows: 9", "elements_per_bellows: 0"), "mesh.elements_per_bellows",
+                      ">= 1"),
 }
 
 

@@ -168,7 +168,7 @@ def test_silent_bus_does_not_hold_up_setpoints(can_graph):
     # Each set-point is taken as soon as it arrives although every request times out.
     for i in range(20):
         pub.publish(BellowsPressures(pressures=[1000.0 * (i + 1)] * 6))
-        wait_until(lambda: gateway.gateway.validator.accepted == accepted + i + 1, 10, f"set-point {i + 1} taken")
+        wait_until(lambda i=i: gateway.gateway.validator.accepted == accepted + i + 1, 10, f"set-point {i + 1} taken")
     wait_until(lambda: _link_state(diags)[0] == "no_reply", 10, "silence reported")
     state, level, message = _link_state(diags)
     assert level == b"\x01" or level == 1, (level, message)  # WARN

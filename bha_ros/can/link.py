@@ -25,7 +25,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 from bha_ros.can.codec import TERMINAL_CHANNELS
 from bha_ros.can.transport import ErrorReply, TransportError, ValveTerminalClient
@@ -38,7 +38,7 @@ DEFAULT_MAX_ATTEMPTS = 8  # 0.1 + 0.2 + ... capped at 2 s: about 9 s of trying
 _IDLE_WAIT_S = 0.05  # longest sleep of the worker between checks
 
 
-class LinkState(str, Enum):
+class LinkState(StrEnum):
     RUNNING = "running"
     NO_REPLY = "no_reply"
     RESTARTING = "restarting"

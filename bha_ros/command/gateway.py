@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
@@ -67,7 +67,7 @@ class GatewayConfig:
             raise BhaError(f"future tolerance = {self.future_tolerance_s} s: must be >= 0")
 
 
-class NoticeLevel(str, Enum):
+class NoticeLevel(StrEnum):
     INFO = "info"
     WARNING = "warning"
 

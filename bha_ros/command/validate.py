@@ -15,7 +15,7 @@ import math
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
@@ -31,7 +31,7 @@ class LimitError(BhaError):
     """A gateway limit configured outside what the hardware allows."""
 
 
-class RejectReason(str, Enum):
+class RejectReason(StrEnum):
     """Why a set-point was rejected (the value is the diagnostics counter key)."""
 
     COUNT = "count"

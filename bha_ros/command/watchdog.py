@@ -9,14 +9,14 @@ when its client goes away.
 from __future__ import annotations
 
 import math
-from enum import Enum
+from enum import StrEnum
 
 from bha_ros.errors import BhaError
 
 DEFAULT_WATCHDOG_TIMEOUT_S = 1.0
 
 
-class WatchdogAction(str, Enum):
+class WatchdogAction(StrEnum):
     """What the gateway does when the watchdog trips."""
 
     HOLD = "hold"  # keep the last valid command

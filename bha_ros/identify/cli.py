@@ -36,7 +36,8 @@ def register(subparsers) -> None:
                     + "\n".join(f"  {f.name:<20} {f.stage:<8} {f.description}" for f in FITTABLE.values()),
         epilog=_EPILOG)
     p.add_argument("bag", help="bag directory (or .mcap file)")
-    p.add_argument("--config", required=True, metavar="PATH", help="starting model config (model: full), e.g. config/arm.yaml")
+    p.add_argument("--config", required=True, metavar="PATH",
+                   help="starting model config (model: full), e.g. config/arm.yaml")
     p.add_argument("--fit", nargs="+", required=True, metavar="NAME", help="parameters to fit (see above)")
     p.add_argument("--out", required=True, metavar="YAML", help="fitted model config to write (must not exist)")
     p.add_argument("--plot", metavar="DIR", help="write predicted-vs-measured plots to DIR")
@@ -209,7 +210,8 @@ def _value_text(value) -> str:
 def _print_report(r: dict) -> None:
     d = r["data"]
     print(f"bha identify {r['bag']}: {d['settled_holds']} settled holds ({d['unsettled_holds']} not settled), "
-          f"{d['dynamic_stretches']} dynamic stretches ({d['dynamic_seconds']:.1f} s), {d['valve_samples']} valve samples, "
+          f"{d['dynamic_stretches']} dynamic stretches ({d['dynamic_seconds']:.1f} s), "
+          f"{d['valve_samples']} valve samples, "
           f"dead time {1e3 * d['dead_time_s']:.0f} ms")
     for s in r["stages"]:
         print(f"  {s['stage']}: RMS error {s['rms_before']:.4g} -> {s['rms_after']:.4g} {s['unit']}, "
@@ -219,7 +221,9 @@ def _print_report(r: dict) -> None:
                 print(f"    {p['name']:<20} {_value_text(p['value'])} {p['unit']}  (x{p['factor']:.4f} of "
                       f"{_value_text(p['start'])}, +/- {100 * p['rel_std_error']:.2g} %)")
             else:
-                print(f"    {p['name']:<20} NOT IDENTIFIABLE: {p['reason']}; kept at {_value_text(p['start'])} {p['unit']}")
+                print(f"    {p['name']:<20} NOT IDENTIFIABLE: {p['reason']}; "
+                      f"kept at {_value_text(p['start'])} {p['unit']}")
         for c in s["correlated"]:
             print(f"    correlated: {c['a']} and {c['b']} ({c['correlation']:+.3f})")
-    print(f"  wrote {r['out']} and {r['simulator_params']}" + (f"; plots: {', '.join(r['plots'])}" if r["plots"] else ""))
+    plots = f"; plots: {', '.join(r['plots'])}" if r["plots"] else ""
+    print(f"  wrote {r['out']} and {r['simulator_params']}{plots}")

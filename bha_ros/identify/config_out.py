@@ -106,7 +106,8 @@ def read_valve_params(path: str | Path) -> tuple[float, float]:
     params = next((v.get("ros__parameters") for v in data.values() if isinstance(v, dict)
                    and isinstance(v.get("ros__parameters"), dict)), None)
     if params is None:
-        raise ConfigError(path, None, "no ros__parameters section (a simulator params file, e.g. config/simulator.yaml)")
+        raise ConfigError(path, None,
+                          "no ros__parameters section (a simulator params file, e.g. config/simulator.yaml)")
     out = []
     for name in ("valve_time_constant", "valve_rate_limit"):
         value = params.get(name)

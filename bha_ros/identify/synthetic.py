@@ -4,8 +4,8 @@ from the simulator suite, for tests and for trying `bha identify` without an arm
 The chain per simulator step dt (the model's): the excitation's set-point in force ->
 the gateway's slew limiter -> the valve model -> one model step; recorded like the suite
 records it: pressure_setpoint (each excitation sample), sim/pressure_command (when it
-changes, as the gateway sends it), pressure and tip_pose (every step), arm_state optionally (for bellows lengths). Optional Gaussian
-noise on the measured pressures and tip positions (the commands stay exact).
+changes, as the gateway sends it), pressure and tip_pose (every step), arm_state optionally
+(for bellows lengths). Optional Gaussian noise on the measured pressures and tip positions (the commands stay exact).
 """
 from __future__ import annotations
 
@@ -69,7 +69,9 @@ def simulate_to_bags(bags: Mapping[str | Path, tuple[float, float]], params: Ful
             for bag, (pose_noise, pressure_noise), rng in zip(writers, noise, rngs):
                 for topic, msg, data in exact:
                     write(topic, msg, stamp, bag, data)
-                pressure = valves.pressure_pa + rng.normal(0.0, pressure_noise, 6) if pressure_noise else valves.pressure_pa
+                pressure = valves.pressure_pa
+                if pressure_noise:
+                    pressure = pressure + rng.normal(0.0, pressure_noise, 6)
                 write(f"{ns}/pressure", m.bellows_pressures(BELLOWS_NAMES, pressure, stamp), stamp, bag)
                 pose = snap.plate_poses[-1].copy()
                 if pose_noise:

@@ -4,9 +4,10 @@ block of steps, each with its own pressure set, in one call.
 Every step rebuilds what the pressures change: the axial forces N_b = p_b pi R^2 - rho_f
 A_f V_b^2, the stiffness K = K_bending + sum_b N_b G_b (only the entries of each beam's
 geometric stiffness are touched), the effective matrix of newmark.HHTIntegrator and its
-banded Cholesky factor (banded LU where it is not positive definite: an unstable arm). The DOFs are ordered by height along the arm (PaperModel builds the
-permutation), so that every matrix is banded with a half bandwidth of about 7 whatever the
-mesh: a step costs O(n) instead of the O(n^3) of a dense factorisation.
+banded Cholesky factor (banded LU where it is not positive definite: an unstable arm). The
+DOFs are ordered by height along the arm (PaperModel builds the permutation), so that every
+matrix is banded with a half bandwidth of about 7 whatever the mesh: a step costs O(n) instead
+of the O(n^3) of a dense factorisation.
 
 The arguments: `mats` (PaperMatrices: banded matrices and the geometric entries), `scheme`
 (PaperScheme: HHT and Rayleigh coefficients, dt, state bounds) and the state (u, v, a) in

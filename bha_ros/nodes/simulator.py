@@ -260,7 +260,8 @@ class SimulatorNode(Node):
         self.pub_tip.publish(convert.tip_pose_msg(header, snap))
         self.pub_joints.publish(convert.joint_state_msg(header, self.names, snap))
         if markers:
-            self.pub_markers.publish(convert.markers_msg(header, self.names, snap, _DRAWN_BELLOWS_RADIUS_M, _DRAWN_PLATE_RADIUS_M))
+            self.pub_markers.publish(convert.markers_msg(header, self.names, snap, _DRAWN_BELLOWS_RADIUS_M,
+                                                         _DRAWN_PLATE_RADIUS_M))
         if self.pub_clock:
             self.pub_clock.publish(Clock(clock=convert.stamp(snap.time_s)))
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from bha_ros.model.full import kernel
 from bha_ros.model.full.corotational import ElementMaterial
-from bha_ros.model.full.newton import NewtonOptions, solve
+from bha_ros.model.full.newton import DEFAULT_NEWTON, NewtonOptions, solve
 from bha_ros.model.full.structure import Structure
 
 # The compiled step hands over to the safeguarded one beyond these (a hard step):
@@ -76,7 +76,7 @@ def static_residual(structure: Structure, loads: StepLoads, x: np.ndarray, q: np
 
 def hht_step(structure: Structure, state: DynamicState, dt_s: float, alpha: float,
              damping: tuple[float, float], loads: StepLoads, force_scale_n: float, what: str,
-             options: NewtonOptions = NewtonOptions()) -> DynamicState:
+             options: NewtonOptions = DEFAULT_NEWTON) -> DynamicState:
     """One HHT-alpha step of length dt_s under the end-of-step `loads`: the compiled plain
     Newton (`compiled_step`) if it converges, else the safeguarded Python path
     (`safeguarded_step`).
@@ -95,7 +95,7 @@ def hht_step(structure: Structure, state: DynamicState, dt_s: float, alpha: floa
 
 def compiled_step(structure: Structure, state: DynamicState, dt_s: float, alpha: float,
                   damping: tuple[float, float], loads: StepLoads, force_scale_n: float,
-                  options: NewtonOptions = NewtonOptions()) -> DynamicState | None:
+                  options: NewtonOptions = DEFAULT_NEWTON) -> DynamicState | None:
     """The step as one call of kernel.hht_step (Newton keeping its Jacobian while it
     converges fast, at most 12 iterations, no master turning more than 0.3 rad); None
     without numba or if it did not converge."""
@@ -119,7 +119,7 @@ def step_settings(dt_s: float, alpha: float, damping: tuple[float, float], force
 
 def safeguarded_step(structure: Structure, state: DynamicState, dt_s: float, alpha: float,
                      damping: tuple[float, float], loads: StepLoads, force_scale_n: float, what: str,
-                     options: NewtonOptions = NewtonOptions()) -> DynamicState:
+                     options: NewtonOptions = DEFAULT_NEWTON) -> DynamicState:
     """The step by safeguarded Newton (newton.solve: capped increments, line search), with
     the numpy or compiled assembly as the structure has it.
 

@@ -432,9 +432,9 @@ def hht_step(state, inertia, mesh, loads, settings):
     correction if inertia.element_mass is not empty) and Rayleigh damping
     C = damping_mass M + damping_stiffness sym(tangent), all banded. Newton starts with the
     state's tangent in its Jacobian and recomputes it only when an iteration fails to cut
-    the residual by settings.contraction or after _KEPT_ITERATIONS iterations with it (an element tangent is 13 element evaluations: most
-    steps then need none but the one at the end, which the next step's damping and first
-    Jacobian need).
+    the residual by settings.contraction or after _KEPT_ITERATIONS iterations with it (an
+    element tangent is 13 element evaluations: most steps then need none but the one at the
+    end, which the next step's damping and first Jacobian need).
     settings.max_rotation (rad) caps both an iteration and the whole step of any master.
     Returns (converged, x, q, v, a, static residual, banded static tangent at the end state,
     iterations); on failure the caller takes the safeguarded path."""

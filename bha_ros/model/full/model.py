@@ -179,7 +179,7 @@ class FullArmModel:
             trial = min(1.0, lam + step)
             evaluate = self._evaluate(p0 + trial * (p - p0), w0 + trial * (w - w0), g0 + trial * (1.0 - g0))
             try:
-                res = solve((x, q), self._update, lambda z, t: evaluate(z[0], z[1], t),
+                res = solve((x, q), self._update, lambda z, t, evaluate=evaluate: evaluate(z[0], z[1], t),
                             self._force_scale, self._describe("static solve", p), self._options,
                             reuse=tangent)
             except ConvergenceError:
@@ -334,8 +334,9 @@ class FullArmModel:
                 if why == 0:
                     break
                 if why == 2:
-                    self._check_state(lambda: self._describe(f"time step at t = {self._time + self.dt_s:.4f} s",
-                                                             p[done]), bad_x, bad_q, bad_v)
+                    self._check_state(
+                        lambda done=done: self._describe(f"time step at t = {self._time + self.dt_s:.4f} s", p[done]),
+                        bad_x, bad_q, bad_v)
             snap = self.step(p[done], w)  # the safeguarded way (or raises)
             out.tip_position_m[done] = snap.tip_position_m
             out.tip_rotation[done] = self._dyn.q[self._tip]

@@ -4,8 +4,8 @@ Safeguards (a plain Newton step with the exact tangent diverges at large bends):
 the rotation and translation of any master per iteration, a diagonal shift when the tangent
 is not positive definite (so that statics goes downhill in energy and does not stop on a
 saddle), and a watchdog line search: backtracking on the energy when the problem is
-conservative (on the residual norm otherwise) once full steps stop making progress. A failure raises ConvergenceError; an unconverged state
-is never returned.
+conservative (on the residual norm otherwise) once full steps stop making progress. A
+failure raises ConvergenceError; an unconverged state is never returned.
 
 For speed a solve may start from a previous tangent (modified Newton, as long as every
 step at least halves the residual); as soon as one does not, the tangent is recomputed and
@@ -38,6 +38,9 @@ class NewtonOptions:
     max_rotation_rad: float = 0.5        # per master and iteration
     max_translation_m: float = 0.05     # per master and iteration
     line_search_steps: int = 10
+
+
+DEFAULT_NEWTON = NewtonOptions()  # shared default (frozen, so safe as an argument default)
 
 
 class Tangent:
@@ -75,7 +78,7 @@ def residual_size(r: np.ndarray, length_scale_m: float) -> float:
 
 
 def solve(state: Any, update: Update, evaluate: Evaluate, force_scale_n: float, what: str,
-          options: NewtonOptions = NewtonOptions(), reuse: Tangent | None = None) -> NewtonResult:
+          options: NewtonOptions = DEFAULT_NEWTON, reuse: Tangent | None = None) -> NewtonResult:
     """Newton from `state` until the residual is below force_tolerance * force_scale_n.
 
     Full (capped) Newton steps are taken even when the merit rises for a while (a rotation

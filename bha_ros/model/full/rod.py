@@ -84,7 +84,7 @@ class ClampedRod:
         for i in range(1, load_steps + 1):
             ev = self._evaluate(wrench * i / load_steps)
             res = solve((x, q), lambda z, d: self.structure.update(z[0], z[1], d),
-                        lambda z, t: ev(z[0], z[1], t), self._force_scale(wrench),
+                        lambda z, t, ev=ev: ev(z[0], z[1], t), self._force_scale(wrench),
                         f"rod static solve, load step {i}/{load_steps}", self.options)
             x, q = res.state
         self.x, self.q = x, q
