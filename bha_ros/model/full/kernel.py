@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bha_ros.model.banded import AVAILABLE as AVAILABLE  # re-exported: Structure reads kernel.AVAILABLE
 from bha_ros.model.banded import band_factor, band_solve, njit, row_dot
 
 # hht_step recomputes its Jacobian after this many iterations with one (a slowly
