@@ -10,13 +10,15 @@ from __future__ import annotations
 import numpy as np
 
 try:
-    from numba import njit
+    import numba
     AVAILABLE = True
 except ImportError:  # numba is optional: the numpy implementations are the fallback
     AVAILABLE = False
 
-    def njit(*args, **kwargs):
-        return lambda f: f
+
+def njit(**options):
+    """numba.njit(**options); without numba a decorator that leaves the function as it is."""
+    return numba.njit(**options) if AVAILABLE else (lambda f: f)
 
 
 @njit(inline="always", cache=True)

@@ -69,7 +69,7 @@ def simulate_batch(models: ArmModel | Sequence[ArmModel], pressures_pa: np.ndarr
     if p.ndim not in (2, 3) or p.shape[-1] != 6 or p.shape[-2] == 0:
         raise BhaError(f"pressures_pa must be (steps, 6) or (simulations, steps, 6), got shape {p.shape}")
     many = not isinstance(models, ArmModel)
-    model_list = list(models) if many else None
+    model_list = [models] if isinstance(models, ArmModel) else list(models)
     n = len(model_list) if many else (p.shape[0] if p.ndim == 3 else 1)
     if many and p.ndim == 3 and p.shape[0] != n:
         raise BhaError(f"pressures_pa has {p.shape[0]} sequences for {n} models")
@@ -77,14 +77,14 @@ def simulate_batch(models: ArmModel | Sequence[ArmModel], pressures_pa: np.ndarr
         raise BhaError("a batch needs at least one simulation")
     steps = p.shape[-2]
     starts = None if start_pa is None else np.broadcast_to(np.asarray(start_pa, dtype=float), (n, 6))
-    dts = {m.dt_s for m in (model_list or [models])}
+    dts = {m.dt_s for m in model_list}
     if len(dts) != 1:
         raise BhaError(f"the models of a batch must share one time step, got {sorted(dts)} s")
     out = BatchResult(time_s=dts.pop() * np.arange(1, steps + 1),
                       tip_position_m=np.full((n, steps, 3), np.nan),
                       tip_rotation=np.full((n, steps, 3, 3), np.nan),
                       bellows_lengths_m=np.full((n, steps, 6), np.nan), errors=[None] * n)
-    for model in model_list or [models]:
+    for model in model_list:
         low, high = model.pressure_range_pa
         if not (np.isfinite(p).all() and p.min() >= low and p.max() <= high):
             raise BhaError(f"pressures_pa must be finite and within {low:g}..{high:g} Pa for this model, "
@@ -92,7 +92,7 @@ def simulate_batch(models: ArmModel | Sequence[ArmModel], pressures_pa: np.ndarr
         if tip_wrench is not None:
             model.check_tip_wrench(np.asarray(tip_wrench, dtype=float))
     for i in range(n):
-        model = model_list[i] if many else models
+        model = model_list[i] if many else model_list[0]
         sequence = p[i] if p.ndim == 3 else p
         model.reset(None if starts is None else starts[i])
         try:

@@ -177,7 +177,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     transverse = history.tip[:, int(np.argmax(np.ptp(history.tip[:, :2], axis=0)))]
     try:
         period: float | None = dominant_period_s(history.time, transverse)
-        period_note = None
+        period_note = ""
     except BhaError as exc:
         period, period_note = None, str(exc)
 
@@ -215,12 +215,13 @@ def run_simulate(args: argparse.Namespace) -> int:
 class _History:
     """Tip at every step and node positions at (at most _MAX_FRAMES) evenly spaced steps."""
 
-    def __init__(self, steps: int) -> None:
+    def __init__(self, steps: int, first: ArmSnapshot) -> None:
         self.time = np.empty(steps + 1)
         self.tip = np.empty((steps + 1, 3))
         self.every = max(1, math.ceil((steps + 1) / _MAX_FRAMES))
         self.frames: list[tuple[float, list[np.ndarray]]] = []
-        self.last: ArmSnapshot | None = None
+        self.last = first
+        self.record(0, first)
 
     def record(self, k: int, snap: ArmSnapshot) -> None:
         self.time[k] = snap.time_s
@@ -239,8 +240,7 @@ class _History:
 
 def _run(model: ArmModel, rest: ArmSnapshot, pressures: np.ndarray, wrench: np.ndarray | None,
          steps: int) -> _History:
-    history = _History(steps)
-    history.record(0, rest)
+    history = _History(steps, rest)
     report_every = steps // 10 if steps >= _PROGRESS_MIN_STEPS else 0
     for k in range(1, steps + 1):
         history.record(k, model.step(pressures, wrench))

@@ -400,7 +400,7 @@ class PaperModel:
         perm = self._perm
         u, v = self._u[perm], self._v[perm]
         start = self._a is None
-        a = np.zeros_like(u) if start else self._a[perm]
+        a = np.zeros_like(u) if self._a is None else self._a[perm]
         f_old = f if start else self._f
         rows = np.empty((0, 2)) if record is None else record
         done = paper_kernel.advance(u, v, a, f_old[perm], f[perm], pressures, self._mats, self._scheme, start,

@@ -134,7 +134,7 @@ class PlanarStructure:
             np.add.at(full, (dofs[:, :, None], dofs[:, None, :]), ke)
         return full[np.ix_(self.free, self.free)]
 
-    def stiffness(self, axial_forces_n: Sequence[float]) -> np.ndarray:
+    def stiffness(self, axial_forces_n: Sequence[float] | np.ndarray) -> np.ndarray:
         """Bending plus geometric stiffness for one axial force per beam (N, > 0 tension)."""
         forces = np.asarray(axial_forces_n, dtype=float)
         if forces.shape != (len(self.beams),):

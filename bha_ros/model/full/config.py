@@ -67,8 +67,8 @@ def params_from_config(root: Section) -> FullParams:
     root.finish()
 
     return FullParams(
-        section_lengths_m=tuple(float(v) for v in lengths),
-        bellows_offset_m=tuple(float(v) for v in offsets),
+        section_lengths_m=(float(lengths[0]), float(lengths[1])),
+        bellows_offset_m=(float(offsets[0]), float(offsets[1])),
         tied_by_rings=rings,
         bending_stiffness_nm2=e_mod * inertia,
         torsional_stiffness_nm2=e_mod / (2.0 * (1.0 + nu)) * 2.0 * inertia,
@@ -80,12 +80,12 @@ def params_from_config(root: Section) -> FullParams:
         flow_area_m2=flow_area,
         air_density_kg_m3=rho_air,
         flow_velocity_m_s=tuple(float(v) for v in flow),
-        plate_mass_kg=tuple(float(v) for v in plate_mass),
+        plate_mass_kg=(float(plate_mass[0]), float(plate_mass[1])),
         plate_radius_m=plate_radius,
         end_body_mass_kg=end_mass,
         end_body_com_offset_m=end_com,
         end_body_gyration_radius_m=end_k,
-        base_rotation_vector_rad=tuple(float(v) for v in base_rot),
+        base_rotation_vector_rad=(float(base_rot[0]), float(base_rot[1]), float(base_rot[2])),
         gravity_m_s2=gravity,
         damping_mass_1_s=d_mass,
         damping_stiffness_s=d_stiff,

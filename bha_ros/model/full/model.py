@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -29,7 +31,7 @@ from bha_ros.model.full import kernel
 from bha_ros.model.full.corotational import ElementMaterial, element_backbone
 from bha_ros.model.full.dynamics import DynamicState, StepLoads, compiled_step, safeguarded_step, step_settings
 from bha_ros.model.full.kinematics import Arc, fit_arc
-from bha_ros.model.full.newton import ConvergenceError, NewtonOptions, Tangent, solve
+from bha_ros.model.full.newton import ConvergenceError, NewtonOptions, Tangent, on_pair, solve
 from bha_ros.model.full.params import FullParams
 from bha_ros.model.full.rotations import exp_so3, matrix_to_quaternion, quaternion_to_rotvec
 from bha_ros.model.full.topology import arm_structure
@@ -53,6 +55,20 @@ class AxialLaw(NamedTuple):
     stiffening_area: float        # m^2
     flow_tension: np.ndarray      # (6,) rho A V^2, N
     element_bellows: np.ndarray   # (n_el,) bellows of each element
+
+
+@dataclass
+class _Equilibrium:
+    """The last static equilibrium, where the next static solve starts from."""
+
+    x: np.ndarray        # node positions
+    q: np.ndarray        # node rotations
+    p: np.ndarray        # (6,) pressures, Pa
+    w: np.ndarray        # (6,) tip wrench (N, N m)
+    g: float             # fraction of gravity applied (1 once solved)
+    tangent: Tangent
+    fresh: bool          # the tangent is exact at (x, q), not carried over from a nearby solve
+    iterations: int      # Newton iterations it took
 
 
 class FullArmModel:
@@ -102,8 +118,7 @@ class FullArmModel:
         zero = np.zeros(self.structure.ndof)
         k = self._evaluate(np.zeros(6), np.zeros(6), 0.0)(x, q, True)[2]
         # last static equilibrium: loads (p, w, gravity factor g), and the tangent used last
-        self._eq = {"x": x, "q": q, "p": np.zeros(6), "w": np.zeros(6), "g": 0.0,
-                    "tangent": Tangent(k), "fresh": True, "iterations": 0}
+        self._eq = _Equilibrium(x, q, np.zeros(6), np.zeros(6), 0.0, Tangent(k), fresh=True, iterations=0)
         self._time = 0.0
         self._dyn = DynamicState(x, q, zero.copy(), zero.copy(), zero.copy(), self.structure.to_band(k))
         self._dyn_p, self._dyn_w = np.zeros(6), np.zeros(6)
@@ -154,8 +169,8 @@ class FullArmModel:
         w = self._check_wrench(tip_wrench)
         self._equilibrium(p, w)
         eq = self._eq
-        return self._snapshot(eq["x"], eq["q"], p, np.zeros(self.structure.ndof), 0.0,
-                              {"newton_iterations": eq["iterations"], "stable": self._eq_stable()})
+        return self._snapshot(eq.x, eq.q, p, np.zeros(self.structure.ndof), 0.0,
+                              {"newton_iterations": eq.iterations, "stable": self._eq_stable()})
 
     def _eq_stable(self) -> bool:
         """Whether the last equilibrium is a local energy minimum (the symmetric part of
@@ -170,16 +185,16 @@ class FullArmModel:
 
     def _equilibrium(self, p: np.ndarray, w: np.ndarray) -> None:
         eq = self._eq
-        if np.array_equal(p, eq["p"]) and np.array_equal(w, eq["w"]) and eq["g"] == 1.0:
+        if np.array_equal(p, eq.p) and np.array_equal(w, eq.w) and eq.g == 1.0:
             return
-        p0, w0, g0 = eq["p"], eq["w"], eq["g"]
-        x, q, tangent, fresh = eq["x"], eq["q"], eq["tangent"], eq["fresh"]
+        p0, w0, g0 = eq.p, eq.w, eq.g
+        x, q, tangent, fresh = eq.x, eq.q, eq.tangent, eq.fresh
         lam, step, iterations = 0.0, 1.0, 0
         while lam < 1.0:
             trial = min(1.0, lam + step)
             evaluate = self._evaluate(p0 + trial * (p - p0), w0 + trial * (w - w0), g0 + trial * (1.0 - g0))
             try:
-                res = solve((x, q), self._update, lambda z, t, evaluate=evaluate: evaluate(z[0], z[1], t),
+                res = solve((x, q), self._update, on_pair(evaluate),
                             self._force_scale, self._describe("static solve", p), self._options,
                             reuse=tangent)
             except ConvergenceError:
@@ -194,16 +209,15 @@ class FullArmModel:
             lam = trial
             step = min(2.0 * step, 1.0)
         self._check_state(lambda: self._describe("static solve", p), x, q, None)
-        self._eq = {"x": x, "q": q, "p": p.copy(), "w": w.copy(), "g": 1.0, "tangent": tangent,
-                    "fresh": fresh, "iterations": iterations}
+        self._eq = _Equilibrium(x, q, p.copy(), w.copy(), 1.0, tangent, fresh, iterations)
 
     def _eq_stiffness(self) -> np.ndarray:
         """The tangent stiffness exactly at the last equilibrium (recomputed if stale)."""
         eq = self._eq
-        if not eq["fresh"]:
-            k = self._evaluate(eq["p"], eq["w"], eq["g"])(eq["x"], eq["q"], True)[2]
-            eq["tangent"], eq["fresh"] = Tangent(k), True
-        return eq["tangent"].matrix
+        if not eq.fresh:
+            k = self._evaluate(eq.p, eq.w, eq.g)(eq.x, eq.q, True)[2]
+            eq.tangent, eq.fresh = Tangent(k), True
+        return eq.tangent.matrix
 
     def _update(self, z, delta):
         return self.structure.update(z[0], z[1], delta)
@@ -217,7 +231,7 @@ class FullArmModel:
         p = self._check_pressures(pressures_pa)
         w = self._check_wrench(tip_wrench)
         self._equilibrium(p, w)
-        x, q, k = self._eq["x"], self._eq["q"], self._eq_stiffness()
+        x, q, k = self._eq.x, self._eq.q, self._eq_stiffness()
         h = 50.0  # Pa; the residual is near-linear in p, so this is far below its scale
         dr = np.empty((self.structure.ndof, 6))
         for j in range(6):
@@ -237,7 +251,7 @@ class FullArmModel:
         p = self._check_pressures(np.zeros(6) if pressures_pa is None else pressures_pa)
         self._equilibrium(p, np.zeros(6))
         k = self._eq_stiffness()
-        m = self.structure.mass_matrix(self._eq["x"], self._eq["q"])
+        m = self.structure.mass_matrix(self._eq.x, self._eq.q)
         lam = sla.eigh(0.5 * (k + k.T), m, eigvals_only=True, subset_by_index=[0, count - 1])
         return np.sign(lam) * np.sqrt(np.abs(lam)) / (2.0 * math.pi)
 
@@ -248,9 +262,9 @@ class FullArmModel:
         p = self._check_pressures(np.zeros(6) if pressures_pa is None else pressures_pa)
         self._equilibrium(p, np.zeros(6))
         eq = self._eq
-        r0 = self._evaluate(p, np.zeros(6), 1.0)(eq["x"], eq["q"], False)[1]
+        r0 = self._evaluate(p, np.zeros(6), 1.0)(eq.x, eq.q, False)[1]
         zero = np.zeros(self.structure.ndof)
-        self._dyn = DynamicState(eq["x"], eq["q"], zero.copy(), zero.copy(), r0,
+        self._dyn = DynamicState(eq.x, eq.q, zero.copy(), zero.copy(), r0,
                                  self.structure.to_band(self._eq_stiffness()))
         self._dyn_p, self._dyn_w = p.copy(), np.zeros(6)
         self._time = 0.0
@@ -335,7 +349,7 @@ class FullArmModel:
                     break
                 if why == 2:
                     self._check_state(
-                        lambda done=done: self._describe(f"time step at t = {self._time + self.dt_s:.4f} s", p[done]),
+                        partial(self._describe, f"time step at t = {self._time + self.dt_s:.4f} s", p[done]),
                         bad_x, bad_q, bad_v)
             snap = self.step(p[done], w)  # the safeguarded way (or raises)
             out.tip_position_m[done] = snap.tip_position_m

@@ -62,6 +62,20 @@ Evaluate = Callable[[Any, bool], tuple[float | None, np.ndarray, np.ndarray | No
 Update = Callable[[Any, np.ndarray], Any]
 
 
+def on_pair(evaluate: Callable[[np.ndarray, np.ndarray, bool], tuple[float | None, np.ndarray, np.ndarray | None]]
+            ) -> Evaluate:
+    """The Evaluate of an (x, q) state from a function of x and q (binds `evaluate` now,
+    not when called, unlike a lambda written in a loop)."""
+    return lambda z, tangent: evaluate(z[0], z[1], tangent)
+
+
+def _fresh_tangent(k: np.ndarray | None) -> Tangent:
+    """The Tangent of a matrix an Evaluate returned when asked for one."""
+    if k is None:
+        raise TypeError("evaluate returned no tangent although one was asked for")
+    return Tangent(k)
+
+
 @dataclass
 class NewtonResult:
     state: Any
@@ -94,7 +108,7 @@ def solve(state: Any, update: Update, evaluate: Evaluate, force_scale_n: float, 
     tol = options.force_tolerance * max(force_scale_n, 1.0)
     if reuse is None:
         energy, r, k = evaluate(state, True)
-        tangent, fresh = Tangent(k), True
+        tangent, fresh = _fresh_tangent(k), True
     else:
         energy, r, _ = evaluate(state, False)
         tangent, fresh = reuse, False
@@ -117,7 +131,7 @@ def solve(state: Any, update: Update, evaluate: Evaluate, force_scale_n: float, 
                 step_size = float(np.abs(delta).max()) / options.length_scale_m
                 continue
             energy, r, k = evaluate(state, True)
-            tangent, fresh = Tangent(k), True
+            tangent, fresh = _fresh_tangent(k), True
         merit = _merit(energy, r)
         if best is None or merit < best[0]:
             best, unimproved = (merit, state, energy, r, tangent), 0
@@ -126,7 +140,7 @@ def solve(state: Any, update: Update, evaluate: Evaluate, force_scale_n: float, 
             delta = _descent_step(tangent.matrix, r, conservative=energy is not None)
             delta *= _cap(delta, options)
             state, energy, r, k = _line_search(state, update, delta, energy, r, evaluate, options)
-            tangent, best = Tangent(k), None
+            tangent, best = _fresh_tangent(k), None
             size = residual_size(r, options.length_scale_m)
             continue
         delta = _descent_step(tangent.matrix, r, conservative=energy is not None)
@@ -138,7 +152,7 @@ def solve(state: Any, update: Update, evaluate: Evaluate, force_scale_n: float, 
             unimproved = _WATCHDOG  # back to the best state next iteration
             continue
         unimproved += 1
-        state, energy, r, tangent = trial, e_t, r_t, Tangent(k_t)
+        state, energy, r, tangent = trial, e_t, r_t, _fresh_tangent(k_t)
         size = residual_size(r, options.length_scale_m)
     if size <= tol:
         return NewtonResult(state, tangent, fresh, options.max_iterations)

@@ -93,7 +93,7 @@ class FullParams:
                 changes[attr] = tuple(v * factor for v in value) if isinstance(value, tuple) else value * factor
         return replace(self, **changes)
 
-    def axial_law(self, pressure_pa: np.ndarray, length_m: float) -> tuple[np.ndarray, np.ndarray]:
+    def axial_law(self, pressure_pa: np.ndarray, length_m: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Free axial strain eps_a (-) and axial stiffness EA (N) of bellows of reference
         length `length_m` at these pressures (Pa).
 

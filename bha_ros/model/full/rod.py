@@ -13,7 +13,7 @@ import scipy.linalg as sla
 
 from bha_ros.model.full.corotational import ElementMaterial
 from bha_ros.model.full.dynamics import DynamicState, StepLoads, hht_step
-from bha_ros.model.full.newton import NewtonOptions, solve
+from bha_ros.model.full.newton import NewtonOptions, on_pair, solve
 from bha_ros.model.full.structure import Structure
 from bha_ros.model.full.topology import rod_structure
 
@@ -84,7 +84,7 @@ class ClampedRod:
         for i in range(1, load_steps + 1):
             ev = self._evaluate(wrench * i / load_steps)
             res = solve((x, q), lambda z, d: self.structure.update(z[0], z[1], d),
-                        lambda z, t, ev=ev: ev(z[0], z[1], t), self._force_scale(wrench),
+                        on_pair(ev), self._force_scale(wrench),
                         f"rod static solve, load step {i}/{load_steps}", self.options)
             x, q = res.state
         self.x, self.q = x, q
@@ -109,7 +109,10 @@ class ClampedRod:
         self.state = DynamicState(self.x, self.q, z.copy(), z.copy(), r, self.structure.to_band(k))
 
     def step(self, dt_s: float, tip_wrench: np.ndarray) -> np.ndarray:
-        """One HHT-alpha step under a dead tip wrench; returns the tip position, m."""
+        """One HHT-alpha step under a dead tip wrench; returns the tip position, m
+        (after start_dynamics)."""
+        if self.state is None:
+            raise RuntimeError("ClampedRod.step before start_dynamics")
         wrench = np.asarray(tip_wrench, dtype=float)
         ext = np.zeros(self.structure.ndof)
         ext[self._tip_dof:] = wrench

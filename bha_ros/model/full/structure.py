@@ -257,6 +257,8 @@ class Structure:
         l = np.linalg.norm(c, axis=1)
         e = c / l[:, None]
         m = self.element_mass
+        if m is None:
+            raise ValueError("consistent mass needs element_mass")
         ee = e[:, :, None] * e[:, None, :]
         perp = np.eye(3) - ee
         ex = skew(e)

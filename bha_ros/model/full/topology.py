@@ -96,21 +96,21 @@ def arm_structure(params: FullParams) -> tuple[Structure, ArmLayout]:
         for i in range(3):
             for plate in (plates[s], plates[s + 1]):
                 _add_point_mass(mass, first, inertia, plate, mpl * l_el / 2.0, offsets[3 * s + i], l_el)
-    me, c, k = params.end_body_mass_kg, params.end_body_com_offset_m, params.end_body_gyration_radius_m
+    me, c, gyration = params.end_body_mass_kg, params.end_body_com_offset_m, params.end_body_gyration_radius_m
     tip = plates[2]
     com = np.array([0.0, 0.0, c])
     mass[tip] += me
     first[tip] = first[tip] + me * com
-    inertia[tip] = inertia[tip] + me * (k**2 * np.eye(3) + (com @ com) * np.eye(3) - np.outer(com, com))
+    inertia[tip] = inertia[tip] + me * (gyration**2 * np.eye(3) + (com @ com) * np.eye(3) - np.outer(com, com))
     fixed = np.zeros(len(x0), dtype=bool)
     fixed[0] = True
-    first = np.array(first)
+    first_moment = np.array(first)
     # the three bellows ends of a plate balance exactly; drop the rounding of that sum
-    first[np.abs(first) < 1e-12] = 0.0
+    first_moment[np.abs(first_moment) < 1e-12] = 0.0
     section_of = np.array(elem_bellows) // 3
     structure = Structure(
         x0=np.array(x0), fixed=fixed, end_master=np.array(ends_m), end_offset=np.array(ends_d),
-        mass=np.array(mass), first_moment=first, inertia=np.array(inertia),
+        mass=np.array(mass), first_moment=first_moment, inertia=np.array(inertia),
         element_mass=mpl * np.array(params.section_lengths_m)[section_of] / n_e,
         consistent_mass=params.mass_matrix == "consistent")
     layout = ArmLayout(
