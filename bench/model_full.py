@@ -111,7 +111,7 @@ def figures(config: str, out_dir: Path) -> dict:
         snap = model.static(p)
         for nodes in snap.node_positions_m:
             ax.plot(nodes[:, 0], nodes[:, 2], "-o", ms=2, lw=0.8, color="0.6")
-        x, q = model._eq["x"], model._eq["q"]
+        x, q = model._eq.x, model._eq.q
         for s, arc in enumerate(model.section_arcs(snap)):
             base = model.layout.plate_masters[s]
             t = np.linspace(0.0, arc.length_m, 60)

@@ -84,7 +84,7 @@ def test_in_plane_frequencies_match_the_paper_model(models):
     full, paper = models
     full.static(PRESSURES)
     k = full._eq_stiffness()
-    m = full.structure.mass_matrix(full._eq["x"], full._eq["q"])
+    m = full.structure.mass_matrix(full._eq.x, full._eq.q)
     # straight equilibrium: in-plane bending (x and rotation about y) decouples exactly
     sub = np.concatenate([[6 * j, 6 * j + 4] for j in range(full.structure.ndof // 6)])
     ks, ms = 0.5 * (k + k.T)[np.ix_(sub, sub)], m[np.ix_(sub, sub)]

@@ -20,6 +20,7 @@ import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -96,15 +97,15 @@ def find_topics(bag: BagReader, namespace: str | None = None) -> BagTopics:
     )
 
 
-def _stamp_ns(obj: object) -> int:
+def _stamp_ns(obj: Any) -> int:
     return int(obj.header.stamp.sec) * 1_000_000_000 + int(obj.header.stamp.nanosec)
 
 
-def _position(p: object) -> tuple[float, float, float]:
+def _position(p: Any) -> tuple[float, float, float]:
     return (float(p.x), float(p.y), float(p.z))
 
 
-def _pressures_in_order(obj: object) -> np.ndarray:
+def _pressures_in_order(obj: Any) -> np.ndarray:
     """(6,) gauge pressures, Pa, in BELLOWS_NAMES order (NaN for a channel not in the message)."""
     values = np.asarray(obj.pressures, dtype=float)
     names = list(obj.names) if len(obj.names) else list(BELLOWS_NAMES[: len(values)])
@@ -121,13 +122,13 @@ def read_series(bag: BagReader, topics: BagTopics) -> dict[str, TopicSeries]:
     Keys: "tip" (from arm_state, else tip_pose), "pressure", "pressure_setpoint", "tip_target".
     """
     tip_topic = topics.arm_state or topics.tip_pose
-    wanted = {
+    found = {
         tip_topic: "tip",
         topics.pressure: "pressure",
         topics.pressure_setpoint: "pressure_setpoint",
         topics.tip_target: "tip_target",
     }
-    wanted.pop(None, None)
+    wanted = {topic: key for topic, key in found.items() if topic is not None}
     series = {key: TopicSeries(topic) for topic, key in wanted.items()}
     for message, obj in bag.decoded(list(wanted)):
         key = wanted[message.topic]
@@ -312,11 +313,10 @@ def plot_bag(bag: BagReader, out_dir: str | Path, *, namespace: str | None = Non
     else:
         notes.append("backbone.png not drawn: no .../arm_state (bha_msgs/msg/ArmState) messages")
 
-    measured, setpoint = series.get("pressure"), series.get("pressure_setpoint")
-    pressure_data = [(t_of[s.topic], np.asarray(s.values)) if s is not None and s.values else None
-                     for s in (measured, setpoint)]
-    if any(d is not None for d in pressure_data):
-        written.append(plot_pressures(*pressure_data, out / "pressures.png", f"Bellows pressures, {name}"))
+    measured, setpoint = [(t_of[s.topic], np.asarray(s.values)) if s is not None and s.values else None
+                          for s in (series.get("pressure"), series.get("pressure_setpoint"))]
+    if measured is not None or setpoint is not None:
+        written.append(plot_pressures(measured, setpoint, out / "pressures.png", f"Bellows pressures, {name}"))
     else:
         notes.append("pressures.png not drawn: no .../pressure or .../pressure_setpoint messages")
 

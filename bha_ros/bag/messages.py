@@ -55,7 +55,7 @@ def point_stamped(xyz: Sequence[float], stamp_ns: int, frame_id: str = "base") -
     return _types()[POINT_STAMPED](header=header(stamp_ns, frame_id), point=point(xyz))
 
 
-def bellows_pressures(names: Sequence[str], pressures_pa: Sequence[float], stamp_ns: int) -> object:
+def bellows_pressures(names: Sequence[str], pressures_pa: Sequence[float] | np.ndarray, stamp_ns: int) -> object:
     """bha_msgs/BellowsPressures, gauge Pa."""
     return _types()[BELLOWS_PRESSURES](
         header=header(stamp_ns, ""), names=list(names), pressures=np.asarray(pressures_pa, dtype=np.float64)

@@ -14,6 +14,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
+from typing import Any
 
 import yaml
 from rosbags.interfaces import ConnectionExtRosbag2, MessageDefinitionFormat
@@ -181,7 +182,7 @@ class BagReader:
                 if wanted is None or channel.topic in wanted:
                     yield BagMessage(channel.topic, self.topics[channel.topic].msgtype, message.log_time, message.data)
 
-    def deserialize(self, message: BagMessage) -> object:
+    def deserialize(self, message: BagMessage) -> Any:
         """The message as a rosbags message object (fields as attributes, arrays as numpy).
 
         Raises:
@@ -196,7 +197,7 @@ class BagReader:
                 f"cannot decode a {message.msgtype} message on {message.topic} at {message.log_time_ns} ns: {exc}"
             ) from None
 
-    def decoded(self, topics: Iterable[str] | None = None) -> Iterator[tuple[BagMessage, object]]:
+    def decoded(self, topics: Iterable[str] | None = None) -> Iterator[tuple[BagMessage, Any]]:
         """Like `messages`, each paired with its deserialized object."""
         for message in self.messages(topics):
             yield message, self.deserialize(message)

@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     sources = {}
     for f in fits:
         e = estimates[f.name]
-        if f.stage == "valve" or not e.identifiable:
+        if f.stage == "valve" or e.factor is None or e.rel_std_error is None:  # not identifiable: kept
             continue
         for key in f.config_keys:
             factors[key] = e.factor

@@ -11,6 +11,7 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from bha_ros.config_file import ConfigError, Section, load_yaml
 from bha_ros.errors import BhaError
@@ -24,7 +25,7 @@ def _number(v: float) -> str:
     return repr(float(f"{v:.6g}"))
 
 
-def scaled_entries(src: str | Path, factors: Mapping[str, float]) -> dict[str, tuple[object, str]]:
+def scaled_entries(src: str | Path, factors: Mapping[str, float]) -> dict[str, tuple[float | list[float], str]]:
     """{dotted key: (new value, unit)} for config keys multiplied by `factors`.
 
     Raises:
@@ -33,7 +34,7 @@ def scaled_entries(src: str | Path, factors: Mapping[str, float]) -> dict[str, t
     data = load_yaml(src)
     out = {}
     for key, factor in factors.items():
-        node = data
+        node: Any = data  # a nested YAML mapping, down to the entry
         for part in key.split("."):
             node = node.get(part) if isinstance(node, dict) else None
         if not (isinstance(node, dict) and "value" in node and "unit" in node):
@@ -44,7 +45,7 @@ def scaled_entries(src: str | Path, factors: Mapping[str, float]) -> dict[str, t
     return out
 
 
-def write_model_config(src: str | Path, dst: str | Path, entries: Mapping[str, tuple[object, str, str]],
+def write_model_config(src: str | Path, dst: str | Path, entries: Mapping[str, tuple[float | list[float], str, str]],
                        header: str) -> FullParams:
     """Copy `src` to `dst` with `entries` ({dotted key: (value, unit, source)}) rewritten and
     `header` (one or more lines) as a comment on top; returns the parameters `dst` loads to.

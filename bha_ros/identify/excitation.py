@@ -95,8 +95,8 @@ def design_excitation(duration_s: float, max_pressure_pa: float, seed: int = 0, 
 
     stair_s, step_s, _ = (share * duration_s for share in _SHARES)
     # staircase: start from the vented arm, first level the centre
-    levels = max(2, int(stair_s // hold_s))
-    spread = qmc.LatinHypercube(CHANNELS, seed=rng).random(levels - 1)
+    stair_levels = max(2, int(stair_s // hold_s))
+    spread = qmc.LatinHypercube(CHANNELS, seed=rng).random(stair_levels - 1)
     targets = np.vstack([centre / max_pressure_pa, spread]) * max_pressure_pa
     add("staircase", _ramps_and_holds(np.zeros(CHANNELS), targets, hold_s, ramp_s, dt))
     # steps: centre, level, centre, level, ... (the gateway's slew shapes the jump)

@@ -61,7 +61,7 @@ class StageFit:
 
     def factors(self) -> dict[str, float]:
         """Factors of the identifiable parameters."""
-        return {e.name: e.factor for e in self.estimates if e.identifiable}
+        return {e.name: e.factor for e in self.estimates if e.factor is not None}
 
 
 def fit_stage(stage: str, names: Sequence[str], residuals: ResidualBatch, *, max_rel_error: float = 0.1,

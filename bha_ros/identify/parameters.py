@@ -80,7 +80,7 @@ def check_names(names: Sequence[str]) -> list[Fittable]:
     """
     if not names:
         raise BhaError(f"--fit needs at least one parameter; allowed: {', '.join(FITTABLE)}")
-    out = []
+    out: list[Fittable] = []
     for name in names:
         if name not in FITTABLE:
             raise BhaError(f"--fit {name}: unknown parameter; allowed: {', '.join(FITTABLE)}")

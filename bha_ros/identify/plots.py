@@ -102,8 +102,8 @@ def _valve(rec: Recording, start_valve, fitted_valve, path: Path, slew_rate_pa_s
     commands, measured, p0, dt = valve_data(rec, slew_rate_pa_s)
     commands = delayed(commands, int(round(dead_time_s / dt)))
     channel = int(np.argmax(np.ptp(measured, axis=0)))
-    before = valve_response(start_valve, commands, dt, p0).pressures_pa[:, channel]
-    after = valve_response(fitted_valve, commands, dt, p0).pressures_pa[:, channel]
+    before = valve_response(start_valve, commands, dt, p0).valve_pressures()[:, channel]
+    after = valve_response(fitted_valve, commands, dt, p0).valve_pressures()[:, channel]
     t = np.arange(len(measured)) * dt
     fig = Figure(figsize=(10.0, 4.0))
     FigureCanvasAgg(fig)

@@ -118,16 +118,17 @@ def read_recording(bag: str | Path, *, namespace: str = "bha", measure: str = "t
             if key == "measured":
                 if measure == "tip":
                     pos = msg.pose.position
-                    value = [pos.x, pos.y, pos.z]
+                    value: list[float] | np.ndarray = [pos.x, pos.y, pos.z]
                 else:
                     value = list(msg.bellows_lengths)
             elif key == "pressure":
                 value = _in_channel_order(list(msg.names), list(msg.pressures), message.topic)
             else:
-                value = validate_setpoint(list(msg.names), list(msg.pressures), BELLOWS_NAMES,
-                                          HARDWARE_MAX_PRESSURE_PA)
-                if isinstance(value, Rejection):
+                checked = validate_setpoint(list(msg.names), list(msg.pressures), BELLOWS_NAMES,
+                                            HARDWARE_MAX_PRESSURE_PA)
+                if isinstance(checked, Rejection):
                     continue  # the gateway refused it as well
+                value = checked
             data[key][0].append(t)
             data[key][1].append(value)
     command = _series(*data["command"], "gateway commands", path) if data["command"][0] else None

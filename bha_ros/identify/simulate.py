@@ -45,12 +45,20 @@ class Prediction:
     bellows_lengths_m: np.ndarray
     pressures_pa: np.ndarray | None = None
 
+    def valve_pressures(self) -> np.ndarray:
+        """pressures_pa of a valve task's prediction (Pa, (k, 6))."""
+        if self.pressures_pa is None:
+            raise ValueError("not a valve prediction: it holds no pressures")
+        return self.pressures_pa
+
 
 def run_task(task: Task) -> Prediction:
     """Run one Task (module-level, so process pools and Dask can pickle it)."""
-    if task.kind == "static":
+    if task.kind in ("static", "response") and task.params is None:
+        raise ValueError(f"a {task.kind} task needs the model parameters")
+    if task.kind == "static" and task.params is not None:
         return static_equilibria(task.params, task.pressures_pa)
-    if task.kind == "response":
+    if task.kind == "response" and task.params is not None:
         return time_response(task.params, task.pressures_pa)
     if task.kind == "valve":
         return valve_response(task.valve, task.pressures_pa, task.dt_s, task.start_pa)

@@ -65,9 +65,9 @@ def simulate_to_bags(bags: Mapping[str | Path, tuple[float, float]], params: Ful
             if last_command is None or not np.array_equal(command, last_command):
                 exact.append((f"{ns}/sim/pressure_command", m.bellows_pressures(BELLOWS_NAMES, command, stamp)))
                 last_command = command
-            exact = [(topic, msg, m.serialize(msg)) for topic, msg in exact]
+            serialized = [(topic, msg, m.serialize(msg)) for topic, msg in exact]
             for bag, (pose_noise, pressure_noise), rng in zip(writers, noise, rngs):
-                for topic, msg, data in exact:
+                for topic, msg, data in serialized:
                     write(topic, msg, stamp, bag, data)
                 pressure = valves.pressure_pa
                 if pressure_noise:
