@@ -29,5 +29,5 @@ def bus_settings(can_config: str | Path | None, interface: str | None, channel: 
         from bha_ros.nodes.model_files import share_config
 
         can_config = share_config("can.yaml")
-    changes = {k: v for k, v in (("interface", interface), ("channel", channel)) if v}
-    return replace(load_can_settings(can_config), **changes)
+    settings = load_can_settings(can_config)
+    return replace(settings, interface=interface or settings.interface, channel=channel or settings.channel)

@@ -156,6 +156,7 @@ class TrafficDecoder:
 
 
 def _encode(args: argparse.Namespace) -> int:
+    frames: tuple[bytes, ...]
     if args.what == "set-pressure":
         frames = encode_set_pressures(_parse_mbar(args.mbar))
     elif args.what == "get-pressure":

@@ -164,7 +164,7 @@ class Gateway:
             raise BhaError(f"watchdog_timeout = {timeout_s} s: must be a finite value > 0")
         self.watchdog.timeout_s = timeout
 
-    def restart_output(self, output_pa: Sequence[float], now_s: float) -> None:
+    def restart_output(self, output_pa: Sequence[float] | np.ndarray, now_s: float) -> None:
         """The backend's actuator restarted at ``output_pa`` (e.g. a terminal after a power
         cycle, vented): the command ramps from there to the target at the slew rate, and the
         next `tick` forwards it even if unchanged."""

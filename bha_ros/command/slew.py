@@ -42,14 +42,14 @@ class SlewLimiter:
         """The current limited command, Pa (a copy)."""
         return self._output.copy()
 
-    def reset(self, output_pa: Sequence[float], now_s: float) -> None:
+    def reset(self, output_pa: Sequence[float] | np.ndarray, now_s: float) -> None:
         """Jump to ``output_pa`` at ``now_s`` without limiting (e.g. after an emergency vent)."""
         values = np.array(output_pa, dtype=float).reshape(-1)
         self._check_shape(values)
         self._output = values
         self._last_s = float(now_s)
 
-    def update(self, target_pa: Sequence[float], now_s: float) -> np.ndarray:
+    def update(self, target_pa: Sequence[float] | np.ndarray, now_s: float) -> np.ndarray:
         """Move toward ``target_pa`` by what the rate allows since the last call; return the
         new output (Pa). The first call only anchors the time. A clock that goes backwards
         (e.g. a restarted simulation clock) re-anchors without moving."""

@@ -157,6 +157,8 @@ class TipController:
         the integral only learns the model error, not the curvature of that path.
         """
         ff = self.ff
+        if ff is None:
+            raise RuntimeError("TipController has no target yet")
         s = _min_jerk(self._elapsed_s / self.gains.transition_s if self.gains.transition_s > 0 else 1.0)
         u = self._from_pa + s * (ff.pressures_pa - self._from_pa)
         if s >= 1.0:
