@@ -35,6 +35,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("bha_ros.demo", "the main job: both scenarios, bags and plots under out/demo/"),
     "identify": ("bha_ros.identify.cli", "fit the full model's parameters to a recorded bag (nonlinear least squares)"),
     "excite": ("bha_ros.excite", "play the identification excitation through pressure_command and record a bag"),
+    "calibrate-pots": ("bha_ros.sensors.cli", "calibrate the string pots (vents the arm first)"),
 }
 
 

@@ -1,8 +1,10 @@
 """Bring up the BHA suite in a ROS 2 install: `ros2 launch bha_ros bha.launch.py`.
 
 Arguments: backend:=sim|can, model:=full|paper, namespace:=bha, controller:=true|false,
-record:=false|true, tip_pose:=<topic the controller reads the measured tip from, e.g. motion
-capture>, can_config:=, interface:=, channel:= (CAN backend: which terminal).
+record:=false|true, feedback:=estimate|truth|<PoseStamped topic> (the controller's measured tip:
+the estimator's tip_estimate, the simulator's tip_pose, or e.g. motion capture), tip_pose:=<the
+topic `truth` reads>, can_config:=, interface:=, channel:= (CAN backend: which terminal).
+The estimator starts with the controller.
 With model:=paper the controller is not started (the paper model does not bend with pressure).
 On the CAN backend, if pressure_command exits abnormally, `bha can failsafe-vent` vents the
 terminal and stops its closed loop, and the launch ends with a non-zero status.
@@ -53,6 +55,8 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("namespace", default_value="bha"),
         DeclareLaunchArgument("controller", default_value="true"),
         DeclareLaunchArgument("record", default_value="false"),
+        DeclareLaunchArgument("feedback", default_value="estimate",
+                              description="estimate | truth | a PoseStamped topic (motion capture)"),
         DeclareLaunchArgument("tip_pose", default_value="tip_pose",
                               description="measured tip topic for the controller (e.g. motion capture)"),
         *[DeclareLaunchArgument(name, default_value="") for name in CAN_ARGS],
@@ -71,9 +75,16 @@ def generate_launch_description() -> LaunchDescription:
         Node(package="bha_ros", executable="simulator", namespace=ns, condition=is_sim,
              parameters=[PathJoinSubstitution([config, "simulator.yaml"]), {"model": LaunchConfiguration("model")}]),
         gateway,
+        # The estimator: pots plus the terminal-like read-back in simulation, plus the
+        # gateway's CAN read-back on hardware.
+        Node(package="bha_ros", executable="estimator", namespace=ns, condition=run_controller,
+             parameters=[PathJoinSubstitution([config, "estimator.yaml"]),
+                         {"pressure_topic": PythonExpression(["'pressure_readback' if '", backend,
+                                                              "' == 'sim' else 'pressure'"])}]),
         Node(package="bha_ros", executable="controller", namespace=ns, condition=run_controller,
              remappings=[("tip_pose", LaunchConfiguration("tip_pose"))],
-             parameters=[PathJoinSubstitution([config, "controller.yaml"])]),
+             parameters=[PathJoinSubstitution([config, "controller.yaml"]),
+                         {"feedback": LaunchConfiguration("feedback")}]),
         Node(package="bha_ros", executable="recorder", namespace=ns,
              condition=IfCondition(LaunchConfiguration("record")),
              parameters=[PathJoinSubstitution([config, "recorder.yaml"])]),

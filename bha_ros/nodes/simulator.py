@@ -2,7 +2,9 @@
 
 Subscribes `sim/pressure_command` (BellowsPressures) and `tip_wrench` (WrenchStamped);
 publishes `pressure` (measured, after the valve model), `arm_state`, `tip_pose`,
-`joint_states`, `markers`, optionally `/clock`, and `/diagnostics`; services `reset`
+`joint_states`, `markers`, optionally `/clock`, and `/diagnostics` (all of them ground
+truth), and the arm's own sensors as the hardware reports them, `pressure_readback` and
+`string_pots` (bha_ros.nodes.simulated_sensors); services `reset`
 (std_srvs/Trigger) and `pause` (std_srvs/SetBool).
 
 Commands above the model's or the hardware's pressure range and wrenches the model cannot
@@ -38,6 +40,8 @@ from bha_ros.nodes import DEFAULT_NAMESPACE, convert
 from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
+from bha_ros.nodes.simulated_sensors import SENSOR_PARAMS, SimulatedSensors
+from bha_ros.nodes.virtual_terminal import TERMINAL_PARAMS, VirtualTerminal
 from bha_ros.pacer import RealTimePacer
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
@@ -63,7 +67,7 @@ PARAMS = (
               minimum=0.0, maximum=1e9),
     ParamSpec("frame_id", "bha_base", "Frame of every published pose and point", read_only=True),
     ParamSpec("start_paused", False, "Start with the simulation paused", read_only=True),
-)
+) + SENSOR_PARAMS + TERMINAL_PARAMS
 
 # Marker sizes, for drawing only: the bellows' mean radius (Behl et al. 2012, Table 1) and
 # the plate radius estimated in config/arm.yaml.
@@ -94,9 +98,14 @@ class SimulatorNode(Node):
         self._state_msg: ArmState | None = None
         self._last_frozen_publish = -1e9
         on_change(self, PARAMS, self.p, self._apply_parameters, self._check_parameters)
+        self.sensors = SimulatedSensors(self, self.p, self.names)
+        self.terminal = VirtualTerminal(self, self.p, self.names) if self.p["can_terminal"] else None
 
         qos = QoSProfile(depth=10)
-        self.pub_pressure = self.create_publisher(BellowsPressures, "pressure", qos)
+        # As the virtual arm the gateway publishes `pressure` (its CAN read-back, as on
+        # hardware); the valves' true output then goes to sim/true_pressure.
+        self.pub_pressure = self.create_publisher(BellowsPressures, "sim/true_pressure" if self.p["can_terminal"]
+                                                  else "pressure", qos)
         self.pub_state = self.create_publisher(ArmState, "arm_state", qos)
         self.pub_tip = self.create_publisher(PoseStamped, "tip_pose", qos)
         self.pub_joints = self.create_publisher(JointState, "joint_states", qos)
@@ -157,6 +166,8 @@ class SimulatorNode(Node):
 
     def _advance(self, steps: int) -> bool:
         """`steps` steps, the valve model's pressure changing every step."""
+        if self.terminal is not None:
+            self.command_pa = self.terminal.command_pa(self.valves.pressure_pa)
         pressures = np.array([self.valves.step(self.command_pa, self.dt) for _ in range(steps)])
         try:
             self.snap = self.model.advance(pressures, self.wrench)
@@ -165,10 +176,17 @@ class SimulatorNode(Node):
             self.get_logger().error(f"model step failed, simulation stopped (call reset): {exc}")
             return False
         self.counts["steps"] += steps
+        if self.terminal is not None:
+            self.terminal.report(self.snap.time_s, pressures[-1])
         return True
 
     # --- inputs ------------------------------------------------------------------------
     def _on_command(self, msg: BellowsPressures) -> None:
+        if self.terminal is not None:
+            self.counts["rejected"] += 1
+            self.get_logger().warning("sim/pressure_command ignored: commands come over CAN (can_terminal)",
+                                      throttle_duration_sec=5.0)
+            return
         # The gateway validated it already; the same check here keeps a stray publisher on
         # sim/pressure_command from stopping the model with a value it cannot take.
         values = validate_setpoint(list(msg.names), list(msg.pressures), self.names, self.max_command_pa)
@@ -194,6 +212,8 @@ class SimulatorNode(Node):
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.snap = self.model.reset()
         self.valves.reset()
+        if self.terminal is not None:
+            self.terminal.reset()
         self.command_pa = np.zeros(len(self.names))
         self.wrench = np.zeros(6)
         self.failed = None
@@ -259,6 +279,7 @@ class SimulatorNode(Node):
         self.pub_pressure.publish(convert.pressures_msg(header, self.names, snap.pressures_pa))
         self.pub_tip.publish(convert.tip_pose_msg(header, snap))
         self.pub_joints.publish(convert.joint_state_msg(header, self.names, snap))
+        self.sensors.offer(header, snap)
         if markers:
             self.pub_markers.publish(convert.markers_msg(header, self.names, snap, _DRAWN_BELLOWS_RADIUS_M,
                                                          _DRAWN_PLATE_RADIUS_M))
@@ -273,6 +294,11 @@ class SimulatorNode(Node):
         status.values = [KeyValue(key=k, value=str(v)) for k, v in self.counts.items()]
         status.values.append(KeyValue(key="sim_time_s", value=f"{self.snap.time_s:.3f}"))
         self.pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))
+
+
+    def close(self) -> None:
+        if self.terminal is not None:
+            self.terminal.close()
 
 
 def main(args: Sequence[str] | None = None) -> int:
