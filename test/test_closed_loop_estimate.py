@@ -15,9 +15,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseWithCovarianceStamped
+from test_closed_loop import SETTLE_S, Loop, _reachable_targets, _wrong_model_config
 
 from ros_harness import NodeProcesses, Probe, wait_until
-from test_closed_loop import SETTLE_S, Loop, _reachable_targets, _wrong_model_config
 
 pytestmark = pytest.mark.ros
 

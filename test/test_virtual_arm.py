@@ -8,8 +8,13 @@ import pytest
 
 from bha_ros.can.channel_map import DEFAULT_CHANNEL_MAP, ChannelMap
 from bha_ros.can.transport import CanTransport, ErrorReply, ValveTerminalClient
-from bha_ros.can.virtual_arm import PhysicsTerminal, bus_server_command, free_loopback_port, loopback_bus_url, \
-    start_bus_server
+from bha_ros.can.virtual_arm import (
+    PhysicsTerminal,
+    bus_server_command,
+    free_loopback_port,
+    loopback_bus_url,
+    start_bus_server,
+)
 from bha_ros.model.interface import BELLOWS_NAMES
 
 

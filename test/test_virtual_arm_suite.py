@@ -8,7 +8,6 @@ import subprocess
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import PoseWithCovarianceStamped
 
 from bha_msgs.msg import BellowsPressures, StringPotReadings
 from bha_ros.bringup import find_executable

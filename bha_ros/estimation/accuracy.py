@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bha_ros.estimation.estimator import EstimatorConfig, LengthFilter, estimate
-from bha_ros.estimation.model_correction import ModelCorrection
+from bha_ros.estimation.model_correction import ModelCorrection, PlateCorrection
 from bha_ros.model.full.model import FullArmModel
 from bha_ros.model.full.newton import ConvergenceError
 from bha_ros.sensors.pressure_readback import PressureReadback, PressureReadbackSpec
@@ -57,7 +57,7 @@ def evaluate(plant: FullArmModel, calibration: PotCalibration, pot_spec: PotSens
              gravity: bool, settle_s: float | None = None) -> AccuracyResult:
     """Run `samples` random static cases (see the module docstring)."""
     params = plant.params
-    offsets = tuple(params.bellows_offset_m)
+    offsets = (float(params.bellows_offset_m[0]), float(params.bellows_offset_m[1]))
     corrections = {"cc+model": ModelCorrection(FullArmModel(params, gravity=gravity), offsets),
                    "cc+wrong": ModelCorrection(wrong_model(params, gravity), offsets)}
     rng = np.random.default_rng(seed)
@@ -87,7 +87,7 @@ def evaluate(plant: FullArmModel, calibration: PotCalibration, pot_spec: PotSens
         for i, lengths in enumerate(raw):
             filtered = lf.update(i / pot_spec.rate_hz, lengths)
         measured_p = np.clip(readback.quantise(p), 0.0, params.max_pressure_pa)
-        per_method = {"cc": None}
+        per_method: dict[str, PlateCorrection | None] = {"cc": None}
         for name, corr in corrections.items():
             try:
                 corr.model.static(zero)

@@ -16,6 +16,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, PoseWithCovarianceStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.time import Time
 from std_msgs.msg import Header
 from std_srvs.srv import SetBool
 
@@ -74,8 +75,8 @@ class ControllerNode(Node):
         self.law = TipController(ArmTipModel(model), len(self.names), gains)
         self.enabled = bool(self.p["start_enabled"])
         self.tip: np.ndarray | None = None
-        self.tip_time = None
-        self.last_update = None
+        self.tip_time: Time | None = None
+        self.last_update: Time | None = None
         self.status = (DiagnosticStatus.OK, "waiting for a target")
         qos = QoSProfile(depth=10)
         self.pub = self.create_publisher(BellowsPressures, "pressure_setpoint", qos)
@@ -124,7 +125,8 @@ class ControllerNode(Node):
         now = self.get_clock().now()
         if not self.enabled or self.law.ff is None:
             return
-        if self.tip_time is None or (now - self.tip_time).nanoseconds * 1e-9 > self.p["feedback_timeout"]:
+        stale = self.tip_time is None or (now - self.tip_time).nanoseconds * 1e-9 > self.p["feedback_timeout"]
+        if self.tip is None or stale:
             self.status = (DiagnosticStatus.ERROR, f"no feedback on {self.feedback_topic}: output stopped")
             self.last_update = None
             return

@@ -22,11 +22,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseArray, PoseWithCovarianceStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.time import Time
 from std_msgs.msg import Header
 
 from bha_msgs.msg import BellowsPressures, StringPotReadings
 from bha_ros.errors import BhaError
-from bha_ros.estimation.estimator import EstimatorConfig, PressureAidedFilter, estimate
+from bha_ros.estimation.estimator import EstimatorConfig, PressureAidedFilter, ShapeEstimate, estimate
 from bha_ros.estimation.model_correction import ModelCorrection, PlateCorrection
 from bha_ros.model.build import build_model
 from bha_ros.model.full.model import FullArmModel
@@ -76,7 +77,7 @@ class EstimatorNode(Node):
             raise BhaError("parameter model_config: the estimator needs a `model: full` config")
         self.names = tuple(model.bellows_names)
         self.calibration = load_pot_calibration(self.p["pot_calibration"] or share_config("string_pots.yaml"))
-        offsets = tuple(model.params.bellows_offset_m)
+        offsets = (float(model.params.bellows_offset_m[0]), float(model.params.bellows_offset_m[1]))
         self.filter = PressureAidedFilter(self.p["filter"], self.p["residual_filter"])
         raw_std = np.sqrt(self.p["pot_noise"] ** 2 + 1.0 / 12.0) * self.calibration.metres_per_count
         self.raw_std_m = raw_std
@@ -84,12 +85,12 @@ class EstimatorNode(Node):
         self.correction_model = ModelCorrection(model, offsets) if self.p["correction"] else None
         self.correction: PlateCorrection | None = None  # the worker's latest (under _lock)
         self.pressures: np.ndarray | None = None
-        self.pressure_time = None
+        self.pressure_time: Time | None = None
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._worker = threading.Thread(target=self._correction_worker, name="estimator-correction", daemon=True)
-        self.last_estimate = None
+        self.last_estimate: ShapeEstimate | None = None
         self.last_period_s = 0.05
         self.last_time_s: float | None = None
         self.counts = {"readings": 0, "rejected": 0, "corrections": 0, "correction_failures": 0}
@@ -182,6 +183,9 @@ class EstimatorNode(Node):
     def _correction_worker(self) -> None:
         """Static solves at the newest pressures, off the callbacks' thread."""
         period = 1.0 / self.p["correction_rate"]
+        correction_model = self.correction_model
+        if correction_model is None:  # started only with the correction on
+            return
         while not self._stop.is_set():
             if not self._wake.wait(0.2):
                 continue
@@ -193,7 +197,7 @@ class EstimatorNode(Node):
                              <= self.p["correction_tolerance"]):
                 continue
             try:
-                result = self.correction_model.at(p)
+                result = correction_model.at(p)
             except BhaError as exc:
                 self.counts["correction_failures"] += 1
                 self.get_logger().warning(f"model correction failed, keeping the last one: {exc}",

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -36,6 +37,11 @@ from bha_ros.nodes import DEFAULT_NAMESPACE
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
+
+if TYPE_CHECKING:  # imported when the CAN backend is configured: python-can is optional
+    from bha_ros.can.channel_map import ChannelMap
+    from bha_ros.can.link import TerminalLink
+    from bha_ros.can.transport import ValveTerminalClient
 
 # Declared after `backend`, whose value decides the default (the table shows the sim one).
 AUTOSTART = ParamSpec("autostart", True, "Configure and activate at start (managed node); default true with "
@@ -115,9 +121,9 @@ class PressureCommandNode(LifecycleNode):
             keepalive_period_s=None if backend_can else 1.0 / self.p["keepalive_rate"],
             max_setpoint_age_s=self.p["max_setpoint_age"]), self._now(), active=False)
         on_change(self, PARAMS, self.p, self._apply_parameters)
-        self.terminal = None
-        self.link = None
-        self.channel_map = None
+        self.terminal: ValveTerminalClient | None = None
+        self.link: TerminalLink | None = None
+        self.channel_map: ChannelMap | None = None
         self._transition_error = ""
         qos = QoSProfile(depth=10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
@@ -194,7 +200,7 @@ class PressureCommandNode(LifecycleNode):
             self.link.stop()
             self.link = None
             try:
-                self.terminal.vent_and_stop()
+                self._can()[0].vent_and_stop()
             except BhaError as exc:
                 self.get_logger().error(f"venting the valve terminal failed: {exc}")
         elif self.terminal is None:
@@ -223,30 +229,38 @@ class PressureCommandNode(LifecycleNode):
         except TransportError as exc:  # open_bus turns python-can's many error types into this
             raise BhaError(f"cannot open CAN bus {settings.interface}:{settings.channel}: {exc}") from None
 
+    def _can(self) -> tuple[ValveTerminalClient, ChannelMap]:
+        """The CAN backend's terminal client and channel map (both set while the link runs)."""
+        if self.terminal is None or self.channel_map is None:
+            raise BhaError("the CAN backend is not configured")
+        return self.terminal, self.channel_map
+
     def _start_terminal(self) -> None:
         """Closed loop on and vented, before any set-point is forwarded; then the link runs."""
         from bha_ros.can.link import TerminalLink
         from bha_ros.can.transport import TransportError
 
+        terminal, _ = self._can()
         try:
-            self.terminal.start_closed_loop()
-            self.terminal.vent()
+            terminal.start_closed_loop()
+            terminal.vent()
         except TransportError as exc:
-            if self.terminal.closed_loop_started:  # started but not vented: leave it off
+            if terminal.closed_loop_started:  # started but not vented: leave it off
                 try:
-                    self.terminal.vent_and_stop()
+                    terminal.vent_and_stop()
                 except TransportError:
                     pass  # the activation fails anyway, with the first error
             raise BhaError(f"valve terminal ({self._where}) did not start its closed loop and vent: "
                            f"{exc}") from None
-        self.link = TerminalLink(self.terminal, poll_period_s=1.0 / self.p["poll_rate"]).start()
+        self.link = TerminalLink(terminal, poll_period_s=1.0 / self.p["poll_rate"]).start()
         self.get_logger().info(f"valve terminal closed loop on, vented ({self._where})")
 
     def _publish_readback(self) -> None:
         mbar = self.link.take_readback() if self.link is not None else None
         if mbar is None:
             return
-        by_name = dict(zip(self.channel_map.names, self.channel_map.from_terminal_mbar(mbar)))
+        channel_map = self._can()[1]
+        by_name = dict(zip(channel_map.names, channel_map.from_terminal_mbar(mbar)))
         msg = BellowsPressures(header=Header(stamp=self.get_clock().now().to_msg()), names=list(self.names),
                                pressures=[float(by_name[n]) for n in self.names])
         self.pub_readback.publish(msg)
@@ -284,8 +298,9 @@ class PressureCommandNode(LifecycleNode):
         if self.link is not None:
             by_name = dict(zip(self.names, pressures_pa))
             # Mapped channels beyond the bellows (rotation, gripper) stay vented.
-            mapped = [by_name.get(n, 0.0) for n in self.channel_map.names]
-            self.link.submit(self.channel_map.to_terminal_mbar(mapped))
+            channel_map = self._can()[1]
+            mapped = [by_name.get(n, 0.0) for n in channel_map.names]
+            self.link.submit(channel_map.to_terminal_mbar(mapped))
         else:
             self.pub_sim.publish(BellowsPressures(header=Header(stamp=self.get_clock().now().to_msg()),
                                                   names=list(self.names),
@@ -319,7 +334,7 @@ class PressureCommandNode(LifecycleNode):
         level, message = DiagnosticStatus.OK, "ok"
         if self.link is not None:
             link = self.link.status()
-            values.update(self.terminal.counters.as_dict())
+            values.update(self._can()[0].counters.as_dict())
             values.update(link_state=link.state.value, link_restarts=link.restarts, link_attempt=link.attempt)
             level = _link_level(link.state)
             if level != DiagnosticStatus.OK:

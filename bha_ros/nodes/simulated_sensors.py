@@ -8,7 +8,6 @@ Ground truth stays on the simulator's other topics (arm_state, tip_pose, pressur
 """
 from __future__ import annotations
 
-import numpy as np
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Header
@@ -55,13 +54,14 @@ class SimulatedSensors:
         self.names = names
         seed = int(p["sensors.seed"])
         qos = QoSProfile(depth=10)
-        self.readback = self.pots = None
+        self.readback: PressureReadback | None = None
+        self.pots: StringPots | None = None
         self._last_time: float | None = None
         try:
             if p["sensors.pressure.enabled"]:
-                spec = PressureReadbackSpec(p["sensors.pressure.rate"], p["sensors.pressure.resolution"],
-                                            p["sensors.pressure.noise"], p["sensors.pressure.delay"])
-                self.readback = PressureReadback(spec, seed=seed)
+                readback_spec = PressureReadbackSpec(p["sensors.pressure.rate"], p["sensors.pressure.resolution"],
+                                                     p["sensors.pressure.noise"], p["sensors.pressure.delay"])
+                self.readback = PressureReadback(readback_spec, seed=seed)
                 self.pub_readback = node.create_publisher(BellowsPressures, "pressure_readback", qos)
             if p["sensors.pots.enabled"]:
                 path = p["sensors.pots.calibration"] or share_config("string_pots.yaml")
@@ -69,9 +69,9 @@ class SimulatedSensors:
                 if calibration.names != names:
                     raise BhaError(f"sensors.pots.calibration {path}: pots {calibration.names} do not match "
                                    f"the model's bellows {names}")
-                spec = PotSensorSpec(p["sensors.pots.rate"], p["sensors.pots.noise"], p["sensors.pots.delay"],
-                                     p["sensors.pots.saturate"])
-                self.pots = StringPots(calibration, spec, seed=seed + 1)
+                pot_spec = PotSensorSpec(p["sensors.pots.rate"], p["sensors.pots.noise"], p["sensors.pots.delay"],
+                                         p["sensors.pots.saturate"])
+                self.pots = StringPots(calibration, pot_spec, seed=seed + 1)
                 self.pub_pots = node.create_publisher(StringPotReadings, "string_pots", qos)
         except ValueError as exc:
             raise BhaError(f"sensors: {exc}") from None

@@ -15,12 +15,15 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from bha_ros.errors import BhaError
 from bha_ros.model.interface import BELLOWS_NAMES
 
+if TYPE_CHECKING:  # rclpy is imported only when the command runs
+    from rclpy.client import Client
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("calibrate-pots", help="calibrate the string pots (vents the arm first)",
@@ -52,7 +55,8 @@ def _check(args) -> None:
                 if not (np.isfinite(v) and v > 0):
                     raise BhaError(f"--{name.replace('_', '-')} value {i + 1} ({BELLOWS_NAMES[i]}): {v} not allowed: "
                                    "must be a length > 0 in mm")
-    if args.travel_mm_per_volt is not None and not (np.isfinite(args.travel_mm_per_volt) and args.travel_mm_per_volt > 0):
+    travel = args.travel_mm_per_volt
+    if travel is not None and not (np.isfinite(travel) and travel > 0):
         raise BhaError(f"--travel-mm-per-volt: {args.travel_mm_per_volt} not allowed: must be > 0")
     if args.samples < 1:
         raise BhaError(f"--samples: {args.samples} not allowed: must be >= 1")
@@ -101,7 +105,7 @@ class _Arm:
     def __init__(self, namespace: str) -> None:
         self.ns = "/" + namespace.strip("/")
 
-    def __enter__(self) -> "_Arm":
+    def __enter__(self) -> _Arm:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from std_srvs.srv import Trigger
@@ -114,11 +118,11 @@ class _Arm:
         self.node = rclpy.create_node("bha_calibrate_pots", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.pressure: tuple[float, np.ndarray] | None = None
-        self.pots: list[tuple[dict[str, int]]] = []
+        self.pressure: tuple[float, dict[str, float]] | None = None  # (monotonic s, Pa by bellows)
+        self.pots: list[dict[str, int]] = []
         self.node.create_subscription(BellowsPressures, f"{self.ns}/pressure", self._on_pressure, 10)
         self.node.create_subscription(StringPotReadings, f"{self.ns}/string_pots", self._on_pots, 50)
-        self.vent = self.node.create_client(Trigger, f"{self.ns}/vent")
+        self.vent: Client[Any, Any] = self.node.create_client(Trigger, f"{self.ns}/vent")
         self.trigger = Trigger
         return self
 
@@ -146,8 +150,10 @@ class _Arm:
             raise BhaError(f"calibrate-pots: no {self.ns}/vent service (is pressure_command running?); nothing written")
         future = self.vent.call_async(self.trigger.Request())
         self._spin_until(future.done, timeout_s, "the vent service")
-        if not future.result().success:
-            raise BhaError(f"calibrate-pots: vent refused: {future.result().message}; nothing written")
+        result = future.result()
+        if result is None or not result.success:
+            why = "no answer" if result is None else result.message
+            raise BhaError(f"calibrate-pots: vent refused: {why}; nothing written")
         vented_at = time.monotonic()
 
         def vented() -> bool:
