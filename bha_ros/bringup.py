@@ -12,7 +12,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -69,7 +69,7 @@ class NodeProcess:
         return [str(find_executable(self.executable)), "--ros-args", *self.ros_args]
 
 
-def node_args(namespace: str | None, params_file: Path | None, overrides: dict[str, object],
+def node_args(namespace: str | None, params_file: Path | None, overrides: Mapping[str, object],
               remaps: dict[str, str] | None = None) -> list[str]:
     """ROS arguments: namespace (None keeps the node's own), params file, -p overrides, -r remaps."""
     args = [] if namespace is None else ["-r", f"__ns:=/{namespace.strip('/')}"]
@@ -163,22 +163,22 @@ class Suite:
 
     @staticmethod
     def _stop(nodes: list[NodeProcess], grace_s: float) -> None:
-        running = [n for n in nodes if n.process is not None and n.process.poll() is None]
+        running = [(n.name, n.process) for n in nodes if n.process is not None and n.process.poll() is None]
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            for n in running:
-                if n.process.poll() is None:
-                    n.process.send_signal(sig)
+            for _, process in running:
+                if process.poll() is None:
+                    process.send_signal(sig)
             deadline = time.monotonic() + grace_s
-            while time.monotonic() < deadline and any(n.process.poll() is None for n in running):
+            while time.monotonic() < deadline and any(process.poll() is None for _, process in running):
                 time.sleep(0.02)
-            running = [n for n in running if n.process.poll() is None]
+            running = [(name, process) for name, process in running if process.poll() is None]
             if not running:
                 break
-            print(f"bha: {', '.join(n.name for n in running)} did not stop on {sig.name}",
+            print(f"bha: {', '.join(name for name, _ in running)} did not stop on {sig.name}",
                   file=sys.stderr)
 
 
-def installed_node(executable: str, namespace: str, overrides: dict[str, object],
+def installed_node(executable: str, namespace: str, overrides: Mapping[str, object],
                    remaps: dict[str, str] | None = None) -> NodeProcess:
     """An installed executable with its installed params file (if any), overrides and remaps."""
     params = share_file(f"config/{executable}.yaml")
@@ -226,7 +226,7 @@ def suite_nodes(backend: str, model: str, namespace: str, controller: bool, reco
     elif bus_url is not None:
         nodes.append(virtual_arm_node(namespace, {"model": model}, bus_url))
         can_bus = CanBus(interface="remote", channel=bus_url)
-    gateway = {"backend": backend}
+    gateway: dict[str, object] = {"backend": backend}
     if backend == "can":
         gateway.update((can_bus or CanBus()).overrides())
     if bus_url is not None:
@@ -324,8 +324,8 @@ def _run_suite(args, bus_url: str | None) -> int:
                         args.tip_pose, can_bus, bus_url)
     status = 0
     with Suite(nodes, log_dir=args.log_dir) as suite:
-        print(f"bha bringup: started {', '.join(f'{n.name} (pid {n.process.pid})' for n in nodes)} "
-              f"in /{args.namespace}; Ctrl-C stops them", file=sys.stderr)
+        started = ", ".join(f"{n.name} (pid {n.process.pid})" for n in nodes if n.process is not None)
+        print(f"bha bringup: started {started} in /{args.namespace}; Ctrl-C stops them", file=sys.stderr)
         try:
             while True:
                 dead = suite.failed()

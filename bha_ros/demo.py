@@ -17,10 +17,14 @@ import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from bha_ros.bringup import Suite, installed_node, share_file
+
+if TYPE_CHECKING:  # rclpy is imported only when a scenario runs
+    from rclpy.client import Client
 from bha_ros.errors import BhaError
 
 NAMESPACE = "demo"
@@ -47,11 +51,11 @@ class _Driver:
         self.node = rclpy.create_node("demo_driver", namespace=NAMESPACE, context=self.context)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.state = None
-        self.pressure = None
+        self.state: Any = None  # the latest ArmState
+        self.pressure: np.ndarray | None = None
         self.node.create_subscription(ArmState, "arm_state", self._on_state, 10)
         self.node.create_subscription(BellowsPressures, "pressure", self._on_pressure, 10)
-        self.forwarded = None
+        self.forwarded: np.ndarray | None = None
         self.node.create_subscription(BellowsPressures, "sim/pressure_command",
                                       lambda m: setattr(self, "forwarded", np.array(m.pressures)), 10)
         self.setpoint = self.node.create_publisher(BellowsPressures, "pressure_setpoint", 10)
@@ -126,7 +130,7 @@ class _Driver:
         self.wrench.publish(msg)
 
     def pause(self, paused: bool) -> None:
-        client = self.node.create_client(self.types["SetBool"], "pause")
+        client: Client[Any, Any] = self.node.create_client(self.types["SetBool"], "pause")
         if not client.wait_for_service(timeout_sec=10.0):
             raise BhaError("demo: simulator pause service not available")
         future = client.call_async(self.types["SetBool"].Request(data=paused))
@@ -182,11 +186,14 @@ def _plot(bag: Path, out: Path) -> dict:
 def scenario_paper(out: Path) -> dict:
     """The seed's Table 1 run: 1 s from rest under its pressures and plate loads."""
     from bha_ros.model.build import build_model
+    from bha_ros.model.paper import PaperModel
 
     model = build_model(share_file("config/paper.yaml"))
+    if not isinstance(model, PaperModel):
+        raise BhaError("demo: the installed config/paper.yaml does not build the paper model")
     pressures = model.params.pressures_pa
     bag = out / "bag"
-    nodes = {
+    nodes: dict[str, dict[str, object]] = {
         "simulator": {"model": "paper", "start_paused": True, "publish_clock": True,
                       "valve_time_constant": 0.0, "valve_rate_limit": 0.0, "markers_rate": 10.0},
         "pressure_command": {},
