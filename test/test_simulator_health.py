@@ -68,7 +68,7 @@ def test_failure_stops_publishing_reports_error_and_reset_recovers(ros_domain_id
         assert all(st.level == DiagnosticStatus.ERROR for st in _simulator_status(probe)[seen:])
         assert all(not probe.messages(topic) for topic in STATE_TOPICS)
         # reset: at rest, wrench zero, publishing and OK again
-        reply = probe.call(Trigger, "/bha/reset", Trigger.Request())
+        reply = probe.call(Trigger, "/bha/simulator/reset", Trigger.Request())
         assert reply.success
         wait_until(lambda: len(probe.messages("/bha/arm_state")) >= 5, 15, "arm_state after reset")
         seen = len(_simulator_status(probe))

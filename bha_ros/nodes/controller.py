@@ -4,7 +4,7 @@ Subscribes `tip_target` (PointStamped, base frame) and the measured tip named by
 (bha_ros.nodes.feedback: the estimator's `tip_estimate` by default, the simulator's truth
 `tip_pose`, or any PoseStamped topic such as motion capture); publishes
 `pressure_setpoint` (BellowsPressures, by name) at
-`rate` and `/diagnostics`; service `enable` (std_srvs/SetBool). The law is in
+`rate` and `/diagnostics`; private service `~/enable` (std_srvs/SetBool). The law is in
 bha_ros.control.tip_controller; this node only wires it to topics.
 """
 from __future__ import annotations
@@ -24,6 +24,7 @@ from bha_msgs.msg import BellowsPressures
 from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.control.tip_controller import ControllerGains, TipController
 from bha_ros.errors import BhaError
+from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.nodes import DEFAULT_NAMESPACE
 from bha_ros.nodes.feedback import feedback_topic, position_of
@@ -78,6 +79,8 @@ class ControllerNode(Node):
         self.tip_time: Time | None = None
         self.last_update: Time | None = None
         self.status = (DiagnosticStatus.OK, "waiting for a target")
+        self.warnings = LogThrottle(self.get_logger().warning)  # counts are on /diagnostics
+        self.targets = {"targets_rejected": 0, "targets_unreachable": 0}
         qos = QoSProfile(depth=10)
         self.pub = self.create_publisher(BellowsPressures, "pressure_setpoint", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
@@ -90,9 +93,11 @@ class ControllerNode(Node):
         else:
             self.feedback_topic = topic
             self.create_subscription(PoseStamped, topic, lambda m: self._on_tip(position_of(m.pose)), qos)
-        self.create_service(SetBool, "enable", self._on_enable)
+        self.create_service(SetBool, "~/enable", self._on_enable)
         self.create_timer(1.0 / self.p["rate"], self._control)
         self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(f"model {self.p['model']}, {self.p['rate']:g} Hz, "
+                               f"{'enabled' if self.enabled else 'disabled'}: waiting for tip_target")
 
     def _on_target(self, msg: PointStamped) -> None:
         target = np.array([msg.point.x, msg.point.y, msg.point.z], float)
@@ -100,7 +105,8 @@ class ControllerNode(Node):
             ff = self.law.set_target(target)
         except BhaError as exc:
             self.status = (DiagnosticStatus.WARN, f"target rejected: {exc}")
-            self.get_logger().warning(self.status[1])
+            self.targets["targets_rejected"] += 1
+            self.warnings.warn("rejected", self.status[1])
             return
         if ff.reachable:
             self.status = (DiagnosticStatus.OK, f"tracking target {np.round(target, 4).tolist()} m")
@@ -108,7 +114,8 @@ class ControllerNode(Node):
             self.status = (DiagnosticStatus.WARN,
                            f"target unreachable ({ff.distance_m * 1e3:.1f} mm beyond the model's reach): "
                            f"going to the nearest reachable point {np.round(ff.reference_m, 4).tolist()} m")
-            self.get_logger().warning(self.status[1])
+            self.targets["targets_unreachable"] += 1
+            self.warnings.warn("unreachable", self.status[1])
 
     def _on_tip(self, position_m: np.ndarray) -> None:
         self.tip = position_m
@@ -144,6 +151,7 @@ class ControllerNode(Node):
         self.pub.publish(msg)
 
     def _publish_diagnostics(self) -> None:
+        self.warnings.flush()
         level, message = self.status
         st = DiagnosticStatus(level=level, name=f"{self.get_namespace().rstrip('/')}/controller", message=message)
         err = None if self.tip is None or self.law.ff is None else np.linalg.norm(self.law.ff.reference_m - self.tip)
@@ -151,6 +159,7 @@ class ControllerNode(Node):
                      KeyValue(key="tip_error_m", value="" if err is None else f"{err:.5f}"),
                      KeyValue(key="saturated_channels", value=" ".join(
                          n for n, s in zip(self.names, self.law.saturated) if s))]
+        st.values += [KeyValue(key=k, value=str(v)) for k, v in self.targets.items()]
         self.pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[st]))
 
 

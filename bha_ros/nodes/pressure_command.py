@@ -10,8 +10,10 @@ managed (lifecycle) node (see `PressureCommandNode`):
   restarts a terminal whose closed loop went off; read-back is published on `pressure`; on
   deactivation and every stop: vent, then closed loop off.
 Rejections, watchdog trips, lifecycle and link state and CAN errors are on `/diagnostics`.
-Services: `enable` (std_srvs/SetBool: disabled = vented, set-points refused; enabling also
-re-arms a CAN link that gave up), `vent` (std_srvs/Trigger), and the lifecycle services.
+Private services (one node, one name: /bha/pressure_command/enable is this gateway's switch,
+never the controller's): `~/enable` (std_srvs/SetBool: disabled = vented, set-points
+refused; enabling also re-arms a CAN link that gave up), `~/vent` (std_srvs/Trigger), and
+the lifecycle services.
 """
 from __future__ import annotations
 
@@ -32,6 +34,7 @@ from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S
 from bha_ros.command.validate import FUTURE_TOLERANCE_S, Rejection
 from bha_ros.command.watchdog import WatchdogAction
 from bha_ros.errors import BhaError
+from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.interface import BELLOWS_NAMES
 from bha_ros.nodes import DEFAULT_NAMESPACE
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
@@ -125,6 +128,7 @@ class PressureCommandNode(LifecycleNode):
         self.link: TerminalLink | None = None
         self.channel_map: ChannelMap | None = None
         self._transition_error = ""
+        self.rejections = LogThrottle(self.get_logger().warning)  # counts are on /diagnostics
         qos = QoSProfile(depth=10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         if backend_can:
@@ -134,8 +138,8 @@ class PressureCommandNode(LifecycleNode):
             self.pub_sim = self.create_publisher(BellowsPressures, "sim/pressure_command", qos)
         # Subscribed in every state: while not active, set-points are refused and counted.
         self.create_subscription(BellowsPressures, "pressure_setpoint", self._on_setpoint, qos)
-        self.create_service(SetBool, "enable", self._on_enable)
-        self.create_service(Trigger, "vent", self._on_vent)
+        self.create_service(SetBool, "~/enable", self._on_enable)
+        self.create_service(Trigger, "~/vent", self._on_vent)
         self.create_timer(1.0 / self.p["output_rate"], self._advance)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"backend {self.p['backend']}, max {self.p['max_pressure']:g} Pa, "
@@ -273,8 +277,8 @@ class PressureCommandNode(LifecycleNode):
         stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
         result = self.gateway.on_setpoint(list(msg.names), list(msg.pressures), stamp_s, self._now())
         if isinstance(result, Rejection):
-            self.get_logger().warning(f"set-point rejected ({result.reason.value}): {result.message}",
-                                      throttle_duration_sec=1.0)
+            self.rejections.warn(result.reason.value, f"set-point rejected ({result.reason.value}): "
+                                 f"{result.message}; last valid command stays in force")
             return
         self._advance()
 
@@ -290,9 +294,13 @@ class PressureCommandNode(LifecycleNode):
             self._forward(command, now)
 
     def _log_notices(self) -> None:
+        # One call site per severity: rclpy refuses a logging call whose severity differs
+        # from that call site's first (it raised here, in a callback, and killed the node).
         for notice in self.gateway.take_notices():
-            log = self.get_logger().warning if notice.level is NoticeLevel.WARNING else self.get_logger().info
-            log(notice.text)
+            if notice.level is NoticeLevel.WARNING:
+                self.get_logger().warning(notice.text)
+            else:
+                self.get_logger().info(notice.text)
 
     def _forward(self, pressures_pa: np.ndarray, now: float) -> None:
         if self.link is not None:
@@ -330,6 +338,7 @@ class PressureCommandNode(LifecycleNode):
 
     # --- diagnostics and stop -------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
+        self.rejections.flush()
         values = self.gateway.counters(self._now())
         level, message = DiagnosticStatus.OK, "ok"
         if self.link is not None:
