@@ -29,7 +29,7 @@ class LogThrottle:
     stop the summaries).
     """
 
-    def __init__(self, write: Callable[[str], None], period_s: float = DEFAULT_PERIOD_S,
+    def __init__(self, write: Callable[[str], object], period_s: float = DEFAULT_PERIOD_S,
                  clock: Callable[[], float] = time.monotonic) -> None:
         if not period_s > 0:
             raise ValueError(f"period_s must be > 0, got {period_s}")

@@ -160,7 +160,8 @@ def test_step_target_and_push_figures_from_a_bag(tmp_path, bha):
                 s = t - 3.0
                 tip[1] += 0.008 * (s / 0.25) * math.exp(1 - s / 0.25)
             if i == 0:
-                bag.write("/bha/tip_target", msgs.POINT_STAMPED, msgs.serialize(msgs.point_stamped(target, stamp)), stamp)
+                bag.write("/bha/tip_target", msgs.POINT_STAMPED, msgs.serialize(msgs.point_stamped(target, stamp)),
+                          stamp)
             if i == 300:
                 bag.write("/bha/tip_wrench", "geometry_msgs/msg/WrenchStamped",
                           msgs.serialize(_wrench([0.0, 1.0, 0.0], stamp)), stamp)

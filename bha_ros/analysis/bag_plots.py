@@ -262,7 +262,8 @@ def response_report(tip_t: np.ndarray, tip_xyz: np.ndarray, series: dict[str, To
     the record): summary entries "targets" and "tip_loads" (empty runs give none)."""
     target, wrench = series.get("tip_target"), series.get("tip_wrench")
     targets = [] if target is None or not target.values else [
-        (float(t_of[target.topic][i]), np.asarray(target.values[i])) for i in _change_indices(np.asarray(target.values))]
+        (float(t_of[target.topic][i]), np.asarray(target.values[i]))
+        for i in _change_indices(np.asarray(target.values))]
     loads = [] if wrench is None or not wrench.values else [
         (float(t_of[wrench.topic][i]), np.asarray(wrench.values[i]))
         for i in _change_indices(np.asarray(wrench.values), np.zeros(6))]
@@ -277,11 +278,12 @@ def response_report(tip_t: np.ndarray, tip_xyz: np.ndarray, series: dict[str, To
     for t, xyz in targets:
         if np.count_nonzero((tip_t >= t) & (tip_t < next_event(t))) < 2:
             continue
-        m = step_metrics(tip_t, tip_xyz, xyz, t, next_event(t), tolerance_m)
-        rows.append({"at_s": _rounded(t, 3), "target_mm": [_mm(v) for v in xyz], "hold_s": _rounded(next_event(t) - t, 3),
-                     "step_mm": _mm(m.step_m), "settled_error_mm": _mm(m.settled_error_m),
-                     f"time_to_{tolerance_m * 1e3:g}mm_s": _rounded(m.time_to_tolerance_s, 3),
-                     "overshoot_mm": _mm(m.overshoot_m)})
+        step = step_metrics(tip_t, tip_xyz, xyz, t, next_event(t), tolerance_m)
+        rows.append({"at_s": _rounded(t, 3), "target_mm": [_mm(v) for v in xyz],
+                     "hold_s": _rounded(next_event(t) - t, 3),
+                     "step_mm": _mm(step.step_m), "settled_error_mm": _mm(step.settled_error_m),
+                     f"time_to_{tolerance_m * 1e3:g}mm_s": _rounded(step.time_to_tolerance_s, 3),
+                     "overshoot_mm": _mm(step.overshoot_m)})
     if rows:
         report["targets"] = rows
     rows = []
@@ -291,11 +293,11 @@ def response_report(tip_t: np.ndarray, tip_xyz: np.ndarray, series: dict[str, To
         held = [xyz for tt, xyz in targets if tt <= t]
         # With no target the tip should stay where the load found it.
         reference = held[-1] if held else tip_xyz[np.searchsorted(tip_t, t)]
-        m = disturbance_metrics(tip_t, tip_xyz, reference, t, next_event(t), tolerance_m)
+        load = disturbance_metrics(tip_t, tip_xyz, reference, t, next_event(t), tolerance_m)
         rows.append({"at_s": _rounded(t, 3), "force_n": [_rounded(v, 3) for v in wrench_values[:3]],
-                     "peak_deviation_mm": _mm(m.peak_deviation_m),
-                     f"recovery_to_{tolerance_m * 1e3:g}mm_s": _rounded(m.recovery_time_s, 3),
-                     "final_deviation_mm": _mm(m.final_deviation_m)})
+                     "peak_deviation_mm": _mm(load.peak_deviation_m),
+                     f"recovery_to_{tolerance_m * 1e3:g}mm_s": _rounded(load.recovery_time_s, 3),
+                     "final_deviation_mm": _mm(load.final_deviation_m)})
     if rows:
         report["tip_loads"] = rows
     return report
