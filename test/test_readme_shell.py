@@ -162,7 +162,8 @@ def test_quick_start_make_lines_are_the_ci_job():
     assert make_lines == ["make demo", "make test"], lines
     ci = (REPO / ".ci" / "run").read_text()
     loop = re.search(r"^for target in (.+); do$", ci, re.M)
-    assert loop and set(loop.group(1).split()) == {"demo", "test"}, "`.ci/run` must run both make lines"
+    assert loop and set(loop.group(1).split()) == {"lint", "demo", "test"}, \
+        "`.ci/run` must run both make lines and `make lint`"
     assert "env -i" in ci and SYSTEM_PATH in ci
 
 
