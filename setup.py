@@ -20,6 +20,9 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+        (f"share/{PACKAGE}/rviz", glob("rviz/*.rviz")),
+        (f"share/{PACKAGE}/foxglove", glob("foxglove/*.json")),
+        (f"share/{PACKAGE}/rosdep", glob("rosdep/*.yaml")),
     ],
     install_requires=["setuptools"],
     # `bha identify --dask ADDRESS`: model evaluations on a Dask distributed cluster.

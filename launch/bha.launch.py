@@ -1,7 +1,8 @@
 """Bring up the BHA suite in a ROS 2 install: `ros2 launch bha_ros bha.launch.py`.
 
 Arguments: backend:=sim|can, model:=full|paper, namespace:=bha, controller:=true|false,
-record:=false|true, feedback:=estimate|truth|<PoseStamped topic> (the controller's measured tip:
+record:=false|true, rviz:=false|true (rviz2 with rviz/bha.rviz, where rviz2 is installed),
+feedback:=estimate|truth|<PoseStamped topic> (the controller's measured tip:
 the estimator's tip_estimate, the simulator's tip_pose, or e.g. motion capture), tip_pose:=<the
 topic `truth` reads>, can_config:=, interface:=, channel:= (CAN backend: which terminal).
 The estimator starts with the controller.
@@ -57,6 +58,7 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("record", default_value="false"),
         DeclareLaunchArgument("feedback", default_value="estimate",
                               description="estimate | truth | a PoseStamped topic (motion capture)"),
+        DeclareLaunchArgument("rviz", default_value="false", description="true: start rviz2 with rviz/bha.rviz"),
         DeclareLaunchArgument("tip_pose", default_value="tip_pose",
                               description="measured tip topic for the controller (e.g. motion capture)"),
         *[DeclareLaunchArgument(name, default_value="") for name in CAN_ARGS],
@@ -90,4 +92,19 @@ def generate_launch_description() -> LaunchDescription:
              parameters=[PathJoinSubstitution([config, "recorder.yaml"])]),
         RegisterEventHandler(OnProcessExit(target_action=gateway, on_exit=_failsafe_on_gateway_exit)),
     ]
-    return LaunchDescription(args + nodes)
+    return LaunchDescription(args + nodes + [OpaqueFunction(function=rviz_if_asked)])
+
+
+def rviz_if_asked(context) -> list:
+    """rviz2 with the shipped view when rviz:=true and rviz2 is installed; else say why not."""
+    if context.launch_configurations.get("rviz", "false").lower() not in ("true", "1"):
+        return []
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    try:
+        get_package_share_directory("rviz2")
+    except PackageNotFoundError:
+        return [LogInfo(msg="rviz:=true, but rviz2 is not installed here (install ros-<distro>-rviz2); "
+                            "the suite runs without it")]
+    view = f"{get_package_share_directory('bha_ros')}/rviz/bha.rviz"
+    return [Node(package="rviz2", executable="rviz2", arguments=["-d", view], output="screen")]
