@@ -5,6 +5,7 @@ import math
 import os
 import sys
 import time
+from typing import Any
 
 from bha_ros.errors import BhaError
 
@@ -62,27 +63,28 @@ def _move(args) -> int:
     goal = MoveTip.Goal(tolerance=args.tolerance, duration=args.duration)
     goal.target.header.frame_id = args.frame
     goal.target.point.x, goal.target.point.y, goal.target.point.z = args.x, args.y, args.z
-    last_print = [-math.inf, ""]
+    last_time, last_phase = -math.inf, ""  # of the last feedback line printed
 
     def on_feedback(msg) -> None:
+        nonlocal last_time, last_phase
         fb = msg.feedback
         now = time.monotonic()
-        if fb.phase != last_print[1] or now - last_print[0] >= _PRINT_PERIOD_S:
-            last_print[:] = [now, fb.phase]
+        if fb.phase != last_phase or now - last_time >= _PRINT_PERIOD_S:
+            last_time, last_phase = now, fb.phase
             print(f"{fb.phase:<9} error {fb.error * 1e3:8.2f} mm   t {fb.elapsed:6.2f} s", flush=True)
 
     with rclpy.init():
         node = rclpy.create_node("bha_move")
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        client = ActionClient(node, MoveTip, name)
+        client: ActionClient[Any, Any, Any] = ActionClient(node, MoveTip, name)
         if not client.wait_for_server(timeout_sec=args.wait):
             raise BhaError(f"no action server {name} after {args.wait} s: is the controller running "
                            f"(in ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')})?")
         sent = client.send_goal_async(goal, feedback_callback=on_feedback)
         executor.spin_until_future_complete(sent)
         handle = sent.result()
-        if not handle.accepted:
+        if handle is None or not handle.accepted:
             raise BhaError(f"{name} rejected the goal")
         result = handle.get_result_async()
         try:
@@ -96,6 +98,8 @@ def _move(args) -> int:
                 raise BhaError(f"{name} did not confirm the cancel within 5 s") from None
         outcome = result.result()
         node.destroy_node()
+    if outcome is None:
+        raise BhaError(f"{name} gave no result")
     r = outcome.result
     label = {GoalStatus.STATUS_SUCCEEDED: "settled", GoalStatus.STATUS_CANCELED: "cancelled",
              GoalStatus.STATUS_ABORTED: "aborted"}.get(outcome.status, f"status {outcome.status}")

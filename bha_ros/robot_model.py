@@ -76,7 +76,8 @@ def urdf(frames: ArmFrames, geometry: ArmGeometry, robot_name: str = "bha") -> s
 
 def rest_geometry(plate_radius_m: float, rest_plate_poses) -> ArmGeometry:
     """Section lengths from the plates' rest poses (base frame, x y z first), m."""
-    lengths, previous = [], (0.0, 0.0, 0.0)
+    lengths: list[float] = []
+    previous: tuple[float, ...] = (0.0, 0.0, 0.0)
     for pose in rest_plate_poses:
         lengths.append(sum((float(a) - b) ** 2 for a, b in zip(pose[:3], previous)) ** 0.5)
         previous = tuple(float(v) for v in pose[:3])

@@ -10,6 +10,7 @@ The node feeds `step` with the controller's period and the measured tip error.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,7 +49,7 @@ class Outcome:
     message: str
 
 
-def check_goal(target_m: np.ndarray, tolerance_m: float, duration_s: float,
+def check_goal(target_m: np.ndarray | Sequence[float], tolerance_m: float, duration_s: float,
                default_duration_s: float) -> MoveTipGoal:
     """A MoveTipGoal, with duration 0 replaced by `default_duration_s`.
 

@@ -18,6 +18,7 @@ import math
 import queue
 import threading
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -57,7 +58,7 @@ class MoveTipServer:
                  hold: Callable[[], None], settings: Callable[[], tuple[float, float, float]]) -> None:
         self.to_base, self.begin, self.hold, self.settings = to_base, begin, hold, settings
         self.slot = MoveTipSlot()
-        self._running: dict[int, tuple[object, Future]] = {}
+        self._running: dict[int, tuple[Any, Future[Outcome]]] = {}  # (rclpy's ServerGoalHandle, its end)
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self._log = node.get_logger()
         self._node = rclpy.create_node(f"{node.get_name()}_move_tip", namespace=node.get_namespace(),
@@ -108,7 +109,7 @@ class MoveTipServer:
             previous = self.slot.current
             self._running[id(progress)] = (handle, done)
             preempted = self.slot.start(progress)
-            if preempted is not None:
+            if previous is not None and preempted is not None:
                 self._end(previous, preempted)
             self._log.info(f"move_tip: to {np.round(goal.target_m, 4).tolist()} m within "
                            f"{goal.tolerance_m * 1e3:g} mm, move {goal.duration_s:g} s")
@@ -121,7 +122,9 @@ class MoveTipServer:
         handle, _ = self._running[id(current)]
         if handle.is_cancel_requested:
             self.hold()
-            self._end(current, self.slot.cancel())
+            cancelled = self.slot.cancel()
+            if cancelled is not None:  # always, as a goal is running
+                self._end(current, cancelled)
             return
         error = float(np.linalg.norm(np.asarray(tip_m) - current.goal.target_m))
         outcome = self.slot.step(dt_s, error)
@@ -133,13 +136,17 @@ class MoveTipServer:
         """End the running goal, aborted with `why` (a streamed target, lost feedback, ...)."""
         current = self.slot.current
         if current is not None:
-            self._end(current, self.slot.preempt(why))
+            outcome = self.slot.preempt(why)
+            if outcome is not None:  # always, as a goal is running
+                self._end(current, outcome)
 
     async def _execute(self, handle) -> MoveTip.Result:
         # On the server's thread: hand the goal to the controller's thread and wait for its end.
-        done = Future(executor=self._executor)
+        done: Future[Outcome] = Future(executor=self._executor)
         self._inbox.put((handle, done))
-        outcome: Outcome = await done
+        outcome = await done
+        if outcome is None:  # every goal ends with an outcome (set by _end or an abort)
+            raise RuntimeError("move_tip goal ended without an outcome")
         {SUCCEEDED: handle.succeed, ABORTED: handle.abort, CANCELED: handle.canceled}[outcome.status]()
         return MoveTip.Result(error=outcome.error_m, elapsed=outcome.elapsed_s, message=outcome.message)
 
