@@ -29,7 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "plot": ("bha_ros.bag.cli", "plots and summary.json from a recorded bag"),
     "can": ("bha_ros.can.cli", "encode, decode and watch valve-terminal CAN frames"),
     "bringup": ("bha_ros.bringup", "start the node suite as processes (Ctrl-C stops them all)"),
-    "send": ("bha_ros.ros_cli", "publish one pressure set-point to pressure_setpoint"),
+    "send": ("bha_ros.ros_cli", "publish a pressure set-point to pressure_setpoint (once, or held at a rate)"),
     "record": ("bha_ros.ros_cli", "record topics to a rosbag2 MCAP bag (the recorder node, in the foreground)"),
     "move": ("bha_ros.move_cli", "move the tip to a point (MoveTip action of the controller), printing progress"),
     "lifecycle": ("bha_ros.lifecycle_cli", "show or change the lifecycle state of the gateway (pressure_command)"),
