@@ -4,12 +4,20 @@ import math
 
 import numpy as np
 import pytest
+from test_control_tip import TOY_GAINS, LaggedPlant, LinearArm
 
-from bha_ros.control.move_tip import (ABORTED, CANCELED, PHASE_MOVING, PHASE_SETTLING, SUCCEEDED, MoveTipProgress,
-                                      MoveTipSlot, check_goal)
+from bha_ros.control.move_tip import (
+    ABORTED,
+    CANCELED,
+    PHASE_MOVING,
+    PHASE_SETTLING,
+    SUCCEEDED,
+    MoveTipProgress,
+    MoveTipSlot,
+    check_goal,
+)
 from bha_ros.control.tip_controller import ControllerGains, TipController
 from bha_ros.errors import BhaError
-from test_control_tip import TOY_GAINS, LaggedPlant, LinearArm
 
 DT = 0.02
 

@@ -10,6 +10,7 @@ import pytest
 import yaml
 from geometry_msgs.msg import PointStamped
 from std_msgs.msg import String
+from test_viewers import urdf_tree
 from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -18,7 +19,6 @@ from bha_ros.nodes.target_frames import TIP_TARGET_QOS
 from bha_ros.nodes.tf_broadcast import TF_STATIC_QOS
 from bha_ros.nodes.viewer_topics import ROBOT_DESCRIPTION_QOS
 from ros_harness import NodeProcesses, Probe, wait_until
-from test_viewers import urdf_tree
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]

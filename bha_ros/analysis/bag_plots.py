@@ -23,6 +23,7 @@ import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -103,15 +104,15 @@ def find_topics(bag: BagReader, namespace: str | None = None) -> BagTopics:
     )
 
 
-def _stamp_ns(obj: object) -> int:
+def _stamp_ns(obj: Any) -> int:
     return int(obj.header.stamp.sec) * 1_000_000_000 + int(obj.header.stamp.nanosec)
 
 
-def _position(p: object) -> tuple[float, float, float]:
+def _position(p: Any) -> tuple[float, float, float]:
     return (float(p.x), float(p.y), float(p.z))
 
 
-def _pressures_in_order(obj: object) -> np.ndarray:
+def _pressures_in_order(obj: Any) -> np.ndarray:
     """(6,) gauge pressures, Pa, in BELLOWS_NAMES order (NaN for a channel not in the message)."""
     values = np.asarray(obj.pressures, dtype=float)
     names = list(obj.names) if len(obj.names) else list(BELLOWS_NAMES[: len(values)])
@@ -129,14 +130,14 @@ def read_series(bag: BagReader, topics: BagTopics) -> dict[str, TopicSeries]:
     "tip_wrench" (force and torque, N and N m).
     """
     tip_topic = topics.arm_state or topics.tip_pose
-    wanted = {
+    found = {
         tip_topic: "tip",
         topics.pressure: "pressure",
         topics.pressure_setpoint: "pressure_setpoint",
         topics.tip_target: "tip_target",
         topics.tip_wrench: "tip_wrench",
     }
-    wanted.pop(None, None)
+    wanted = {topic: key for topic, key in found.items() if topic is not None}
     series = {key: TopicSeries(topic) for topic, key in wanted.items()}
     for message, obj in bag.decoded(list(wanted)):
         key = wanted[message.topic]
@@ -261,7 +262,8 @@ def response_report(tip_t: np.ndarray, tip_xyz: np.ndarray, series: dict[str, To
     the record): summary entries "targets" and "tip_loads" (empty runs give none)."""
     target, wrench = series.get("tip_target"), series.get("tip_wrench")
     targets = [] if target is None or not target.values else [
-        (float(t_of[target.topic][i]), np.asarray(target.values[i])) for i in _change_indices(np.asarray(target.values))]
+        (float(t_of[target.topic][i]), np.asarray(target.values[i]))
+        for i in _change_indices(np.asarray(target.values))]
     loads = [] if wrench is None or not wrench.values else [
         (float(t_of[wrench.topic][i]), np.asarray(wrench.values[i]))
         for i in _change_indices(np.asarray(wrench.values), np.zeros(6))]
@@ -276,11 +278,12 @@ def response_report(tip_t: np.ndarray, tip_xyz: np.ndarray, series: dict[str, To
     for t, xyz in targets:
         if np.count_nonzero((tip_t >= t) & (tip_t < next_event(t))) < 2:
             continue
-        m = step_metrics(tip_t, tip_xyz, xyz, t, next_event(t), tolerance_m)
-        rows.append({"at_s": _rounded(t, 3), "target_mm": [_mm(v) for v in xyz], "hold_s": _rounded(next_event(t) - t, 3),
-                     "step_mm": _mm(m.step_m), "settled_error_mm": _mm(m.settled_error_m),
-                     f"time_to_{tolerance_m * 1e3:g}mm_s": _rounded(m.time_to_tolerance_s, 3),
-                     "overshoot_mm": _mm(m.overshoot_m)})
+        step = step_metrics(tip_t, tip_xyz, xyz, t, next_event(t), tolerance_m)
+        rows.append({"at_s": _rounded(t, 3), "target_mm": [_mm(v) for v in xyz],
+                     "hold_s": _rounded(next_event(t) - t, 3),
+                     "step_mm": _mm(step.step_m), "settled_error_mm": _mm(step.settled_error_m),
+                     f"time_to_{tolerance_m * 1e3:g}mm_s": _rounded(step.time_to_tolerance_s, 3),
+                     "overshoot_mm": _mm(step.overshoot_m)})
     if rows:
         report["targets"] = rows
     rows = []
@@ -290,11 +293,11 @@ def response_report(tip_t: np.ndarray, tip_xyz: np.ndarray, series: dict[str, To
         held = [xyz for tt, xyz in targets if tt <= t]
         # With no target the tip should stay where the load found it.
         reference = held[-1] if held else tip_xyz[np.searchsorted(tip_t, t)]
-        m = disturbance_metrics(tip_t, tip_xyz, reference, t, next_event(t), tolerance_m)
+        load = disturbance_metrics(tip_t, tip_xyz, reference, t, next_event(t), tolerance_m)
         rows.append({"at_s": _rounded(t, 3), "force_n": [_rounded(v, 3) for v in wrench_values[:3]],
-                     "peak_deviation_mm": _mm(m.peak_deviation_m),
-                     f"recovery_to_{tolerance_m * 1e3:g}mm_s": _rounded(m.recovery_time_s, 3),
-                     "final_deviation_mm": _mm(m.final_deviation_m)})
+                     "peak_deviation_mm": _mm(load.peak_deviation_m),
+                     f"recovery_to_{tolerance_m * 1e3:g}mm_s": _rounded(load.recovery_time_s, 3),
+                     "final_deviation_mm": _mm(load.final_deviation_m)})
     if rows:
         report["tip_loads"] = rows
     return report
@@ -408,11 +411,10 @@ def plot_bag(bag: BagReader, out_dir: str | Path, *, namespace: str | None = Non
     else:
         notes.append("backbone.png not drawn: no .../arm_state (bha_msgs/msg/ArmState) messages")
 
-    measured, setpoint = series.get("pressure"), series.get("pressure_setpoint")
-    pressure_data = [(t_of[s.topic], np.asarray(s.values)) if s is not None and s.values else None
-                     for s in (measured, setpoint)]
-    if any(d is not None for d in pressure_data):
-        written.append(plot_pressures(*pressure_data, out / "pressures.png", f"Bellows pressures, {name}"))
+    measured, setpoint = [(t_of[s.topic], np.asarray(s.values)) if s is not None and s.values else None
+                          for s in (series.get("pressure"), series.get("pressure_setpoint"))]
+    if measured is not None or setpoint is not None:
+        written.append(plot_pressures(measured, setpoint, out / "pressures.png", f"Bellows pressures, {name}"))
     else:
         notes.append("pressures.png not drawn: no .../pressure or .../pressure_setpoint messages")
 

@@ -9,12 +9,13 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from dataclasses import replace
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import TextIO
 
 import can
 
+from bha_ros.can.bus_options import add_bus_options, bus_settings
 from bha_ros.can.codec import (
     ChannelCode,
     CodecError,
@@ -26,7 +27,6 @@ from bha_ros.can.codec import (
     encode_simple,
     split_command_byte,
 )
-from bha_ros.can.bus_options import add_bus_options, bus_settings
 from bha_ros.can.settings import DEFAULT_REQUEST_ID, MAX_STANDARD_ID, CanSettings
 from bha_ros.can.transport import open_bus
 from bha_ros.errors import BhaError
@@ -157,6 +157,7 @@ class TrafficDecoder:
 
 
 def _encode(args: argparse.Namespace) -> int:
+    frames: tuple[bytes, ...]
     if args.what == "set-pressure":
         frames = encode_set_pressures(_parse_mbar(args.mbar))
     elif args.what == "get-pressure":

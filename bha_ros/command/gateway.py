@@ -15,15 +15,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
 from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S, SlewLimiter
 from bha_ros.command.validate import (
     FUTURE_TOLERANCE_S,
-    RejectReason,
     Rejection,
+    RejectReason,
     SetpointValidator,
     check_stamp,
 )
@@ -67,7 +67,7 @@ class GatewayConfig:
             raise BhaError(f"future tolerance = {self.future_tolerance_s} s: must be >= 0")
 
 
-class NoticeLevel(str, Enum):
+class NoticeLevel(StrEnum):
     INFO = "info"
     WARNING = "warning"
 
@@ -164,7 +164,7 @@ class Gateway:
             raise BhaError(f"watchdog_timeout = {timeout_s} s: must be a finite value > 0")
         self.watchdog.timeout_s = timeout
 
-    def restart_output(self, output_pa: Sequence[float], now_s: float) -> None:
+    def restart_output(self, output_pa: Sequence[float] | np.ndarray, now_s: float) -> None:
         """The backend's actuator restarted at ``output_pa`` (e.g. a terminal after a power
         cycle, vented): the command ramps from there to the target at the slew rate, and the
         next `tick` forwards it even if unchanged."""

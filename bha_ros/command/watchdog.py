@@ -9,21 +9,21 @@ when its client goes away.
 from __future__ import annotations
 
 import math
-from enum import Enum
+from enum import StrEnum
 
 from bha_ros.errors import BhaError
 
 DEFAULT_WATCHDOG_TIMEOUT_S = 1.0
 
 
-class WatchdogAction(str, Enum):
+class WatchdogAction(StrEnum):
     """What the gateway does when the watchdog trips."""
 
     HOLD = "hold"  # keep the last valid command
     VENT = "vent"  # command 0 Pa on every channel
 
     @classmethod
-    def parse(cls, text: str) -> "WatchdogAction":
+    def parse(cls, text: str) -> WatchdogAction:
         """The action named ``text`` (``hold`` or ``vent``).
 
         Raises:

@@ -164,6 +164,8 @@ class TipController:
         the integral only learns the model error, not the curvature of that path.
         """
         ff = self.ff
+        if ff is None:
+            raise RuntimeError("TipController has no target yet")
         s = self._blend()
         u = self._from_pa + s * (ff.pressures_pa - self._from_pa)
         if s >= 1.0:

@@ -118,7 +118,7 @@ def build_arm_structure(params: PaperParameters) -> PlanarStructure:
 class _PressureState:
     """Matrices and integrator for one set of pressures (cached, so held pressures reuse them)."""
 
-    def __init__(self, model: "PaperModel", pressures_pa: np.ndarray) -> None:
+    def __init__(self, model: PaperModel, pressures_pa: np.ndarray) -> None:
         p = model.params
         self.axial_forces_n = p.axial_forces_n(pressures_pa)
         self.stiffness = model.structure.stiffness(self.axial_forces_n)
@@ -129,7 +129,7 @@ class _PressureState:
         self.integrator = HHTIntegrator(mass, damping, self.stiffness, p.dt_s, p.rho_inf)
         self._runner: ModalRunner | None = None
 
-    def runner(self, model: "PaperModel") -> ModalRunner:
+    def runner(self, model: PaperModel) -> ModalRunner:
         if self._runner is None:
             p = model.params
             self._runner = ModalRunner(model.structure.mass, self.stiffness, p.rayleigh_mass_1_s,
@@ -400,7 +400,7 @@ class PaperModel:
         perm = self._perm
         u, v = self._u[perm], self._v[perm]
         start = self._a is None
-        a = np.zeros_like(u) if start else self._a[perm]
+        a = np.zeros_like(u) if self._a is None else self._a[perm]
         f_old = f if start else self._f
         rows = np.empty((0, 2)) if record is None else record
         done = paper_kernel.advance(u, v, a, f_old[perm], f[perm], pressures, self._mats, self._scheme, start,

@@ -21,9 +21,10 @@ from geometry_msgs.msg import PointStamped, PoseStamped, PoseWithCovarianceStamp
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from visualization_msgs.msg import MarkerArray
+from rclpy.time import Time
 from std_msgs.msg import Header
 from std_srvs.srv import SetBool
+from visualization_msgs.msg import MarkerArray
 
 from bha_msgs.msg import BellowsPressures
 from bha_ros.control.model_adapter import ArmTipModel
@@ -36,8 +37,8 @@ from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.nodes import DEFAULT_NAMESPACE
 from bha_ros.nodes.feedback import feedback_topic, position_of
 from bha_ros.nodes.model_files import model_config_path
-from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.move_tip_server import MoveTipServer
+from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
 from bha_ros.nodes.target_frames import TIP_TARGET_QOS, TargetFrames
 from bha_ros.nodes.viewer_topics import tracking_markers
@@ -102,8 +103,8 @@ class ControllerNode(Node):
         self.law = TipController(ArmTipModel(model), len(self.names), gains)
         self.enabled = bool(self.p["start_enabled"])
         self.tip: np.ndarray | None = None
-        self.tip_time = None
-        self.last_update = None
+        self.tip_time: Time | None = None
+        self.last_update: Time | None = None
         self.status = (DiagnosticStatus.OK, "waiting for a target")
         self.warnings = LogThrottle(self.get_logger().warning)  # counts are on /diagnostics
         self.targets = {"targets_rejected": 0, "targets_unreachable": 0}
@@ -223,7 +224,8 @@ class ControllerNode(Node):
         if not self.enabled or self.law.ff is None:
             self.move_tip.preempt("the controller was disabled")
             return
-        if self.tip_time is None or (now - self.tip_time).nanoseconds * 1e-9 > self.p["feedback_timeout"]:
+        stale = self.tip_time is None or (now - self.tip_time).nanoseconds * 1e-9 > self.p["feedback_timeout"]
+        if self.tip is None or stale:
             self.status = (DiagnosticStatus.ERROR, f"no feedback on {self.feedback_topic}: output stopped")
             self.last_update = None
             self.move_tip.preempt(f"no feedback on {self.feedback_topic}: output stopped")

@@ -44,9 +44,9 @@ from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
 from bha_ros.nodes.simulated_sensors import SENSOR_PARAMS, SimulatedSensors
-from bha_ros.nodes.virtual_terminal import TERMINAL_PARAMS, VirtualTerminal
 from bha_ros.nodes.tf_broadcast import ArmTfBroadcaster
 from bha_ros.nodes.viewer_topics import publish_robot_description
+from bha_ros.nodes.virtual_terminal import TERMINAL_PARAMS, VirtualTerminal
 from bha_ros.pacer import RealTimePacer
 from bha_ros.robot_model import rest_geometry, urdf
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
@@ -305,7 +305,8 @@ class SimulatorNode(Node):
         self.pub_joints.publish(convert.joint_state_msg(header, self.names, snap))
         self.sensors.offer(header, snap)
         if markers:
-            self.pub_markers.publish(convert.markers_msg(header, self.names, snap, _DRAWN_BELLOWS_RADIUS_M, _DRAWN_PLATE_RADIUS_M))
+            self.pub_markers.publish(convert.markers_msg(header, self.names, snap, _DRAWN_BELLOWS_RADIUS_M,
+                                                         _DRAWN_PLATE_RADIUS_M))
         if self.pub_clock:
             self.pub_clock.publish(Clock(clock=convert.stamp(snap.time_s)))
 

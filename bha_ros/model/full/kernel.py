@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from bha_ros.model.banded import AVAILABLE, band_factor, band_solve, njit, row_dot
+from bha_ros.model.banded import AVAILABLE as AVAILABLE  # re-exported: Structure reads kernel.AVAILABLE
+from bha_ros.model.banded import band_factor, band_solve, njit, row_dot
 
 # hht_step recomputes its Jacobian after this many iterations with one (a slowly
 # converging kept Jacobian costs more residual evaluations than a fresh tangent)
@@ -432,9 +433,9 @@ def hht_step(state, inertia, mesh, loads, settings):
     correction if inertia.element_mass is not empty) and Rayleigh damping
     C = damping_mass M + damping_stiffness sym(tangent), all banded. Newton starts with the
     state's tangent in its Jacobian and recomputes it only when an iteration fails to cut
-    the residual by settings.contraction or after _KEPT_ITERATIONS iterations with it (an element tangent is 13 element evaluations: most
-    steps then need none but the one at the end, which the next step's damping and first
-    Jacobian need).
+    the residual by settings.contraction or after _KEPT_ITERATIONS iterations with it (an
+    element tangent is 13 element evaluations: most steps then need none but the one at the
+    end, which the next step's damping and first Jacobian need).
     settings.max_rotation (rad) caps both an iteration and the whole step of any master.
     Returns (converged, x, q, v, a, static residual, banded static tangent at the end state,
     iterations); on failure the caller takes the safeguarded path."""
