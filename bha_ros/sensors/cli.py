@@ -147,7 +147,8 @@ class _Arm:
 
     def vent_and_wait(self, vented_mbar: float, timeout_s: float) -> None:
         if not self.vent.wait_for_service(timeout_sec=timeout_s):
-            raise BhaError(f"calibrate-pots: no {self.ns}/pressure_command/vent service (is pressure_command running?); nothing written")
+            raise BhaError(f"calibrate-pots: no {self.ns}/pressure_command/vent service "
+                           "(is pressure_command running?); nothing written")
         future = self.vent.call_async(self.trigger.Request())
         self._spin_until(future.done, timeout_s, "the vent service")
         result = future.result()
