@@ -62,7 +62,7 @@ def _swing(loop, seconds: float) -> float:
     return float(np.linalg.norm(tips - tips.mean(axis=0), axis=1).max())
 
 
-def test_ten_seeded_targets_within_5mm_of_truth_after_3s_on_the_estimate(loop):
+def test_ten_seeded_targets_within_8mm_of_truth_after_3s_on_the_estimate(loop):
     errors = []
     for target in _reachable_targets(10, seed=2026):
         loop.send_target(target)
