@@ -7,9 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-import socket
 import subprocess
-import sys
 import threading
 import time
 import uuid
@@ -21,6 +19,7 @@ from rclpy.executors import SingleThreadedExecutor
 
 from bha_ros.bag import BagError, BagReader
 from bha_ros.bringup import NodeProcess, Suite, node_args
+from bha_ros.can.virtual_arm import free_loopback_port, loopback_bus_url, start_bus_server
 
 
 def node_env(domain_id: int) -> dict[str, str]:
@@ -123,29 +122,13 @@ def on_disk_counts(bag: Path) -> dict[str, int]:
 
 @contextlib.contextmanager
 def shared_can_bus(log_dir: Path) -> Iterator[str]:
-    """A CAN bus that separate processes share: a python-can-remote server on 127.0.0.1
-    bridging one python-can `virtual` bus. Yields its address; every process opens it as
-    can.Bus(interface="remote", channel=<address>)."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-
-    def accepts() -> bool:
-        try:
-            socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
-            return True
-        except OSError:
-            return False
-
-    log_path = log_dir / "can_remote.log"
-    with open(log_path, "w") as log:
-        server = subprocess.Popen([sys.executable, "-m", "can_remote", "-i", "virtual", "-c",
-                                   f"bha-{uuid.uuid4().hex[:8]}", "-H", "127.0.0.1", "-p", str(port)],
-                                  stdout=log, stderr=subprocess.STDOUT)
-        try:
-            wait_until(lambda: accepts() or server.poll() is not None, 30, "the CAN bus server")
-            assert server.poll() is None, log_path.read_text()
-            yield f"ws://127.0.0.1:{port}/"
-        finally:
-            server.terminate()
-            server.wait(10)
+    """A CAN bus that separate processes share: the virtual arm's python-can-remote server on
+    127.0.0.1 bridging one python-can `virtual` bus. Yields its address; every process opens
+    it as can.Bus(interface="remote", channel=<address>)."""
+    port = free_loopback_port()
+    server = start_bus_server(port, f"bha-{uuid.uuid4().hex[:8]}", log_dir / "can_remote.log")
+    try:
+        yield loopback_bus_url(port)
+    finally:
+        server.terminate()
+        server.wait(10)
