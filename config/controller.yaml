@@ -5,9 +5,10 @@
     model_config: ""           # the controller's own model; it may differ from the plant
     rate: 50.0                 # Hz
     kp: 0.0                    # fraction of the tip error corrected at once
-    ki: 2.5                    # 1/s
+    ki: 2.0                    # 1/s
     transition: 1.5            # s: a new target is blended in over this time (minimum jerk)
-    feedback_filter: 0.1       # s: low-pass on the measured tip (the trunk rings at about 3 Hz)
+    feedback_filter: 0.1       # s: low-pass on a measured pose, truth or motion capture (the trunk rings at about 3 Hz)
+    estimate_filter: 0.0       # s: low-pass on tip_estimate (the estimator filters the pots already)
     max_pressure: 120000.0     # Pa; the gateway's limit (at most 1.5 bar) still applies after this
     nominal_pressure: 30000.0  # Pa; redundant inputs are pulled towards it
     reach_tolerance: 0.001     # m

@@ -4,17 +4,18 @@ simulator (full model, valve lag, 20 Hz pots and pressure read-back), pressure_c
 estimator (pots + read-back) and controller as processes; the controller's model is wrong
 as in test_closed_loop (axial stiffness +20 %, effective area -20 %, bending +20 %) and it
 sees only `tip_estimate`. The errors are measured against the simulator's truth (tip_pose).
-Simulated time throughout (/clock), and the simulator paced at a quarter of the wall clock
-(real_time_factor 0.25): every node then has four times the wall time per simulated second,
-as on a machine four times as fast as this shared 2-core one (at 0.5 a CI run with the
-suite's own load gave 5.6 mm on two targets). The estimator's and controller's
-computing time is loop latency in simulated time; at full pace on a machine loaded by other
-test runs it alone pushed single errors to 5-10 mm (docs/validation.md).
+Simulated time throughout (/clock), the simulator paced at a quarter of the wall clock
+(real_time_factor 0.25). The nodes' computing time is still loop latency in simulated time
+(the simulator does not wait for them); the controller's defaults (no filter of its own on
+the estimate, ki 2 1/s) keep the loop within the bound up to about 0.15 s of it, measured
+without DDS in test_control_sampled_loop.py; the controller reports the latency it sees
+(feedback_age_max_s on /diagnostics), printed here.
 """
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from test_closed_loop import SETTLE_S, Loop, _reachable_targets, _wrong_model_config
 
@@ -23,10 +24,6 @@ from ros_harness import NodeProcesses, Probe, wait_until
 pytestmark = pytest.mark.ros
 
 TOLERANCE_M = 5e-3  # the goal on the estimate (pots: 1.6 mm a count)
-# The ten-target check asserts a wider bound: on this 2-core machine single targets came out at
-# 0.7-5.6 mm, so the 5 mm goal is not met reliably yet (the errors are printed; docs and the
-# open issue say so). 8 mm still fails on a loop that does not converge on the estimate.
-TEN_TARGETS_BOUND_M = 8e-3
 
 
 @pytest.fixture(scope="module")
@@ -42,6 +39,7 @@ def loop(tmp_path_factory, module_domain_id):
     probe = Probe(domain)
     lp = Loop(probe)
     probe.subscribe(PoseWithCovarianceStamped, "/bha/tip_estimate", depth=50)
+    probe.subscribe(DiagnosticArray, "/diagnostics", depth=2000)
     try:
         wait_until(lambda: lp.target_pub.get_subscription_count() > 0 and probe.messages("/bha/tip_pose")
                    and probe.messages("/bha/tip_estimate"), 120, "the suite to come up")
@@ -62,13 +60,33 @@ def _swing(loop, seconds: float) -> float:
     return float(np.linalg.norm(tips - tips.mean(axis=0), axis=1).max())
 
 
-def test_ten_seeded_targets_within_8mm_of_truth_after_3s_on_the_estimate(loop):
-    errors = []
+def _estimate(loop) -> np.ndarray:
+    p = loop.probe.last("/bha/tip_estimate").pose.pose.position
+    return np.array([p.x, p.y, p.z])
+
+
+def _feedback_ages(loop) -> list[float]:
+    """The controller's largest feedback age of each diagnostics period so far, s."""
+    return [float(v.value) for m in loop.probe.messages("/diagnostics") for st in m.status
+            if st.name.endswith("/controller") for v in st.values if v.key == "feedback_age_max_s"]
+
+
+def test_ten_seeded_targets_within_5mm_of_truth_after_3s_on_the_estimate(loop):
+    errors, estimate_errors, estimator_errors = [], [], []
     for target in _reachable_targets(10, seed=2026):
         loop.send_target(target)
         errors.append(loop.error_after(target, SETTLE_S))
-    print("true tip errors after 3 s on the estimate (mm):", " ".join(f"{e * 1e3:.2f}" for e in errors))
-    assert max(errors) <= TEN_TARGETS_BOUND_M, [f"{e * 1e3:.2f} mm" for e in errors]
+        estimate = _estimate(loop)
+        estimate_errors.append(float(np.linalg.norm(estimate - target)))
+        estimator_errors.append(float(np.linalg.norm(estimate - loop.tip()[1])))
+    mm = lambda values: " ".join(f"{e * 1e3:.2f}" for e in values)  # noqa: E731
+    print("true tip errors after 3 s on the estimate (mm):", mm(errors))
+    print("estimate - target (mm):", mm(estimate_errors))
+    print("estimate - truth (mm):", mm(estimator_errors))
+    ages = _feedback_ages(loop)
+    print(f"controller's feedback age, largest per second (simulated s): median {np.median(ages):.3f}, "
+          f"max {max(ages):.3f}")
+    assert max(errors) <= TOLERANCE_M, [f"{e * 1e3:.2f} mm" for e in errors]
     # Settled means settled: with the 20 Hz pots, the filters and the valve lag in the loop,
     # the tip stays within the settled bound while it holds (no growing oscillation); what
     # remains is the wander the estimate's noise (about 1-2 mm) drives.

@@ -41,13 +41,20 @@ class TipModel(Protocol):
         """(3, n) derivative of the static tip position by each pressure, m/Pa."""
 
 
+# Low-pass on an estimated tip (the estimator's, which filters the pots already), s: none.
+# Each filter's lag adds to the estimator's and the sensors' (docs/validation.md, "Delays in
+# the loop"); the trunk's modes are filtered once, by the estimator.
+ESTIMATE_FILTER_S = 0.0
+
+
 @dataclass
 class ControllerGains:
     """Gains and limits. kp is dimensionless (fraction of the error corrected at once),
-    ki in 1/s; pressures in Pa."""
+    ki in 1/s; pressures in Pa; filter_s the low-pass on a measured tip pose (truth, motion
+    capture; use ESTIMATE_FILTER_S on an estimate)."""
 
     kp: float = 0.0
-    ki: float = 2.5
+    ki: float = 2.0
     max_pressure_pa: float = 1.2e5
     nominal_pressure_pa: float = 0.3e5
     nominal_weight_m_per_bar: float = 1e-4

@@ -29,7 +29,7 @@ from visualization_msgs.msg import MarkerArray
 from bha_msgs.msg import BellowsPressures
 from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.control.move_tip import MoveTipGoal
-from bha_ros.control.tip_controller import ControllerGains, TipController
+from bha_ros.control.tip_controller import ESTIMATE_FILTER_S, ControllerGains, TipController
 from bha_ros.errors import BhaError
 from bha_ros.frames import ArmFrames
 from bha_ros.log_throttle import LogThrottle
@@ -60,11 +60,13 @@ PARAMS = (
               minimum=1.0, maximum=500.0, read_only=True),
     ParamSpec("kp", 0.0, "Proportional gain (fraction of the tip error corrected at once), 1", minimum=0.0,
               maximum=5.0),
-    ParamSpec("ki", 2.5, "Integral gain, 1/s", minimum=0.0, maximum=50.0),
+    ParamSpec("ki", 2.0, "Integral gain, 1/s", minimum=0.0, maximum=50.0),
     ParamSpec("transition", 1.5, "Time over which a new target's pressures are blended in (minimum jerk), s; "
               "a change applies from the next target", minimum=0.0, maximum=10.0),
-    ParamSpec("feedback_filter", 0.1, "Time constant of the low-pass filter on the measured tip, s",
-              minimum=0.0, maximum=2.0),
+    ParamSpec("feedback_filter", 0.1, "Time constant of the low-pass filter on a measured pose (truth, motion "
+              "capture), s", minimum=0.0, maximum=2.0),
+    ParamSpec("estimate_filter", ESTIMATE_FILTER_S, "Time constant of the low-pass filter on tip_estimate (feedback estimate), "
+              "s; the estimator filters the pots already, more lag here rings the loop", minimum=0.0, maximum=2.0),
     ParamSpec("max_pressure", 1.2e5, f"Largest pressure the controller asks for, Pa (<= 1.5 bar); {_FIXED_SOLVE}",
               minimum=0.0, maximum=HARDWARE_MAX_PRESSURE_PA, read_only=True),
     ParamSpec("nominal_pressure", 0.3e5, f"Pressure the redundant inputs are pulled towards, Pa; {_FIXED_SOLVE}",
@@ -99,11 +101,12 @@ class ControllerNode(Node):
         gains = ControllerGains(kp=self.p["kp"], ki=self.p["ki"], max_pressure_pa=self.p["max_pressure"],
                                 nominal_pressure_pa=self.p["nominal_pressure"],
                                 reach_tolerance_m=self.p["reach_tolerance"], transition_s=self.p["transition"],
-                                filter_s=self.p["feedback_filter"])
+                                filter_s=self.p[self._filter_parameter()])
         self.law = TipController(ArmTipModel(model), len(self.names), gains)
         self.enabled = bool(self.p["start_enabled"])
         self.tip: np.ndarray | None = None
         self.tip_time: Time | None = None
+        self.feedback_age_max_s = 0.0  # since the last diagnostics
         self.last_update: Time | None = None
         self.status = (DiagnosticStatus.OK, "waiting for a target")
         self.warnings = LogThrottle(self.get_logger().warning)  # counts are on /diagnostics
@@ -115,10 +118,11 @@ class ControllerNode(Node):
         if topic is None:
             self.feedback_topic = "tip_estimate"
             self.create_subscription(PoseWithCovarianceStamped, "tip_estimate",
-                                     lambda m: self._on_tip(position_of(m.pose.pose)), qos)
+                                     lambda m: self._on_tip(position_of(m.pose.pose), m.header.stamp), qos)
         else:
             self.feedback_topic = topic
-            self.create_subscription(PoseStamped, topic, lambda m: self._on_tip(position_of(m.pose)), qos)
+            self.create_subscription(PoseStamped, topic, lambda m: self._on_tip(position_of(m.pose), m.header.stamp),
+                                     qos)
         self.create_service(SetBool, "~/enable", self._on_enable)
         self._start_targets()
         self._start_tracking_markers()
@@ -184,8 +188,12 @@ class ControllerNode(Node):
         self._last_target = None  # the same streamed target sent again must take over again
         self.status = (DiagnosticStatus.OK, f"move_tip to {np.round(goal.target_m, 4).tolist()} m")
 
+    def _filter_parameter(self) -> str:
+        """The parameter of the low-pass on this node's feedback."""
+        return "estimate_filter" if self.p["feedback"] == "estimate" else "feedback_filter"
+
     def _apply_parameters(self, changed: dict) -> None:
-        fields = {"kp": "kp", "ki": "ki", "transition": "transition_s", "feedback_filter": "filter_s"}
+        fields = {"kp": "kp", "ki": "ki", "transition": "transition_s", self._filter_parameter(): "filter_s"}
         for name, value in changed.items():
             if name in fields:
                 setattr(self.law.gains, fields[name], float(value))
@@ -207,9 +215,14 @@ class ControllerNode(Node):
             self.targets["targets_unreachable"] += 1
             self.warnings.warn("unreachable", self.status[1])
 
-    def _on_tip(self, position_m: np.ndarray) -> None:
+    def _on_tip(self, position_m: np.ndarray, stamp) -> None:
         self.tip = position_m
         self.tip_time = self.get_clock().now()
+        # How old the measurement is when it arrives: sensor, estimator and transport delay
+        # (loop latency; docs/validation.md). Unstamped feedback (stamp 0) is not counted.
+        if stamp.sec or stamp.nanosec:
+            age = (self.tip_time - Time.from_msg(stamp, clock_type=self.tip_time.clock_type)).nanoseconds * 1e-9
+            self.feedback_age_max_s = max(self.feedback_age_max_s, age)
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         self.enabled = bool(request.data)
@@ -256,6 +269,8 @@ class ControllerNode(Node):
                      KeyValue(key="tip_error_m", value="" if err is None else f"{err:.5f}"),
                      KeyValue(key="saturated_channels", value=" ".join(
                          n for n, s in zip(self.names, self.law.saturated) if s))]
+        st.values.append(KeyValue(key="feedback_age_max_s", value=f"{self.feedback_age_max_s:.4f}"))
+        self.feedback_age_max_s = 0.0
         st.values += [KeyValue(key=k, value=str(v)) for k, v in self.targets.items()]
         self.pub_diag.publish(DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()), status=[st]))
 
