@@ -95,6 +95,30 @@ def test_length_filter_converges_and_its_noise_factor_is_right():
     assert np.std(out[100:]) == pytest.approx(f.std_factor(0.05), rel=0.1)
 
 
+def test_correction_from_the_lengths_alone_removes_the_gravity_sag(params):
+    """No pressures: the pressures that explain the model's own lengths give back the
+    correction, so the estimate from exact lengths is within solver tolerance of the tip."""
+    plant = build_model(ARM)
+    corr = ModelCorrection(FullArmModel(params), params.bellows_offset_m)
+    config = EstimatorConfig(params.bellows_offset_m, np.zeros(6), 0.0, 0.0)
+    rng = np.random.default_rng(6)
+    for _ in range(3):
+        snap = plant.static(rng.uniform(0, 1.5e5, 6))
+        est = estimate(snap.bellows_lengths_m, config, corr.from_lengths(snap.bellows_lengths_m))
+        assert np.linalg.norm(est.plate_poses[-1, :3] - snap.tip_position_m) < 1e-4
+
+
+def test_accuracy_without_pressures_on_a_few_samples(params):
+    """The node without pressures (0.1 s length filter): the correction at the pressures
+    inferred from the lengths brings the median within the goal and below constant curvature."""
+    plant = FullArmModel(params, gravity=True)
+    r = evaluate(plant, load_pot_calibration("config/string_pots.yaml"), PotSensorSpec(rate_hz=20.0),
+                 PressureReadbackSpec(), filter_s=0.1, samples=30, seed=9, gravity=True)
+    s = r.summary()["filtered"]
+    assert s["cc+lengths"]["median_mm"] <= 3.0 and s["cc+lengths"]["p95_mm"] <= 8.0, s
+    assert s["cc+lengths"]["median_mm"] < s["cc"]["median_mm"], s
+
+
 def test_accuracy_goal_on_a_few_samples_with_gravity(params):
     """The benchmark's measurement (bench/estimator_accuracy.py runs 500 samples) on 30:
     pots averaged as the node does with pressures at rest (0.5 s), corrected estimate within

@@ -8,6 +8,8 @@ pressures read back as the terminal reports them; then every method estimates th
   cc+model      plus the correction of the estimator's model (the plant's own config)
   cc+wrong      plus the correction of a deliberately wrong model (axial stiffness +20 %,
                 effective area -20 %, bending stiffness +20 %)
+  cc+lengths    no pressures: the estimator's model's correction at the pressures that
+                explain the filtered lengths (ModelCorrection.from_lengths); filtered only
 Errors are Euclidean tip-position distances, m. Used by bench/estimator_accuracy.py (the
 figures of docs/validation.md) and, on a few samples, by the tests.
 """
@@ -24,7 +26,7 @@ from bha_ros.model.full.newton import ConvergenceError
 from bha_ros.sensors.pressure_readback import PressureReadback, PressureReadbackSpec
 from bha_ros.sensors.string_pots import PotCalibration, PotSensorSpec, StringPots
 
-METHODS = ("cc", "cc+model", "cc+wrong")
+METHODS = ("cc", "cc+model", "cc+wrong", "cc+lengths")
 WRONG_MODEL_FACTORS = {"axial_stiffness": 1.2, "effective_area": 0.8, "bending_stiffness": 1.2,
                        "torsional_stiffness": 1.2}  # Young's modulus +20 % scales both
 
@@ -60,6 +62,7 @@ def evaluate(plant: FullArmModel, calibration: PotCalibration, pot_spec: PotSens
     offsets = (float(params.bellows_offset_m[0]), float(params.bellows_offset_m[1]))
     corrections = {"cc+model": ModelCorrection(FullArmModel(params, gravity=gravity), offsets),
                    "cc+wrong": ModelCorrection(wrong_model(params, gravity), offsets)}
+    from_lengths = ModelCorrection(FullArmModel(params, gravity=gravity), offsets)
     rng = np.random.default_rng(seed)
     pots = StringPots(calibration, pot_spec, seed=seed + 1)
     readback = PressureReadback(readback_spec, seed=seed + 2)
@@ -94,11 +97,16 @@ def evaluate(plant: FullArmModel, calibration: PotCalibration, pot_spec: PotSens
                 per_method[name] = corr.at(measured_p)
             except ConvergenceError:
                 per_method[name] = None
+        try:
+            per_method["cc+lengths"] = from_lengths.from_lengths(filtered, start_pa=None)
+        except ConvergenceError:
+            per_method["cc+lengths"] = None
         for name in METHODS:
             c = per_method[name]
             if name != "cc" and c is None:
                 continue  # counted as missing: that method had no equilibrium here
-            for lengths, out in ((filtered, result.filtered_m), (raw[-1], result.single_m)):
+            pairs = [(filtered, result.filtered_m)] + ([] if name == "cc+lengths" else [(raw[-1], result.single_m)])
+            for lengths, out in pairs:
                 tip = estimate(lengths, config, c).plate_poses[-1, :3]
                 out[name].append(float(np.linalg.norm(tip - truth)))
     return result

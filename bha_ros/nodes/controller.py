@@ -65,8 +65,9 @@ PARAMS = (
               "a change applies from the next target", minimum=0.0, maximum=10.0),
     ParamSpec("feedback_filter", 0.1, "Time constant of the low-pass filter on a measured pose (truth, motion "
               "capture), s", minimum=0.0, maximum=2.0),
-    ParamSpec("estimate_filter", ESTIMATE_FILTER_S, "Time constant of the low-pass filter on tip_estimate (feedback estimate), "
-              "s; the estimator filters the pots already, more lag here rings the loop", minimum=0.0, maximum=2.0),
+    ParamSpec("estimate_filter", ESTIMATE_FILTER_S, "Time constant of the low-pass filter on tip_estimate "
+              "(feedback estimate), s; the estimator filters the pots already, more lag here rings the loop",
+              minimum=0.0, maximum=2.0),
     ParamSpec("max_pressure", 1.2e5, f"Largest pressure the controller asks for, Pa (<= 1.5 bar); {_FIXED_SOLVE}",
               minimum=0.0, maximum=HARDWARE_MAX_PRESSURE_PA, read_only=True),
     ParamSpec("nominal_pressure", 0.3e5, f"Pressure the redundant inputs are pulled towards, Pa; {_FIXED_SOLVE}",

@@ -5,10 +5,10 @@ unless `pressure_topic` is empty, measured pressures (BellowsPressures); publish
 `tip_estimate` (geometry_msgs/PoseWithCovarianceStamped), `plate_estimates`
 (geometry_msgs/PoseArray, each section's end plate) and `/diagnostics` (the arcs of both
 sections). The method is in bha_ros.estimation: constant curvature from the filtered
-lengths, corrected by the full model's deviation from it at the measured pressures (the
-correction's static solve runs in a worker thread, at most `correction_rate` times a second,
-so a reading is never held up by it: each uses the latest correction; without pressures the
-estimate is constant curvature only). Only the newest reading of each input is kept (queue
+lengths, corrected by the full model's deviation from it at the measured pressures, or,
+without (recent) pressures, at the pressures that explain the filtered lengths (the
+correction's solves run in a worker thread, at most `correction_rate` times a second, so a
+reading is never held up by them: each uses the latest correction). Only the newest reading of each input is kept (queue
 depth 1): on a loaded machine stale readings are dropped, not queued into the loop's lag.
 """
 from __future__ import annotations
@@ -52,6 +52,10 @@ PARAMS = (
               maximum=100.0, read_only=True),
     ParamSpec("correction_tolerance", 100.0, "Pressure change that triggers a new correction, Pa", minimum=0.0,
               maximum=1.5e5, read_only=True),
+    ParamSpec("length_correction", True, "Without pressures: correct at the pressures that explain the "
+              "filtered lengths (else constant curvature only)", read_only=True),
+    ParamSpec("length_tolerance", 5e-4, "Without pressures: filtered-length change that triggers a new "
+              "correction, m (a pot count is about 1.6 mm)", minimum=0.0, maximum=0.1, read_only=True),
     ParamSpec("filter", 0.1, "Time constant of the low-pass on the measured lengths without pressures, s",
               minimum=0.0, maximum=5.0, read_only=True),
     ParamSpec("residual_filter", 0.5, "With pressures: time constant of the low-pass on measured minus model "
@@ -84,7 +88,9 @@ class EstimatorNode(Node):
         self.offsets = offsets
         self.correction_model = ModelCorrection(model, offsets) if self.p["correction"] else None
         self.correction: PlateCorrection | None = None  # the worker's latest (under _lock)
+        self.length_correction: PlateCorrection | None = None  # without pressures (under _lock)
         self.pressures: np.ndarray | None = None
+        self.filtered_lengths: np.ndarray | None = None  # for the length correction (under _lock)
         self.pressure_time: Time | None = None
         self._lock = threading.Lock()
         self._wake = threading.Event()
@@ -93,7 +99,8 @@ class EstimatorNode(Node):
         self.last_estimate: ShapeEstimate | None = None
         self.last_period_s = 0.05
         self.last_time_s: float | None = None
-        self.counts = {"readings": 0, "rejected": 0, "corrections": 0, "correction_failures": 0}
+        self.counts = {"readings": 0, "rejected": 0, "corrections": 0, "length_corrections": 0,
+                       "correction_failures": 0}
         self.status = (DiagnosticStatus.WARN, "waiting for string_pots")
         qos = QoSProfile(depth=10)
         newest = QoSProfile(depth=1)
@@ -156,8 +163,12 @@ class EstimatorNode(Node):
             self.last_period_s = t - self.last_time_s
         self.last_time_s = t
         self.counts["readings"] += 1
-        correction = self._current_correction()
-        filtered = self.filter.update(t, lengths, None if correction is None else correction.lengths_m)
+        correction, from_pressures = self._current_correction()
+        filtered = self.filter.update(t, lengths, correction.lengths_m if from_pressures and correction else None)
+        if not from_pressures and self.correction_model is not None and self.p["length_correction"]:
+            with self._lock:
+                self.filtered_lengths = filtered
+            self._wake.set()
         std = self.raw_std_m * self.filter.std_factor(self.last_period_s)
         config = EstimatorConfig(self.offsets, std, self.p["method_error"], self.p["method_error_angle"])
         est = estimate(filtered, config, correction)
@@ -168,20 +179,45 @@ class EstimatorNode(Node):
         out.pose.covariance = [float(v) for v in est.tip_covariance.reshape(-1)]
         self.pub_tip.publish(out)
         self.pub_plates.publish(PoseArray(header=header, poses=[convert.pose_from_array(p) for p in est.plate_poses]))
-        self.status = (DiagnosticStatus.OK, "model-corrected constant curvature" if est.corrected
-                       else "constant curvature (no pressures for the correction)")
+        how = ("model-corrected constant curvature" if from_pressures else
+               "model-corrected constant curvature (pressures inferred from the lengths)")
+        self.status = (DiagnosticStatus.OK, how if est.corrected else "constant curvature (no correction yet)")
 
-    def _current_correction(self) -> PlateCorrection | None:
-        """The latest correction, or None without (recent) pressures."""
-        if self.correction_model is None or self.pressure_time is None:
-            return None
-        if (self.get_clock().now() - self.pressure_time).nanoseconds * 1e-9 > self.p["pressure_timeout"]:
-            return None
+    def _pressures_fresh(self) -> bool:
+        return self.pressure_time is not None and (
+            (self.get_clock().now() - self.pressure_time).nanoseconds * 1e-9 <= self.p["pressure_timeout"])
+
+    def _current_correction(self) -> tuple[PlateCorrection | None, bool]:
+        """The latest correction (None: none yet or correction off) and whether it is from
+        measured pressures (else from the lengths)."""
+        if self.correction_model is None:
+            return None, False
+        fresh = self._pressures_fresh()
         with self._lock:
-            return self.correction
+            if fresh:
+                return self.correction, True
+            return (self.length_correction if self.p["length_correction"] else None), False
+
+    def _next_correction(self, correction_model: ModelCorrection) -> tuple[str, PlateCorrection] | None:
+        """One solve if the inputs moved beyond their tolerance: ("corrections" or
+        "length_corrections", result), else None."""
+        fresh = self._pressures_fresh()
+        with self._lock:
+            p, last = self.pressures, self.correction
+            lengths, last_l = self.filtered_lengths, self.length_correction
+        if fresh and p is not None:
+            if last is not None and np.max(np.abs(p - last.pressures_pa)) <= self.p["correction_tolerance"]:
+                return None
+            return "corrections", correction_model.at(p)
+        if lengths is None or not self.p["length_correction"]:
+            return None
+        if last_l is not None and np.max(np.abs(lengths - last_l.lengths_m)) <= self.p["length_tolerance"]:
+            return None
+        start = None if last_l is None else last_l.pressures_pa
+        return "length_corrections", correction_model.from_lengths(lengths, start)
 
     def _correction_worker(self) -> None:
-        """Static solves at the newest pressures, off the callbacks' thread."""
+        """Static solves at the newest pressures (or lengths), off the callbacks' thread."""
         period = 1.0 / self.p["correction_rate"]
         correction_model = self.correction_model
         if correction_model is None:  # started only with the correction on
@@ -191,21 +227,22 @@ class EstimatorNode(Node):
                 continue
             self._wake.clear()
             started = time.monotonic()
-            with self._lock:
-                p, last = self.pressures, self.correction
-            if p is None or (last is not None and np.max(np.abs(p - last.pressures_pa))
-                             <= self.p["correction_tolerance"]):
-                continue
             try:
-                result = correction_model.at(p)
+                solved = self._next_correction(correction_model)
             except BhaError as exc:
                 self.counts["correction_failures"] += 1
                 self.get_logger().warning(f"model correction failed, keeping the last one: {exc}",
                                           throttle_duration_sec=5.0)
-            else:
-                with self._lock:
+                solved = None
+            if solved is None:
+                continue
+            kind, result = solved
+            with self._lock:
+                if kind == "corrections":
                     self.correction = result
-                self.counts["corrections"] += 1
+                else:
+                    self.length_correction = result
+            self.counts[kind] += 1
             self._stop.wait(max(0.0, period - (time.monotonic() - started)))
 
     def close(self) -> None:
