@@ -45,7 +45,7 @@ PARAMS = (
     ParamSpec("use_raw_counts", False, "Apply pot_calibration to raw_counts instead of the driver's lengths",
               read_only=True),
     ParamSpec("pressure_topic", "pressure", "Measured pressures for the model correction; empty = none "
-              "(constant curvature only)", read_only=True),
+              "(then length_correction)", read_only=True),
     ParamSpec("correction", True, "Apply the full model's correction when pressures are available",
               read_only=True),
     ParamSpec("correction_rate", 50.0, "Largest rate of the correction's static solves, Hz", minimum=0.1,
