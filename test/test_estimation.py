@@ -108,27 +108,23 @@ def test_correction_from_the_lengths_alone_removes_the_gravity_sag(params):
         assert np.linalg.norm(est.plate_poses[-1, :3] - snap.tip_position_m) < 1e-4
 
 
-def test_accuracy_without_pressures_on_a_few_samples(params):
-    """The node without pressures (0.1 s length filter): the correction at the pressures
-    inferred from the lengths brings the median within the goal and below constant curvature."""
+def _accuracy_with_gravity(params, filter_s: float) -> dict:
+    """The benchmark's measurement (bench/estimator_accuracy.py runs 500 samples) on 30."""
     plant = FullArmModel(params, gravity=True)
     r = evaluate(plant, load_pot_calibration("config/string_pots.yaml"), PotSensorSpec(rate_hz=20.0),
-                 PressureReadbackSpec(), filter_s=0.1, samples=30, seed=9, gravity=True)
-    s = r.summary()["filtered"]
-    assert s["cc+lengths"]["median_mm"] <= 3.0 and s["cc+lengths"]["p95_mm"] <= 8.0, s
-    assert s["cc+lengths"]["median_mm"] < s["cc"]["median_mm"], s
+                 PressureReadbackSpec(), filter_s=filter_s, samples=30, seed=9, gravity=True)
+    return r.summary()["filtered"]
 
 
-def test_accuracy_goal_on_a_few_samples_with_gravity(params):
-    """The benchmark's measurement (bench/estimator_accuracy.py runs 500 samples) on 30:
-    pots averaged as the node does with pressures at rest (0.5 s), corrected estimate within
-    the goal (median 3 mm, p95 8 mm)."""
-    plant = FullArmModel(params, gravity=True)
-    r = evaluate(plant, load_pot_calibration("config/string_pots.yaml"), PotSensorSpec(rate_hz=20.0),
-                 PressureReadbackSpec(), filter_s=0.5, samples=30, seed=9, gravity=True)
-    s = r.summary()["filtered"]
-    assert s["cc+model"]["median_mm"] <= 3.0 and s["cc+model"]["p95_mm"] <= 8.0, s
-    assert s["cc+model"]["median_mm"] < s["cc"]["median_mm"], s
+@pytest.mark.parametrize("method, filter_s", [("cc+model", 0.5), ("cc+lengths", 0.1)])
+def test_accuracy_goal_on_a_few_samples_with_gravity(params, method, filter_s):
+    """Within the goal (median 3 mm, p95 8 mm) and better than constant curvature alone:
+    with pressures (pots averaged over 0.5 s at rest, as the node does) the correction at the
+    measured pressures; without (0.1 s filter) the correction at the pressures inferred from
+    the lengths."""
+    s = _accuracy_with_gravity(params, filter_s)
+    assert s[method]["median_mm"] <= 3.0 and s[method]["p95_mm"] <= 8.0, s
+    assert s[method]["median_mm"] < s["cc"]["median_mm"], s
 
 
 def test_pressure_aided_filter_passes_what_the_model_explains_at_once():
