@@ -5,11 +5,12 @@ pots quantised (10 bits) and noisy at the simulator's default figures, filtered 
 estimator node filters them (and a single raw reading for comparison); pressures read back
 in whole mbar with noise. Median, 95th percentile and maximum tip error per method:
 cc, cc+model (the plant's own config), cc+wrong (axial stiffness +20 %, effective area
--20 %, bending and torsion +20 %). Goal: median <= 3 mm, p95 <= 8 mm. docs/validation.md
+-20 %, bending and torsion +20 %), cc+lengths (no pressures: the plant's config at the
+pressures inferred from the filtered lengths). Goal: median <= 3 mm, p95 <= 8 mm. docs/validation.md
 ("Tip estimator") quotes these figures.
 
 One entry per length-filter time constant (--filters): 0.1 s is the estimator node's filter
-without pressures (constant curvature only), 0.5 s its residual filter with pressures, which
+without pressures (cc+lengths), 0.5 s its residual filter with pressures, which
 at rest averages the pots exactly as a plain filter of that length (the model term is
 constant there), so the "cc+model" figures of the 0.5 s entry are the node's with pressures.
 
