@@ -21,18 +21,20 @@ ROOT = Path(__file__).resolve().parents[1]
 # Box positions (x, y in axes units) per backend; names in brackets are not ROS nodes.
 _COMMON_NODES = {"you / bha send": (0.13, 0.88), "controller": (0.13, 0.42), "pressure_command": (0.50, 0.70)}
 NODES = {
-    "sim": {**_COMMON_NODES, "simulator": (0.86, 0.42), "recorder": (0.86, 0.10), "estimator": (0.50, 0.22)},
+    "sim": {**_COMMON_NODES, "simulator": (0.86, 0.42), "recorder": (0.86, 0.10), "estimator": (0.50, 0.22),
+            "[RViz / Foxglove]": (0.47, 0.47)},
     "can": {**_COMMON_NODES, "[valve terminal]": (0.86, 0.70), "[motion capture]": (0.13, 0.10),
             "[bringup supervisor]": (0.86, 0.42), "recorder": (0.61, 0.42), "estimator": (0.42, 0.10),
             "[pot driver]": (0.86, 0.10)},
 }
 HALF_W, HALF_H = 0.11, 0.05  # box half sizes, axes units
 # (source, destination, label, kind): kind "topic" edges are checked against the code; kind
-# "param" is a topic the destination takes from a parameter (the estimator's pressure_topic).
+# "param" is a topic the destination takes from a parameter (the estimator's pressure_topic);
+# "viewer" is a topic the source publishes for tools outside the suite (checked: published).
 _COMMON_EDGES = [
     ("you / bha send", "pressure_command", "pressure_setpoint", "external"),
     ("controller", "pressure_command", "pressure_setpoint", "topic"),
-    ("you / bha send", "controller", "tip_target", "external"),
+    ("you / bha send", "controller", "tip_target, move_tip\n(action: bha move)", "external"),
 ]
 GRAPH = {
     "sim": _COMMON_EDGES + [
@@ -41,6 +43,8 @@ GRAPH = {
         ("simulator", "estimator", "pressure_readback", "param"),
         ("estimator", "controller", "tip_estimate", "topic"),
         ("simulator", "recorder", "arm_state, tip_pose, pressure, ...", "all"),
+        ("simulator", "[RViz / Foxglove]", "/tf, markers,\nrobot_description", "viewer"),
+        ("controller", "[RViz / Foxglove]", "tracking_markers", "viewer"),
     ],
     "can": _COMMON_EDGES + [
         ("pressure_command", "[valve terminal]", "CAN: set-points,\nread-back", "can link"),
@@ -77,7 +81,8 @@ def _draw(ax, backend: str) -> None:
         pair = tuple(sorted((src, dst)))
         bend = 0.25 * seen.get(pair, 0)
         seen[pair] = seen.get(pair, 0) + 1
-        style = {"can": "-", "can link": "-", "topic": "-", "param": "-", "external": "--", "all": ":"}[kind]
+        style = {"can": "-", "can link": "-", "topic": "-", "param": "-", "external": "--", "all": ":",
+                 "viewer": "--"}[kind]
         ax.add_patch(FancyArrowPatch((x0, y0), (x1, y1), arrowstyle="<|-|>" if kind == "can link" else "-|>",
                                      mutation_scale=12,
                                      shrinkA=3, shrinkB=3, ls=style, lw=1.2,
@@ -96,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     FigureCanvasAgg(fig)
     for ax, backend in zip(fig.subplots(1, 2), ("sim", "can")):
         _draw(ax, backend)
-    fig.text(0.5, 0.02, "solid: topic or CAN link; dashed: from outside the suite; dotted: the recorder takes "
+    fig.text(0.5, 0.02, "solid: topic or CAN link; dashed: from or to tools outside the suite; dotted: the recorder takes "
              "every topic under the namespace. All topics relative to the namespace (default /bha).",
              ha="center", fontsize=8)
     fig.tight_layout(rect=(0, 0.05, 1, 1))

@@ -40,6 +40,22 @@ def test_topic_edge_is_in_the_nodes_code(source, destination, topic):
         f"{destination} does not subscribe {topic}"
 
 
+def _viewer_topics():
+    return sorted({(s, topic.strip()) for edges in _script().GRAPH.values() for s, d, label, kind in edges
+                   if kind == "viewer" for topic in label.replace("\n", " ").split(",")})
+
+
+@pytest.mark.parametrize("source, topic", _viewer_topics())
+def test_viewer_topic_is_published_by_its_node(source, topic):
+    assert re.search(rf'create_publisher\(\s*\w+,\s*"{re.escape(topic)}"', _node_code(source)), \
+        f"{source} does not publish {topic}"
+
+
+def test_move_tip_action_is_served_by_the_controller():
+    assert any(d == "controller" and "move_tip" in label for s, d, label, kind in _script().GRAPH["sim"])
+    assert re.search(r'ActionServer\(\s*self\._node,\s*MoveTip,\s*"move_tip"', _node_code("controller"))
+
+
 def test_diagram_script_writes_the_figure(tmp_path):
     out = tmp_path / "architecture.png"
     assert _script().main(["--out", str(out)]) == 0
