@@ -7,9 +7,9 @@ import uuid
 import pytest
 
 from bha_ros.can.emulator import ValveTerminalEmulator
-from bha_ros.can.failsafe import DEFAULT_VENTED_BELOW_MBAR, failsafe_vent
+from bha_ros.can.failsafe import failsafe_vent
 from bha_ros.can.settings import CanSettings
-from bha_ros.can.transport import ValveTerminalClient
+from bha_ros.can.transport import DEFAULT_VENTED_BELOW_MBAR, ValveTerminalClient
 from bha_ros.cli import main as bha
 from ros_harness import wait_until
 

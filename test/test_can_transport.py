@@ -10,12 +10,14 @@ import can
 import pytest
 
 from bha_ros.can.channel_map import DEFAULT_CHANNEL_MAP, ChannelMap
-from bha_ros.can.codec import Command
+from bha_ros.can.codec import Command, encode_get_pressures
 from bha_ros.can.emulator import DEFAULT_EMULATOR_REPLY_ID, Fault, ValveTerminalEmulator
 from bha_ros.can.transport import (
+    DEFAULT_VENTED_BELOW_MBAR,
     BadReply,
     CanTransport,
     ErrorReply,
+    NotVented,
     ReplyTimeout,
     TransportError,
     ValveTerminalClient,
@@ -98,6 +100,8 @@ def test_first_order_pressure_dynamics_read_back(channel):
         assert client.get_pressures_mbar() == [632, 0, 0, 0, 0, 0, 0, 316]
         now[0] = 10.0  # 99 time constants: settled to the set-point
         assert client.get_pressures_mbar() == [1000, 0, 0, 0, 0, 0, 0, 500]
+        client.vent()
+        now[0] = 20.0  # vented (the close waits for the read-back to fall, on this clock)
 
 
 def test_timeout_is_counted_and_retried(emulator, channel):
@@ -191,10 +195,13 @@ def test_close_vents_then_stops_closed_loop(emulator, channel):
     client.set_pressures_mbar([1200, 1100, 1000, 900, 800, 700, 600, 500])
     before = len(emulator.requests)
     client.close()
-    # vent = set 0 on both groups (checksum 0xFF - b0), then stop closed loop 0x2F, 0xD0
-    assert emulator.requests[before:] == [bytes.fromhex("3D000000000000C2"),
-                                          bytes.fromhex("3E000000000000C1"),
-                                          bytes.fromhex("2FD0")]
+    # vent = set 0 on both groups (checksum 0xFF - b0), then the read-back (both groups) until
+    # it has fallen, then stop closed loop 0x2F, 0xD0
+    sent = emulator.requests[before:]
+    assert sent[:2] == [bytes.fromhex("3D000000000000C2"), bytes.fromhex("3E000000000000C1")]
+    assert sent[-1] == bytes.fromhex("2FD0")
+    polls = sent[2:-1]
+    assert polls and len(polls) % 2 == 0 and set(polls) == set(encode_get_pressures())
     assert emulator.setpoints_mbar == [0] * 8
     assert not emulator.closed_loop
     assert not client.transport.is_open
@@ -274,3 +281,34 @@ def test_vent_and_stop_still_stops_the_loop_when_the_vent_is_refused(emulator, c
         with pytest.raises(ErrorReply):
             client.vent_and_stop()
         assert not emulator.closed_loop
+
+
+@pytest.fixture
+def slow_emulator(channel):
+    """A terminal whose valves take 0.2 s: stopping the loop right after the vent would trap
+    the air (with the loop off the terminal holds its pressures)."""
+    with ValveTerminalEmulator(channel, time_constant_s=0.2) as emu:
+        yield emu
+
+
+def _pressurise(client, emulator):
+    client.start_closed_loop()
+    client.set_pressures_mbar([1500, 0, 0, 0, 0, 1200, 0, 0])
+    wait_until(lambda: emulator.pressures_mbar()[0] > 1400, 10)  # channel 1 above 1.4 bar
+
+
+def test_clean_close_stops_the_loop_only_once_the_air_is_out(slow_emulator, channel):
+    client = make_client(channel)
+    _pressurise(client, slow_emulator)
+    client.close()
+    assert not slow_emulator.closed_loop
+    assert slow_emulator.setpoints_mbar == [0] * 8
+    assert max(slow_emulator.pressures_mbar()) <= DEFAULT_VENTED_BELOW_MBAR + 0.5  # read-back rounds to 1 mbar
+
+
+def test_vent_and_stop_names_the_pressures_left_when_they_do_not_fall_in_time(slow_emulator, channel):
+    with make_client(channel) as client:
+        _pressurise(client, slow_emulator)
+        with pytest.raises(NotVented, match=r"still above 20 mbar after 0.05 s \(read-back \d+ "):
+            client.vent_and_stop(timeout_s=0.05)
+        assert not slow_emulator.closed_loop  # the stop is still sent

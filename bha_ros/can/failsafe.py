@@ -9,16 +9,16 @@ loop. Nothing here is slew-limited: the terminal's own loop sets how fast it ven
 """
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from bha_ros.can.settings import CanSettings
-from bha_ros.can.transport import TransportError, ValveTerminalClient
-
-DEFAULT_SETTLE_TIMEOUT_S = 2.0  # longest wait for the read-back to fall before the loop is stopped
-DEFAULT_VENTED_BELOW_MBAR = 20  # every channel at or below this counts as vented
-_POLL_PERIOD_S = 0.05  # the vendor daemon's read-back period
+from bha_ros.can.transport import (
+    DEFAULT_VENT_TIMEOUT_S,
+    DEFAULT_VENTED_BELOW_MBAR,
+    NotVented,
+    TransportError,
+    ValveTerminalClient,
+)
 
 
 @dataclass
@@ -44,9 +44,8 @@ class FailsafeReport:
         return ", ".join(parts) + ("; " + "; ".join(self.errors) if self.errors else "")
 
 
-def failsafe_vent(settings: CanSettings, *, settle_timeout_s: float = DEFAULT_SETTLE_TIMEOUT_S,
-                  vented_below_mbar: int = DEFAULT_VENTED_BELOW_MBAR,
-                  clock: Callable[[], float] = time.monotonic) -> FailsafeReport:
+def failsafe_vent(settings: CanSettings, *, settle_timeout_s: float = DEFAULT_VENT_TIMEOUT_S,
+                  vented_below_mbar: int = DEFAULT_VENTED_BELOW_MBAR) -> FailsafeReport:
     """Vent the terminal of `settings`, wait for its pressures to fall, stop its closed loop.
 
     Every step is attempted even if an earlier one failed; failures are in the report, never
@@ -64,21 +63,14 @@ def failsafe_vent(settings: CanSettings, *, settle_timeout_s: float = DEFAULT_SE
             report.vent_sent = True
         except TransportError as exc:
             report.errors.append(f"vent: {exc}")
-        deadline = clock() + settle_timeout_s
-        while True:
-            try:
-                report.pressures_mbar = client.get_pressures_mbar()
-                if max(abs(v) for v in report.pressures_mbar) <= vented_below_mbar:
-                    report.vented = True
-                    break
-            except TransportError as exc:
-                report.errors.append(f"read-back: {exc}")
-                break
-            if clock() >= deadline:
-                report.errors.append(f"pressures still above {vented_below_mbar} mbar after "
-                                     f"{settle_timeout_s:g} s")
-                break
-            time.sleep(_POLL_PERIOD_S)
+        try:
+            report.pressures_mbar = client.wait_vented(timeout_s=settle_timeout_s, below_mbar=vented_below_mbar)
+            report.vented = True
+        except NotVented as exc:
+            report.pressures_mbar = exc.values_mbar
+            report.errors.append(str(exc))
+        except TransportError as exc:
+            report.errors.append(f"read-back: {exc}")
         try:
             client.stop_closed_loop()
             report.closed_loop_stopped = True

@@ -227,12 +227,27 @@ class CanTransport:
         return None
 
 
+DEFAULT_VENT_TIMEOUT_S = 2.0  # longest wait for the read-back to fall before the loop is stopped
+DEFAULT_VENTED_BELOW_MBAR = 20  # every channel at or below this counts as vented
+_VENT_POLL_PERIOD_S = 0.05  # the vendor daemon's read-back period
+
+
+class NotVented(TransportError):
+    """The read-back did not fall to the vented threshold in time."""
+
+    def __init__(self, values_mbar: list[int], below_mbar: int, timeout_s: float) -> None:
+        super().__init__(f"pressures still above {below_mbar} mbar after {timeout_s:g} s "
+                         f"(read-back {' '.join(str(v) for v in values_mbar)} mbar)")
+        self.values_mbar = values_mbar
+
+
 class ValveTerminalClient:
     """The valve terminal's operations: closed loop, group set/get pressure, vent, status.
 
     Values are integer mbar for terminal channels 1..8, in terminal order (no channel map).
-    On close, a terminal whose closed loop this client started is vented (all set-points 0)
-    and then its closed loop stopped, before the bus is shut down.
+    On close, a terminal whose closed loop this client started is vented (all set-points 0),
+    its read-back awaited down to the vented threshold, and then its closed loop stopped,
+    before the bus is shut down.
 
     Args:
         transport: an open `CanTransport` (the client closes it on close).
@@ -334,15 +349,35 @@ class ValveTerminalClient:
             self.counters.malformed_replies += 1
             raise
 
-    def vent_and_stop(self) -> None:
-        """The safe stop: vent every channel, then switch the closed loop off.
+    def wait_vented(self, *, timeout_s: float = DEFAULT_VENT_TIMEOUT_S,
+                    below_mbar: int = DEFAULT_VENTED_BELOW_MBAR,
+                    poll_period_s: float = _VENT_POLL_PERIOD_S) -> list[int]:
+        """Poll the read-back until every channel is at or below ``below_mbar``; return it.
 
-        Both requests are attempted even if the first fails (a terminal whose loop is already
+        The terminal holds its pressures once its closed loop is off, so the loop may only be
+        stopped after the air is out. Raises `NotVented` (with the last read-back) after
+        ``timeout_s``, and any `TransportError` of the read-back itself.
+        """
+        deadline = time.monotonic() + timeout_s
+        while True:
+            values = self.get_pressures_mbar()
+            if max(abs(v) for v in values) <= below_mbar:
+                return values
+            if time.monotonic() >= deadline:
+                raise NotVented(values, below_mbar, timeout_s)
+            time.sleep(poll_period_s)
+
+    def vent_and_stop(self, *, timeout_s: float = DEFAULT_VENT_TIMEOUT_S) -> None:
+        """The safe stop: vent every channel, wait until the read-back has fallen (at most
+        ``timeout_s``), then switch the closed loop off.
+
+        Every step is attempted even if an earlier one fails (a terminal whose loop is already
         off refuses the vent, and must still get the stop); the first failure is raised.
         Usable by any client on the bus, also one that did not start the loop (a supervisor).
         """
         failure: TransportError | None = None
-        for step in (self.vent, self.stop_closed_loop):
+        steps = (self.vent, lambda: self.wait_vented(timeout_s=timeout_s), self.stop_closed_loop)
+        for step in steps:
             try:
                 step()
             except TransportError as exc:
