@@ -110,16 +110,20 @@ def test_monitor_decodes_live_traffic():
             client.start_closed_loop()
             client.set_pressures_mbar([1500, 0, 0, 0, 0, 0, 0, 0])
         out = io.StringIO()
-        shown = run_monitor(monitor_bus, TrafficDecoder(), out, duration_s=5.0, count=12)
+        shown = run_monitor(monitor_bus, TrafficDecoder(), out, duration_s=5.0, count=16)
     finally:
         monitor_bus.shutdown()
     lines = [line.split("  ", 1)[1] for line in out.getvalue().splitlines()]
-    assert shown == 12  # start, 2 sets, then vent (2 sets) and stop, each with its reply
+    # start, 2 sets, then the close: vent (2 sets), one read-back (2 gets: the emulator's valves
+    # jump, so it is already down) and stop; each with its reply
+    assert shown == 16
     assert lines[0] == "601#1FE0  request: start-closed-loop channels 1-8 (0x1F)"
     assert lines[1] == "581#1FE0  reply to start-closed-loop channels 1-8 (0x1F)"
     assert lines[2].startswith("601#3D5DC000000000A5  request: set-pressure channels 1-4")
     assert lines[3] == ("581#3D5DC000000000A5  reply to set-pressure channels 1-4 (0x3D): "
                         "ch1=1500 ch2=0 ch3=0 ch4=0 mbar")
+    assert lines[-6].startswith("601#4D") and "request: get-pressure channels 1-4" in lines[-6]
+    assert lines[-4].startswith("601#4E") and "request: get-pressure channels 5-8" in lines[-4]
     assert lines[-2] == "601#2FD0  request: stop-closed-loop channels 1-8 (0x2F)"
 
 

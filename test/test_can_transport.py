@@ -8,9 +8,10 @@ import uuid
 
 import can
 import pytest
+from can_frames import VENT, assert_ends_with_vent_wait_stop
 
 from bha_ros.can.channel_map import DEFAULT_CHANNEL_MAP, ChannelMap
-from bha_ros.can.codec import Command, encode_get_pressures
+from bha_ros.can.codec import Command
 from bha_ros.can.emulator import DEFAULT_EMULATOR_REPLY_ID, Fault, ValveTerminalEmulator
 from bha_ros.can.transport import (
     DEFAULT_VENTED_BELOW_MBAR,
@@ -195,13 +196,10 @@ def test_close_vents_then_stops_closed_loop(emulator, channel):
     client.set_pressures_mbar([1200, 1100, 1000, 900, 800, 700, 600, 500])
     before = len(emulator.requests)
     client.close()
-    # vent = set 0 on both groups (checksum 0xFF - b0), then the read-back (both groups) until
-    # it has fallen, then stop closed loop 0x2F, 0xD0
-    sent = emulator.requests[before:]
-    assert sent[:2] == [bytes.fromhex("3D000000000000C2"), bytes.fromhex("3E000000000000C1")]
-    assert sent[-1] == bytes.fromhex("2FD0")
-    polls = sent[2:-1]
-    assert polls and len(polls) % 2 == 0 and set(polls) == set(encode_get_pressures())
+    # vent = set 0 on both groups (checksum 0xFF - b0), the read-back until it has fallen, then
+    # stop closed loop 0x2F, 0xD0
+    assert emulator.requests[before:before + 2] == VENT
+    assert_ends_with_vent_wait_stop(emulator.requests[before:])
     assert emulator.setpoints_mbar == [0] * 8
     assert not emulator.closed_loop
     assert not client.transport.is_open

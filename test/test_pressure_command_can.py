@@ -11,6 +11,7 @@ import uuid
 import numpy as np
 import pytest
 import rclpy
+from can_frames import assert_ends_with_vent_wait_stop
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -124,7 +125,7 @@ def test_vents_then_stops_closed_loop_on_shutdown(can_graph):
     wait_until(lambda: FRAME_5_8 in emulator.requests, 10, "set-point on the bus")
     shutdown()
     frames = emulator.requests
-    assert frames[-3:] == [VENT_1_4, VENT_5_8, STOP_CLOSED_LOOP]
+    assert_ends_with_vent_wait_stop(frames)
     assert not emulator.closed_loop
     assert emulator.setpoints_mbar == [0] * 8
 

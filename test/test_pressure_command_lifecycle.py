@@ -10,6 +10,7 @@ import uuid
 import numpy as np
 import pytest
 import rclpy
+from can_frames import VENT, assert_ends_with_vent_wait_stop
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 
@@ -23,8 +24,6 @@ pytestmark = pytest.mark.ros
 
 REPLY_ID = 0x581
 START = bytes([0x1F, 0xE0])
-STOP = bytes([0x2F, 0xD0])
-VENT = [bytes.fromhex("3D000000000000C2"), bytes.fromhex("3E000000000000C1")]
 SUCCESS = TransitionCallbackReturn.SUCCESS
 
 
@@ -78,7 +77,7 @@ def test_transitions_drive_the_terminal(managed):
     node._advance()
     wait_until(lambda: emulator.setpoints_mbar == [500] * 6 + [0, 0], 10, "set-point on the terminal")
     assert node.trigger_deactivate() == SUCCESS
-    assert emulator.requests[-3:] == VENT + [STOP]
+    assert_ends_with_vent_wait_stop(emulator.requests)
     assert not emulator.closed_loop and emulator.setpoints_mbar == [0] * 8
     assert isinstance(_setpoint(node, 0.5), Rejection)
     before = len(emulator.requests)

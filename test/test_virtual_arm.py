@@ -52,6 +52,7 @@ def test_physics_terminal_takes_setpoints_and_reports_the_simulated_pressures(bu
             # the read-back is whatever the simulation reports, rounded to whole mbar
             terminal.report_pa(BELLOWS_NAMES, np.array([1234.4, 0.0, 50000.0, 7.0, 150000.0, 99.6]))
             assert client.get_pressures_mbar() == [12, 0, 500, 0, 1500, 1, 0, 0]
+            terminal.report_pa(BELLOWS_NAMES, np.zeros(6))  # vented: the close waits for this read-back
         finally:
             client.close()  # vents and stops the closed loop, as the gateway does
         deadline = time.monotonic() + 5
