@@ -32,6 +32,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "send": ("bha_ros.ros_cli", "publish a pressure set-point to pressure_setpoint (once, or held at a rate)"),
     "record": ("bha_ros.ros_cli", "record topics to a rosbag2 MCAP bag (the recorder node, in the foreground)"),
     "move": ("bha_ros.move_cli", "move the tip to a point (MoveTip action of the controller), printing progress"),
+    "enable": ("bha_ros.service_cli", "switch the gateway (pressure_command) or the controller on or off"),
+    "vent": ("bha_ros.service_cli", "vent the arm through the gateway (slew-limited to 0 bar)"),
     "lifecycle": ("bha_ros.lifecycle_cli", "show or change the lifecycle state of the gateway (pressure_command)"),
     "demo": ("bha_ros.demo", "the main job: both scenarios, bags and plots under out/demo/"),
     "identify": ("bha_ros.identify.cli", "fit the full model's parameters to a recorded bag (nonlinear least squares)"),

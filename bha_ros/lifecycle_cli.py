@@ -2,12 +2,11 @@
 through the node's standard lifecycle services, without ros2cli."""
 from __future__ import annotations
 
-import os
 import sys
-import time
 
 from bha_ros.cli_args import add_namespace
 from bha_ros.errors import BhaError
+from bha_ros.service_call import call_service
 
 TRANSITIONS = ("configure", "activate", "deactivate", "cleanup", "shutdown")
 
@@ -28,19 +27,7 @@ def register(subparsers) -> None:
 
 
 def _call(node, srv_type, name: str, request, wait_s: float):
-    import rclpy
-
-    client = node.create_client(srv_type, name)
-    if not client.wait_for_service(timeout_sec=wait_s):
-        raise BhaError(f"no service {name} after {wait_s:g} s: is the node running (in ROS_DOMAIN_ID "
-                       f"{os.environ.get('ROS_DOMAIN_ID', '0')}) and a managed node?")
-    future = client.call_async(request)
-    deadline = time.monotonic() + max(wait_s, 30.0)  # a transition may open a bus or vent
-    while not future.done():
-        if time.monotonic() > deadline:
-            raise BhaError(f"{name}: no reply")
-        rclpy.spin_once(node, timeout_sec=0.05)
-    return future.result()
+    return call_service(node, srv_type, name, request, wait_s, what="the node running and a managed node")
 
 
 def _run(args) -> int:

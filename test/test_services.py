@@ -6,6 +6,7 @@ Two nodes offering the same name (the controller's and the gateway's `enable` we
 """
 from __future__ import annotations
 
+import subprocess
 from collections import defaultdict
 
 import pytest
@@ -13,7 +14,7 @@ from rclpy.node import NodeNameNonExistentError
 from std_srvs.srv import SetBool
 
 from bha_ros.bringup import suite_nodes
-from ros_harness import NodeProcesses, Probe, wait_until
+from ros_harness import NodeProcesses, Probe, node_env, wait_until
 
 pytestmark = pytest.mark.ros
 
@@ -59,6 +60,20 @@ def test_no_two_nodes_offer_the_same_service(ros_domain_id, tmp_path):
         for _ in range(3):
             reply = probe.call(SetBool, "/bha/pressure_command/enable", SetBool.Request(data=False))
             assert reply.success and reply.message == "disabled and venting"
+        # The same switches as a user types them.
+        for argv, said in ((["enable", "on"], "pressure_command: enabled"),
+                           (["vent"], "pressure_command: venting"),
+                           (["enable", "off", "--node", "controller"], "controller: disabled"),
+                           (["enable", "on", "--node", "controller"], "controller: enabled")):
+            done = subprocess.run(["bha", *argv], env=node_env(ros_domain_id), capture_output=True, text=True,
+                                  timeout=90)
+            assert done.returncode == 0 and said in done.stderr, (argv, done.stderr)
+        wrong = subprocess.run(["bha", "enable", "on", "--namespace", "nobody", "--wait", "0.5"],
+                               env=node_env(ros_domain_id), capture_output=True, text=True, timeout=90)
+        assert wrong.returncode != 0
+        assert wrong.stderr.strip().splitlines() == [
+            f"bha: error: no service /nobody/pressure_command/enable after 0.5 s: is the node running "
+            f"(in ROS_DOMAIN_ID {ros_domain_id})?"]
     finally:
         probe.close()
         for name in names:
