@@ -17,7 +17,9 @@ _domains = itertools.count(0)
 
 
 def _next_domain() -> int:
-    return 10 + (_BASE_DOMAIN - 10 + next(_domains) * 80 + 1) % 220
+    # Step 83, coprime with 220: a process reuses an id only after 220 tests, so a node a test
+    # failed to stop cannot reach a later test's graph.
+    return 10 + (_BASE_DOMAIN - 10 + next(_domains) * 83 + 1) % 220
 
 
 @pytest.fixture
