@@ -70,6 +70,7 @@ def _send(args) -> int:
     pressures_pa = _check_bar(args.bar, args.names)
     _check_timing(args.hold, args.rate)
     import rclpy
+    from rclpy.duration import Duration
 
     from bha_msgs.msg import BellowsPressures
 
@@ -102,8 +103,13 @@ def _send(args) -> int:
                 time.sleep(max(0.0, next_at - time.monotonic()))
         except KeyboardInterrupt:
             pass  # Ctrl-C ends a hold: the gateway vents after its watchdog_timeout
-        time.sleep(0.2)  # let DDS deliver before the participant goes away
+        # Reliable delivery before the participant goes away: the gateway may match this
+        # publisher a moment after this publisher matched it (discovery is not symmetric).
+        delivered = pub.wait_for_all_acked(Duration(seconds=args.wait))
         node.destroy_node()
+        if not delivered:
+            raise BhaError(f"{topic}: the last set-point was not acknowledged by its subscribers within "
+                           f"{args.wait:g} s")
     print(f"sent {bar} bar to {topic}" + (f" ({sent} messages)" if args.hold > 0 else ""), file=sys.stderr)
     return 0
 

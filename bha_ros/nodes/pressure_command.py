@@ -46,6 +46,8 @@ if TYPE_CHECKING:  # imported when the CAN backend is configured: python-can is 
     from bha_ros.can.link import TerminalLink
     from bha_ros.can.transport import ValveTerminalClient
 
+SETPOINT_QUEUE_DEPTH = 100  # set-points the reader holds for a stalled node (1 s at 100 Hz)
+
 # Declared after `backend`, whose value decides the default (the table shows the sim one).
 AUTOSTART = ParamSpec("autostart", True, "Configure and activate at start (managed node); default true with "
                       "backend sim, false with can (then: bha lifecycle)", read_only=True)
@@ -136,8 +138,11 @@ class PressureCommandNode(LifecycleNode):
             self.create_timer(1.0 / self.p["poll_rate"], self._publish_readback)
         else:
             self.pub_sim = self.create_publisher(BellowsPressures, "sim/pressure_command", qos)
-        # Subscribed in every state: while not active, set-points are refused and counted.
-        self.create_subscription(BellowsPressures, "pressure_setpoint", self._on_setpoint, qos)
+        # Subscribed in every state: while not active, set-points are refused and counted. The
+        # reader keeps 100 (1 s of a 100 Hz sender), so set-points that arrive while the node is
+        # stalled wait and are judged by their stamp (max_setpoint_age), not dropped unseen.
+        self.create_subscription(BellowsPressures, "pressure_setpoint", self._on_setpoint,
+                                 QoSProfile(depth=SETPOINT_QUEUE_DEPTH))
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.create_service(Trigger, "~/vent", self._on_vent)
         self.create_timer(1.0 / self.p["output_rate"], self._advance)
