@@ -105,6 +105,16 @@ def axial_force_n(pressure_pa, flow_velocity_m_s, mean_radius_m: float, fluid_de
             - fluid_density_kg_m3 * flow_area_m2 * np.asarray(flow_velocity_m_s) ** 2)
 
 
+def _lower_by_columns(dense: np.ndarray, half: int) -> np.ndarray:
+    """(n, n) symmetric matrix -> its lower band by columns, (n, half + 1): entry (k + d, k)
+    at [k, d] (zero beyond the last row), the storage of paper_kernel's Cholesky."""
+    n = dense.shape[0]
+    out = np.zeros((n, half + 1))
+    for d in range(half + 1):
+        out[:n - d, d] = dense[np.arange(d, n), np.arange(n - d)]
+    return out
+
+
 def build_arm_structure(params: PaperParameters) -> PlanarStructure:
     """Base clamped, three bellows base -> plate 1, three bellows plate 1 -> plate 2."""
     length = params.bellows_length_m
@@ -201,17 +211,19 @@ class PaperModel:
         half = banded.half_bandwidth(mass, bending, *geometric)
         stacked = np.stack([banded.to_band(g, half) for g in geometric])  # (6, n, width)
         beams, rows, cols = np.nonzero(stacked)
-        mats = paper_kernel.PaperMatrices(
-            half=half, mass=banded.to_band(mass, half), bending=banded.to_band(bending, half),
-            geo_rows=rows, geo_cols=cols, geo_beams=beams, geo_values=stacked[beams, rows, cols],
-            pressure_area=math.pi * p.mean_radius_m**2,
-            flow_force=p.fluid_density_kg_m3 * p.flow_area_m2 * np.asarray(p.flow_velocities_m_s, float) ** 2,
-            is_slope=(full[order] % 2 == 1))
         c = HHTCoefficients.from_spectral_radius(p.rho_inf)
         scheme = paper_kernel.PaperScheme(
             dt=float(p.dt_s), alpha=c.alpha, beta=c.beta, gamma=c.gamma,
             rayleigh_mass=float(p.rayleigh_mass_1_s), rayleigh_stiffness=float(p.rayleigh_stiffness_s),
             max_slope=MAX_SLOPE, max_displacement=self._max_w_m, max_speed=MAX_NODE_SPEED_M_S)
+        coef_m, coef_k = paper_kernel.effective_coefficients(scheme)
+        mats = paper_kernel.PaperMatrices(
+            half=half, mass=banded.to_band(mass, half), bending=banded.to_band(bending, half),
+            effective_base=_lower_by_columns(coef_m * mass + coef_k * bending, half),
+            geo_rows=rows, geo_cols=cols, geo_beams=beams, geo_values=stacked[beams, rows, cols],
+            pressure_area=math.pi * p.mean_radius_m**2,
+            flow_force=p.fluid_density_kg_m3 * p.flow_area_m2 * np.asarray(p.flow_velocities_m_s, float) ** 2,
+            is_slope=(full[order] % 2 == 1))
         return order, mats, scheme
 
     # ---- inputs -------------------------------------------------------------------------

@@ -19,7 +19,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bha_ros.model.banded import AVAILABLE, band_cholesky, band_factor, band_solve, cholesky_solve, njit, row_dot
+from bha_ros.model.banded import AVAILABLE, band_factor, band_solve, njit
+
+# Floating-point reordering allowed in the hot loops (sums of a band row, Cholesky updates):
+# results change at round-off level only; no "nnan"/"ninf", the state checks need NaN and inf.
+_REORDER = {"reassoc", "contract", "arcp"}
 
 __all__ = ["AVAILABLE", "PaperMatrices", "PaperScheme", "advance"]
 
@@ -30,6 +34,8 @@ class PaperMatrices(NamedTuple):
     half: int                  # half bandwidth
     mass: np.ndarray           # (n, 3 half + 1)
     bending: np.ndarray        # (n, 3 half + 1) bending stiffness
+    effective_base: np.ndarray  # (n, half + 1) effective matrix at zero axial force, lower band by
+                               # columns: entry (k + d, k) at [k, d]
     geo_rows: np.ndarray       # (n_e,) row of each beam's geometric-stiffness entry in the storage
     geo_cols: np.ndarray       # (n_e,) its storage column
     geo_beams: np.ndarray      # (n_e,) its beam
@@ -53,15 +59,110 @@ class PaperScheme(NamedTuple):
     max_speed: float           # |dw/dt|, m/s
 
 
+def effective_coefficients(scheme: PaperScheme) -> tuple[float, float]:
+    """(m, k) with the HHT effective matrix M + (1 - alpha) (beta dt^2 K + gamma dt C) =
+    m M + k K for Rayleigh damping C = a M + b K."""
+    c_k = (1.0 - scheme.alpha) * scheme.beta * scheme.dt**2
+    c_c = (1.0 - scheme.alpha) * scheme.gamma * scheme.dt
+    return 1.0 + c_c * scheme.rayleigh_mass, c_k + c_c * scheme.rayleigh_stiffness
+
+
 @njit(cache=True)
-def _stiffness(out, mats, pressures):
-    """out <- K at these pressures (banded)."""
-    out[:, :] = mats.bending
-    n_forces = np.empty(6)
+def _axial_forces(out, mats, pressures):
+    """out <- N_b = p_b pi R^2 - rho_f A_f V_b^2 per beam, N."""
     for b in range(6):
-        n_forces[b] = pressures[b] * mats.pressure_area - mats.flow_force[b]
+        out[b] = pressures[b] * mats.pressure_area - mats.flow_force[b]
+
+
+@njit(cache=True)
+def _stiffness(out, mats, n_forces):
+    """out <- K at these axial forces (banded, full storage width)."""
+    out[:, :] = mats.bending
     for e in range(mats.geo_rows.shape[0]):
         out[mats.geo_rows[e], mats.geo_cols[e]] += mats.geo_values[e] * n_forces[mats.geo_beams[e]]
+
+
+@njit(cache=True, fastmath=_REORDER)
+def _band_times(out, band, w, half):
+    """out <- A w for the banded A (half bandwidth `half`)."""
+    n = w.shape[0]
+    for i in range(n):
+        acc = 0.0
+        row = band[i]
+        for j in range(max(0, i - half), min(n, i + half + 1)):
+            acc += row[j - i + half] * w[j]
+        out[i] = acc
+
+
+@njit(cache=True, fastmath=_REORDER)
+def _cholesky(lower, inv_diag, half):
+    """Cholesky factor L (A = L L^T) of a symmetric banded A given by its lower band in
+    column storage (entry (k + d, k) at lower[k, d], d = 0..half), in place, column by
+    column (contiguous rows of the storage); inv_diag <- 1 / diag(L). False if A is not
+    positive definite (lower is then partly overwritten)."""
+    n = lower.shape[0]
+    for k in range(n):
+        col = lower[k]
+        d = col[0]
+        if not d > 0.0:
+            return False
+        d = np.sqrt(d)
+        col[0] = d
+        inv = 1.0 / d
+        inv_diag[k] = inv
+        m = min(half, n - 1 - k)
+        for t in range(1, m + 1):
+            col[t] *= inv
+        for t in range(1, m + 1):
+            l_tk = col[t]
+            if l_tk == 0.0:  # most of the band of three interleaved bellows stays zero
+                continue
+            target = lower[k + t]
+            for q in range(t, m + 1):
+                target[q - t] -= col[q] * l_tk
+    return True
+
+
+@njit(cache=True, fastmath=_REORDER)
+def _cholesky_solve(lower, inv_diag, rhs, half):
+    """rhs <- A^-1 rhs with the factor of _cholesky (L y = rhs, then L^T x = y)."""
+    n = rhs.shape[0]
+    for k in range(n):
+        y = rhs[k] * inv_diag[k]
+        rhs[k] = y
+        col = lower[k]
+        for t in range(1, min(half, n - 1 - k) + 1):
+            rhs[k + t] -= col[t] * y
+    for k in range(n - 1, -1, -1):
+        col = lower[k]
+        acc = rhs[k]
+        for t in range(1, min(half, n - 1 - k) + 1):
+            acc -= col[t] * rhs[k + t]
+        rhs[k] = acc * inv_diag[k]
+
+
+@njit(cache=True)
+def _stiffness_times(out, mats, n_forces, w):
+    """out <- K w at these axial forces, K never assembled: K_bending w plus the geometric
+    entries one by one (540 of them at 9 elements per bellows)."""
+    half = mats.half
+    _band_times(out, mats.bending, w, half)
+    for e in range(mats.geo_rows.shape[0]):
+        i = mats.geo_rows[e]
+        out[i] += mats.geo_values[e] * n_forces[mats.geo_beams[e]] * w[i + mats.geo_cols[e] - half]
+
+
+@njit(cache=True)
+def _effective_lower(lower, mats, n_forces, coef_k):
+    """lower <- lower band of m M + k K in _cholesky's column storage: effective_base plus
+    the geometric entries below the diagonal (row i, storage column j: the entry
+    (i, i + j - half), at lower[i + j - half, half - j])."""
+    half = mats.half
+    lower[:, :] = mats.effective_base
+    for e in range(mats.geo_rows.shape[0]):
+        j = mats.geo_cols[e]
+        if j <= half:
+            lower[mats.geo_rows[e] + j - half, half - j] += coef_k * mats.geo_values[e] * n_forces[mats.geo_beams[e]]
 
 
 @njit(cache=True)
@@ -78,6 +179,21 @@ def _state_ok(u, v, mats, scheme):
 
 
 @njit(cache=True)
+def _rest_of_load(r, f, mats, scheme, n_forces, u, v, w, kw):
+    """r <- f - K u - C v with C = a M + b K: f - K (u + b v) - a M v (w, kw: scratch)."""
+    n, half = u.shape[0], mats.half
+    for i in range(n):
+        w[i] = u[i] + scheme.rayleigh_stiffness * v[i]
+    _stiffness_times(kw, mats, n_forces, w)
+    for i in range(n):
+        r[i] = f[i] - kw[i]
+    if scheme.rayleigh_mass != 0.0:
+        _band_times(kw, mats.mass, v, half)
+        for i in range(n):
+            r[i] -= scheme.rayleigh_mass * kw[i]
+
+
+@njit(cache=True)
 def advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, record_dofs):
     """Run len(pressures) HHT steps from (u, v, a) in place; f_old: the load of the previous
     step, f_new: the (constant) load of these steps, pressures (steps, 6) Pa. start: the
@@ -90,41 +206,38 @@ def advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, recor
     effective matrix is singular."""
     n, half = u.shape[0], mats.half
     al, be, ga, dt = scheme.alpha, scheme.beta, scheme.gamma, scheme.dt
+    coef_m = 1.0 + (1.0 - al) * ga * dt * scheme.rayleigh_mass
+    coef_k = (1.0 - al) * be * dt * dt + (1.0 - al) * ga * dt * scheme.rayleigh_stiffness
     width = mats.mass.shape[1]
-    k = np.empty((n, width))
-    c = np.zeros((n, width))
-    eff = np.empty((n, width))
+    eff = np.empty((n, width))  # banded LU storage, for the mass and an unstable arm
+    lower = np.empty((n, half + 1))
     piv = np.empty(n, dtype=np.int64)
-    damped = scheme.rayleigh_mass != 0.0 or scheme.rayleigh_stiffness != 0.0
+    inv_diag = np.empty(n)
+    n_forces = np.empty(6)
     r = np.empty(n)
+    w = np.empty(n)
+    kw = np.empty(n)
     u_mix = np.empty(n)
     v_mix = np.empty(n)
     u_pred = np.empty(n)
     v_pred = np.empty(n)
+    f_mix = np.empty(n)
     for s in range(pressures.shape[0]):
-        _stiffness(k, mats, pressures[s])
-        if damped:
-            for i in range(n):
-                for j in range(2 * half + 1):
-                    c[i, j] = scheme.rayleigh_mass * mats.mass[i, j] + scheme.rayleigh_stiffness * k[i, j]
+        _axial_forces(n_forces, mats, pressures[s])
         if start and s == 0:
-            for i in range(n):
-                r[i] = f_new[i] - row_dot(k, i, u, half) - row_dot(c, i, v, half)
+            _rest_of_load(r, f_new, mats, scheme, n_forces, u, v, w, kw)
             eff[:, :] = mats.mass
             band_factor(eff, piv, half)
             band_solve(eff, piv, r, half)
             a[:] = r
             f_old = f_new
-        c_k = (1.0 - al) * be * dt * dt
-        c_c = (1.0 - al) * ga * dt
-        for i in range(n):
-            for j in range(half + 1):  # the lower band: Cholesky reads only that
-                eff[i, j] = mats.mass[i, j] + c_k * k[i, j] + c_c * c[i, j]
-        positive = band_cholesky(eff, half)
-        if not positive:
+        _effective_lower(lower, mats, n_forces, coef_k)
+        positive = _cholesky(lower, inv_diag, half)
+        if not positive:  # an unstable arm: banded LU of the whole band
+            _stiffness(eff, mats, n_forces)
             for i in range(n):
                 for j in range(width):
-                    eff[i, j] = mats.mass[i, j] + c_k * k[i, j] + c_c * c[i, j]
+                    eff[i, j] = coef_m * mats.mass[i, j] + coef_k * eff[i, j]
             band_factor(eff, piv, half)
             for i in range(n):
                 if eff[i, half] == 0.0:
@@ -134,12 +247,10 @@ def advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, recor
             v_pred[i] = v[i] + dt * (1.0 - ga) * a[i]
             u_mix[i] = (1.0 - al) * u_pred[i] + al * u[i]
             v_mix[i] = (1.0 - al) * v_pred[i] + al * v[i]
-        for i in range(n):
-            r[i] = (1.0 - al) * f_new[i] + al * f_old[i] - row_dot(k, i, u_mix, half)
-            if damped:
-                r[i] -= row_dot(c, i, v_mix, half)
+            f_mix[i] = (1.0 - al) * f_new[i] + al * f_old[i]
+        _rest_of_load(r, f_mix, mats, scheme, n_forces, u_mix, v_mix, w, kw)
         if positive:
-            cholesky_solve(eff, r, half)
+            _cholesky_solve(lower, inv_diag, r, half)
         else:
             band_solve(eff, piv, r, half)
         for i in range(n):
