@@ -2,6 +2,8 @@
 and a batch is its simulations run one by one."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -9,6 +11,7 @@ from bha_ros.errors import BhaError
 from bha_ros.model.batch import simulate_batch
 from bha_ros.model.build import build_model
 from bha_ros.model.full import FullArmModel
+from bha_ros.model.paper import PaperModel
 
 RNG = np.random.default_rng(5)
 
@@ -38,10 +41,12 @@ def test_run_and_advance_take_the_steps_step_takes(config, top):
     assert last.time_s == pytest.approx(snaps[-1].time_s)
 
 
-def test_paper_compiled_steps_match_the_dense_numpy_integrator():
+@pytest.mark.parametrize("rho_inf, rayleigh", [(1.0, (0.0, 0.0)), (0.8, (0.3, 1e-4))])
+def test_paper_compiled_steps_match_the_dense_numpy_integrator(rho_inf, rayleigh):
     pressures = _walk(200, 3000.0, 100.0)
-    compiled = build_model("config/paper.yaml")
-    dense = build_model("config/paper.yaml")
+    params = dataclasses.replace(build_model("config/paper.yaml").params, rho_inf=rho_inf,
+                                 rayleigh_mass_1_s=rayleigh[0], rayleigh_stiffness_s=rayleigh[1])
+    compiled, dense = PaperModel(params), PaperModel(params)
     dense.compiled = False
     for model in (compiled, dense):
         model.reset()

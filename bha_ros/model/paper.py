@@ -105,16 +105,6 @@ def axial_force_n(pressure_pa, flow_velocity_m_s, mean_radius_m: float, fluid_de
             - fluid_density_kg_m3 * flow_area_m2 * np.asarray(flow_velocity_m_s) ** 2)
 
 
-def _lower_by_columns(dense: np.ndarray, half: int) -> np.ndarray:
-    """(n, n) symmetric matrix -> its lower band by columns, (n, half + 1): entry (k + d, k)
-    at [k, d] (zero beyond the last row), the storage of paper_kernel's Cholesky."""
-    n = dense.shape[0]
-    out = np.zeros((n, half + 1))
-    for d in range(half + 1):
-        out[:n - d, d] = dense[np.arange(d, n), np.arange(n - d)]
-    return out
-
-
 def build_arm_structure(params: PaperParameters) -> PlanarStructure:
     """Base clamped, three bellows base -> plate 1, three bellows plate 1 -> plate 2."""
     length = params.bellows_length_m
@@ -187,6 +177,12 @@ class PaperModel:
         self._plate_theta = reduced[[2 * PLATE_1 + 1, 2 * PLATE_2 + 1]]
         self._plate_z = s.joint_z_m[[PLATE_1, PLATE_2]]
         self._lengths = np.full(len(BELLOWS_NAMES), params.bellows_length_m)
+        self._node_template = np.zeros(self._node_w.shape + (3,))
+        self._node_template[..., 2] = self._node_z
+        self._plate_template = np.zeros((2, 7))
+        self._plate_template[:, 2] = self._plate_z
+        self._flow_list = [float(v) for v in params.flow_velocities_m_s]
+        self._u0 = np.zeros(s.ndof + 1)
         self._w_dofs = np.flatnonzero(s.free % 2 == 0)
         self._theta_dofs = np.flatnonzero(s.free % 2 == 1)
         self._max_w_m = MAX_DISPLACEMENT_ARM_LENGTHS * 2.0 * params.bellows_length_m
@@ -195,8 +191,11 @@ class PaperModel:
         self._cache: OrderedDict[bytes, _PressureState] = OrderedDict()
         self.compiled = paper_kernel.AVAILABLE  # False: every step by HHTIntegrator (numpy)
         self._perm, self._mats, self._scheme = self._compiled_matrices()
+        self._mats_fields, self._scheme_fields = tuple(self._mats), tuple(self._scheme)  # see paper_kernel.advance
         position = np.argsort(self._perm)  # of each DOF in the compiled order
         self._record_dofs = position[[self._tip_w, self._tip_theta]]
+        self._configured_load_permuted = self._configured_load[self._perm]
+        self._no_record = np.empty((0, 2))
         self.reset()
 
     def _compiled_matrices(self):
@@ -219,7 +218,9 @@ class PaperModel:
         coef_m, coef_k = paper_kernel.effective_coefficients(scheme)
         mats = paper_kernel.PaperMatrices(
             half=half, mass=banded.to_band(mass, half), bending=banded.to_band(bending, half),
-            effective_base=_lower_by_columns(coef_m * mass + coef_k * bending, half),
+            mass_diagonals=paper_kernel.by_diagonals(mass, half),
+            bending_diagonals=paper_kernel.by_diagonals(bending, half),
+            effective_base=paper_kernel.lower_by_columns(coef_m * mass + coef_k * bending, half),
             geo_rows=rows, geo_cols=cols, geo_beams=beams, geo_values=stacked[beams, rows, cols],
             pressure_area=math.pi * p.mean_radius_m**2,
             flow_force=p.fluid_density_kg_m3 * p.flow_area_m2 * np.asarray(p.flow_velocities_m_s, float) ** 2,
@@ -408,23 +409,27 @@ class PaperModel:
                           tip_position_m=tip, tip_rotation=rot,
                           bellows_lengths_m=np.tile(self._lengths, (steps, 1)))
 
+    def _load_in_kernel_order(self, f: np.ndarray) -> np.ndarray:
+        if f is self._configured_load:  # the usual load: permuted once
+            return self._configured_load_permuted
+        return f[self._perm]
+
     def _advance_compiled(self, pressures: np.ndarray, f: np.ndarray, record: np.ndarray | None = None) -> None:
-        perm = self._perm
-        u, v = self._u[perm], self._v[perm]
+        perm = self._perm  # the state in the kernel's DOF order
         start = self._a is None
-        a = np.zeros_like(u) if self._a is None else self._a[perm]
-        f_old = f if start else self._f
-        rows = np.empty((0, 2)) if record is None else record
-        done = paper_kernel.advance(u, v, a, f_old[perm], f[perm], pressures, self._mats, self._scheme, start,
-                                    rows, self._record_dofs)
+        u, v = self._u[perm], self._v[perm]
+        a = u.copy() if self._a is None else self._a[perm]  # start: solved from the equation of motion
+        f_new = self._load_in_kernel_order(f)
+        f_old = f_new if start else self._load_in_kernel_order(self._f)
+        done = paper_kernel.advance(u, v, a, f_old, f_new, pressures, self._mats_fields, self._scheme_fields, start,
+                                    self._no_record if record is None else record, self._record_dofs)
         if done == -1:
             raise health.NumericalFault(f"time step at t = {self._time_s + self.dt_s:.4f} s: the HHT "
                                         "effective matrix is singular at these pressures")
         if done > 0:
-            self._u[perm], self._v[perm] = u, v
             if self._a is None:
-                self._a = np.empty_like(u)
-            self._a[perm] = a
+                self._a = np.empty_like(a)
+            self._u[perm], self._v[perm], self._a[perm] = u, v, a
             self._f, self._p = f, pressures[done - 1].copy()
             self._steps += done
             self._time_s = self._steps * self.dt_s
@@ -466,8 +471,8 @@ class PaperModel:
 
     def _extra(self, pressures_pa: np.ndarray) -> dict:
         p = self.params
-        return {"axial_forces_n": p.axial_forces_n(pressures_pa).tolist(),
-                "flow_velocities_m_s": [float(v) for v in p.flow_velocities_m_s],
+        axial = self._mats.pressure_area * pressures_pa - self._mats.flow_force  # as PaperParameters.axial_forces_n
+        return {"axial_forces_n": axial.tolist(), "flow_velocities_m_s": list(self._flow_list),
                 "elements_per_bellows": p.elements_per_bellows, "mass_matrix": p.mass_matrix}
 
     # ---- beyond the protocol ------------------------------------------------------------
@@ -513,24 +518,24 @@ class PaperModel:
 
     def _make_snapshot(self, time_s: float, p: np.ndarray, u: np.ndarray, v: np.ndarray,
                        extra: dict) -> ArmSnapshot:
-        u0 = np.append(u, 0.0)
-        nodes = np.zeros(self._node_w.shape + (3,))
+        u0 = self._u0
+        u0[:-1] = u  # the appended zero: what a fixed DOF reads
+        nodes = self._node_template.copy()
         nodes[..., 0] = u0[self._node_w]
-        nodes[..., 2] = self._node_z
-        slope = u0[self._plate_theta]
-        half = 0.5 * np.arctan(slope)
-        # Planar rotation about +y by the backbone tangent's angle from +z.
-        plates = np.zeros((2, 7))
-        plates[:, 0] = u0[self._plate_w]
-        plates[:, 2] = self._plate_z
-        plates[:, 4] = np.sin(half)
-        plates[:, 6] = np.cos(half)
+        plates = self._plate_template.copy()  # x, z set; y and the quaternion's x, z are 0
         velocity = np.zeros(6)
         velocity[0] = v[self._tip_w]
-        velocity[4] = v[self._tip_theta] / (1.0 + slope[-1] ** 2)
+        for k in range(2):
+            slope = float(u0[self._plate_theta[k]])
+            half = 0.5 * math.atan(slope)  # planar rotation about +y by the tangent's angle from +z
+            plates[k, 0] = u0[self._plate_w[k]]
+            plates[k, 4] = math.sin(half)
+            plates[k, 6] = math.cos(half)
+        velocity[4] = v[self._tip_theta] / (1.0 + slope * slope)
         return ArmSnapshot(time_s=float(time_s), pressures_pa=p.copy(), node_positions_m=list(nodes),
                            bellows_lengths_m=self._lengths.copy(), plate_poses=plates,
-                           tip_velocity=velocity, extra=dict(extra))
+                           tip_velocity=velocity, extra=extra)
+
 
 def from_config(root: Section, *, elements_per_bellows: int | None = None, mass: str | None = None,
                 pressure_pa: float | None = None, flow_velocity_m_s: float | None = None,

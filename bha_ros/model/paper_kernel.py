@@ -9,6 +9,12 @@ DOFs are ordered by height along the arm (PaperModel builds the permutation), so
 matrix is banded with a half bandwidth of about 7 whatever the mesh: a step costs O(n) instead
 of the O(n^3) of a dense factorisation.
 
+Storage for speed (loops of a fixed length the compiler vectorises): the bending stiffness
+and the mass by diagonals, products with vectors padded by `half` zeros at both ends; the
+effective matrix's lower band by columns, padded by `half` identity rows at the end (so
+every column has `half` entries below its diagonal). K itself is never assembled: K w is
+K_bending w plus the geometric entries one by one.
+
 The arguments: `mats` (PaperMatrices: banded matrices and the geometric entries), `scheme`
 (PaperScheme: HHT and Rayleigh coefficients, dt, state bounds) and the state (u, v, a) in
 that DOF order, updated in place.
@@ -29,15 +35,17 @@ __all__ = ["AVAILABLE", "PaperMatrices", "PaperScheme", "advance"]
 
 
 class PaperMatrices(NamedTuple):
-    """The paper model's matrices in banded storage (banded.py), DOFs in height order."""
+    """The paper model's matrices, DOFs in height order (n of them; h: half bandwidth)."""
 
-    half: int                  # half bandwidth
-    mass: np.ndarray           # (n, 3 half + 1)
-    bending: np.ndarray        # (n, 3 half + 1) bending stiffness
-    effective_base: np.ndarray  # (n, half + 1) effective matrix at zero axial force, lower band by
-                               # columns: entry (k + d, k) at [k, d]
+    half: int                  # h
+    mass: np.ndarray           # (n, 3 h + 1) banded storage of banded.py
+    bending: np.ndarray        # (n, 3 h + 1) bending stiffness, banded storage of banded.py
+    mass_diagonals: np.ndarray     # (2 h + 1, n): entry (i, i + d - h) at [d, i], 0 outside the matrix
+    bending_diagonals: np.ndarray  # (2 h + 1, n), as mass_diagonals
+    effective_base: np.ndarray  # (n + h, h + 1) effective matrix at zero axial force, lower band by
+                               # columns: entry (k + d, k) at [k, d]; rows n.. identity
     geo_rows: np.ndarray       # (n_e,) row of each beam's geometric-stiffness entry in the storage
-    geo_cols: np.ndarray       # (n_e,) its storage column
+    geo_cols: np.ndarray       # (n_e,) its storage column (of banded.py's storage)
     geo_beams: np.ndarray      # (n_e,) its beam
     geo_values: np.ndarray     # (n_e,) its value for a unit axial force (1 N) in that beam
     pressure_area: float       # pi R^2, m^2
@@ -67,6 +75,28 @@ def effective_coefficients(scheme: PaperScheme) -> tuple[float, float]:
     return 1.0 + c_c * scheme.rayleigh_mass, c_k + c_c * scheme.rayleigh_stiffness
 
 
+def by_diagonals(dense: np.ndarray, half: int) -> np.ndarray:
+    """(n, n) matrix -> (2 half + 1, n), entry (i, i + d - half) at [d, i] (0 outside)."""
+    n = dense.shape[0]
+    out = np.zeros((2 * half + 1, n))
+    for d in range(2 * half + 1):
+        off = d - half
+        rows = np.arange(max(0, -off), min(n, n - off))
+        out[d, rows] = dense[rows, rows + off]
+    return out
+
+
+def lower_by_columns(dense: np.ndarray, half: int) -> np.ndarray:
+    """(n, n) symmetric matrix -> its lower band by columns, (n + half, half + 1): entry
+    (k + d, k) at [k, d] (0 beyond the last row), then `half` identity rows."""
+    n = dense.shape[0]
+    out = np.zeros((n + half, half + 1))
+    for d in range(half + 1):
+        out[:n - d, d] = dense[np.arange(d, n), np.arange(n - d)]
+    out[n:, 0] = 1.0
+    return out
+
+
 @njit(cache=True)
 def _axial_forces(out, mats, pressures):
     """out <- N_b = p_b pi R^2 - rho_f A_f V_b^2 per beam, N."""
@@ -76,86 +106,73 @@ def _axial_forces(out, mats, pressures):
 
 @njit(cache=True)
 def _stiffness(out, mats, n_forces):
-    """out <- K at these axial forces (banded, full storage width)."""
+    """out <- K at these axial forces (banded.py's storage)."""
     out[:, :] = mats.bending
     for e in range(mats.geo_rows.shape[0]):
         out[mats.geo_rows[e], mats.geo_cols[e]] += mats.geo_values[e] * n_forces[mats.geo_beams[e]]
 
 
 @njit(cache=True, fastmath=_REORDER)
-def _band_times(out, band, w, half):
-    """out <- A w for the banded A (half bandwidth `half`)."""
-    n = w.shape[0]
+def _diagonals_times(out, diagonals, padded, half):
+    """out <- A x for A by diagonals; padded: x with `half` zeros on either side."""
+    n = out.shape[0]
     for i in range(n):
-        acc = 0.0
-        row = band[i]
-        for j in range(max(0, i - half), min(n, i + half + 1)):
-            acc += row[j - i + half] * w[j]
-        out[i] = acc
+        out[i] = 0.0
+    for d in range(2 * half + 1):
+        diagonal = diagonals[d]
+        for i in range(n):
+            out[i] += diagonal[i] * padded[i + d]
 
 
 @njit(cache=True, fastmath=_REORDER)
-def _cholesky(lower, inv_diag, half):
-    """Cholesky factor L (A = L L^T) of a symmetric banded A given by its lower band in
-    column storage (entry (k + d, k) at lower[k, d], d = 0..half), in place, column by
-    column (contiguous rows of the storage); inv_diag <- 1 / diag(L). False if A is not
-    positive definite (lower is then partly overwritten)."""
-    n = lower.shape[0]
+def _factor(lower, inv_diag, n, half):
+    """A = L D L^T (L unit lower triangular, D diagonal) of A given by its lower band
+    (effective_base's storage), in place: L below the diagonal, D on it, column by column;
+    inv_diag[:n] <- 1 / D. No square roots: one division per column is all that lies on
+    the chain from one column to the next. False if A is not positive definite (some
+    D <= 0; lower is then partly overwritten)."""
     for k in range(n):
         col = lower[k]
         d = col[0]
         if not d > 0.0:
             return False
-        d = np.sqrt(d)
-        col[0] = d
         inv = 1.0 / d
         inv_diag[k] = inv
-        m = min(half, n - 1 - k)
-        for t in range(1, m + 1):
-            col[t] *= inv
-        for t in range(1, m + 1):
-            l_tk = col[t]
-            if l_tk == 0.0:  # most of the band of three interleaved bellows stays zero
+        for t in range(1, half + 1):
+            a_tk = col[t]
+            if a_tk == 0.0:  # most of the band of three interleaved bellows stays zero
                 continue
+            l_tk = a_tk * inv
             target = lower[k + t]
-            for q in range(t, m + 1):
-                target[q - t] -= col[q] * l_tk
+            for q in range(t, half + 1):
+                target[q - t] -= col[q] * l_tk  # A(k+q, k+t) -= L(k+t, k) D(k) L(k+q, k)
+        for t in range(1, half + 1):
+            col[t] *= inv
     return True
 
 
 @njit(cache=True, fastmath=_REORDER)
-def _cholesky_solve(lower, inv_diag, rhs, half):
-    """rhs <- A^-1 rhs with the factor of _cholesky (L y = rhs, then L^T x = y)."""
-    n = rhs.shape[0]
+def _factor_solve(lower, inv_diag, rhs, n, half):
+    """rhs[:n] <- A^-1 rhs[:n] with the factors of _factor (L y = rhs, D z = y, L^T x = z);
+    rhs has `half` zeros after its n values."""
     for k in range(n):
-        y = rhs[k] * inv_diag[k]
-        rhs[k] = y
+        y = rhs[k]
         col = lower[k]
-        for t in range(1, min(half, n - 1 - k) + 1):
+        for t in range(1, half + 1):
             rhs[k + t] -= col[t] * y
+        rhs[k] = y * inv_diag[k]
     for k in range(n - 1, -1, -1):
         col = lower[k]
-        acc = rhs[k]
-        for t in range(1, min(half, n - 1 - k) + 1):
-            acc -= col[t] * rhs[k + t]
-        rhs[k] = acc * inv_diag[k]
-
-
-@njit(cache=True)
-def _stiffness_times(out, mats, n_forces, w):
-    """out <- K w at these axial forces, K never assembled: K_bending w plus the geometric
-    entries one by one (540 of them at 9 elements per bellows)."""
-    half = mats.half
-    _band_times(out, mats.bending, w, half)
-    for e in range(mats.geo_rows.shape[0]):
-        i = mats.geo_rows[e]
-        out[i] += mats.geo_values[e] * n_forces[mats.geo_beams[e]] * w[i + mats.geo_cols[e] - half]
+        acc = 0.0
+        for t in range(1, half + 1):
+            acc += col[t] * rhs[k + t]
+        rhs[k] -= acc
 
 
 @njit(cache=True)
 def _effective_lower(lower, mats, n_forces, coef_k):
-    """lower <- lower band of m M + k K in _cholesky's column storage: effective_base plus
-    the geometric entries below the diagonal (row i, storage column j: the entry
+    """lower <- lower band of m M + k K in effective_base's storage (what _factor reads): effective_base plus the
+    geometric entries below the diagonal (banded.py's row i, column j: the entry
     (i, i + j - half), at lower[i + j - half, half - j])."""
     half = mats.half
     lower[:, :] = mats.effective_base
@@ -179,22 +196,37 @@ def _state_ok(u, v, mats, scheme):
 
 
 @njit(cache=True)
-def _rest_of_load(r, f, mats, scheme, n_forces, u, v, w, kw):
-    """r <- f - K u - C v with C = a M + b K: f - K (u + b v) - a M v (w, kw: scratch)."""
+def _rest_of_load(r, f, mats, scheme, n_forces, u, v, padded, scratch):
+    """r[:n] <- f - K u - C v with C = a M + b K: f - K (u + b v) - a M v (padded: zeros at
+    both ends, scratch: any n values)."""
     n, half = u.shape[0], mats.half
     for i in range(n):
-        w[i] = u[i] + scheme.rayleigh_stiffness * v[i]
-    _stiffness_times(kw, mats, n_forces, w)
+        padded[half + i] = u[i] + scheme.rayleigh_stiffness * v[i]
+    _diagonals_times(scratch, mats.bending_diagonals, padded, half)
+    for e in range(mats.geo_rows.shape[0]):
+        i = mats.geo_rows[e]
+        scratch[i] += mats.geo_values[e] * n_forces[mats.geo_beams[e]] * padded[i + mats.geo_cols[e]]
     for i in range(n):
-        r[i] = f[i] - kw[i]
+        r[i] = f[i] - scratch[i]
     if scheme.rayleigh_mass != 0.0:
-        _band_times(kw, mats.mass, v, half)
         for i in range(n):
-            r[i] -= scheme.rayleigh_mass * kw[i]
+            padded[half + i] = v[i]
+        _diagonals_times(scratch, mats.mass_diagonals, padded, half)
+        for i in range(n):
+            r[i] -= scheme.rayleigh_mass * scratch[i]
 
 
 @njit(cache=True)
-def advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, record_dofs):
+def advance(u, v, a, f_old, f_new, pressures, mats_fields, scheme_fields, start, record, record_dofs):
+    """_advance with mats and scheme given as plain tuples, tuple(PaperMatrices) and
+    tuple(PaperScheme): a call's arguments are typed several microseconds faster than
+    with the NamedTuples themselves (this runs once per block of steps)."""
+    return _advance(u, v, a, f_old, f_new, pressures, PaperMatrices(*mats_fields), PaperScheme(*scheme_fields),
+                    start, record, record_dofs)
+
+
+@njit(cache=True)
+def _advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, record_dofs):
     """Run len(pressures) HHT steps from (u, v, a) in place; f_old: the load of the previous
     step, f_new: the (constant) load of these steps, pressures (steps, 6) Pa. start: the
     state has no acceleration yet (a is then solved from the equation of motion at the
@@ -210,13 +242,13 @@ def advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, recor
     coef_k = (1.0 - al) * be * dt * dt + (1.0 - al) * ga * dt * scheme.rayleigh_stiffness
     width = mats.mass.shape[1]
     eff = np.empty((n, width))  # banded LU storage, for the mass and an unstable arm
-    lower = np.empty((n, half + 1))
+    lower = np.empty((n + half, half + 1))
     piv = np.empty(n, dtype=np.int64)
     inv_diag = np.empty(n)
     n_forces = np.empty(6)
-    r = np.empty(n)
-    w = np.empty(n)
-    kw = np.empty(n)
+    r = np.zeros(n + half)
+    padded = np.zeros(n + 2 * half)
+    scratch = np.empty(n)
     u_mix = np.empty(n)
     v_mix = np.empty(n)
     u_pred = np.empty(n)
@@ -225,14 +257,14 @@ def advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, recor
     for s in range(pressures.shape[0]):
         _axial_forces(n_forces, mats, pressures[s])
         if start and s == 0:
-            _rest_of_load(r, f_new, mats, scheme, n_forces, u, v, w, kw)
+            _rest_of_load(r, f_new, mats, scheme, n_forces, u, v, padded, scratch)
             eff[:, :] = mats.mass
             band_factor(eff, piv, half)
-            band_solve(eff, piv, r, half)
-            a[:] = r
+            band_solve(eff, piv, r[:n], half)
+            a[:] = r[:n]
             f_old = f_new
         _effective_lower(lower, mats, n_forces, coef_k)
-        positive = _cholesky(lower, inv_diag, half)
+        positive = _factor(lower, inv_diag, n, half)
         if not positive:  # an unstable arm: banded LU of the whole band
             _stiffness(eff, mats, n_forces)
             for i in range(n):
@@ -248,11 +280,11 @@ def advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, recor
             u_mix[i] = (1.0 - al) * u_pred[i] + al * u[i]
             v_mix[i] = (1.0 - al) * v_pred[i] + al * v[i]
             f_mix[i] = (1.0 - al) * f_new[i] + al * f_old[i]
-        _rest_of_load(r, f_mix, mats, scheme, n_forces, u_mix, v_mix, w, kw)
+        _rest_of_load(r, f_mix, mats, scheme, n_forces, u_mix, v_mix, padded, scratch)
         if positive:
-            _cholesky_solve(lower, inv_diag, r, half)
+            _factor_solve(lower, inv_diag, r, n, half)
         else:
-            band_solve(eff, piv, r, half)
+            band_solve(eff, piv, r[:n], half)
         for i in range(n):
             u_mix[i] = u_pred[i] + be * dt * dt * r[i]  # the new state, checked first
             v_mix[i] = v_pred[i] + ga * dt * r[i]
@@ -260,7 +292,7 @@ def advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, recor
             return s
         u[:] = u_mix
         v[:] = v_mix
-        a[:] = r
+        a[:] = r[:n]
         f_old = f_new
         if record.shape[0] > 0:
             for j in range(record_dofs.shape[0]):
