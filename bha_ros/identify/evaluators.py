@@ -1,8 +1,10 @@
 """Where the model runs of a fit are evaluated: in this process, in local worker
 processes (`--workers N`), or on a Dask distributed cluster (`--dask ADDRESS`).
 
-All three map `simulate.run_task` over a list of Tasks and return the Predictions in order;
-results do not depend on which one runs them (each Task is self-contained).
+All three split a list of Tasks into one batch per worker, run each batch with
+`simulate.run_tasks` (one call per worker: the time responses of a batch go through the
+model's batch API) and return the Predictions in the order of the tasks. Results do not
+depend on which one runs them, nor on the split (each Task is self-contained).
 """
 from __future__ import annotations
 
@@ -11,37 +13,55 @@ from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 
 from bha_ros.errors import BhaError
-from bha_ros.identify.simulate import Prediction, Task, run_task
+from bha_ros.identify.simulate import Prediction, Task, run_tasks
+
+
+def split(tasks: Sequence[Task], parts: int) -> list[list[int]]:
+    """Indices of `tasks` in at most `parts` non-empty batches, dealt in turn (tasks come
+    grouped by parameter set, so each batch gets a share of every kind and length)."""
+    count = max(1, min(parts, len(tasks)))
+    return [list(range(k, len(tasks), count)) for k in range(count)] if tasks else []
+
+
+def _gather(tasks: Sequence[Task], batches: list[list[int]], results) -> list[Prediction]:
+    out: list[Prediction | None] = [None] * len(tasks)
+    for indices, predictions in zip(batches, results):
+        for i, prediction in zip(indices, predictions):
+            out[i] = prediction
+    return [p for p in out if p is not None]
 
 
 class SerialEvaluator:
-    """Runs every task here, one after the other."""
+    """Runs every task here, as one batch."""
 
     description = "this process"
 
     def map(self, tasks: Sequence[Task]) -> list[Prediction]:
-        return [run_task(t) for t in tasks]
+        return run_tasks(tasks)
 
     def close(self) -> None:
         pass
 
 
 class ProcessEvaluator:
-    """A pool of `workers` local processes."""
+    """A pool of `workers` local processes, one batch each."""
 
     def __init__(self, workers: int) -> None:
         self.description = f"{workers} local processes"
+        self._workers = workers
         self._pool = ProcessPoolExecutor(max_workers=workers)
 
     def map(self, tasks: Sequence[Task]) -> list[Prediction]:
-        return list(self._pool.map(run_task, tasks))
+        batches = split(tasks, self._workers)
+        return _gather(tasks, batches, self._pool.map(run_tasks, [[tasks[i] for i in b] for b in batches]))
 
     def close(self) -> None:
         self._pool.shutdown(cancel_futures=True)
 
 
 class DaskEvaluator:
-    """The workers of a running dask.distributed scheduler at `address` (or a Client)."""
+    """The workers of a running dask.distributed scheduler at `address` (or a Client), one
+    batch per worker thread."""
 
     def __init__(self, address) -> None:
         try:
@@ -59,10 +79,11 @@ class DaskEvaluator:
         self.description = f"Dask cluster at {self._client.scheduler.address}"
 
     def map(self, tasks: Sequence[Task]) -> list[Prediction]:
-        # pure=False: equal tasks are still run (they are cheap to key, and must not be merged
-        # with a stale result from an earlier fit).
-        futures = self._client.map(run_task, list(tasks), pure=False)
-        return self._client.gather(futures)
+        batches = split(tasks, sum(self._client.nthreads().values()))
+        # pure=False: equal batches are still run (they must not be merged with a stale
+        # result from an earlier fit).
+        futures = self._client.map(run_tasks, [[tasks[i] for i in b] for b in batches], pure=False)
+        return _gather(tasks, batches, self._client.gather(futures))
 
     def close(self) -> None:
         if self._own:

@@ -1,15 +1,19 @@
 """The model runs identification needs, as plain functions of (parameters, inputs).
 
-Every evaluation goes through `run_task`: a picklable Task in, arrays out, so a local
-process pool or a Dask cluster can run them anywhere. This is the one place that calls the
-model; a faster or batched model API replaces the two functions below and nothing else.
+Every evaluation goes through `run_tasks`: a list of picklable Tasks in (one worker's share
+of a batch), arrays out, so a local process pool or a Dask cluster can run them anywhere.
+The time responses of a list run through the batch API (model.batch.simulate_batch: each
+whole response one compiled run, no Python per step), grouped by length. This is the one
+place that calls the model.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from bha_ros.model.batch import simulate_batch
 from bha_ros.model.full.model import FullArmModel
 from bha_ros.model.full.newton import ConvergenceError
 from bha_ros.model.full.params import FullParams
@@ -52,17 +56,27 @@ class Prediction:
         return self.pressures_pa
 
 
-def run_task(task: Task) -> Prediction:
-    """Run one Task (module-level, so process pools and Dask can pickle it)."""
-    if task.kind in ("static", "response") and task.params is None:
-        raise ValueError(f"a {task.kind} task needs the model parameters")
-    if task.kind == "static" and task.params is not None:
-        return static_equilibria(task.params, task.pressures_pa)
-    if task.kind == "response" and task.params is not None:
-        return time_response(task.params, task.pressures_pa)
-    if task.kind == "valve":
-        return valve_response(task.valve, task.pressures_pa, task.dt_s, task.start_pa)
-    raise ValueError(f"unknown task kind {task.kind!r}")
+def run_tasks(tasks: Sequence[Task]) -> list[Prediction]:
+    """Run a list of Tasks, Predictions in the same order (module-level, so process pools
+    and Dask can pickle it). The responses of equal length run as one simulate_batch call."""
+    out: list[Prediction | None] = [None] * len(tasks)
+    responses: dict[int, list[tuple[int, FullParams]]] = {}  # by length: (task, parameters)
+    for i, task in enumerate(tasks):
+        if task.kind in ("static", "response") and task.params is None:
+            raise ValueError(f"a {task.kind} task needs the model parameters")
+        if task.kind == "static" and task.params is not None:
+            out[i] = static_equilibria(task.params, task.pressures_pa)
+        elif task.kind == "response" and task.params is not None:
+            responses.setdefault(len(task.pressures_pa), []).append((i, task.params))
+        elif task.kind == "valve":
+            out[i] = valve_response(task.valve, task.pressures_pa, task.dt_s, task.start_pa)
+        else:
+            raise ValueError(f"unknown task kind {task.kind!r}")
+    for group in responses.values():
+        predictions = time_responses([p for _, p in group], [tasks[i].pressures_pa for i, _ in group])
+        for (i, _), prediction in zip(group, predictions):
+            out[i] = prediction
+    return [p for p in out if p is not None]
 
 
 def static_equilibria(params: FullParams, pressures_pa: np.ndarray) -> Prediction:
@@ -78,17 +92,36 @@ def static_equilibria(params: FullParams, pressures_pa: np.ndarray) -> Predictio
 
 
 def time_response(params: FullParams, pressures_pa: np.ndarray) -> Prediction:
-    model = FullArmModel(params)
-    tips, lengths = np.full((len(pressures_pa), 3), np.nan), np.full((len(pressures_pa), 6), np.nan)
-    try:
-        snap = model.reset(pressures_pa[0])
+    """The response to pressures_pa (n, 6) from the equilibrium at its first row."""
+    return time_responses([params], [pressures_pa])[0]
+
+
+def time_responses(params: Sequence[FullParams], pressures_pa: Sequence[np.ndarray]) -> list[Prediction]:
+    """time_response of each (parameters, pressures) pair; the pressure sequences of one
+    call have one length. Row 0 of each is the equilibrium at its first pressures, the rest
+    one simulate_batch run of all (a response that fails stays NaN from there on)."""
+    steps = len(pressures_pa[0])
+    models: list[tuple[int, FullArmModel]] = []  # (response, its model) of those that start
+    sequences, out = [], []
+    for p, u in zip(params, pressures_pa):
+        tips, lengths = np.full((steps, 3), np.nan), np.full((steps, 6), np.nan)
+        out.append(Prediction(tips, lengths))
+        model = FullArmModel(p)
+        try:
+            snap = model.reset(u[0])
+        except ConvergenceError:
+            continue  # no equilibrium to start from: all NaN, a large residual
         tips[0], lengths[0] = snap.tip_position_m, snap.bellows_lengths_m
-        for k in range(1, len(pressures_pa)):
-            snap = model.step(pressures_pa[k])
-            tips[k], lengths[k] = snap.tip_position_m, snap.bellows_lengths_m
-    except ConvergenceError:
-        pass  # the rest of the response stays NaN: a large residual
-    return Prediction(tips, lengths)
+        if steps > 1:
+            models.append((len(out) - 1, model))
+            sequences.append(u)
+    if models:
+        batch = simulate_batch([m for _, m in models], np.stack([u[1:] for u in sequences]),
+                               start_pa=np.stack([u[0] for u in sequences]))
+        for k, (i, _) in enumerate(models):
+            out[i].tip_m[1:] = batch.tip_position_m[k]
+            out[i].bellows_lengths_m[1:] = batch.bellows_lengths_m[k]
+    return out
 
 
 def valve_response(valve: tuple[float, float], commands_pa: np.ndarray, dt_s: float,
