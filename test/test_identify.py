@@ -28,10 +28,12 @@ from bha_ros.identify.excitation import Excitation, Segment, design_excitation
 from bha_ros.identify.parameters import check_names, with_factors
 from bha_ros.identify.pipeline import Options, identify
 from bha_ros.identify.recording import read_recording
+from bha_ros.identify.simulate import valve_responses
 from bha_ros.identify.synthetic import simulate_to_bags
 from bha_ros.model.build import build_model
 from bha_ros.model.full import FullArmModel, params_from_config
 from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.model.valves import ValveModel
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config" / "arm.yaml"
@@ -165,9 +167,17 @@ def _equal_pressure_staircase() -> Excitation:
     return Excitation(50.0, np.arange(len(values)) / 50.0, values, (Segment("staircase", 0.0, len(values) / 50.0),))
 
 
-def test_too_little_excitation_reports_unidentifiable_parameters(tmp_path):
-    bag, = simulate_to_bags({tmp_path / "stretch_only": (0.0, 0.0)}, _truth(), _equal_pressure_staircase(),
-                            valve=TRUE_VALVE)
+@pytest.fixture(scope="module")
+def stretch_bag(tmp_path_factory) -> Path:
+    """The equal-pressure staircase, simulated once, recorded with arm_state (bellows lengths)
+    besides the tip pose."""
+    bag, = simulate_to_bags({tmp_path_factory.mktemp("stretch") / "stretch_only": (0.0, 0.0)}, _truth(),
+                            _equal_pressure_staircase(), valve=TRUE_VALVE, arm_state=True)
+    return bag
+
+
+def test_too_little_excitation_reports_unidentifiable_parameters(stretch_bag, tmp_path):
+    bag = stretch_bag
     out = tmp_path / "fitted.yaml"
     proc = subprocess.run([sys.executable, "-m", "bha_ros", "identify", str(bag), "--config", str(CONFIG),
                            "--fit", "bellows_offset", "effective_area", "axial_stiffness", "--out", str(out),
@@ -298,10 +308,21 @@ def test_excite_refuses_bad_input_before_starting_anything(capsys, args, message
     assert not Path("/tmp/never-written-bag").exists()
 
 
-def test_bellows_lengths_of_arm_state_fit_as_well_as_the_tip(tmp_path):
-    bag, = simulate_to_bags({tmp_path / "lengths": (0.0, 0.0)}, _truth(), _equal_pressure_staircase(),
-                            valve=TRUE_VALVE, arm_state=True)
+def test_bellows_lengths_of_arm_state_fit_as_well_as_the_tip(stretch_bag):
+    bag = stretch_bag
     rec = read_recording(bag, measure="lengths")
     assert rec.measured.values.shape[1] == 6
     result = identify(rec, _start_params(), START_VALVE, check_names(["effective_area"]), SerialEvaluator())
     assert result.stages[0].factors()["effective_area"] == pytest.approx(1.2, rel=0.02)
+
+
+def test_valve_responses_of_many_valves_at_once_are_the_valve_model_per_valve():
+    rng = np.random.default_rng(3)
+    commands = np.clip(np.cumsum(rng.normal(0.0, 2e4, (300, 6)), axis=0), 0.0, 1.5e5)
+    start = np.full(6, 2e4)
+    valves = [(0.05, 1.5e6), (0.0, 1.5e6), (0.08, 0.0), (0.0, 0.0), (0.02, 3e5)]
+    batch = valve_responses(valves, commands, 0.01, start)
+    for valve, prediction in zip(valves, batch):
+        model = ValveModel(6, *valve)
+        model.reset(start)
+        assert np.array_equal(prediction.valve_pressures(), np.array([model.step(c, 0.01) for c in commands]))

@@ -61,6 +61,7 @@ def run_tasks(tasks: Sequence[Task]) -> list[Prediction]:
     and Dask can pickle it). The responses of equal length run as one simulate_batch call."""
     out: list[Prediction | None] = [None] * len(tasks)
     responses: dict[int, list[tuple[int, FullParams]]] = {}  # by length: (task, parameters)
+    valves: dict[int, list[int]] = {}  # by command array
     for i, task in enumerate(tasks):
         if task.kind in ("static", "response") and task.params is None:
             raise ValueError(f"a {task.kind} task needs the model parameters")
@@ -69,14 +70,27 @@ def run_tasks(tasks: Sequence[Task]) -> list[Prediction]:
         elif task.kind == "response" and task.params is not None:
             responses.setdefault(len(task.pressures_pa), []).append((i, task.params))
         elif task.kind == "valve":
-            out[i] = valve_response(task.valve, task.pressures_pa, task.dt_s, task.start_pa)
+            valves.setdefault(id(task.pressures_pa), []).append(i)
         else:
             raise ValueError(f"unknown task kind {task.kind!r}")
+    for indices in valves.values():
+        first = tasks[indices[0]]
+        alike = [i for i in indices if tasks[i].dt_s == first.dt_s
+                 and _same(tasks[i].start_pa, first.start_pa)]
+        for i, prediction in zip(alike, valve_responses([tasks[i].valve for i in alike], first.pressures_pa,
+                                                        first.dt_s, first.start_pa)):
+            out[i] = prediction
+        for i in set(indices) - set(alike):
+            out[i] = valve_response(tasks[i].valve, tasks[i].pressures_pa, tasks[i].dt_s, tasks[i].start_pa)
     for group in responses.values():
         predictions = time_responses([p for _, p in group], [tasks[i].pressures_pa for i, _ in group])
         for (i, _), prediction in zip(group, predictions):
             out[i] = prediction
     return [p for p in out if p is not None]
+
+
+def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    return (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
 
 
 def static_equilibria(params: FullParams, pressures_pa: np.ndarray) -> Prediction:
@@ -131,3 +145,23 @@ def valve_response(valve: tuple[float, float], commands_pa: np.ndarray, dt_s: fl
     out = np.array([model.step(c, dt_s) for c in commands_pa])
     empty = np.zeros((len(out), 0))
     return Prediction(empty, empty, out)
+
+
+def valve_responses(valves: Sequence[tuple[float, float]], commands_pa: np.ndarray, dt_s: float,
+                    start_pa: np.ndarray | None) -> list[Prediction]:
+    """valve_response of each (time constant s, rate limit Pa/s) for the same commands:
+    ValveModel's step (lag integrated exactly, then the rate cap) for all of them in one
+    loop over the steps, a row per valve pair (test_identify checks it against ValveModel)."""
+    if any(tau < 0 or rate < 0 for tau, rate in valves):
+        raise ValueError(f"valve time constants and rate limits must be >= 0, got {list(valves)}")
+    n = len(valves)
+    decay = np.array([[float(np.exp(-dt_s / tau)) if tau > 0 else 0.0] for tau, _ in valves])
+    cap = np.array([[rate * dt_s if rate > 0 else np.inf] for _, rate in valves])
+    p = np.zeros((n, commands_pa.shape[1])) if start_pa is None else np.tile(np.asarray(start_pa, float), (n, 1))
+    out = np.empty((n, len(commands_pa), commands_pa.shape[1]))
+    for k, command in enumerate(commands_pa):
+        delta = np.clip(command + (p - command) * decay - p, -cap, cap)
+        p = p + delta
+        out[:, k] = p
+    empty = np.zeros((len(commands_pa), 0))
+    return [Prediction(empty, empty, o) for o in out]
