@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bha_ros.identify.simulate import valve_responses
 from bha_ros.model.build import build_model
 
 
@@ -26,6 +27,7 @@ def main() -> int:
         model.step(pressures)
     paper = build_model(root / "config" / "paper.yaml")
     paper.advance(np.tile(paper.params.pressures_pa, (3, 1)))
+    valve_responses([(0.05, 1.5e6)], np.tile(pressures, (3, 1)), 0.01, None)  # bha identify's valve stage
     print(f"[setup] model kernels compiled and cached ({time.monotonic() - start:.0f} s)")
     return 0
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bha_ros.model.banded import njit
 from bha_ros.model.batch import simulate_batch
 from bha_ros.model.full.model import FullArmModel
 from bha_ros.model.full.newton import ConvergenceError
@@ -89,6 +90,18 @@ def run_tasks(tasks: Sequence[Task]) -> list[Prediction]:
     return [p for p in out if p is not None]
 
 
+@njit(cache=True)
+def _valve_steps(commands, decay, cap, p, out):
+    """out[j, k] <- p[j] after step k of valve j (p updated in place): ValveModel.step's
+    operations in its order, so the same numbers (compiled: one step costs nanoseconds)."""
+    for k in range(commands.shape[0]):
+        for j in range(p.shape[0]):
+            for c in range(p.shape[1]):
+                delta = commands[k, c] + (p[j, c] - commands[k, c]) * decay[j] - p[j, c]
+                p[j, c] += min(max(delta, -cap[j]), cap[j])
+                out[j, k, c] = p[j, c]
+
+
 def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:
     return (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
 
@@ -155,13 +168,10 @@ def valve_responses(valves: Sequence[tuple[float, float]], commands_pa: np.ndarr
     if any(tau < 0 or rate < 0 for tau, rate in valves):
         raise ValueError(f"valve time constants and rate limits must be >= 0, got {list(valves)}")
     n = len(valves)
-    decay = np.array([[float(np.exp(-dt_s / tau)) if tau > 0 else 0.0] for tau, _ in valves])
-    cap = np.array([[rate * dt_s if rate > 0 else np.inf] for _, rate in valves])
+    decay = np.array([float(np.exp(-dt_s / tau)) if tau > 0 else 0.0 for tau, _ in valves])
+    cap = np.array([rate * dt_s if rate > 0 else np.inf for _, rate in valves])
     p = np.zeros((n, commands_pa.shape[1])) if start_pa is None else np.tile(np.asarray(start_pa, float), (n, 1))
     out = np.empty((n, len(commands_pa), commands_pa.shape[1]))
-    for k, command in enumerate(commands_pa):
-        delta = np.clip(command + (p - command) * decay - p, -cap, cap)
-        p = p + delta
-        out[:, k] = p
+    _valve_steps(np.ascontiguousarray(commands_pa, dtype=float), decay, cap, p, out)
     empty = np.zeros((len(commands_pa), 0))
     return [Prediction(empty, empty, o) for o in out]
