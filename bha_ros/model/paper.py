@@ -221,6 +221,7 @@ class PaperModel:
             mass_diagonals=paper_kernel.by_diagonals(mass, half),
             bending_diagonals=paper_kernel.by_diagonals(bending, half),
             effective_base=paper_kernel.lower_by_columns(coef_m * mass + coef_k * bending, half),
+            **paper_kernel.split_geometric(geometric, half),
             geo_rows=rows, geo_cols=cols, geo_beams=beams, geo_values=stacked[beams, rows, cols],
             pressure_area=math.pi * p.mean_radius_m**2,
             flow_force=p.fluid_density_kg_m3 * p.flow_area_m2 * np.asarray(p.flow_velocities_m_s, float) ** 2,

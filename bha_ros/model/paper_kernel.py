@@ -13,7 +13,8 @@ Storage for speed (loops of a fixed length the compiler vectorises): the bending
 and the mass by diagonals, products with vectors padded by `half` zeros at both ends; the
 effective matrix's lower band by columns, padded by `half` identity rows at the end (so
 every column has `half` entries below its diagonal). K itself is never assembled: K w is
-K_bending w plus the geometric entries one by one.
+K_bending w plus the geometric part, by diagonals scaled per row by the force of the row's
+bellows, and the few entries of the plates' rows one by one.
 
 The arguments: `mats` (PaperMatrices: banded matrices and the geometric entries), `scheme`
 (PaperScheme: HHT and Rayleigh coefficients, dt, state bounds) and the state (u, v, a) in
@@ -44,6 +45,22 @@ class PaperMatrices(NamedTuple):
     bending_diagonals: np.ndarray  # (2 h + 1, n), as mass_diagonals
     effective_base: np.ndarray  # (n + h, h + 1) effective matrix at zero axial force, lower band by
                                # columns: entry (k + d, k) at [k, d]; rows n.. identity
+    # The geometric stiffness sum_b N_b G_b, split for vectorised loops: a row of a node
+    # inside a bellows holds entries of that bellows only (row_beam; -1 for a plate's rows,
+    # shared by the bellows meeting there).
+    row_beam: np.ndarray       # (n,) bellows of each row, -1 for a plate's
+    geo_diagonals: np.ndarray  # (2 h + 1, n) unit-force G of the bellows rows, by diagonals (plate rows 0)
+    plate_rows: np.ndarray     # (n_p,) the plate rows' entries: row,
+    plate_cols: np.ndarray     # (n_p,) column in banded.py's storage,
+    plate_beams: np.ndarray    # (n_p,) bellows,
+    plate_values: np.ndarray   # (n_p,) value at a unit force
+    lower_by_row: np.ndarray   # (n + h, h + 1) lower band by columns (effective_base's storage) of the
+                               # entries in a bellows row (force: that row's bellows)
+    lower_by_col: np.ndarray   # (n + h, h + 1) of the other entries in a bellows column (its bellows)
+    shared_k: np.ndarray       # (n_s,) the rest (plate row and column): storage row,
+    shared_d: np.ndarray       # (n_s,) storage column,
+    shared_beams: np.ndarray   # (n_s,) bellows,
+    shared_values: np.ndarray  # (n_s,) value at a unit force
     geo_rows: np.ndarray       # (n_e,) row of each beam's geometric-stiffness entry in the storage
     geo_cols: np.ndarray       # (n_e,) its storage column (of banded.py's storage)
     geo_beams: np.ndarray      # (n_e,) its beam
@@ -95,6 +112,53 @@ def lower_by_columns(dense: np.ndarray, half: int) -> np.ndarray:
         out[:n - d, d] = dense[np.arange(d, n), np.arange(n - d)]
     out[n:, 0] = 1.0
     return out
+
+
+def split_geometric(unit_geometric: list[np.ndarray], half: int) -> dict[str, np.ndarray]:
+    """The PaperMatrices fields row_beam .. shared_values from each bellows' (n, n) geometric
+    stiffness at a unit axial force (DOFs in the kernel's order)."""
+    n = unit_geometric[0].shape[0]
+    touched = np.array([np.any(g != 0.0, axis=1) for g in unit_geometric])  # (6, n)
+    row_beam = np.where(touched.sum(axis=0) == 1, np.argmax(touched, axis=0), -1)
+    geo_diagonals = np.zeros((2 * half + 1, n))
+    plate: list[tuple[int, int, int, float]] = []
+    lower_by_row, lower_by_col = np.zeros((n + half, half + 1)), np.zeros((n + half, half + 1))
+    shared: list[tuple[int, int, int, float]] = []
+    for b, g in enumerate(unit_geometric):
+        for i, j in zip(*np.nonzero(g)):
+            if abs(i - j) > half:
+                raise ValueError(f"geometric entry ({i}, {j}) outside the half bandwidth {half}")
+            value = float(g[i, j])
+            if row_beam[i] == b:
+                geo_diagonals[j - i + half, i] += value
+            else:
+                plate.append((int(i), int(j - i + half), b, value))
+            if j > i:
+                continue  # lower band only: (i, j) at [j, i - j]
+            if row_beam[i] == b:
+                lower_by_row[j, i - j] += value
+            elif row_beam[j] == b:
+                lower_by_col[j, i - j] += value
+            else:
+                shared.append((int(j), int(i - j), b, value))
+    p_rows, p_cols, p_beams, p_values = (np.array(c) for c in zip(*plate)) if plate else (np.zeros(0),) * 4
+    s_k, s_d, s_beams, s_values = (np.array(c) for c in zip(*shared)) if shared else (np.zeros(0),) * 4
+    return {"row_beam": row_beam.astype(np.int64), "geo_diagonals": geo_diagonals,
+            "plate_rows": p_rows.astype(np.int64), "plate_cols": p_cols.astype(np.int64),
+            "plate_beams": p_beams.astype(np.int64), "plate_values": p_values.astype(float),
+            "lower_by_row": lower_by_row, "lower_by_col": lower_by_col,
+            "shared_k": s_k.astype(np.int64), "shared_d": s_d.astype(np.int64),
+            "shared_beams": s_beams.astype(np.int64), "shared_values": s_values.astype(float)}
+
+
+@njit(cache=True)
+def _row_forces(out, mats, n_forces):
+    """out[i] <- the axial force of row i's bellows (0 for a plate row and beyond row n)."""
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+    for i in range(mats.row_beam.shape[0]):
+        if mats.row_beam[i] >= 0:
+            out[i] = n_forces[mats.row_beam[i]]
 
 
 @njit(cache=True)
@@ -169,17 +233,18 @@ def _factor_solve(lower, inv_diag, rhs, n, half):
         rhs[k] -= acc
 
 
-@njit(cache=True)
-def _effective_lower(lower, mats, n_forces, coef_k):
-    """lower <- lower band of m M + k K in effective_base's storage (what _factor reads): effective_base plus the
-    geometric entries below the diagonal (banded.py's row i, column j: the entry
-    (i, i + j - half), at lower[i + j - half, half - j])."""
+@njit(cache=True, fastmath=_REORDER)
+def _effective_lower(lower, mats, n_forces, row_forces, coef_k):
+    """lower <- lower band of m M + k K in effective_base's storage (what _factor reads):
+    effective_base plus the geometric entries, each at its bellows' axial force."""
     half = mats.half
-    lower[:, :] = mats.effective_base
-    for e in range(mats.geo_rows.shape[0]):
-        j = mats.geo_cols[e]
-        if j <= half:
-            lower[mats.geo_rows[e] + j - half, half - j] += coef_k * mats.geo_values[e] * n_forces[mats.geo_beams[e]]
+    for k in range(lower.shape[0]):
+        base, by_row, by_col, out = mats.effective_base[k], mats.lower_by_row[k], mats.lower_by_col[k], lower[k]
+        col_force = coef_k * row_forces[k]
+        for d in range(half + 1):
+            out[d] = base[d] + coef_k * row_forces[k + d] * by_row[d] + col_force * by_col[d]
+    for e in range(mats.shared_k.shape[0]):
+        lower[mats.shared_k[e], mats.shared_d[e]] += coef_k * mats.shared_values[e] * n_forces[mats.shared_beams[e]]
 
 
 @njit(cache=True)
@@ -196,18 +261,19 @@ def _state_ok(u, v, mats, scheme):
 
 
 @njit(cache=True)
-def _rest_of_load(r, f, mats, scheme, n_forces, u, v, padded, scratch):
+def _rest_of_load(r, f, mats, scheme, n_forces, row_forces, u, v, padded, scratch, scratch2):
     """r[:n] <- f - K u - C v with C = a M + b K: f - K (u + b v) - a M v (padded: zeros at
-    both ends, scratch: any n values)."""
+    both ends, scratch, scratch2: any n values)."""
     n, half = u.shape[0], mats.half
     for i in range(n):
         padded[half + i] = u[i] + scheme.rayleigh_stiffness * v[i]
     _diagonals_times(scratch, mats.bending_diagonals, padded, half)
-    for e in range(mats.geo_rows.shape[0]):
-        i = mats.geo_rows[e]
-        scratch[i] += mats.geo_values[e] * n_forces[mats.geo_beams[e]] * padded[i + mats.geo_cols[e]]
+    _diagonals_times(scratch2, mats.geo_diagonals, padded, half)
+    for e in range(mats.plate_rows.shape[0]):
+        i = mats.plate_rows[e]
+        scratch[i] += mats.plate_values[e] * n_forces[mats.plate_beams[e]] * padded[i + mats.plate_cols[e]]
     for i in range(n):
-        r[i] = f[i] - scratch[i]
+        r[i] = f[i] - (scratch[i] + row_forces[i] * scratch2[i])
     if scheme.rayleigh_mass != 0.0:
         for i in range(n):
             padded[half + i] = v[i]
@@ -246,6 +312,8 @@ def _advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, reco
     piv = np.empty(n, dtype=np.int64)
     inv_diag = np.empty(n)
     n_forces = np.empty(6)
+    row_forces = np.empty(n + 2 * half)
+    scratch2 = np.empty(n)
     r = np.zeros(n + half)
     padded = np.zeros(n + 2 * half)
     scratch = np.empty(n)
@@ -256,14 +324,15 @@ def _advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, reco
     f_mix = np.empty(n)
     for s in range(pressures.shape[0]):
         _axial_forces(n_forces, mats, pressures[s])
+        _row_forces(row_forces, mats, n_forces)
         if start and s == 0:
-            _rest_of_load(r, f_new, mats, scheme, n_forces, u, v, padded, scratch)
+            _rest_of_load(r, f_new, mats, scheme, n_forces, row_forces, u, v, padded, scratch, scratch2)
             eff[:, :] = mats.mass
             band_factor(eff, piv, half)
             band_solve(eff, piv, r[:n], half)
             a[:] = r[:n]
             f_old = f_new
-        _effective_lower(lower, mats, n_forces, coef_k)
+        _effective_lower(lower, mats, n_forces, row_forces, coef_k)
         positive = _factor(lower, inv_diag, n, half)
         if not positive:  # an unstable arm: banded LU of the whole band
             _stiffness(eff, mats, n_forces)
@@ -280,7 +349,7 @@ def _advance(u, v, a, f_old, f_new, pressures, mats, scheme, start, record, reco
             u_mix[i] = (1.0 - al) * u_pred[i] + al * u[i]
             v_mix[i] = (1.0 - al) * v_pred[i] + al * v[i]
             f_mix[i] = (1.0 - al) * f_new[i] + al * f_old[i]
-        _rest_of_load(r, f_mix, mats, scheme, n_forces, u_mix, v_mix, padded, scratch)
+        _rest_of_load(r, f_mix, mats, scheme, n_forces, row_forces, u_mix, v_mix, padded, scratch, scratch2)
         if positive:
             _factor_solve(lower, inv_diag, r, n, half)
         else:
