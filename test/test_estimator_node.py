@@ -44,8 +44,8 @@ def test_estimator_without_pressures_corrects_at_inferred_pressures(module_domai
         probe.subscribe(PoseWithCovarianceStamped, "/bha/tip_estimate", depth=10)
         probe.subscribe(DiagnosticArray, "/diagnostics", depth=100)
         command = probe.node.create_publisher(BellowsPressures, "/bha/sim/pressure_command", 10)
-        wait_until(lambda: command.get_subscription_count() > 0 and probe.messages("/bha/tip_estimate"),
-                   120, "simulator and estimator to come up")
+        wait_until(lambda: command.get_subscription_count() > 0 and probe.messages("/bha/tip_estimate")
+                   and probe.messages("/bha/tip_pose"), 120, "simulator and estimator to come up")
         start = probe.last("/bha/tip_pose").header.stamp.sec
         command.publish(BellowsPressures(names=NAMES, pressures=PRESSURES_PA))
         # 4 s of simulated time: the trunk settles, the filter and the correction follow.
