@@ -8,7 +8,7 @@ Three ways to advance the Table 1 scenario (config/paper.yaml, 9 elements per be
   are rebuilt and refactored every step;
 - advance, changing pressures: the same steps in blocks of 10 (`PaperModel.advance`, one
   call per publish period of the simulator node at 100 Hz): the simulator node's path.
-Each figure is the median of three repeats, wall and CPU time. Usage: python bench/model_paper.py [--config PATH]
+Each figure is the fastest of five repeats, wall and CPU time. Usage: python bench/model_paper.py [--config PATH]
 """
 from __future__ import annotations
 
@@ -21,7 +21,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
-import statistics  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -30,19 +29,20 @@ import scipy  # noqa: E402
 
 from bha_ros.model.build import build_model  # noqa: E402
 
-REPEATS = 3
+REPEATS = 5
 
 
 def timed(fn) -> np.ndarray:
-    """Median wall and CPU time (s) of REPEATS calls (the CPU time of this process is what
-    one core costs; the wall time also holds the other jobs' load on the machine)."""
+    """Fastest wall and CPU time (s) of REPEATS calls: other jobs on the machine only ever slow
+    a run down (on two hyperthreads a busy sibling halves the speed), so the fastest is the
+    code's own cost. The CPU time of this process is what one core costs."""
     walls, cpus = [], []
     for _ in range(REPEATS):
         start, cpu = time.perf_counter(), time.process_time()
         fn()
         walls.append(time.perf_counter() - start)
         cpus.append(time.process_time() - cpu)
-    return np.array([statistics.median(walls), statistics.median(cpus)])
+    return np.array([min(walls), min(cpus)])
 
 
 def main() -> None:
