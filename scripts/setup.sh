@@ -109,7 +109,7 @@ if [ "$(cat install/.source-hash 2>/dev/null)" != "$src_hash" ]; then
 fi
 # --- numba cache of the full model's kernels (compiled once here, not by every process) --
 # the kernels and the modules defining the named tuples they take (their types are compiled in)
-kernel_hash=$(hash_of bha_ros/model/full/model.py bha_ros/model/banded.py bha_ros/model/paper_kernel.py bha_ros/model/full/kernel.py bha_ros/model/full/structure.py bha_ros/model/full/dynamics.py bha_ros/model/full/corotational.py requirements.txt)
+kernel_hash=$(hash_of bha_ros/model/full/model.py bha_ros/model/banded.py bha_ros/model/paper_kernel.py bha_ros/model/full/kernel.py bha_ros/model/full/element_kernel.py bha_ros/model/full/structure.py bha_ros/model/full/dynamics.py bha_ros/model/full/corotational.py requirements.txt)
 stamp=bha_ros/model/full/__pycache__/.warm-$kernel_hash
 if [ ! -f "$stamp" ]; then
   say "compiling the full model's kernels (first run: about 40 s)"

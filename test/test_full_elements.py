@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from bha_ros.model.build import build_model
-from bha_ros.model.full import kernel
+from bha_ros.model.full import element_kernel, kernel
 from bha_ros.model.full.corotational import ElementMaterial, element_energy_forces
 from bha_ros.model.full.rotations import exp_so3, log_so3, matrix_to_quaternion, quaternion_to_matrix
 
@@ -62,6 +62,57 @@ def test_energy_is_unchanged_by_a_rigid_motion():
     assert np.abs(total_force).max() < 1e-10 * np.abs(forces).max()  # self-equilibrated
 
 
+def _large_rotation_element(rng):
+    """Master positions, rotations and plate offsets of one element, stretched and bent
+    far from the straight state: the master frames turned by up to about 3 rad, the end
+    tangents by up to about 100 degrees against each other and against the chord."""
+    q1 = exp_so3(rng.normal(size=3) * 1.5)
+    q2 = exp_so3(rng.normal(size=3) * 0.6) @ q1
+    d1, d2 = rng.normal(size=3) * 0.02, rng.normal(size=3) * 0.02
+    xm1 = rng.normal(size=3) * 0.05
+    chord = q1[:, 2] * 0.03 * rng.uniform(0.6, 1.6) + rng.normal(size=3) * 0.01
+    return xm1, q1, d1, xm1 + q1 @ d1 + chord - q2 @ d2, q2, d2
+
+
+def test_analytic_element_tangent_is_the_derivative_of_the_forces():
+    """The closed-form element tangent (element_kernel.element_tangent) against central
+    differences of the element's master forces, over 40 random states with large
+    rotations, plate offsets, pressure strain and stiffening tension."""
+    rng = np.random.default_rng(11)
+    mat = ElementMaterial(l0=np.array([0.03]), ei=np.array([0.0135]), gj=np.array([0.0097]),
+                          ea=np.array([557.0]), eps_rest=np.array([0.4]), n_stiff=np.array([3.0]))
+    work = (np.empty((5, 12)), np.empty((4, 12)), np.empty((11, 3, 3)), np.empty((3, 3, 12)))
+
+    def forces(xm1, q1, d1, xm2, q2, d2):
+        f = np.empty(12)
+        element_kernel.element_master(xm1, q1, d1, xm2, q2, d2, mat, 0, f)
+        return f
+
+    h = 1e-6
+    for _ in range(40):
+        xm1, q1, d1, xm2, q2, d2 = _large_rotation_element(rng)
+        f, k = np.empty(12), np.empty((12, 12))
+        element_kernel.element_tangent(xm1, q1, d1, xm2, q2, d2, mat, 0, f, k, *work)
+        reference = forces(xm1, q1, d1, xm2, q2, d2)
+        assert np.abs(f - reference).max() < 1e-12 * np.abs(reference).max()
+        numeric = np.empty((12, 12))
+        for j in range(12):
+            end, comp = divmod(j, 6)
+            side = []
+            for sign in (1.0, -1.0):
+                a = [xm1.copy(), q1, d1, xm2.copy(), q2, d2]
+                if comp < 3:
+                    a[3 * end][comp] += sign * h
+                else:
+                    turn = np.zeros(3)
+                    turn[comp - 3] = sign * h
+                    a[3 * end + 1] = exp_so3(turn) @ a[3 * end + 1]
+                side.append(forces(*a))
+            numeric[:, j] = (side[0] - side[1]) / (2 * h)
+        # central differences are good to about 1e-8 of the largest entry here
+        assert np.abs(k - numeric).max() < 1e-6 * np.abs(numeric).max()
+
+
 def _arm_state(model):
     st = model.structure
     x, q = st.reference()
@@ -84,7 +135,9 @@ def test_compiled_kernel_reproduces_the_numpy_implementation():
         st.compiled = True
     assert fast[0] == pytest.approx(slow[0], rel=1e-12)
     assert np.abs(fast[1] - slow[1]).max() < 1e-12 * np.abs(slow[1]).max()
-    assert np.abs(fast[2] - slow[2]).max() < 1e-7 * np.abs(slow[2]).max()
+    # the compiled tangent is the closed form, the numpy one a forward difference (error
+    # about 1e-6 of the largest entry at this state)
+    assert np.abs(fast[2] - slow[2]).max() < 3e-6 * np.abs(slow[2]).max()
     fast_update = st.update(x, q, np.full(st.ndof, 0.1))
     assert np.abs(fast_update[1] - slow_update[1]).max() < 1e-14
     assert np.abs(st.mass_matrix(x, q) - slow_mass).max() < 1e-15

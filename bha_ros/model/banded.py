@@ -37,9 +37,13 @@ def band_factor(a, piv, half):
     piv[k] the row swapped with row k. The operations of dense Gaussian elimination minus
     those on entries known to be zero, so the same result at n half^2 cost."""
     n = a.shape[0]
+    # reach[i]: last column of row i that may be non-zero (i + half, more after swaps and
+    # the fill they bring): the eliminations skip the known zeros beyond it
+    reach = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        reach[i] = min(n - 1, i + half)
     for k in range(n):
         last_row = min(n - 1, k + half)
-        last_col = min(n - 1, k + 2 * half)
         p = k
         big = abs(a[k, half])
         for i in range(k + 1, last_row + 1):
@@ -48,15 +52,20 @@ def band_factor(a, piv, half):
                 p = i
         piv[k] = p
         if p != k:
+            last_col = max(reach[k], reach[p])
             for j in range(k, last_col + 1):
                 a[k, j - k + half], a[p, j - p + half] = a[p, j - p + half], a[k, j - k + half]
+            reach[k], reach[p] = reach[p], reach[k]
         pivot = a[k, half]
+        last_col = reach[k]
         for i in range(k + 1, last_row + 1):
             f = a[i, k - i + half] / pivot
             a[i, k - i + half] = f
             if f != 0.0:
                 for j in range(k + 1, last_col + 1):
                     a[i, j - i + half] -= f * a[k, j - k + half]
+                if last_col > reach[i]:
+                    reach[i] = last_col
 
 
 @njit(cache=True)

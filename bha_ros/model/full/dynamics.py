@@ -15,10 +15,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from bha_ros.model.banded import njit
 from bha_ros.model.full import kernel
 from bha_ros.model.full.corotational import ElementMaterial
 from bha_ros.model.full.newton import DEFAULT_NEWTON, NewtonOptions, solve
-from bha_ros.model.full.structure import Structure
+from bha_ros.model.full.structure import KernelInertia, KernelMesh, Structure
 
 # The compiled step hands over to the safeguarded one beyond these (a hard step):
 _FAST_ITERATIONS = 12
@@ -63,6 +64,30 @@ class StepSettings(NamedTuple):
     max_translation: float     # m per master and iteration
     length_scale: float        # m, moments are compared as forces times this length
     contraction: float         # a kept Jacobian must cut the residual by this per iteration
+
+
+class AxialLaw(NamedTuple):
+    """FullParams.axial_law and the element constants in the form kernel.run_steps takes."""
+
+    ea0: np.ndarray               # (6,) unpressurised EA = k_axial L per bellows, N
+    effective_area: float         # m^2
+    stiffening_strain: float      # <= 0: linear law
+    stiffening_area: float        # m^2
+    flow_tension: np.ndarray      # (6,) rho A V^2, N
+    element_bellows: np.ndarray   # (n_el,) bellows of each element
+
+
+@njit(cache=True)
+def step_at_pressures(state, inertia, mesh, material, law, pressures, gravity, external, settings):
+    """kernel.hht_step with the element constants at these bellows pressures (Pa, (6,);
+    written into material's arrays by the axial law), its named-tuple arguments given as
+    plain tuples (state, inertia, mesh, material, law, settings: the fields in order):
+    numba converts a plain tuple of arrays several times faster than a named tuple, which
+    matters when Python calls it once per step."""
+    mat = ElementMaterial(*material)
+    kernel.material_at(mat, AxialLaw(*law), pressures)
+    return kernel.hht_step(state, KernelInertia(*inertia), KernelMesh(*mesh), StepLoads(mat, gravity, external),
+                           StepSettings(*settings))
 
 
 def static_residual(structure: Structure, loads: StepLoads, x: np.ndarray, q: np.ndarray,

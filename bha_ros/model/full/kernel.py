@@ -1,16 +1,16 @@
 """Compiled assembly of the corotational elements (numba), the fast path of Structure.
 
-The same element as corotational.py (energy, forces, forward-difference tangent in master
-coordinates), written as scalar loops so that numba compiles it once (cached on disk) and a
-force evaluation of the whole arm costs microseconds instead of a few hundred numpy calls.
+The elements of element_kernel.py (energy, forces and the closed-form tangent in master
+coordinates of corotational.py's element), written as scalar loops so that numba compiles
+them once (cached on disk) and a force evaluation of the whole arm costs microseconds
+instead of a few hundred numpy calls.
 hht_step runs a whole time step (its mass and damping matrices, Newton, banded elimination)
 in one call, so that a step of a small structure costs tens of microseconds.
 `AVAILABLE` is False without numba; Structure then uses the numpy implementation, and a
 test checks that both give the same numbers.
 
 Arguments come grouped in named tuples built once per structure or step (numba compiles
-them as typed records): `mesh` (Structure.kernel_mesh: element ends, offsets, DOF map,
-finite-difference steps), `inertia` (Structure.kernel_inertia), `mat` (an ElementMaterial),
+them as typed records): `mesh` (Structure.kernel_mesh: element ends, offsets, DOF map), `inertia` (Structure.kernel_inertia), `mat` (an ElementMaterial),
 `loads` (dynamics.StepLoads), `settings` (dynamics.StepSettings) and the `state` of the
 step (dynamics.DynamicState).
 
@@ -27,37 +27,11 @@ import numpy as np
 
 from bha_ros.model.banded import AVAILABLE as AVAILABLE  # re-exported: Structure reads kernel.AVAILABLE
 from bha_ros.model.banded import band_factor, band_solve, njit, row_dot
+from bha_ros.model.full.element_kernel import _col, _cross, _dot, _rotate, element_master, element_tangent
 
 # hht_step recomputes its Jacobian after this many iterations with one (a slowly
 # converging kept Jacobian costs more residual evaluations than a fresh tangent)
-_KEPT_ITERATIONS = 3
-
-
-@njit(inline="always", cache=True)
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-@njit(inline="always", cache=True)
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-@njit(inline="always", cache=True)
-def _lin(sa, a, sb, b):
-    return (sa * a[0] + sb * b[0], sa * a[1] + sb * b[1], sa * a[2] + sb * b[2])
-
-
-@njit(inline="always", cache=True)
-def _rotate(r, s):
-    return (r[0, 0] * s[0] + r[0, 1] * s[1] + r[0, 2] * s[2],
-            r[1, 0] * s[0] + r[1, 1] * s[1] + r[1, 2] * s[2],
-            r[2, 0] * s[0] + r[2, 1] * s[1] + r[2, 2] * s[2])
-
-
-@njit(inline="always", cache=True)
-def _col(r, j):
-    return (r[0, j], r[1, j], r[2, j])
+_KEPT_ITERATIONS = 8
 
 
 @njit(inline="always", cache=True)
@@ -67,76 +41,11 @@ def _at(row, col, half):
     return col if half < 0 else col - row + half
 
 
-@njit(inline="always", cache=True)  # inlined: no array refcounting per call
-def _element(x1, r1, x2, r2, l0, ei, gj, ea, er, ns, f):
-    """Energy of one element; writes its 12 end forces into f (see corotational.py)."""
-    c = (x2[0] - x1[0], x2[1] - x1[1], x2[2] - x1[2])
-    l = np.sqrt(_dot(c, c))
-    e = (c[0] / l, c[1] / l, c[2] / l)
-    t1, t2 = _col(r1, 2), _col(r2, 2)
-    s1, s2 = _cross(e, t1), _cross(e, t2)
-    k1, k2 = _dot(e, t1), _dot(e, t2)
-    g1 = (5.0 + k1) / (3.0 * (1.0 + k1))
-    g2 = (5.0 + k2) / (3.0 * (1.0 + k2))
-    p1 = (g1 * s1[0], g1 * s1[1], g1 * s1[2])
-    p2 = (g2 * s2[0], g2 * s2[1], g2 * s2[2])
-    q11, q12, q22 = _dot(p1, p1), _dot(p1, p2), _dot(p2, p2)
-    b = (2.0 * q11 - q12 + 2.0 * q22) / 30.0
-    u1, v1, u2, v2 = _col(r1, 0), _col(r1, 1), _col(r2, 0), _col(r2, 1)
-    tau = 0.5 * (_dot(v1, u2) - _dot(u1, v2))
-    eps = l * (1.0 + b) / l0 - 1.0
-    kb = 2.0 * ei / l0
-    energy = (kb * (q11 + q12 + q22) + 0.5 * ea * l0 * (eps - er) ** 2 + 0.5 * gj / l0 * tau * tau
-              + ns * (l * (1.0 + b) - c[2]))
-    total = ea * (eps - er) + ns
-    arc = total * l / 30.0
-    grad1 = _lin(2.0 * kb + 4.0 * arc, p1, kb - arc, p2)
-    grad2 = _lin(kb - arc, p1, 2.0 * kb + 4.0 * arc, p2)
-    gs1 = _dot(grad1, s1) * 4.0 / (3.0 * (1.0 + k1) ** 2)  # -(dg/dc) (grad . s)
-    gs2 = _dot(grad2, s2) * 4.0 / (3.0 * (1.0 + k2) ** 2)
-    he1 = _lin(g1, _cross(t1, grad1), -gs1, t1)
-    he2 = _lin(g2, _cross(t2, grad2), -gs2, t2)
-    he = (he1[0] + he2[0], he1[1] + he2[1], he1[2] + he2[2])
-    ht1 = _lin(g1, _cross(grad1, e), -gs1, e)
-    ht2 = _lin(g2, _cross(grad2, e), -gs2, e)
-    hee = _dot(he, e)
-    axial = total * (1.0 + b)
-    dc = _lin(1.0 / l, _lin(1.0, he, -hee, e), axial, e)
-    dc = (dc[0], dc[1], dc[2] - ns)
-    w = gj / l0 * tau * 0.5
-    pa, pb = _cross(u2, v1), _cross(u1, v2)
-    tw = (w * (pa[0] + pb[0]), w * (pa[1] + pb[1]), w * (pa[2] + pb[2]))
-    m1, m2 = _cross(t1, ht1), _cross(t2, ht2)
-    for i in range(3):
-        f[i] = -dc[i]
-        f[3 + i] = m1[i] - tw[i]
-        f[6 + i] = dc[i]
-        f[9 + i] = m2[i] + tw[i]
-    return energy
-
-
-@njit(inline="always", cache=True)  # inlined: no array refcounting per call
-def _master(xm1, qm1, d1, xm2, qm2, d2, mat, n, f):
-    """Element energy, forces transformed to its two masters (plate offsets d1, d2)."""
-    a1 = _rotate(qm1, d1)
-    a2 = _rotate(qm2, d2)
-    x1 = (xm1[0] + a1[0], xm1[1] + a1[1], xm1[2] + a1[2])  # tuples: no allocation
-    x2 = (xm2[0] + a2[0], xm2[1] + a2[1], xm2[2] + a2[2])
-    energy = _element(x1, qm1, x2, qm2, mat.l0[n], mat.ei[n], mat.gj[n], mat.ea[n], mat.eps_rest[n],
-                      mat.n_stiff[n], f)
-    fa = (f[0], f[1], f[2])
-    fb = (f[6], f[7], f[8])
-    ma, mb = _cross(a1, fa), _cross(a2, fb)
-    for i in range(3):
-        f[3 + i] += ma[i]
-        f[9 + i] += mb[i]
-    return energy
-
 
 @njit(cache=True)
 def assemble(x, q, mesh, mat, tangent):
-    """Energy (J), force vector (ndof,) and, if `tangent`, the forward-difference tangent
-    (ndof, ndof) of all elements."""
+    """Energy (J), force vector (ndof,) and, if `tangent`, the tangent (ndof, ndof) of all
+    elements."""
     force = np.empty(mesh.ndof)
     stiff = np.empty((mesh.ndof, mesh.ndof) if tangent else (0, 0))
     total = assemble_into(force, stiff, x, q, mesh, mat, tangent, -1)
@@ -148,62 +57,35 @@ def assemble_into(force, stiff, x, q, mesh, mat, tangent, half):
     """assemble() into given arrays (overwritten; stiff untouched unless `tangent`; stiff
     dense if half < 0, else banded), so that the time step reuses its work arrays; returns
     the energy (J)."""
-    end_master, offsets, dofs, pert = mesh.end_master, mesh.offsets, mesh.dofs, mesh.pert
-    hx, hr = mesh.h_x, mesh.h_r
+    end_master, offsets, dofs = mesh.end_master, mesh.offsets, mesh.dofs
     n_el = end_master.shape[0]
     force[:] = 0.0
     if tangent:
         stiff[:, :] = 0.0
     f0 = np.empty(12)
-    fk = np.empty(12)
-    xa = np.empty(3)
-    xb = np.empty(3)
-    qa = np.empty((3, 3))
-    qb = np.empty((3, 3))
+    k_el = np.empty((12, 12))
+    grad = np.empty((5, 12))
+    hess = np.empty((4, 12))
+    mats = np.empty((11, 3, 3))
+    lin = np.empty((3, 3, 12))
     total = 0.0
     for n in range(n_el):
         m1, m2 = end_master[n, 0], end_master[n, 1]
-        total += _master(x[m1], q[m1], offsets[n, 0], x[m2], q[m2], offsets[n, 1], mat, n, f0)
-        for i in range(12):
-            if dofs[n, i] >= 0:
-                force[dofs[n, i]] += f0[i]
         if not tangent:
-            continue
-        # perturbed copies of both ends: one entry changed per column, then restored
-        for i in range(3):
-            xa[i] = x[m1, i]
-            xb[i] = x[m2, i]
-            for j in range(3):
-                qa[i, j] = q[m1, i, j]
-                qb[i, j] = q[m2, i, j]
-        for k in range(12):
-            col = dofs[n, k]
-            if col < 0:
+            total += element_master(x[m1], q[m1], offsets[n, 0], x[m2], q[m2], offsets[n, 1], mat, n, f0)
+        else:
+            total += element_tangent(x[m1], q[m1], offsets[n, 0], x[m2], q[m2], offsets[n, 1], mat, n, f0, k_el,
+                                     grad, hess, mats, lin)
+        for i in range(12):
+            row = dofs[n, i]
+            if row < 0:
                 continue
-            end, comp = k // 6, k % 6
-            mk = m1 if end == 0 else m2
-            moved_x = xa if end == 0 else xb
-            moved_q = qa if end == 0 else qb
-            if comp < 3:
-                moved_x[comp] += hx
-                h = hx
-            else:
-                rot = pert[comp - 3]
-                for i in range(3):
-                    for j in range(3):
-                        moved_q[i, j] = rot[i, 0] * q[mk, 0, j] + rot[i, 1] * q[mk, 1, j] + rot[i, 2] * q[mk, 2, j]
-                h = hr
-            _master(xa, qa, offsets[n, 0], xb, qb, offsets[n, 1], mat, n, fk)
-            for i in range(12):
-                row = dofs[n, i]
-                if row >= 0:
-                    stiff[row, _at(row, col, half)] += (fk[i] - f0[i]) / h
-            if comp < 3:
-                moved_x[comp] = x[mk, comp]
-            else:
-                for i in range(3):
-                    for j in range(3):
-                        moved_q[i, j] = q[mk, i, j]
+            force[row] += f0[i]
+            if tangent:
+                for j in range(12):
+                    col = dofs[n, j]
+                    if col >= 0:
+                        stiff[row, _at(row, col, half)] += k_el[i, j]
     return total
 
 
@@ -266,6 +148,23 @@ def mass_blocks(out, q, inertia, half):
                 out[i0 + 3 + r, _at(i0 + 3 + r, i0 + 3 + c, half)] = acc
 
 
+@njit(inline="always", cache=True)
+def element_arc(x1, r1, x2, r2):
+    """Hermite arc length l (1 + b) of an element with these ends (see corotational.py), m."""
+    c = (x2[0] - x1[0], x2[1] - x1[1], x2[2] - x1[2])
+    l = np.sqrt(_dot(c, c))
+    e = (c[0] / l, c[1] / l, c[2] / l)
+    t1, t2 = _col(r1, 2), _col(r2, 2)
+    s1, s2 = _cross(e, t1), _cross(e, t2)
+    k1, k2 = _dot(e, t1), _dot(e, t2)
+    g1 = (5.0 + k1) / (3.0 * (1.0 + k1))
+    g2 = (5.0 + k2) / (3.0 * (1.0 + k2))
+    q11 = g1 * g1 * _dot(s1, s1)
+    q12 = g1 * g2 * _dot(s1, s2)
+    q22 = g2 * g2 * _dot(s2, s2)
+    return l * (1.0 + (2.0 * q11 - q12 + 2.0 * q22) / 30.0)
+
+
 @njit(cache=True)
 def geometry(x, q, mesh):
     """End positions (n_el, 2, 3) and Hermite arc lengths (n_el,) of all elements, m."""
@@ -279,19 +178,9 @@ def geometry(x, q, mesh):
             a = _rotate(q[m], mesh.offsets[n, side])
             for i in range(3):
                 ends[n, side, i] = x[m, i] + a[i]
-        c = (ends[n, 1, 0] - ends[n, 0, 0], ends[n, 1, 1] - ends[n, 0, 1], ends[n, 1, 2] - ends[n, 0, 2])
-        l = np.sqrt(_dot(c, c))
-        e = (c[0] / l, c[1] / l, c[2] / l)
-        r1, r2 = q[end_master[n, 0]], q[end_master[n, 1]]
-        t1, t2 = _col(r1, 2), _col(r2, 2)
-        s1, s2 = _cross(e, t1), _cross(e, t2)
-        k1, k2 = _dot(e, t1), _dot(e, t2)
-        g1 = (5.0 + k1) / (3.0 * (1.0 + k1))
-        g2 = (5.0 + k2) / (3.0 * (1.0 + k2))
-        q11 = g1 * g1 * _dot(s1, s1)
-        q12 = g1 * g2 * _dot(s1, s2)
-        q22 = g2 * g2 * _dot(s2, s2)
-        arc[n] = l * (1.0 + (2.0 * q11 - q12 + 2.0 * q22) / 30.0)
+        x1 = (ends[n, 0, 0], ends[n, 0, 1], ends[n, 0, 2])
+        x2 = (ends[n, 1, 0], ends[n, 1, 1], ends[n, 1, 2])
+        arc[n] = element_arc(x1, q[end_master[n, 0]], x2, q[end_master[n, 1]])
     return ends, arc
 
 
@@ -434,7 +323,7 @@ def hht_step(state, inertia, mesh, loads, settings):
     C = damping_mass M + damping_stiffness sym(tangent), all banded. Newton starts with the
     state's tangent in its Jacobian and recomputes it only when an iteration fails to cut
     the residual by settings.contraction or after _KEPT_ITERATIONS iterations with it (an
-    element tangent is 13 element evaluations: most steps then need none but the one at the
+    tangent costs several residual evaluations: most steps then need none but the one at the
     end, which the next step's damping and first Jacobian need).
     settings.max_rotation (rad) caps both an iteration and the whole step of any master.
     Returns (converged, x, q, v, a, static residual, banded static tangent at the end state,
@@ -538,7 +427,7 @@ def hht_step(state, inertia, mesh, loads, settings):
 
 
 @njit(cache=True)
-def _material_at(mat, law, p):
+def material_at(mat, law, p):
     """Write the element constants at bellows pressures p (Pa, (6,)) into mat's arrays
     (the axial law of FullParams.axial_law; see FullArmModel.material)."""
     eps = np.empty(6)
@@ -575,7 +464,7 @@ def run_steps(state, inertia, mesh, loads, settings, law, bounds, pressures, fir
     last step done (x, q, v, a, residual, tangent), and the rejected state's x, q, v)."""
     x, q, v, a, r, k = state
     for s in range(first, pressures.shape[0]):
-        _material_at(loads.material, law, pressures[s])
+        material_at(loads.material, law, pressures[s])
         ok, x1, q1, v1, a1, r1, k1, _ = hht_step((x, q, v, a, r, k), inertia, mesh, loads, settings)
         if not ok:
             return s, 1, x, q, v, a, r, k, x1, q1, v1
@@ -594,3 +483,49 @@ def run_steps(state, inertia, mesh, loads, settings, law, bounds, pressures, fir
                 acc += arc[lengths[b, e]]
             bellows_m[s, b] = acc
     return pressures.shape[0], 0, x, q, v, a, r, k, x, q, v
+
+
+@njit(cache=True)
+def snapshot_arrays(x, q, end_master, offsets, bellows_elements, plates):
+    """What a snapshot shows of a state: node positions per bellows (n_b, n + 1, 3) (the
+    first end of each element of bellows_elements[b], then the last one's second end),
+    bellows backbone lengths (n_b,) (sums of the elements' Hermite arc lengths), m, and
+    the poses (len(plates), 7) of these masters: position, then quaternion qx, qy, qz, qw
+    (qw >= 0, Shepperd's method as rotations.matrix_to_quaternion)."""
+    n_b, n_e = bellows_elements.shape
+    nodes = np.empty((n_b, n_e + 1, 3))
+    lengths = np.zeros(n_b)
+    for b in range(n_b):
+        for j in range(n_e):
+            n = bellows_elements[b, j]
+            m1, m2 = end_master[n, 0], end_master[n, 1]
+            a1, a2 = _rotate(q[m1], offsets[n, 0]), _rotate(q[m2], offsets[n, 1])
+            x1 = (x[m1, 0] + a1[0], x[m1, 1] + a1[1], x[m1, 2] + a1[2])
+            x2 = (x[m2, 0] + a2[0], x[m2, 1] + a2[1], x[m2, 2] + a2[2])
+            for i in range(3):
+                nodes[b, j, i] = x1[i]
+                if j == n_e - 1:
+                    nodes[b, n_e, i] = x2[i]
+            lengths[b] += element_arc(x1, q[m1], x2, q[m2])
+    poses = np.empty((plates.shape[0], 7))
+    for k in range(plates.shape[0]):
+        m = plates[k]
+        r = q[m]
+        for i in range(3):
+            poses[k, i] = x[m, i]
+        tr = r[0, 0] + r[1, 1] + r[2, 2]
+        big = max(tr, r[0, 0], r[1, 1], r[2, 2])
+        s = 2.0 * np.sqrt(max(1.0 + 2.0 * big - tr, 1e-300))  # 4 |largest component|
+        if big == tr:
+            c = ((r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, 0.25 * s)
+        elif big == r[0, 0]:
+            c = (0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s, (r[2, 1] - r[1, 2]) / s)
+        elif big == r[1, 1]:
+            c = ((r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s, (r[0, 2] - r[2, 0]) / s)
+        else:
+            c = ((r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s, (r[1, 0] - r[0, 1]) / s)
+        norm = np.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2] + c[3] * c[3])
+        sign = 1.0 if c[3] >= 0.0 else -1.0
+        for i in range(4):
+            poses[k, 3 + i] = sign * c[i] / norm
+    return nodes, lengths, poses

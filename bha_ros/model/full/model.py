@@ -20,7 +20,6 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
-from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg as sla
@@ -29,7 +28,8 @@ from bha_ros.errors import BhaError
 from bha_ros.model import health
 from bha_ros.model.full import kernel
 from bha_ros.model.full.corotational import ElementMaterial, element_backbone
-from bha_ros.model.full.dynamics import DynamicState, StepLoads, compiled_step, safeguarded_step, step_settings
+from bha_ros.model.full.dynamics import (AxialLaw, DynamicState, StepLoads, StepSettings, safeguarded_step,
+                                         step_at_pressures, step_settings)
 from bha_ros.model.full.kinematics import Arc, fit_arc
 from bha_ros.model.full.newton import ConvergenceError, NewtonOptions, Tangent, on_pair, solve
 from bha_ros.model.full.params import FullParams
@@ -46,17 +46,6 @@ MAX_ELEMENT_TURN_RAD = 2.0
 MAX_NODE_SPEED_M_S = 50.0
 
 
-class AxialLaw(NamedTuple):
-    """FullParams.axial_law and the element constants in the form kernel.run_steps takes."""
-
-    ea0: np.ndarray               # (6,) unpressurised EA = k_axial L per bellows, N
-    effective_area: float         # m^2
-    stiffening_strain: float      # <= 0: linear law
-    stiffening_area: float        # m^2
-    flow_tension: np.ndarray      # (6,) rho A V^2, N
-    element_bellows: np.ndarray   # (n_el,) bellows of each element
-
-
 @dataclass
 class _Equilibrium:
     """The last static equilibrium, where the next static solve starts from."""
@@ -69,6 +58,30 @@ class _Equilibrium:
     tangent: Tangent
     fresh: bool          # the tangent is exact at (x, q), not carried over from a nearby solve
     iterations: int      # Newton iterations it took
+
+
+@dataclass
+class _CompiledArgs:
+    """What FullArmModel._substep passes to dynamics.step_at_pressures besides the state:
+    the structure's, settings' and axial law's fields as plain tuples (converted once), the
+    element constants' arrays (overwritten at each step's pressures) and the external
+    loads' array (the tip wrench written in per step)."""
+
+    inertia: tuple
+    mesh: tuple
+    material: tuple
+    settings: tuple
+    law: tuple
+    external: np.ndarray
+
+    @classmethod
+    def build(cls, model: FullArmModel) -> _CompiledArgs:
+        st = model.structure
+        n_el = len(model._l0)
+        return cls(inertia=tuple(st.kernel_inertia), mesh=tuple(st.kernel_mesh),
+                   material=(model._l0, model._ei, model._gj, np.empty(n_el), np.empty(n_el), np.empty(n_el)),
+                   settings=tuple(model._settings(model.dt_s)), law=tuple(model._law),
+                   external=np.zeros(st.ndof))
 
 
 class FullArmModel:
@@ -122,6 +135,7 @@ class FullArmModel:
         self._time = 0.0
         self._dyn = DynamicState(x, q, zero.copy(), zero.copy(), zero.copy(), self.structure.to_band(k))
         self._dyn_p, self._dyn_w = np.zeros(6), np.zeros(6)
+        self._compiled_args: _CompiledArgs | None = None  # built on the first compiled step
 
     # ---- loads ---------------------------------------------------------------------
     def material(self, pressures_pa: np.ndarray) -> ElementMaterial:
@@ -334,9 +348,7 @@ class FullArmModel:
                 done, why = first, 1
             else:
                 loads = self.step_loads(p[first], w)
-                settings = step_settings(self.dt_s, self.params.hht_alpha,
-                                         (self.params.damping_mass_1_s, self.params.damping_stiffness_s),
-                                         self._force_scale, self._dyn_options)
+                settings = self._settings(self.dt_s)
                 done, why, *state, bad_x, bad_q, bad_v = kernel.run_steps(
                     self._dyn, st.kernel_inertia, st.kernel_mesh, loads, settings, self._law, self._bounds, p,
                     first, self._tip, self.layout.bellows_elements, out.tip_position_m, out.tip_rotation,
@@ -373,14 +385,24 @@ class FullArmModel:
         return self._describe(f"time step at t = {self._time + self.dt_s:.4f} s", p)
 
     def _substep(self, state: DynamicState, p: np.ndarray, w: np.ndarray, dt: float) -> DynamicState:
-        loads = self.step_loads(p, w)
+        if self.structure.compiled:
+            args = self._compiled_args
+            if args is None:
+                args = self._compiled_args = _CompiledArgs.build(self)
+            args.external[self._tip_dof:self._tip_dof + 6] = w
+            settings = args.settings if dt == self.dt_s else tuple(self._settings(dt))
+            ok, *end, _ = step_at_pressures(tuple(state), args.inertia, args.mesh, args.material, args.law, p,
+                                            self.gravity_base, args.external, settings)
+            if ok:
+                return DynamicState(*end)
         damping = (self.params.damping_mass_1_s, self.params.damping_stiffness_s)
-        fast = compiled_step(self.structure, state, dt, self.params.hht_alpha, damping, loads,
-                             self._force_scale, self._dyn_options)
-        if fast is not None:
-            return fast
-        return safeguarded_step(self.structure, state, dt, self.params.hht_alpha, damping, loads,
+        return safeguarded_step(self.structure, state, dt, self.params.hht_alpha, damping, self.step_loads(p, w),
                                 self._force_scale, self._step_name(p), self._dyn_options)
+
+    def _settings(self, dt: float) -> StepSettings:
+        """The compiled step's settings for a step of dt seconds."""
+        return step_settings(dt, self.params.hht_alpha, (self.params.damping_mass_1_s, self.params.damping_stiffness_s),
+                             self._force_scale, self._dyn_options)
 
     def step_loads(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray) -> StepLoads:
         """The loads of a time step at these pressures (Pa, (6,)) and tip wrench (6,), with
@@ -416,11 +438,16 @@ class FullArmModel:
 
     def _snapshot(self, x, q, p, v, time_s, extra, arcs: bool = True) -> ArmSnapshot:
         st, lay = self.structure, self.layout
-        ends, arc_len = st.end_points(x, q)
-        be = lay.bellows_elements
-        nodes = list(np.concatenate([ends[be, 0], ends[be[:, -1:], 1]], axis=1))
         plates = lay.plate_masters[1:]
-        poses = np.concatenate([x[plates], matrix_to_quaternion(q[plates])], axis=1)
+        if st.compiled:  # one compiled call: a snapshot after every step is cheap
+            nodes, lengths, poses = kernel.snapshot_arrays(x, q, st.end_master, st.kernel_mesh.offsets,
+                                                           lay.bellows_elements, plates)
+        else:
+            ends, arc_len = st.end_points(x, q)
+            be = lay.bellows_elements
+            nodes = np.concatenate([ends[be, 0], ends[be[:, -1:], 1]], axis=1)
+            lengths = arc_len[be].sum(axis=1)
+            poses = np.concatenate([x[plates], matrix_to_quaternion(q[plates])], axis=1)
         tip_q = q[self._tip]
         info: dict = {
             "tip_orientation": {
@@ -434,9 +461,8 @@ class FullArmModel:
         info.update(extra)
         dof = self._tip_dof
         return ArmSnapshot(
-            time_s=time_s, pressures_pa=np.array(p, dtype=float), node_positions_m=nodes,
-            bellows_lengths_m=arc_len[be].sum(axis=1),
-            plate_poses=poses, tip_velocity=np.array(v[dof:dof + 6]), extra=info)
+            time_s=time_s, pressures_pa=np.array(p, dtype=float), node_positions_m=list(nodes),
+            bellows_lengths_m=lengths, plate_poses=poses, tip_velocity=np.array(v[dof:dof + 6]), extra=info)
 
     @staticmethod
     def section_arcs(snapshot: ArmSnapshot) -> list[Arc]:

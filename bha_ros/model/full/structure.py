@@ -36,9 +36,6 @@ class KernelMesh(NamedTuple):
     free: np.ndarray        # (n_free,) free masters
     ndof: int
     half_band: int          # largest |i - j| of a non-zero entry of the step's matrices
-    pert: np.ndarray        # (3, 3, 3) rotations by +h_r about x, y, z
-    h_x: float              # finite-difference steps, m and rad
-    h_r: float
 
 
 class KernelInertia(NamedTuple):
@@ -118,8 +115,7 @@ class Structure:
         self.half_band = int(max([5, *spread]))  # a master's own 6 x 6 block at least
         self.kernel_mesh = KernelMesh(
             end_master=self.end_master, offsets=np.asarray(self.end_offset, dtype=float),
-            dofs=kernel_dofs, free=free, ndof=self.ndof, half_band=self.half_band,
-            pert=np.ascontiguousarray(self._rot[4:7, 0]), h_x=_H_X, h_r=_H_R)
+            dofs=kernel_dofs, free=free, ndof=self.ndof, half_band=self.half_band)
         self.kernel_inertia = KernelInertia(
             base_mass=self.to_band(base_mass), mass=np.asarray(self.mass, dtype=float), rotating=self._rotating,
             dof_of_master=self.dof_of_master, first_moment=np.asarray(self.first_moment, dtype=float),
