@@ -94,6 +94,13 @@ def update(x, q, free, delta):
     """New (x, q): X += dx, Q = exp(dtheta) Q on the free masters (Rodrigues, series near 0)."""
     x = x.copy()
     q = q.copy()
+    update_into(x, q, free, delta)
+    return x, q
+
+
+@njit(cache=True)
+def update_into(x, q, free, delta):
+    """update() in place."""
     rot = np.empty((3, 3))
     for j in range(free.shape[0]):
         m = free[j]
@@ -119,11 +126,11 @@ def update(x, q, free, delta):
         rot[2, 0] -= a * ty
         rot[1, 2] -= a * tx
         rot[2, 1] += a * tx
-        old = q[m].copy()
+        old = (q[m, 0, 0], q[m, 0, 1], q[m, 0, 2], q[m, 1, 0], q[m, 1, 1], q[m, 1, 2], q[m, 2, 0], q[m, 2, 1],
+               q[m, 2, 2])
         for i in range(3):
             for k in range(3):
-                q[m, i, k] = rot[i, 0] * old[0, k] + rot[i, 1] * old[1, k] + rot[i, 2] * old[2, k]
-    return x, q
+                q[m, i, k] = rot[i, 0] * old[k] + rot[i, 1] * old[3 + k] + rot[i, 2] * old[6 + k]
 
 
 @njit(cache=True)
@@ -420,7 +427,7 @@ def hht_step(state, inertia, mesh, loads, settings):
                     settings.max_translation / max(trans, 1e-300))
         for i in range(ndof):
             step[i] *= scale
-        x, q = update(x, q, free, step)
+        update_into(x, q, free, step)
         for i in range(ndof):
             delta[i] += step[i]
     return False, x, q, vel, acc, r, kt, settings.max_iterations

@@ -6,10 +6,12 @@ Every element end is attached to a master at an offset fixed in the master's fra
 rigid plate is exact and adds no DOF. Masters listed as fixed (the clamped base) carry no
 DOF. DOF of a free master: translation (m), then spatial rotation increment (rad).
 
-The element tangent is the forward difference of the analytic element forces in master
-coordinates (12 per element, all elements and perturbations in one vectorised call), so it
-includes the geometric terms of the corotational frame and of the plate offsets; its
-relative error (about 1e-8) only slows Newton's quadratic convergence imperceptibly.
+The compiled path (kernel.py) takes the element tangent in closed form (element_kernel.py).
+The numpy path, the fallback without numba, takes the forward difference of the analytic
+element forces in master coordinates (12 per element, all elements and perturbations in
+one vectorised call), so it includes the same geometric terms of the corotational frame
+and of the plate offsets; its error (about 1e-6 of the largest entry) only slows Newton's
+quadratic convergence imperceptibly.
 """
 from __future__ import annotations
 
