@@ -21,6 +21,9 @@ import numpy as np
 
 from bha_ros.model.banded import njit
 
+# element DOF other than the end-2 translations (those rows and columns are mirrored)
+_INDEPENDENT = (0, 1, 2, 3, 4, 5, 9, 10, 11)
+
 
 @njit(inline="always", cache=True)
 def _cross(a, b):
@@ -261,10 +264,12 @@ def element_tangent(xm1, qm1, d1, xm2, qm2, d2, mat, n, f, k, grad, hess, mats, 
             if bb != a:
                 for j in range(12):
                     hess[bb, j] += h_ab * grad[a, j]
+    # the end-2 translation rows and columns are minus the end-1 ones (the chord sees only
+    # x2 - x1): computed for rows and columns 0-5 and 9-11, then mirrored
     c_tau = gj / l0
-    for i in range(12):
+    for i in _INDEPENDENT:
         g0, g1_, g2_, g3, g4 = grad[0, i], grad[1, i], grad[2, i], grad[3, i], c_tau * grad[4, i]
-        for j in range(12):
+        for j in _INDEPENDENT:
             k[i, j] = (g0 * hess[0, j] + g1_ * hess[1, j] + g2_ * hess[2, j] + g3 * hess[3, j]
                        + g4 * grad[4, j])
     # sum_a E_a dgrad_a: 3 x 3 derivatives of the total chord gradient gc (by the chord,
@@ -307,13 +312,12 @@ def element_tangent(xm1, qm1, d1, xm2, qm2, d2, mat, n, f, k, grad, hess, mats, 
     _linear_map(lin[1], mats[3], mats[4], mats[5], a1, a2)
     _linear_map(lin[2], mats[6], mats[7], mats[8], a1, a2)
     gc = (f[6], f[7], f[8])  # the total chord gradient
-    for j in range(12):
+    for j in _INDEPENDENT:
         lg = (lin[0, 0, j], lin[0, 1, j], lin[0, 2, j])
         ra, rb = _cross(a1, lg), _cross(a2, lg)
         for i in range(3):
             k[i, j] -= lg[i]
             k[3 + i, j] += lin[1, i, j] - ra[i]
-            k[6 + i, j] += lg[i]
             k[9 + i, j] += lin[2, i, j] + rb[i]
     # the offsets turn with their masters: d(-a1 x gc)/dth1 = -[gc]x [a1]x, d(a2 x gc)/dth2
     _add_skew_skew(mats[10], -1.0, gc, a1)
@@ -325,4 +329,10 @@ def element_tangent(xm1, qm1, d1, xm2, qm2, d2, mat, n, f, k, grad, hess, mats, 
     for i in range(3):
         for j in range(3):
             k[9 + i, 9 + j] += mats[10, i, j]
+    for i in _INDEPENDENT:
+        for j in range(3):
+            k[i, 6 + j] = -k[i, j]
+    for i in range(3):
+        for j in range(12):
+            k[6 + i, j] = -k[i, j]
     return energy

@@ -296,20 +296,24 @@ def _step_jacobian(jac, piv, lead, kt, alpha, half):
 
 
 @njit(cache=True)
-def state_extremes(x, q, v, mesh, l0):
+def state_extremes(x, q, v, end_master, offsets, l0):
     """(finite, smallest and largest element strain, largest element bend (rad), largest
     node speed (m/s)) of a state: strain = Hermite arc length / l0 - 1, bend = angle
-    between an element's end tangents, speed of the masters' translation (v may be empty)."""
+    between an element's end tangents, speed of the masters' translation (v may be empty).
+    end_master, offsets: as KernelMesh's (plain arrays: a Python caller per step)."""
     finite = np.isfinite(x).all() and np.isfinite(q).all() and np.isfinite(v).all()
     if not finite:
         return False, 0.0, 0.0, 0.0, 0.0
-    _, arc = geometry(x, q, mesh)
     low, high, turn = np.inf, -np.inf, 0.0
-    for n in range(arc.shape[0]):
-        strain = arc[n] / l0[n] - 1.0
+    for n in range(end_master.shape[0]):
+        m1, m2 = end_master[n, 0], end_master[n, 1]
+        a1, a2 = _rotate(q[m1], offsets[n, 0]), _rotate(q[m2], offsets[n, 1])
+        x1 = (x[m1, 0] + a1[0], x[m1, 1] + a1[1], x[m1, 2] + a1[2])
+        x2 = (x[m2, 0] + a2[0], x[m2, 1] + a2[1], x[m2, 2] + a2[2])
+        strain = element_arc(x1, q[m1], x2, q[m2]) / l0[n] - 1.0
         low = min(low, strain)
         high = max(high, strain)
-        c = _dot(_col(q[mesh.end_master[n, 0]], 2), _col(q[mesh.end_master[n, 1]], 2))
+        c = _dot(_col(q[m1], 2), _col(q[m2], 2))
         turn = max(turn, np.arccos(min(1.0, max(-1.0, c))))
     speed = 0.0
     for j in range(v.shape[0] // 6):
@@ -475,7 +479,7 @@ def run_steps(state, inertia, mesh, loads, settings, law, bounds, pressures, fir
         ok, x1, q1, v1, a1, r1, k1, _ = hht_step((x, q, v, a, r, k), inertia, mesh, loads, settings)
         if not ok:
             return s, 1, x, q, v, a, r, k, x1, q1, v1
-        finite, low, high, turn, speed = state_extremes(x1, q1, v1, mesh, loads.material.l0)
+        finite, low, high, turn, speed = state_extremes(x1, q1, v1, mesh.end_master, mesh.offsets, loads.material.l0)
         if not (finite and bounds[0] <= low and high <= bounds[1] and turn <= bounds[2] and speed <= bounds[3]):
             return s, 2, x, q, v, a, r, k, x1, q1, v1
         x, q, v, a, r, k = x1, q1, v1, a1, r1, k1

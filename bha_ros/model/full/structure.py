@@ -143,7 +143,7 @@ class Structure:
         """(finite, smallest and largest element strain, largest element bend in rad,
         largest node speed in m/s) of a state (see kernel.state_extremes; v may be empty)."""
         if self.compiled:
-            return kernel.state_extremes(x, q, v, self.kernel_mesh, l0)
+            return kernel.state_extremes(x, q, v, self.end_master, self.kernel_mesh.offsets, l0)
         if not (np.isfinite(x).all() and np.isfinite(q).all() and np.isfinite(v).all()):
             return False, 0.0, 0.0, 0.0, 0.0
         _, arc = self.end_points(x, q)
