@@ -83,8 +83,11 @@ def table() -> str:
         t0, tb, g0, gb = _outputs(raise_by(base, 1.0 + STEP))
         lines.append(f"| `{key}` | {1e3 * np.linalg.norm(t0 - tip0):.2f} | {1e3 * np.linalg.norm(tb - tip_b):.2f} "
                      f"| {_pct(g0 / f0)} | {_pct(gb / f_b)} |")
-    head = (f"Reference values: tip at 0 bar ({', '.join(f'{round(1e3 * v, 1) + 0.0:.1f}' for v in tip0)}) mm, at B "
-            f"({', '.join(f'{round(1e3 * v, 1) + 0.0:.1f}' for v in tip_b)}) mm; f1 = {f0:.3f} Hz at 0 bar, {f_b:.3f} Hz at B.")
+    def mm(tip):  # rounded first: no "-0.0" for a coordinate that is zero up to rounding
+        return ", ".join(f"{round(1e3 * v, 1) + 0.0:.1f}" for v in tip)
+
+    head = (f"Reference values: tip at 0 bar ({mm(tip0)}) mm, at B ({mm(tip_b)}) mm; "
+            f"f1 = {f0:.3f} Hz at 0 bar, {f_b:.3f} Hz at B.")
     return head + "\n\n" + "\n".join(lines) + "\n"
 
 

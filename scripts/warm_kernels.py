@@ -24,6 +24,7 @@ def main() -> int:
     model.reset()
     for _ in range(3):
         model.step(pressures)
+    model.run(np.tile(pressures, (2, 1)))  # the batch path (kernel.run_steps)
     paper = build_model(root / "config" / "paper.yaml")
     paper.advance(np.tile(paper.params.pressures_pa, (3, 1)))
     print(f"[setup] model kernels compiled and cached ({time.monotonic() - start:.0f} s)")

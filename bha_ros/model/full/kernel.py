@@ -10,9 +10,11 @@ in one call, so that a step of a small structure costs tens of microseconds.
 test checks that both give the same numbers.
 
 Arguments come grouped in named tuples built once per structure or step (numba compiles
-them as typed records): `mesh` (Structure.kernel_mesh: element ends, offsets, DOF map), `inertia` (Structure.kernel_inertia), `mat` (an ElementMaterial),
-`loads` (dynamics.StepLoads), `settings` (dynamics.StepSettings) and the `state` of the
-step (dynamics.DynamicState).
+them as typed records): `mesh` (Structure.kernel_mesh: element ends, offsets, DOF map),
+`inertia` (Structure.kernel_inertia), `mat` (an ElementMaterial), `loads`
+(dynamics.StepLoads), `settings` (dynamics.StepSettings) and the `state` of the step
+(dynamics.DynamicState). A Python loop calling once per step passes them as plain tuples
+instead (dynamics.step_at_pressures), which numba converts several times faster.
 
 Matrices of the time step are banded (an element couples two neighbouring masters, so
 entry (i, j) is zero for |i - j| > mesh.half_band, whatever the mesh size): they are stored

@@ -28,8 +28,15 @@ from bha_ros.errors import BhaError
 from bha_ros.model import health
 from bha_ros.model.full import kernel
 from bha_ros.model.full.corotational import ElementMaterial, element_backbone
-from bha_ros.model.full.dynamics import (AxialLaw, DynamicState, StepLoads, StepSettings, safeguarded_step,
-                                         step_at_pressures, step_settings)
+from bha_ros.model.full.dynamics import (
+    AxialLaw,
+    DynamicState,
+    StepLoads,
+    StepSettings,
+    safeguarded_step,
+    step_at_pressures,
+    step_settings,
+)
 from bha_ros.model.full.kinematics import Arc, fit_arc
 from bha_ros.model.full.newton import ConvergenceError, NewtonOptions, Tangent, on_pair, solve
 from bha_ros.model.full.params import FullParams
