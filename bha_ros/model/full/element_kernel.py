@@ -52,9 +52,10 @@ def _col(r, j):
     return (r[0, j], r[1, j], r[2, j])
 
 
-@njit(inline="always", cache=True)  # inlined: no array refcounting per call
-def _element(x1, r1, x2, r2, l0, ei, gj, ea, er, ns, f):
-    """Energy of one element; writes its 12 end forces into f (see corotational.py)."""
+@njit(inline="always", cache=True)
+def _chord_measures(x1, r1, x2, r2):
+    """Of an element with these ends (see corotational.py): chord c, its length l and
+    direction e, end tangents t_i, s_i = e x t_i, k_i = e.t_i, g_i = (5 + k_i)/(3 (1 + k_i))."""
     c = (x2[0] - x1[0], x2[1] - x1[1], x2[2] - x1[2])
     l = np.sqrt(_dot(c, c))
     e = (c[0] / l, c[1] / l, c[2] / l)
@@ -63,6 +64,23 @@ def _element(x1, r1, x2, r2, l0, ei, gj, ea, er, ns, f):
     k1, k2 = _dot(e, t1), _dot(e, t2)
     g1 = (5.0 + k1) / (3.0 * (1.0 + k1))
     g2 = (5.0 + k2) / (3.0 * (1.0 + k2))
+    return c, l, e, t1, t2, s1, s2, k1, k2, g1, g2
+
+
+@njit(inline="always", cache=True)
+def element_arc(x1, r1, x2, r2):
+    """Hermite arc length l (1 + b) of an element with these ends (see corotational.py), m."""
+    _, l, _, _, _, s1, s2, _, _, g1, g2 = _chord_measures(x1, r1, x2, r2)
+    q11 = g1 * g1 * _dot(s1, s1)
+    q12 = g1 * g2 * _dot(s1, s2)
+    q22 = g2 * g2 * _dot(s2, s2)
+    return l * (1.0 + (2.0 * q11 - q12 + 2.0 * q22) / 30.0)
+
+
+@njit(inline="always", cache=True)  # inlined: no array refcounting per call
+def _element(x1, r1, x2, r2, l0, ei, gj, ea, er, ns, f):
+    """Energy of one element; writes its 12 end forces into f (see corotational.py)."""
+    c, l, e, t1, t2, s1, s2, k1, k2, g1, g2 = _chord_measures(x1, r1, x2, r2)
     p1 = (g1 * s1[0], g1 * s1[1], g1 * s1[2])
     p2 = (g2 * s2[0], g2 * s2[1], g2 * s2[2])
     q11, q12, q22 = _dot(p1, p1), _dot(p1, p2), _dot(p2, p2)

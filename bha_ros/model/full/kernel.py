@@ -29,7 +29,7 @@ import numpy as np
 
 from bha_ros.model.banded import AVAILABLE as AVAILABLE  # re-exported: Structure reads kernel.AVAILABLE
 from bha_ros.model.banded import band_factor, band_solve, njit, row_dot
-from bha_ros.model.full.element_kernel import _col, _cross, _dot, _rotate, element_master, element_tangent
+from bha_ros.model.full.element_kernel import _col, _cross, _dot, _rotate, element_arc, element_master, element_tangent
 
 # hht_step recomputes its Jacobian after this many iterations with one (a slowly
 # converging kept Jacobian costs more residual evaluations than a fresh tangent)
@@ -155,23 +155,6 @@ def mass_blocks(out, q, inertia, half):
                     for v in range(3):
                         acc += qm[r, u] * j_master[m, u, v] * qm[c, v]
                 out[i0 + 3 + r, _at(i0 + 3 + r, i0 + 3 + c, half)] = acc
-
-
-@njit(inline="always", cache=True)
-def element_arc(x1, r1, x2, r2):
-    """Hermite arc length l (1 + b) of an element with these ends (see corotational.py), m."""
-    c = (x2[0] - x1[0], x2[1] - x1[1], x2[2] - x1[2])
-    l = np.sqrt(_dot(c, c))
-    e = (c[0] / l, c[1] / l, c[2] / l)
-    t1, t2 = _col(r1, 2), _col(r2, 2)
-    s1, s2 = _cross(e, t1), _cross(e, t2)
-    k1, k2 = _dot(e, t1), _dot(e, t2)
-    g1 = (5.0 + k1) / (3.0 * (1.0 + k1))
-    g2 = (5.0 + k2) / (3.0 * (1.0 + k2))
-    q11 = g1 * g1 * _dot(s1, s1)
-    q12 = g1 * g2 * _dot(s1, s2)
-    q22 = g2 * g2 * _dot(s2, s2)
-    return l * (1.0 + (2.0 * q11 - q12 + 2.0 * q22) / 30.0)
 
 
 @njit(cache=True)
