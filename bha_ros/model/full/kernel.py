@@ -281,29 +281,52 @@ def _step_jacobian(jac, piv, lead, kt, alpha, half):
 
 
 @njit(cache=True)
-def state_extremes(x, q, v, end_master, offsets, l0):
-    """(finite, smallest and largest element strain, largest element bend (rad), largest
-    node speed (m/s)) of a state: strain = Hermite arc length / l0 - 1, bend = angle
-    between an element's end tangents, speed of the masters' translation (v may be empty).
-    end_master, offsets: as KernelMesh's (plain arrays: a Python caller per step)."""
-    finite = np.isfinite(x).all() and np.isfinite(q).all() and np.isfinite(v).all()
-    if not finite:
-        return False, 0.0, 0.0, 0.0, 0.0
-    low, high, turn = np.inf, -np.inf, 0.0
+def _end_point(x, q, m, offset):
+    """World position of an element end at offset (m, master frame) from master m."""
+    a = _rotate(q[m], offset)
+    return (x[m, 0] + a[0], x[m, 1] + a[1], x[m, 2] + a[2])
+
+
+@njit(cache=True)
+def _element_arcs(x, q, end_master, offsets):
+    """(n_el,) Hermite arc length of each element, m."""
+    arcs = np.empty(end_master.shape[0])
     for n in range(end_master.shape[0]):
         m1, m2 = end_master[n, 0], end_master[n, 1]
-        a1, a2 = _rotate(q[m1], offsets[n, 0]), _rotate(q[m2], offsets[n, 1])
-        x1 = (x[m1, 0] + a1[0], x[m1, 1] + a1[1], x[m1, 2] + a1[2])
-        x2 = (x[m2, 0] + a2[0], x[m2, 1] + a2[1], x[m2, 2] + a2[2])
-        strain = element_arc(x1, q[m1], x2, q[m2]) / l0[n] - 1.0
+        arcs[n] = element_arc(_end_point(x, q, m1, offsets[n, 0]), q[m1], _end_point(x, q, m2, offsets[n, 1]), q[m2])
+    return arcs
+
+
+@njit(cache=True)
+def _extremes(arcs, q, v, end_master, l0):
+    """state_extremes of a finite state whose element arc lengths are arcs."""
+    low, high, turn = np.inf, -np.inf, 0.0
+    for n in range(end_master.shape[0]):
+        strain = arcs[n] / l0[n] - 1.0
         low = min(low, strain)
         high = max(high, strain)
-        c = _dot(_col(q[m1], 2), _col(q[m2], 2))
+        c = _dot(_col(q[end_master[n, 0]], 2), _col(q[end_master[n, 1]], 2))
         turn = max(turn, np.arccos(min(1.0, max(-1.0, c))))
     speed = 0.0
     for j in range(v.shape[0] // 6):
         speed = max(speed, np.sqrt(v[6 * j] ** 2 + v[6 * j + 1] ** 2 + v[6 * j + 2] ** 2))
     return True, low, high, turn, speed
+
+
+@njit(cache=True)
+def _finite(x, q, v):
+    return np.isfinite(x).all() and np.isfinite(q).all() and np.isfinite(v).all()
+
+
+@njit(cache=True)
+def state_extremes(x, q, v, end_master, offsets, l0):
+    """(finite, smallest and largest element strain, largest element bend (rad), largest
+    node speed (m/s)) of a state: strain = Hermite arc length / l0 - 1, bend = angle
+    between an element's end tangents, speed of the masters' translation (v may be empty).
+    end_master, offsets: as KernelMesh's (plain arrays: a Python caller per step)."""
+    if not _finite(x, q, v):
+        return False, 0.0, 0.0, 0.0, 0.0
+    return _extremes(_element_arcs(x, q, end_master, offsets), q, v, end_master, l0)
 
 
 @njit(cache=True)
@@ -488,21 +511,27 @@ def snapshot_arrays(x, q, end_master, offsets, bellows_elements, plates):
     bellows backbone lengths (n_b,) (sums of the elements' Hermite arc lengths), m, and
     the poses (len(plates), 7) of these masters: position, then quaternion qx, qy, qz, qw
     (qw >= 0, Shepperd's method as rotations.matrix_to_quaternion)."""
+    return _snapshot_from(_element_arcs(x, q, end_master, offsets), x, q, end_master, offsets, bellows_elements,
+                          plates)
+
+
+@njit(cache=True)
+def _snapshot_from(arcs, x, q, end_master, offsets, bellows_elements, plates):
+    """snapshot_arrays of a state whose element arc lengths are arcs."""
     n_b, n_e = bellows_elements.shape
     nodes = np.empty((n_b, n_e + 1, 3))
     lengths = np.zeros(n_b)
     for b in range(n_b):
         for j in range(n_e):
             n = bellows_elements[b, j]
-            m1, m2 = end_master[n, 0], end_master[n, 1]
-            a1, a2 = _rotate(q[m1], offsets[n, 0]), _rotate(q[m2], offsets[n, 1])
-            x1 = (x[m1, 0] + a1[0], x[m1, 1] + a1[1], x[m1, 2] + a1[2])
-            x2 = (x[m2, 0] + a2[0], x[m2, 1] + a2[1], x[m2, 2] + a2[2])
+            x1 = _end_point(x, q, end_master[n, 0], offsets[n, 0])
             for i in range(3):
                 nodes[b, j, i] = x1[i]
-                if j == n_e - 1:
-                    nodes[b, n_e, i] = x2[i]
-            lengths[b] += element_arc(x1, q[m1], x2, q[m2])
+            lengths[b] += arcs[n]
+        n = bellows_elements[b, n_e - 1]
+        x2 = _end_point(x, q, end_master[n, 1], offsets[n, 1])
+        for i in range(3):
+            nodes[b, n_e, i] = x2[i]
     poses = np.empty((plates.shape[0], 7))
     for k in range(plates.shape[0]):
         m = plates[k]
@@ -525,3 +554,15 @@ def snapshot_arrays(x, q, end_master, offsets, bellows_elements, plates):
         for i in range(4):
             poses[k, 3 + i] = sign * c[i] / norm
     return nodes, lengths, poses
+
+
+@njit(cache=True)
+def checked_snapshot_arrays(x, q, v, end_master, offsets, l0, bellows_elements, plates):
+    """state_extremes and snapshot_arrays of one state in one call, the element arcs
+    computed once (what FullArmModel.step needs after every step); the snapshot's arrays
+    are empty if the state is not finite."""
+    if not _finite(x, q, v):
+        return (False, 0.0, 0.0, 0.0, 0.0), np.empty((0, 0, 3)), np.empty(0), np.empty((0, 7))
+    arcs = _element_arcs(x, q, end_master, offsets)
+    nodes, lengths, poses = _snapshot_from(arcs, x, q, end_master, offsets, bellows_elements, plates)
+    return _extremes(arcs, q, v, end_master, l0), nodes, lengths, poses

@@ -126,6 +126,7 @@ class FullArmModel:
             element_bellows=np.asarray(self.layout.element_bellows))
         self._bounds = np.array([*STRAIN_RANGE, MAX_ELEMENT_TURN_RAD, MAX_NODE_SPEED_M_S])
         self._tip = int(self.layout.plate_masters[-1])
+        self._plates = self.layout.plate_masters[1:]  # the end plates a snapshot shows
         self._tip_dof = 6 * int(self.structure.dof_of_master[self._tip])
         weight = float(self.structure.mass.sum()) * params.gravity_m_s2
         self._force_scale = max(1.0, weight, params.max_pressure_pa * params.effective_area_m2)
@@ -307,9 +308,10 @@ class FullArmModel:
         while True:
             try:
                 state = self._dyn
-                for i in range(1, pieces + 1):
+                for i in range(1, pieces + 1):  # the last piece ends at the step's p, w exactly
                     f = i / pieces
-                    state = self._substep(state, p0 + f * (p - p0), w0 + f * (w - w0), self.dt_s / pieces)
+                    state = self._substep(state, p if i == pieces else p0 + f * (p - p0),
+                                          w if i == pieces else w0 + f * (w - w0), self.dt_s / pieces)
                 break
             except ConvergenceError:
                 pieces *= 2
@@ -318,11 +320,11 @@ class FullArmModel:
                         f"{self._step_name(p)}: Newton failed even with {_MAX_SUBSTEPS} substeps") from None
             except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as exc:
                 raise health.NumericalFault(f"{self._step_name(p)}: {exc}") from None
-        self._check_state(lambda: self._step_name(p), state.x, state.q, state.v)
+        arrays = self._checked_arrays(lambda: self._step_name(p), state.x, state.q, state.v)
         self._dyn = state
         self._dyn_p, self._dyn_w = p.copy(), w.copy()
         self._time += self.dt_s
-        return self.snapshot()
+        return self._snapshot(state.x, state.q, p, state.v, self._time, {}, arcs=False, arrays=arrays)
 
     def advance(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
         """len(pressures_pa) steps, step k at pressures_pa[k] ((steps, 6), Pa) with the same
@@ -443,18 +445,34 @@ class FullArmModel:
             arcs.append(fit_arc((pts - x[base]) @ q[base]))
         return arcs
 
-    def _snapshot(self, x, q, p, v, time_s, extra, arcs: bool = True) -> ArmSnapshot:
+    def _snapshot_arrays(self, x: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A snapshot's node positions, bellows lengths and plate poses (kernel.snapshot_arrays)."""
         st, lay = self.structure, self.layout
-        plates = lay.plate_masters[1:]
+        plates = self._plates
         if st.compiled:  # one compiled call: a snapshot after every step is cheap
-            nodes, lengths, poses = kernel.snapshot_arrays(x, q, st.end_master, st.kernel_mesh.offsets,
-                                                           lay.bellows_elements, plates)
-        else:
-            ends, arc_len = st.end_points(x, q)
-            be = lay.bellows_elements
-            nodes = np.concatenate([ends[be, 0], ends[be[:, -1:], 1]], axis=1)
-            lengths = arc_len[be].sum(axis=1)
-            poses = np.concatenate([x[plates], matrix_to_quaternion(q[plates])], axis=1)
+            return kernel.snapshot_arrays(x, q, st.end_master, st.kernel_mesh.offsets, lay.bellows_elements, plates)
+        ends, arc_len = st.end_points(x, q)
+        be = lay.bellows_elements
+        nodes = np.concatenate([ends[be, 0], ends[be[:, -1:], 1]], axis=1)
+        lengths = arc_len[be].sum(axis=1)
+        return nodes, lengths, np.concatenate([x[plates], matrix_to_quaternion(q[plates])], axis=1)
+
+    def _checked_arrays(self, name: Callable[[], str], x: np.ndarray, q: np.ndarray,
+                        v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """_check_state, then _snapshot_arrays, of a new state; compiled, in one call (a
+        step's Python overhead is a good part of its cost)."""
+        st = self.structure
+        if not st.compiled:
+            self._check_state(name, x, q, v)
+            return self._snapshot_arrays(x, q)
+        extremes, *arrays = kernel.checked_snapshot_arrays(x, q, v, st.end_master, st.kernel_mesh.offsets, self._l0,
+                                                           self.layout.bellows_elements, self._plates)
+        self._check_state(name, x, q, v, extremes)
+        return arrays
+
+    def _snapshot(self, x, q, p, v, time_s, extra, arcs: bool = True, arrays=None) -> ArmSnapshot:
+        """The snapshot of a state; arrays: its _snapshot_arrays if already computed."""
+        nodes, lengths, poses = self._snapshot_arrays(x, q) if arrays is None else arrays
         tip_q = q[self._tip]
         info: dict = {
             "tip_orientation": {
@@ -502,10 +520,11 @@ class FullArmModel:
     def _check_wrench(tip_wrench) -> np.ndarray:
         return np.zeros(6) if tip_wrench is None else health.check_tip_wrench(tip_wrench)
 
-    def _check_state(self, name: Callable[[], str], x: np.ndarray, q: np.ndarray, v: np.ndarray | None) -> None:
+    def _check_state(self, name: Callable[[], str], x: np.ndarray, q: np.ndarray, v: np.ndarray | None,
+                     extremes: tuple | None = None) -> None:
         """Raise health.NumericalFault (its message starting with name()) unless the state
-        is finite and within the bounds."""
-        finite, low, high, turn, speed = self.structure.state_extremes(
+        is finite and within the bounds; extremes: its Structure.state_extremes if known."""
+        finite, low, high, turn, speed = extremes or self.structure.state_extremes(
             x, q, self._no_speed if v is None else v, self._l0)
         if (finite and STRAIN_RANGE[0] <= low and high <= STRAIN_RANGE[1] and turn <= MAX_ELEMENT_TURN_RAD
                 and speed <= MAX_NODE_SPEED_M_S):
