@@ -25,6 +25,7 @@ def main() -> int:
     model.reset()
     for _ in range(3):
         model.step(pressures)
+    model.run(np.tile(pressures, (2, 1)))  # the batch path (kernel.run_steps)
     paper = build_model(root / "config" / "paper.yaml")
     paper.advance(np.tile(paper.params.pressures_pa, (3, 1)))
     valve_responses([(0.05, 1.5e6)], np.tile(pressures, (3, 1)), 0.01, None)  # bha identify's valve stage

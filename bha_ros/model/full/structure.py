@@ -6,10 +6,12 @@ Every element end is attached to a master at an offset fixed in the master's fra
 rigid plate is exact and adds no DOF. Masters listed as fixed (the clamped base) carry no
 DOF. DOF of a free master: translation (m), then spatial rotation increment (rad).
 
-The element tangent is the forward difference of the analytic element forces in master
-coordinates (12 per element, all elements and perturbations in one vectorised call), so it
-includes the geometric terms of the corotational frame and of the plate offsets; its
-relative error (about 1e-8) only slows Newton's quadratic convergence imperceptibly.
+The compiled path (kernel.py) takes the element tangent in closed form (element_kernel.py).
+The numpy path, the fallback without numba, takes the forward difference of the analytic
+element forces in master coordinates (12 per element, all elements and perturbations in
+one vectorised call), so it includes the same geometric terms of the corotational frame
+and of the plate offsets; its error (about 1e-6 of the largest entry) only slows Newton's
+quadratic convergence imperceptibly.
 """
 from __future__ import annotations
 
@@ -36,9 +38,6 @@ class KernelMesh(NamedTuple):
     free: np.ndarray        # (n_free,) free masters
     ndof: int
     half_band: int          # largest |i - j| of a non-zero entry of the step's matrices
-    pert: np.ndarray        # (3, 3, 3) rotations by +h_r about x, y, z
-    h_x: float              # finite-difference steps, m and rad
-    h_r: float
 
 
 class KernelInertia(NamedTuple):
@@ -118,8 +117,7 @@ class Structure:
         self.half_band = int(max([5, *spread]))  # a master's own 6 x 6 block at least
         self.kernel_mesh = KernelMesh(
             end_master=self.end_master, offsets=np.asarray(self.end_offset, dtype=float),
-            dofs=kernel_dofs, free=free, ndof=self.ndof, half_band=self.half_band,
-            pert=np.ascontiguousarray(self._rot[4:7, 0]), h_x=_H_X, h_r=_H_R)
+            dofs=kernel_dofs, free=free, ndof=self.ndof, half_band=self.half_band)
         self.kernel_inertia = KernelInertia(
             base_mass=self.to_band(base_mass), mass=np.asarray(self.mass, dtype=float), rotating=self._rotating,
             dof_of_master=self.dof_of_master, first_moment=np.asarray(self.first_moment, dtype=float),
@@ -145,7 +143,7 @@ class Structure:
         """(finite, smallest and largest element strain, largest element bend in rad,
         largest node speed in m/s) of a state (see kernel.state_extremes; v may be empty)."""
         if self.compiled:
-            return kernel.state_extremes(x, q, v, self.kernel_mesh, l0)
+            return kernel.state_extremes(x, q, v, self.end_master, self.kernel_mesh.offsets, l0)
         if not (np.isfinite(x).all() and np.isfinite(q).all() and np.isfinite(v).all()):
             return False, 0.0, 0.0, 0.0, 0.0
         _, arc = self.end_points(x, q)
