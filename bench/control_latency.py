@@ -33,7 +33,7 @@ from bha_ros.sensors.calibration_file import load_pot_calibration  # noqa: E402
 
 GAIN_SETS = {
     "default (ki 2, no filter on the estimate)": ControllerGains(filter_s=ESTIMATE_FILTER_S),
-    "before (ki 2.5, 0.1 s filter on the estimate)": ControllerGains(ki=2.5, filter_s=0.1),
+    "ki 2.5, 0.1 s filter on the estimate (for comparison)": ControllerGains(ki=2.5, filter_s=0.1),
 }
 
 
