@@ -8,7 +8,8 @@ about 45 deg of static tip rotation; 1 s of undamped dynamics.
    force) and first frequency (period of that response), each solver converged.
 2. Cost at equal accuracy: each solver at the coarsest mesh and largest step that keep its
    tip trajectory within 1 % (of the tip deflection amplitude) of its own converged
-   reference; wall seconds per simulated second, PyElastica's numba compile time apart.
+   reference; wall seconds per simulated second (the fastest of six timings of that
+   candidate), PyElastica's numba compile time apart.
 
 PyElastica pitfalls handled (docs/validation.md, reference problems): its clamp acts at the middle of the first
 element, so the rod is built with length L 2n / (2n - 1) starting at -dl/2; it has shear
@@ -46,6 +47,9 @@ TOLERANCE = 0.01
 
 
 # ---- the full model's rod ----------------------------------------------------------------
+BEST_REPEATS = 5  # extra timings of each solver's cheapest candidate
+
+
 def full_run(elements: int, dt: float, force: float, duration: float = DURATION_S):
     """Tip positions (steps+1, 3) at t = k dt, and wall seconds of the stepping."""
     rod = ClampedRod(RodSpec(LENGTH, EI, MASS, elements=elements, consistent_mass=True), hht_alpha=0.0)
@@ -124,7 +128,9 @@ def period_and_mean(times, x) -> tuple[float, float]:
 
 
 def cheapest(run, meshes, steps, force, ref):
-    """For each mesh the largest step within TOLERANCE; the cheapest of those overall."""
+    """For each mesh the largest step within TOLERANCE; the cheapest of those overall, its
+    cost then timed again as the fastest of BEST_REPEATS runs (a full-model candidate takes
+    about 10 ms, so one timing carries the machine's noise)."""
     tried, best = [], None
     for n in meshes:
         for dt in steps:
@@ -135,6 +141,10 @@ def cheapest(run, meshes, steps, force, ref):
                 if best is None or wall < best["wall_s_per_sim_s"] * DURATION_S:
                     best = dict(tried[-1])
                 break
+    if best is not None:
+        walls = [run(best["elements"], best["dt_s"], force)[2] for _ in range(BEST_REPEATS)]
+        best["wall_s_per_sim_s"] = min(walls + [best["wall_s_per_sim_s"] * DURATION_S]) / DURATION_S
+        best["timed_runs"] = BEST_REPEATS + 1
     return best, tried
 
 
