@@ -6,7 +6,7 @@ import sys
 
 from bha_ros.cli_args import add_namespace
 from bha_ros.errors import BhaError
-from bha_ros.service_call import call_service
+from bha_ros.service_call import call_service, node_path
 
 TRANSITIONS = ("configure", "activate", "deactivate", "cleanup", "shutdown")
 
@@ -35,7 +35,7 @@ def _run(args) -> int:
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 
-    base = f"/{args.namespace.strip('/')}/{args.node}".replace("//", "/")
+    base = node_path(args.namespace, args.node)
     with rclpy.init():
         node = rclpy.create_node("bha_lifecycle")
         try:

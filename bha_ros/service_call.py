@@ -8,6 +8,11 @@ from typing import Any
 from bha_ros.errors import BhaError
 
 
+def node_path(namespace: str, node: str) -> str:
+    """The fully qualified name of `node` in `namespace` (one leading slash, none doubled)."""
+    return f"/{namespace.strip('/')}/{node}".replace("//", "/")
+
+
 def call_service(node: Any, srv_type: Any, name: str, request: Any, wait_s: float, *,
                  what: str = "the node running") -> Any:
     """Call service `name` of type `srv_type` and return its response.

@@ -5,7 +5,7 @@ import sys
 
 from bha_ros.cli_args import add_namespace
 from bha_ros.errors import BhaError
-from bha_ros.service_call import call_service
+from bha_ros.service_call import call_service, node_path
 
 SWITCHABLE = ("pressure_command", "controller")
 
@@ -38,38 +38,30 @@ def _add_wait(p) -> None:
                    help="seconds to wait for the node's service (default 5)")
 
 
-def _service(namespace: str, node: str, name: str) -> str:
-    return f"/{namespace.strip('/')}/{node}/{name}".replace("//", "/")
-
-
-def _call(srv_type, name: str, request, wait_s: float):
+def _switch(args, node_name: str, service: str, srv_type, request) -> int:
+    """Call `<namespace>/<node_name>/<service>` once; print the node's reply, or refuse."""
     import rclpy
 
+    name = f"{node_path(args.namespace, node_name)}/{service}"
     with rclpy.init():
         node = rclpy.create_node("bha_service_call")
         try:
-            return call_service(node, srv_type, name, request, wait_s)
+            reply = call_service(node, srv_type, name, request, args.wait)
         finally:
             node.destroy_node()
+    if not reply.success:
+        raise BhaError(f"{name} refused: {reply.message}")
+    print(f"{node_name}: {reply.message}", file=sys.stderr)
+    return 0
 
 
 def _enable(args) -> int:
     from std_srvs.srv import SetBool
 
-    name = _service(args.namespace, args.node, "enable")
-    reply = _call(SetBool, name, SetBool.Request(data=args.state == "on"), args.wait)
-    if not reply.success:
-        raise BhaError(f"{name} refused: {reply.message}")
-    print(f"{args.node}: {reply.message}", file=sys.stderr)
-    return 0
+    return _switch(args, args.node, "enable", SetBool, SetBool.Request(data=args.state == "on"))
 
 
 def _vent(args) -> int:
     from std_srvs.srv import Trigger
 
-    name = _service(args.namespace, "pressure_command", "vent")
-    reply = _call(Trigger, name, Trigger.Request(), args.wait)
-    if not reply.success:
-        raise BhaError(f"{name} refused: {reply.message}")
-    print(f"pressure_command: {reply.message}", file=sys.stderr)
-    return 0
+    return _switch(args, "pressure_command", "vent", Trigger, Trigger.Request())
