@@ -119,19 +119,39 @@ def test_a_load_the_paper_model_cannot_represent_stops_the_step_with_the_cause()
         model.static(np.zeros(6), np.array([90.0, 0, 0, 0, 0, 0]))
 
 
-def test_a_non_finite_state_is_refused_by_the_full_model(monkeypatch):
+@pytest.mark.parametrize("path", ["compiled", "substeps"])
+def test_a_non_finite_state_is_refused_by_the_full_model(monkeypatch, path):
+    """A step ending in a NaN velocity raises and keeps the last good state, whether the
+    step was the one compiled call (its state check inside) or the substep path."""
+    from bha_ros.model.full import kernel
+    from bha_ros.model.full import model as full_model
+
     model = _model("config/arm.yaml")
     model.reset()
     before = model.snapshot()
-    real = model._substep
+    if path == "compiled":
+        real_kernel = full_model.step_and_snapshot
 
-    def poisoned(state, p, w, dt):
-        out = real(state, p, w, dt)
-        v = out.v.copy()
-        v[3] = np.nan
-        return out._replace(v=v)
+        def poisoned_kernel(*args):
+            ok, x, q, v, *rest = real_kernel(*args)
+            v = v.copy()
+            v[3] = np.nan
+            mesh, shown = args[2], args[-1]
+            rest[3] = kernel.state_extremes(x, q, v, mesh[0], mesh[1], shown[0])
+            return (ok, x, q, v, *rest)
 
-    monkeypatch.setattr(model, "_substep", poisoned)
+        monkeypatch.setattr(full_model, "step_and_snapshot", poisoned_kernel)
+    else:
+        real = model._substep
+
+        def poisoned(state, p, w, dt, compiled=True):
+            out = real(state, p, w, dt, compiled)
+            v = out.v.copy()
+            v[3] = np.nan
+            return out._replace(v=v)
+
+        monkeypatch.setattr(model, "_substep", poisoned)
+        monkeypatch.setattr(model.structure, "compiled", False)
     with pytest.raises(NumericalFault, match="velocities not finite"):
         model.step(np.zeros(6))
     monkeypatch.undo()

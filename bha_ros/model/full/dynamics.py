@@ -90,6 +90,30 @@ def step_at_pressures(state, inertia, mesh, material, law, pressures, gravity, e
                            StepSettings(*settings))
 
 
+@njit(cache=True)
+def step_and_snapshot(state, inertia, mesh, material, law, pressures, gravity, external, settings, shown):
+    """step_at_pressures, then, if it converged, kernel.checked_snapshot_arrays of the new
+    state and the tip's rotation vector (rad) from its quaternion: what FullArmModel.step
+    needs of a step, in one call (each call from Python and each array it returns costs
+    microseconds). shown: (l0, bellows_elements, plates) as checked_snapshot_arrays takes
+    them; the tip is the last of plates.
+
+    Returns (converged, x, q, v, a, residual, tangent, extremes, nodes, lengths, poses,
+    tip rotation vector); the snapshot's arrays are empty unless converged."""
+    ok, x, q, v, a, r, k, _ = step_at_pressures(state, inertia, mesh, material, law, pressures, gravity, external,
+                                                settings)
+    l0, bellows_elements, plates = shown
+    if not ok:
+        return (False, x, q, v, a, r, k, (False, 0.0, 0.0, 0.0, 0.0), np.empty((0, 0, 3)), np.empty(0),
+                np.empty((0, 7)), (0.0, 0.0, 0.0))
+    extremes, nodes, lengths, poses = kernel.checked_snapshot_arrays(x, q, v, mesh[0], mesh[1], l0, bellows_elements,
+                                                                     plates)
+    rotvec = (0.0, 0.0, 0.0)
+    if poses.shape[0] > 0:
+        rotvec = kernel.quaternion_rotvec(poses[poses.shape[0] - 1, 3:])
+    return True, x, q, v, a, r, k, extremes, nodes, lengths, poses, rotvec
+
+
 def static_residual(structure: Structure, loads: StepLoads, x: np.ndarray, q: np.ndarray,
                     tangent: bool) -> tuple[np.ndarray, np.ndarray | None]:
     """Static residual r = internal - gravity - external forces (ndof,) and, if asked, its

@@ -34,6 +34,15 @@ from bha_ros.model.full.element_kernel import _col, _cross, _dot, _rotate, eleme
 # hht_step recomputes its Jacobian after this many iterations with one (a slowly
 # converging kept Jacobian costs more residual evaluations than a fresh tangent)
 _KEPT_ITERATIONS = 8
+# ... and evaluates the tangent with the residual when the residual expected there (the last
+# one times the last reduction) is below this fraction of the tolerance
+_LAST_GUESS = 0.3
+
+
+@njit(inline="always", cache=True)
+def size_guess(last_size, ratio):
+    """The residual size expected after an iteration of a linearly converging Newton."""
+    return last_size * ratio
 
 
 @njit(inline="always", cache=True)
@@ -341,9 +350,12 @@ def hht_step(state, inertia, mesh, loads, settings):
     correction if inertia.element_mass is not empty) and Rayleigh damping
     C = damping_mass M + damping_stiffness sym(tangent), all banded. Newton starts with the
     state's tangent in its Jacobian and recomputes it only when an iteration fails to cut
-    the residual by settings.contraction or after _KEPT_ITERATIONS iterations with it (an
+    the residual by settings.contraction or after _KEPT_ITERATIONS iterations with it (a
     tangent costs several residual evaluations: most steps then need none but the one at the
-    end, which the next step's damping and first Jacobian need).
+    end, which the next step's damping and first Jacobian need). That one is evaluated with
+    the residual when the evaluation is expected to be the last (the residual converges
+    linearly with a kept Jacobian: the last reduction predicts the next); should it not be
+    the last after all, the Jacobian is rebuilt with it.
     settings.max_rotation (rad) caps both an iteration and the whole step of any master.
     Returns (converged, x, q, v, a, static residual, banded static tangent at the end state,
     iterations); on failure the caller takes the safeguarded path."""
@@ -372,9 +384,18 @@ def hht_step(state, inertia, mesh, loads, settings):
             j = i + c - half
             damp[i, c] = settings.damping_mass * mass[i, c] + b_half * (k0[i, c] + k0[j, i - j + half])
             lead[i, c] = c_a * mass[i, c] + (1.0 + alpha) * c_v * damp[i, c]
-    old = np.empty(ndof)
+    # acc = c_a delta + acc_c and vel = c_v delta + vel_c (Newmark), so the HHT residual
+    # M acc + (1 + alpha) (C vel + r) - alpha (C v0 + r0) is lead delta + fixed + (1 + alpha) r:
+    # one band product per iteration
+    acc_c = np.empty(ndof)
+    vel_c = np.empty(ndof)
     for i in range(ndof):
-        old[i] = -alpha * (row_dot(damp, i, v0, half) + r0[i])
+        acc_c[i] = -c_a * (dt * v0[i] + dt * dt * (0.5 - beta) * a0[i])
+        vel_c[i] = v0[i] + dt * ((1.0 - gamma) * a0[i] + gamma * acc_c[i])
+    fixed = np.empty(ndof)
+    for i in range(ndof):
+        fixed[i] = (row_dot(mass, i, acc_c, half) + (1.0 + alpha) * row_dot(damp, i, vel_c, half)
+                    - alpha * (row_dot(damp, i, v0, half) + r0[i]))
     delta = dt * v0 + 0.5 * dt * dt * a0
     x, q = update(x0, q0, free, delta)
     f = np.empty(ndof)
@@ -383,48 +404,57 @@ def hht_step(state, inertia, mesh, loads, settings):
     jac = np.empty((ndof, width))
     piv = np.empty(ndof, dtype=np.int64)
     _step_jacobian(jac, piv, lead, kt, alpha, half)
-    acc = np.empty(ndof)
-    vel = np.empty(ndof)
     res = np.empty(ndof)
     step = np.empty(ndof)
     last_size = np.inf
+    ratio = 1.0  # the last iteration's residual reduction
     kept = 0  # iterations since the Jacobian was built
+    fresh = False  # kt is the tangent at (x, q)
     for it in range(settings.max_iterations):
-        assemble_into(f, kt, x, q, mesh, mat, False, half)
+        # the tangent with the residual when this evaluation is likely the last (it is
+        # needed at the end state, and one call costs less than two)
+        fresh = size_guess(last_size, ratio) <= _LAST_GUESS * settings.tol
+        assemble_into(f, kt, x, q, mesh, mat, fresh, half)
         for i in range(ndof):
             r[i] = f[i] - ext[i]
         _gravity_residual(r, q, free, inertia, g_vec)
-        for i in range(ndof):
-            acc[i] = c_a * (delta[i] - dt * v0[i] - dt * dt * (0.5 - beta) * a0[i])
-            vel[i] = v0[i] + dt * ((1.0 - gamma) * a0[i] + gamma * acc[i])
+        if fresh:
+            _gravity_tangent(kt, q, free, inertia, g_vec, half)
         size = 0.0
         for i in range(ndof):
-            res[i] = (row_dot(mass, i, acc, half)
-                      + (1.0 + alpha) * (row_dot(damp, i, vel, half) + r[i]) + old[i])
+            res[i] = row_dot(lead, i, delta, half) + fixed[i] + (1.0 + alpha) * r[i]
             val = abs(res[i]) if i % 6 < 3 else abs(res[i]) / settings.length_scale
             if val > size:
                 size = val
         if not np.isfinite(size):
-            return False, x, q, vel, acc, r, kt, it
+            return False, x, q, v0, a0, r, kt, it
         if size <= settings.tol:
             # a master turning more than max_rotation in one step is a violent transient:
             # leave it to the safeguarded path (which may split the step)
             for j in range(ndof // 6):
                 turn = np.sqrt(delta[6 * j + 3] ** 2 + delta[6 * j + 4] ** 2 + delta[6 * j + 5] ** 2)
                 if turn > settings.max_rotation:
-                    return False, x, q, vel, acc, r, kt, it
-            # the tangent here: the next step's damping and first Jacobian
-            assemble_into(f, kt, x, q, mesh, mat, True, half)
-            _gravity_tangent(kt, q, free, inertia, g_vec, half)
+                    return False, x, q, v0, a0, r, kt, it
+            if not fresh:  # the tangent here: the next step's damping and first Jacobian
+                assemble_into(f, kt, x, q, mesh, mat, True, half)
+                _gravity_tangent(kt, q, free, inertia, g_vec, half)
+            acc = np.empty(ndof)
+            vel = np.empty(ndof)
+            for i in range(ndof):
+                acc[i] = c_a * delta[i] + acc_c[i]
+                vel[i] = c_v * delta[i] + vel_c[i]
             return True, x, q, vel, acc, r, kt, it
         kept += 1
-        if size > settings.contraction * last_size or kept > _KEPT_ITERATIONS:
-            # the kept Jacobian does not converge fast: the tangent here (f is recomputed,
-            # equal), then full Newton
-            assemble_into(f, kt, x, q, mesh, mat, True, half)
-            _gravity_tangent(kt, q, free, inertia, g_vec, half)
+        if fresh or size > settings.contraction * last_size or kept > _KEPT_ITERATIONS:
+            # the kept Jacobian does not converge fast (or a tangent here is at hand):
+            # the tangent here, then full Newton
+            if not fresh:
+                assemble_into(f, kt, x, q, mesh, mat, True, half)
+                _gravity_tangent(kt, q, free, inertia, g_vec, half)
             _step_jacobian(jac, piv, lead, kt, alpha, half)
             kept = 0
+        # the reduction by this Jacobian (none known after its first iteration with it)
+        ratio = size / last_size if kept > 1 else 1.0
         last_size = size
         for i in range(ndof):
             step[i] = -res[i]
@@ -442,7 +472,7 @@ def hht_step(state, inertia, mesh, loads, settings):
         update_into(x, q, free, step)
         for i in range(ndof):
             delta[i] += step[i]
-    return False, x, q, vel, acc, r, kt, settings.max_iterations
+    return False, x, q, v0, a0, r, kt, settings.max_iterations
 
 
 @njit(cache=True)
@@ -554,6 +584,18 @@ def _snapshot_from(arcs, x, q, end_master, offsets, bellows_elements, plates):
         for i in range(4):
             poses[k, 3 + i] = sign * c[i] / norm
     return nodes, lengths, poses
+
+
+@njit(cache=True)
+def quaternion_rotvec(quat):
+    """Rotation vector (rad) of a unit quaternion (qx, qy, qz, qw), as
+    rotations.quaternion_to_rotvec."""
+    x, y, z, w = quat[0], quat[1], quat[2], quat[3]
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    s = np.sqrt(x * x + y * y + z * z)
+    factor = 2.0 / w if s < 1e-12 else 2.0 * np.arctan2(s, w) / s
+    return x * factor, y * factor, z * factor
 
 
 @njit(cache=True)

@@ -34,6 +34,7 @@ from bha_ros.model.full.dynamics import (
     StepLoads,
     StepSettings,
     safeguarded_step,
+    step_and_snapshot,
     step_at_pressures,
     step_settings,
 )
@@ -69,8 +70,8 @@ class _Equilibrium:
 
 @dataclass
 class _CompiledArgs:
-    """What FullArmModel._substep passes to dynamics.step_at_pressures besides the state:
-    the structure's, settings' and axial law's fields as plain tuples (converted once), the
+    """What FullArmModel passes to dynamics.step_and_snapshot and step_at_pressures besides
+    the state: the structure's, settings' and axial law's fields as plain tuples (converted once), the
     element constants' arrays (overwritten at each step's pressures) and the external
     loads' array (the tip wrench written in per step)."""
 
@@ -80,6 +81,7 @@ class _CompiledArgs:
     settings: tuple
     law: tuple
     external: np.ndarray
+    shown: tuple  # what step_and_snapshot's snapshot needs: (l0, bellows_elements, plates)
 
     @classmethod
     def build(cls, model: FullArmModel) -> _CompiledArgs:
@@ -88,7 +90,7 @@ class _CompiledArgs:
         return cls(inertia=tuple(st.kernel_inertia), mesh=tuple(st.kernel_mesh),
                    material=(model._l0, model._ei, model._gj, np.empty(n_el), np.empty(n_el), np.empty(n_el)),
                    settings=tuple(model._settings(model.dt_s)), law=tuple(model._law),
-                   external=np.zeros(st.ndof))
+                   external=np.zeros(st.ndof), shown=(model._l0, model.layout.bellows_elements, model._plates))
 
 
 class FullArmModel:
@@ -303,6 +305,10 @@ class FullArmModel:
         """
         p = self._check_pressures(pressures_pa)
         w = self._check_wrench(tip_wrench)
+        if self.structure.compiled:
+            snap = self._compiled_step(p, w)
+            if snap is not None:
+                return snap
         p0, w0 = self._dyn_p, self._dyn_w
         pieces = 1
         while True:
@@ -311,7 +317,8 @@ class FullArmModel:
                 for i in range(1, pieces + 1):  # the last piece ends at the step's p, w exactly
                     f = i / pieces
                     state = self._substep(state, p if i == pieces else p0 + f * (p - p0),
-                                          w if i == pieces else w0 + f * (w - w0), self.dt_s / pieces)
+                                          w if i == pieces else w0 + f * (w - w0), self.dt_s / pieces,
+                                          compiled=pieces > 1)  # the whole step failed compiled
                 break
             except ConvergenceError:
                 pieces *= 2
@@ -325,6 +332,35 @@ class FullArmModel:
         self._dyn_p, self._dyn_w = p.copy(), w.copy()
         self._time += self.dt_s
         return self._snapshot(state.x, state.q, p, state.v, self._time, {}, arcs=False, arrays=arrays)
+
+    def _compiled_step(self, p: np.ndarray, w: np.ndarray) -> ArmSnapshot | None:
+        """The step as one call of dynamics.step_and_snapshot (step, state check and snapshot
+        arrays), the fast path of `step`; None if its Newton did not converge (the state is
+        then unchanged).
+
+        Raises:
+            NumericalFault: the new state is outside the bounds (the state is unchanged).
+        """
+        args = self._kernel_args()
+        args.external[self._tip_dof:self._tip_dof + 6] = w
+        ok, *end, extremes, nodes, lengths, poses, rotvec = step_and_snapshot(
+            tuple(self._dyn), args.inertia, args.mesh, args.material, args.law, p, self.gravity_base, args.external,
+            args.settings, args.shown)
+        if not ok:
+            return None
+        state = DynamicState(*end)
+        self._check_state(lambda: self._step_name(p), state.x, state.q, state.v, extremes)
+        self._dyn = state
+        self._dyn_p, self._dyn_w = p.copy(), w.copy()
+        self._time += self.dt_s
+        return self._snapshot(state.x, state.q, p, state.v, self._time, {}, arcs=False, arrays=(nodes, lengths, poses),
+                              tip_rotvec=rotvec)
+
+    def _kernel_args(self) -> _CompiledArgs:
+        """The compiled step's constant arguments (built on the first compiled step)."""
+        if self._compiled_args is None:
+            self._compiled_args = _CompiledArgs.build(self)
+        return self._compiled_args
 
     def advance(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
         """len(pressures_pa) steps, step k at pressures_pa[k] ((steps, 6), Pa) with the same
@@ -393,11 +429,11 @@ class FullArmModel:
         """The current step for messages (built only when one is needed)."""
         return self._describe(f"time step at t = {self._time + self.dt_s:.4f} s", p)
 
-    def _substep(self, state: DynamicState, p: np.ndarray, w: np.ndarray, dt: float) -> DynamicState:
-        if self.structure.compiled:
-            args = self._compiled_args
-            if args is None:
-                args = self._compiled_args = _CompiledArgs.build(self)
+    def _substep(self, state: DynamicState, p: np.ndarray, w: np.ndarray, dt: float,
+                 compiled: bool = True) -> DynamicState:
+        """One (sub)step from state: compiled if `compiled` and it converges, else safeguarded."""
+        if compiled and self.structure.compiled:
+            args = self._kernel_args()
             args.external[self._tip_dof:self._tip_dof + 6] = w
             settings = args.settings if dt == self.dt_s else tuple(self._settings(dt))
             ok, *end, _ = step_at_pressures(tuple(state), args.inertia, args.mesh, args.material, args.law, p,
@@ -470,14 +506,16 @@ class FullArmModel:
         self._check_state(name, x, q, v, extremes)
         return arrays
 
-    def _snapshot(self, x, q, p, v, time_s, extra, arcs: bool = True, arrays=None) -> ArmSnapshot:
-        """The snapshot of a state; arrays: its _snapshot_arrays if already computed."""
+    def _snapshot(self, x, q, p, v, time_s, extra, arcs: bool = True, arrays=None, tip_rotvec=None) -> ArmSnapshot:
+        """The snapshot of a state; arrays: its _snapshot_arrays, tip_rotvec: the tip's
+        rotation vector, if already computed."""
         nodes, lengths, poses = self._snapshot_arrays(x, q) if arrays is None else arrays
         tip_q = q[self._tip]
         info: dict = {
             "tip_orientation": {
                 "quaternion_xyzw": poses[-1, 3:].tolist(),
-                "rotation_vector_rad": quaternion_to_rotvec(poses[-1, 3:]).tolist(),
+                "rotation_vector_rad": (quaternion_to_rotvec(poses[-1, 3:]).tolist() if tip_rotvec is None
+                                        else list(tip_rotvec)),
                 "approach_vector": tip_q[:, 2].tolist(),
             },
         }
@@ -503,7 +541,8 @@ class FullArmModel:
             raise BhaError(f"pressures must be 6 numbers in Pa, got {pressures_pa!r}") from None
         if p.shape != (6,):
             raise BhaError(f"pressures must be 6 values (order {', '.join(BELLOWS_NAMES)}), got {p.size}")
-        if p.min() >= 0.0 and p.max() <= self.params.max_pressure_pa:  # False with a NaN
+        values = p.tolist()  # six Python floats: faster to check than numpy reductions
+        if min(values) >= 0.0 and max(values) <= self.params.max_pressure_pa and math.isfinite(sum(values)):
             return p
         for name, value in zip(BELLOWS_NAMES, p):
             if not (math.isfinite(value) and 0.0 <= value <= self.params.max_pressure_pa):
