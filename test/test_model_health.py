@@ -136,7 +136,7 @@ def test_a_non_finite_state_is_refused_by_the_full_model(monkeypatch, path):
             ok, x, q, v, *rest = real_kernel(*args)
             v = v.copy()
             v[3] = np.nan
-            mesh, shown = args[2], args[-1]
+            mesh, shown = args[3], args[-1]
             rest[3] = kernel.state_extremes(x, q, v, mesh[0], mesh[1], shown[0])
             return (ok, x, q, v, *rest)
 

@@ -26,6 +26,8 @@ _FAST_ITERATIONS = 12
 _FAST_STEP_ROTATION = 0.3  # rad per master and step
 # ... and recomputes its Jacobian when an iteration cuts the residual by less than this
 _FAST_CONTRACTION = 0.5
+# kernel.hht_step's k_before when no tangent of the step before is known
+NO_TANGENT = np.empty((0, 0))
 
 
 class DynamicState(NamedTuple):
@@ -78,7 +80,7 @@ class AxialLaw(NamedTuple):
 
 
 @njit(cache=True)
-def step_at_pressures(state, inertia, mesh, material, law, pressures, gravity, external, settings):
+def step_at_pressures(state, k_before, inertia, mesh, material, law, pressures, gravity, external, settings):
     """kernel.hht_step with the element constants at these bellows pressures (Pa, (6,);
     written into material's arrays by the axial law), its named-tuple arguments given as
     plain tuples (state, inertia, mesh, material, law, settings: the fields in order):
@@ -86,12 +88,12 @@ def step_at_pressures(state, inertia, mesh, material, law, pressures, gravity, e
     matters when Python calls it once per step."""
     mat = ElementMaterial(*material)
     kernel.material_at(mat, AxialLaw(*law), pressures)
-    return kernel.hht_step(state, KernelInertia(*inertia), KernelMesh(*mesh), StepLoads(mat, gravity, external),
-                           StepSettings(*settings))
+    return kernel.hht_step(state, k_before, KernelInertia(*inertia), KernelMesh(*mesh),
+                           StepLoads(mat, gravity, external), StepSettings(*settings))
 
 
 @njit(cache=True)
-def step_and_snapshot(state, inertia, mesh, material, law, pressures, gravity, external, settings, shown):
+def step_and_snapshot(state, k_before, inertia, mesh, material, law, pressures, gravity, external, settings, shown):
     """step_at_pressures, then, if it converged, kernel.checked_snapshot_arrays of the new
     state and the tip's rotation vector (rad) from its quaternion: what FullArmModel.step
     needs of a step, in one call (each call from Python and each array it returns costs
@@ -100,8 +102,8 @@ def step_and_snapshot(state, inertia, mesh, material, law, pressures, gravity, e
 
     Returns (converged, x, q, v, a, residual, tangent, extremes, nodes, lengths, poses,
     tip rotation vector); the snapshot's arrays are empty unless converged."""
-    ok, x, q, v, a, r, k, _ = step_at_pressures(state, inertia, mesh, material, law, pressures, gravity, external,
-                                                settings)
+    ok, x, q, v, a, r, k, _ = step_at_pressures(state, k_before, inertia, mesh, material, law, pressures, gravity,
+                                                external, settings)
     l0, bellows_elements, plates = shown
     if not ok:
         return (False, x, q, v, a, r, k, (False, 0.0, 0.0, 0.0, 0.0), np.empty((0, 0, 3)), np.empty(0),
@@ -151,7 +153,7 @@ def compiled_step(structure: Structure, state: DynamicState, dt_s: float, alpha:
     if not structure.compiled:
         return None
     settings = step_settings(dt_s, alpha, damping, force_scale_n, options)
-    ok, *end, _ = kernel.hht_step(state, structure.kernel_inertia, structure.kernel_mesh, loads, settings)
+    ok, *end, _ = kernel.hht_step(state, NO_TANGENT, structure.kernel_inertia, structure.kernel_mesh, loads, settings)
     return DynamicState(*end) if ok else None
 
 

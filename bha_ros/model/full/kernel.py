@@ -35,8 +35,11 @@ from bha_ros.model.full.element_kernel import _col, _cross, _dot, _rotate, eleme
 # converging kept Jacobian costs more residual evaluations than a fresh tangent)
 _KEPT_ITERATIONS = 8
 # ... and evaluates the tangent with the residual when the residual expected there (the last
-# one times the last reduction) is below this fraction of the tolerance
-_LAST_GUESS = 0.3
+# one times the last reduction) is below this many tolerances; a tangent at an iterate whose
+# residual was below _NEAR tolerances serves as the end state's (the iterates after it move
+# by Newton corrections of that size: about 1e-8 m here)
+_LAST_GUESS = 1.0
+_NEAR = 10.0
 
 
 @njit(inline="always", cache=True)
@@ -339,7 +342,7 @@ def state_extremes(x, q, v, end_master, offsets, l0):
 
 
 @njit(cache=True)
-def hht_step(state, inertia, mesh, loads, settings):
+def hht_step(state, k_before, inertia, mesh, loads, settings):
     """One HHT-alpha step by Newton with a kept Jacobian (the fast path of
     dynamics.hht_step) from `state` (x, q, v, a, static residual, banded static tangent)
     under the end-of-step `loads` (material, gravity field, dead external forces on the
@@ -356,6 +359,10 @@ def hht_step(state, inertia, mesh, loads, settings):
     the residual when the evaluation is expected to be the last (the residual converges
     linearly with a kept Jacobian: the last reduction predicts the next); should it not be
     the last after all, the Jacobian is rebuilt with it.
+    k_before: the tangent of the state one step (of this dt) before, or a (0, 0) array if
+    there is none: the first Jacobian then takes the tangent extrapolated to the end of the
+    step, 2 tangent - k_before (the damping takes the state's own), which saves about one
+    iteration in three on a smooth motion.
     settings.max_rotation (rad) caps both an iteration and the whole step of any master.
     Returns (converged, x, q, v, a, static residual, banded static tangent at the end state,
     iterations); on failure the caller takes the safeguarded path."""
@@ -401,6 +408,10 @@ def hht_step(state, inertia, mesh, loads, settings):
     f = np.empty(ndof)
     r = np.empty(ndof)
     kt = k0.copy()
+    if k_before.shape[0] == ndof:  # the Jacobian's tangent extrapolated to the step's end
+        for i in range(ndof):
+            for c in range(width):
+                kt[i, c] += k0[i, c] - k_before[i, c]
     jac = np.empty((ndof, width))
     piv = np.empty(ndof, dtype=np.int64)
     _step_jacobian(jac, piv, lead, kt, alpha, half)
@@ -409,11 +420,11 @@ def hht_step(state, inertia, mesh, loads, settings):
     last_size = np.inf
     ratio = 1.0  # the last iteration's residual reduction
     kept = 0  # iterations since the Jacobian was built
-    fresh = False  # kt is the tangent at (x, q)
+    near = False  # kt is the tangent at an iterate within _NEAR tolerances of convergence
     for it in range(settings.max_iterations):
-        # the tangent with the residual when this evaluation is likely the last (it is
-        # needed at the end state, and one call costs less than two)
-        fresh = size_guess(last_size, ratio) <= _LAST_GUESS * settings.tol
+        # the tangent with the residual when this evaluation is likely the last (a tangent
+        # is needed at the end state, and one call costs less than two)
+        fresh = not near and size_guess(last_size, ratio) <= _LAST_GUESS * settings.tol
         assemble_into(f, kt, x, q, mesh, mat, fresh, half)
         for i in range(ndof):
             r[i] = f[i] - ext[i]
@@ -428,6 +439,8 @@ def hht_step(state, inertia, mesh, loads, settings):
                 size = val
         if not np.isfinite(size):
             return False, x, q, v0, a0, r, kt, it
+        if fresh:
+            near = size <= _NEAR * settings.tol
         if size <= settings.tol:
             # a master turning more than max_rotation in one step is a violent transient:
             # leave it to the safeguarded path (which may split the step)
@@ -435,7 +448,7 @@ def hht_step(state, inertia, mesh, loads, settings):
                 turn = np.sqrt(delta[6 * j + 3] ** 2 + delta[6 * j + 4] ** 2 + delta[6 * j + 5] ** 2)
                 if turn > settings.max_rotation:
                     return False, x, q, v0, a0, r, kt, it
-            if not fresh:  # the tangent here: the next step's damping and first Jacobian
+            if not near:  # the tangent here: the next step's damping and first Jacobian
                 assemble_into(f, kt, x, q, mesh, mat, True, half)
                 _gravity_tangent(kt, q, free, inertia, g_vec, half)
             acc = np.empty(ndof)
@@ -445,14 +458,14 @@ def hht_step(state, inertia, mesh, loads, settings):
                 vel[i] = c_v * delta[i] + vel_c[i]
             return True, x, q, vel, acc, r, kt, it
         kept += 1
-        if fresh or size > settings.contraction * last_size or kept > _KEPT_ITERATIONS:
-            # the kept Jacobian does not converge fast (or a tangent here is at hand):
-            # the tangent here, then full Newton
+        if size > settings.contraction * last_size or kept > _KEPT_ITERATIONS:
+            # the kept Jacobian does not converge fast: the tangent here, then full Newton
             if not fresh:
                 assemble_into(f, kt, x, q, mesh, mat, True, half)
                 _gravity_tangent(kt, q, free, inertia, g_vec, half)
             _step_jacobian(jac, piv, lead, kt, alpha, half)
             kept = 0
+            near = size <= _NEAR * settings.tol
         # the reduction by this Jacobian (none known after its first iteration with it)
         ratio = size / last_size if kept > 1 else 1.0
         last_size = size
@@ -499,7 +512,7 @@ def material_at(mat, law, p):
 
 
 @njit(cache=True)
-def run_steps(state, inertia, mesh, loads, settings, law, bounds, pressures, first, tip, lengths, tip_x,
+def run_steps(state, k_before, inertia, mesh, loads, settings, law, bounds, pressures, first, tip, lengths, tip_x,
               tip_q, bellows_m):
     """Steps first, first + 1, ... of a run, step k at the pressures pressures[k] (loads:
     its material arrays are overwritten per step; gravity and external forces as given),
@@ -508,18 +521,22 @@ def run_steps(state, inertia, mesh, loads, settings, law, bounds, pressures, fir
     rotation tip_q[k] and the bellows lengths bellows_m[k] (sum of the arc lengths of the
     elements of lengths[b], which lists each bellows' elements).
 
+    k_before: as hht_step's, for the first of them.
+
     Returns (steps done, why stopped: 0 finished, 1 not converged (the caller takes that
     step the safeguarded way), 2 the new state is outside the bounds, the state after the
-    last step done (x, q, v, a, residual, tangent), and the rejected state's x, q, v)."""
+    last step done (x, q, v, a, residual, tangent), the tangent one step before that state
+    (k_before of the next step), and the rejected state's x, q, v)."""
     x, q, v, a, r, k = state
     for s in range(first, pressures.shape[0]):
         material_at(loads.material, law, pressures[s])
-        ok, x1, q1, v1, a1, r1, k1, _ = hht_step((x, q, v, a, r, k), inertia, mesh, loads, settings)
+        ok, x1, q1, v1, a1, r1, k1, _ = hht_step((x, q, v, a, r, k), k_before, inertia, mesh, loads, settings)
         if not ok:
-            return s, 1, x, q, v, a, r, k, x1, q1, v1
+            return s, 1, x, q, v, a, r, k, k_before, x1, q1, v1
         finite, low, high, turn, speed = state_extremes(x1, q1, v1, mesh.end_master, mesh.offsets, loads.material.l0)
         if not (finite and bounds[0] <= low and high <= bounds[1] and turn <= bounds[2] and speed <= bounds[3]):
-            return s, 2, x, q, v, a, r, k, x1, q1, v1
+            return s, 2, x, q, v, a, r, k, k_before, x1, q1, v1
+        k_before = k
         x, q, v, a, r, k = x1, q1, v1, a1, r1, k1
         _, arc = geometry(x, q, mesh)
         for i in range(3):
@@ -531,7 +548,7 @@ def run_steps(state, inertia, mesh, loads, settings, law, bounds, pressures, fir
             for e in range(lengths.shape[1]):
                 acc += arc[lengths[b, e]]
             bellows_m[s, b] = acc
-    return pressures.shape[0], 0, x, q, v, a, r, k, x, q, v
+    return pressures.shape[0], 0, x, q, v, a, r, k, k_before, x, q, v
 
 
 @njit(cache=True)

@@ -29,6 +29,7 @@ from bha_ros.model import health
 from bha_ros.model.full import kernel
 from bha_ros.model.full.corotational import ElementMaterial, element_backbone
 from bha_ros.model.full.dynamics import (
+    NO_TANGENT,
     AxialLaw,
     DynamicState,
     StepLoads,
@@ -144,6 +145,7 @@ class FullArmModel:
         self._eq = _Equilibrium(x, q, np.zeros(6), np.zeros(6), 0.0, Tangent(k), fresh=True, iterations=0)
         self._time = 0.0
         self._dyn = DynamicState(x, q, zero.copy(), zero.copy(), zero.copy(), self.structure.to_band(k))
+        self._k_before = NO_TANGENT  # the tangent of the state one step before _dyn (kernel.hht_step)
         self._dyn_p, self._dyn_w = np.zeros(6), np.zeros(6)
         self._compiled_args: _CompiledArgs | None = None  # built on the first compiled step
 
@@ -288,6 +290,7 @@ class FullArmModel:
         eq = self._eq
         r0 = self._evaluate(p, np.zeros(6), 1.0)(eq.x, eq.q, False)[1]
         zero = np.zeros(self.structure.ndof)
+        self._k_before = NO_TANGENT
         self._dyn = DynamicState(eq.x, eq.q, zero.copy(), zero.copy(), r0,
                                  self.structure.to_band(self._eq_stiffness()))
         self._dyn_p, self._dyn_w = p.copy(), np.zeros(6)
@@ -328,6 +331,7 @@ class FullArmModel:
             except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as exc:
                 raise health.NumericalFault(f"{self._step_name(p)}: {exc}") from None
         arrays = self._checked_arrays(lambda: self._step_name(p), state.x, state.q, state.v)
+        self._k_before = self._dyn.tangent if pieces == 1 else NO_TANGENT
         self._dyn = state
         self._dyn_p, self._dyn_w = p.copy(), w.copy()
         self._time += self.dt_s
@@ -344,12 +348,13 @@ class FullArmModel:
         args = self._kernel_args()
         args.external[self._tip_dof:self._tip_dof + 6] = w
         ok, *end, extremes, nodes, lengths, poses, rotvec = step_and_snapshot(
-            tuple(self._dyn), args.inertia, args.mesh, args.material, args.law, p, self.gravity_base, args.external,
-            args.settings, args.shown)
+            tuple(self._dyn), self._k_before, args.inertia, args.mesh, args.material, args.law, p, self.gravity_base,
+            args.external, args.settings, args.shown)
         if not ok:
             return None
         state = DynamicState(*end)
         self._check_state(lambda: self._step_name(p), state.x, state.q, state.v, extremes)
+        self._k_before = self._dyn.tangent
         self._dyn = state
         self._dyn_p, self._dyn_w = p.copy(), w.copy()
         self._time += self.dt_s
@@ -394,12 +399,12 @@ class FullArmModel:
             else:
                 loads = self.step_loads(p[first], w)
                 settings = self._settings(self.dt_s)
-                done, why, *state, bad_x, bad_q, bad_v = kernel.run_steps(
-                    self._dyn, st.kernel_inertia, st.kernel_mesh, loads, settings, self._law, self._bounds, p,
-                    first, self._tip, self.layout.bellows_elements, out.tip_position_m, out.tip_rotation,
-                    out.bellows_lengths_m)
+                done, why, *state, k_before, bad_x, bad_q, bad_v = kernel.run_steps(
+                    self._dyn, self._k_before, st.kernel_inertia, st.kernel_mesh, loads, settings, self._law,
+                    self._bounds, p, first, self._tip, self.layout.bellows_elements, out.tip_position_m,
+                    out.tip_rotation, out.bellows_lengths_m)
                 if done > first:
-                    self._dyn = DynamicState(*state)
+                    self._dyn, self._k_before = DynamicState(*state), k_before
                     self._dyn_p, self._dyn_w = p[done - 1].copy(), w.copy()
                     self._time = float(out.time_s[done - 1])
                 if why == 0:
@@ -436,8 +441,8 @@ class FullArmModel:
             args = self._kernel_args()
             args.external[self._tip_dof:self._tip_dof + 6] = w
             settings = args.settings if dt == self.dt_s else tuple(self._settings(dt))
-            ok, *end, _ = step_at_pressures(tuple(state), args.inertia, args.mesh, args.material, args.law, p,
-                                            self.gravity_base, args.external, settings)
+            ok, *end, _ = step_at_pressures(tuple(state), NO_TANGENT, args.inertia, args.mesh, args.material, args.law,
+                                            p, self.gravity_base, args.external, settings)
             if ok:
                 return DynamicState(*end)
         damping = (self.params.damping_mass_1_s, self.params.damping_stiffness_s)
