@@ -28,6 +28,12 @@ import numpy as np
 
 from bha_ros.model.banded import AVAILABLE, band_factor, band_solve, njit
 
+# The half bandwidth of the DOFs in height order for every mesh (three interleaved bellows):
+# the factorisation and its solve get a copy compiled for it, whose fixed trip counts the
+# compiler unrolls (they then cost about half; the loops over the whole band, vectorised
+# along it already, gain nothing); other values take the generic copy.
+COMMON_HALF = 7
+
 # Floating-point reordering allowed in the hot loops (sums of a band row, Cholesky updates):
 # results change at round-off level only; no "nnan"/"ninf", the state checks need NaN and inf.
 _REORDER = {"reassoc", "contract", "arcp"}
@@ -188,13 +194,8 @@ def _diagonals_times(out, diagonals, padded, half):
             out[i] += diagonal[i] * padded[i + d]
 
 
-@njit(cache=True, fastmath=_REORDER)
-def _factor(lower, inv_diag, n, half):
-    """A = L D L^T (L unit lower triangular, D diagonal) of A given by its lower band
-    (effective_base's storage), in place: L below the diagonal, D on it, column by column;
-    inv_diag[:n] <- 1 / D. No square roots: one division per column is all that lies on
-    the chain from one column to the next. False if A is not positive definite (some
-    D <= 0; lower is then partly overwritten)."""
+@njit(inline="always", fastmath=_REORDER)
+def _factor_body(lower, inv_diag, n, half):
     for k in range(n):
         col = lower[k]
         d = col[0]
@@ -216,9 +217,19 @@ def _factor(lower, inv_diag, n, half):
 
 
 @njit(cache=True, fastmath=_REORDER)
-def _factor_solve(lower, inv_diag, rhs, n, half):
-    """rhs[:n] <- A^-1 rhs[:n] with the factors of _factor (L y = rhs, D z = y, L^T x = z);
-    rhs has `half` zeros after its n values."""
+def _factor(lower, inv_diag, n, half):
+    """A = L D L^T (L unit lower triangular, D diagonal) of A given by its lower band
+    (effective_base's storage), in place: L below the diagonal, D on it, column by column;
+    inv_diag[:n] <- 1 / D. No square roots: one division per column is all that lies on
+    the chain from one column to the next. False if A is not positive definite (some
+    D <= 0; lower is then partly overwritten)."""
+    if half == COMMON_HALF:
+        return _factor_body(lower, inv_diag, n, COMMON_HALF)
+    return _factor_body(lower, inv_diag, n, half)
+
+
+@njit(inline="always", fastmath=_REORDER)
+def _factor_solve_body(lower, inv_diag, rhs, n, half):
     for k in range(n):
         y = rhs[k]
         col = lower[k]
@@ -231,6 +242,16 @@ def _factor_solve(lower, inv_diag, rhs, n, half):
         for t in range(1, half + 1):
             acc += col[t] * rhs[k + t]
         rhs[k] -= acc
+
+
+@njit(cache=True, fastmath=_REORDER)
+def _factor_solve(lower, inv_diag, rhs, n, half):
+    """rhs[:n] <- A^-1 rhs[:n] with the factors of _factor (L y = rhs, D z = y, L^T x = z);
+    rhs has `half` zeros after its n values."""
+    if half == COMMON_HALF:
+        _factor_solve_body(lower, inv_diag, rhs, n, COMMON_HALF)
+    else:
+        _factor_solve_body(lower, inv_diag, rhs, n, half)
 
 
 @njit(cache=True, fastmath=_REORDER)
