@@ -192,6 +192,7 @@ class PaperModel:
         self.compiled = paper_kernel.AVAILABLE  # False: every step by HHTIntegrator (numpy)
         self._perm, self._mats, self._scheme = self._compiled_matrices()
         self._mats_fields, self._scheme_fields = tuple(self._mats), tuple(self._scheme)  # see paper_kernel.advance
+        self._flow_force_list = self._mats.flow_force.tolist()  # for snapshots
         position = np.argsort(self._perm)  # of each DOF in the compiled order
         self._record_dofs = position[[self._tip_w, self._tip_theta]]
         self._configured_load_permuted = self._configured_load[self._perm]
@@ -236,8 +237,8 @@ class PaperModel:
         if p.shape != (len(BELLOWS_NAMES),):
             raise BhaError(f"pressures must be {len(BELLOWS_NAMES)} values (Pa, order "
                            f"{', '.join(BELLOWS_NAMES)}), got shape {p.shape}")
-        # min() is NaN if any value is NaN, so one comparison rejects NaN and negatives.
-        if not (p.min() >= 0.0 and math.isfinite(p.max())):
+        values = p.tolist()  # Python floats: checked faster than by numpy reductions
+        if not (min(values) >= 0.0 and math.isfinite(sum(values))):  # the sum is NaN or inf if a value is
             raise BhaError(f"pressures must be finite gauge pressures >= 0 Pa, got {p.tolist()}")
         return p
 
@@ -380,7 +381,8 @@ class PaperModel:
         p = np.array(pressures_pa, dtype=float)
         if p.ndim != 2 or p.shape[1] != len(BELLOWS_NAMES) or len(p) == 0:
             raise BhaError(f"pressures must be (steps, {len(BELLOWS_NAMES)}) values in Pa, got shape {p.shape}")
-        if not (p.min() >= 0.0 and math.isfinite(p.max())):
+        values = p.ravel().tolist()  # Python floats: checked faster than by numpy reductions
+        if not (min(values) >= 0.0 and math.isfinite(sum(values))):  # the sum is NaN or inf if a value is
             bad = next(row for row in p if not (row.min() >= 0.0 and math.isfinite(row.max())))
             self._pressures(bad)  # raises, naming the values
         return p
@@ -472,8 +474,9 @@ class PaperModel:
 
     def _extra(self, pressures_pa: np.ndarray) -> dict:
         p = self.params
-        axial = self._mats.pressure_area * pressures_pa - self._mats.flow_force  # as PaperParameters.axial_forces_n
-        return {"axial_forces_n": axial.tolist(), "flow_velocities_m_s": list(self._flow_list),
+        area = self._mats.pressure_area  # axial forces as PaperParameters.axial_forces_n
+        axial = [area * value - flow for value, flow in zip(pressures_pa.tolist(), self._flow_force_list)]
+        return {"axial_forces_n": axial, "flow_velocities_m_s": list(self._flow_list),
                 "elements_per_bellows": p.elements_per_bellows, "mass_matrix": p.mass_matrix}
 
     # ---- beyond the protocol ------------------------------------------------------------
