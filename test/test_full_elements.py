@@ -143,6 +143,20 @@ def test_compiled_kernel_reproduces_the_numpy_implementation():
     assert np.abs(st.mass_matrix(x, q) - slow_mass).max() < 1e-15
 
 
+@pytest.mark.skipif(not kernel.AVAILABLE, reason="numba not installed: only the numpy path exists")
+def test_banded_consistent_mass_correction_is_the_numpy_one_at_large_rotations():
+    """The closed-form consistent-minus-lumped mass of the compiled kernel, in the banded
+    storage the time step uses, against the numpy T^T blk T per element."""
+    model = build_model("config/arm.yaml")
+    st = model.structure
+    x, q = st.update(*st.reference(), RNG.normal(size=st.ndof) * 0.3)
+    band = np.zeros((st.ndof, 3 * st.half_band + 1))
+    kernel.consistent_correction(band, x, q, st.kernel_mesh, st.kernel_inertia.element_mass, st.half_band)
+    ref = st._assemble_matrix(np.transpose(st._consistent_correction(x, q), (1, 2, 0)))
+    assert np.abs(band - st.to_band(ref)).max() < 1e-14 * np.abs(ref).max()
+    assert np.array_equal(st.from_band(st.to_band(ref)), ref)  # nothing outside the band
+
+
 def test_tangent_is_the_derivative_of_the_residual_with_gravity_and_end_body():
     model = build_model("config/arm.yaml")
     x, q = _arm_state(model)

@@ -29,7 +29,16 @@ import numpy as np
 
 from bha_ros.model.banded import AVAILABLE as AVAILABLE  # re-exported: Structure reads kernel.AVAILABLE
 from bha_ros.model.banded import band_factor, band_solve, njit, row_dot
-from bha_ros.model.full.element_kernel import _col, _cross, _dot, _rotate, element_arc, element_master, element_tangent
+from bha_ros.model.full.element_kernel import (
+    _col,
+    _cross,
+    _dot,
+    _lin,
+    _rotate,
+    element_arc,
+    element_master,
+    element_tangent,
+)
 
 # hht_step recomputes its Jacobian after this many iterations with one (a slowly
 # converging kept Jacobian costs more residual evaluations than a fresh tangent)
@@ -176,70 +185,105 @@ def geometry(x, q, mesh):
     return ends, arc
 
 
+@njit(inline="always", cache=True)
+def _add_translation_block(out, i0, j0, p, q, e, mirror, half):
+    """Add the (translation, translation) block p e e^T + q I of an element's consistent
+    correction at matrix rows i0.., columns j0.. (see consistent_correction), kg; also its
+    transpose at (j0, i0) if `mirror`."""
+    for r in range(3):
+        for c in range(3):
+            val = p * e[r] * e[c] + (q if r == c else 0.0)
+            out[i0 + r, _at(i0 + r, j0 + c, half)] += val
+            if mirror:
+                out[j0 + c, _at(j0 + c, i0 + r, half)] += val
+
+
+@njit(inline="always", cache=True)
+def _add_coupling_block(out, i0, j0, p, q, w, e, a, g, half):
+    """Add the (translation of end i, rotation of end j) block -w [e]x - p e g^T - q [a]x
+    = -[w e + q a]x - p e g^T (a = a_j, g = e x a_j) at rows i0.., columns j0.., and its
+    transpose, kg m."""
+    s = _lin(w, e, q, a)
+    sx = ((0.0, s[2], -s[1]), (-s[2], 0.0, s[0]), (s[1], -s[0], 0.0))  # -[s]x
+    for r in range(3):
+        pe = p * e[r]
+        for c in range(3):
+            val = sx[r][c] - pe * g[c]
+            out[i0 + r, _at(i0 + r, j0 + c, half)] += val
+            out[j0 + c, _at(j0 + c, i0 + r, half)] += val
+
+
+@njit(inline="always", cache=True)
+def _add_rotation_block(out, i0, j0, p, q, w_ij, w_ji, t, e, a_i, a_j, g_i, g_j, mirror, half):
+    """Add the (rotation of end i, rotation of end j) block, kg m^2,
+    (t + w_ji e.a_j + w_ij e.a_i + q a_i.a_j) I - t e e^T - w_ji a_j e^T - w_ij e a_i^T
+    + p g_i g_j^T - q a_j a_i^T
+    = diag I - e (t e + w_ij a_i)^T - a_j (w_ji e + q a_i)^T + p g_i g_j^T,
+    at rows i0.., columns j0.. (and transposed if `mirror`)."""
+    diag = t + w_ji * _dot(e, a_j) + w_ij * _dot(e, a_i) + q * _dot(a_i, a_j)
+    h = _lin(t, e, w_ij, a_i)
+    k = _lin(w_ji, e, q, a_i)
+    for r in range(3):
+        er, ar, pg = e[r], a_j[r], p * g_i[r]
+        for c in range(3):
+            val = (diag if r == c else 0.0) - er * h[c] - ar * k[c] + pg * g_j[c]
+            out[i0 + r, _at(i0 + r, j0 + c, half)] += val
+            if mirror:
+                out[j0 + c, _at(j0 + c, i0 + r, half)] += val
+
+
 @njit(cache=True)
 def consistent_correction(out, x, q, mesh, element_mass, half):
     """Add, per element, consistent minus lumped mass in master coordinates to out (dense
-    if half < 0, else banded; see Structure._consistent_correction for the blocks)."""
+    if half < 0, else banded; see Structure._consistent_correction for the blocks).
+
+    In closed form: with e the chord direction, a_i the end offsets in the base frame and
+    S_i = [a_i]x, the element blocks in end coordinates are uu_ij = p_ij e e^T + q_ij I,
+    ut_ij = -w_ij [e]x and tt_ij = t_ij (I - e e^T); the master coordinates
+    (u_end = u_master - S_i th_master) turn them into
+      (u_i, u_j):   p_ij e e^T + q_ij I
+      (u_i, th_j):  -w_ij [e]x - p_ij e g_j^T - q_ij S_j                     (g_j = e x a_j)
+      (th_i, th_j): t_ij (I - e e^T) - w_ji (a_j e^T - (e.a_j) I) - w_ij (e a_i^T - (e.a_i) I)
+                    + p_ij g_i g_j^T - q_ij (a_j a_i^T - (a_i.a_j) I)
+    ([a]x [b]x = b a^T - (a.b) I), the rest by symmetry: the 3 x 3 products of the
+    transformation T^T blk T written out, no 12 x 12 matrix (a third of the work). An end's
+    DOF are its master's six, consecutive from mesh.dofs[n, 6 i] (or all clamped), as
+    mass_blocks has them."""
     end_master, offsets, dofs = mesh.end_master, mesh.offsets, mesh.dofs
-    n_el = end_master.shape[0]
-    cu = ((22.0, -13.0), (13.0, -22.0))   # w_i theta_j
-    ct = ((4.0, -3.0), (-3.0, 4.0))        # theta_i theta_j
-    blk = np.zeros((12, 12))
-    for n in range(n_el):
+    for n in range(end_master.shape[0]):
         m1, m2 = end_master[n, 0], end_master[n, 1]
         a1 = _rotate(q[m1], offsets[n, 0])
         a2 = _rotate(q[m2], offsets[n, 1])
-        c0 = x[m2, 0] + a2[0] - x[m1, 0] - a1[0]
-        c1 = x[m2, 1] + a2[1] - x[m1, 1] - a1[1]
-        c2 = x[m2, 2] + a2[2] - x[m1, 2] - a1[2]
-        l = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
-        e = (c0 / l, c1 / l, c2 / l)
-        ex = ((0.0, -e[2], e[1]), (e[2], 0.0, -e[0]), (-e[1], e[0], 0.0))
+        c = (x[m2, 0] + a2[0] - x[m1, 0] - a1[0], x[m2, 1] + a2[1] - x[m1, 1] - a1[1],
+             x[m2, 2] + a2[2] - x[m1, 2] - a1[2])
+        l = np.sqrt(_dot(c, c))
+        e = (c[0] / l, c[1] / l, c[2] / l)
+        g1, g2 = _cross(e, a1), _cross(e, a2)
         m = element_mass[n]
         k = m / 420.0
-        blk[:, :] = 0.0
-        for r in range(3):
-            for c in range(3):
-                ee = e[r] * e[c]
-                perp = (1.0 if r == c else 0.0) - ee
-                for i in range(2):
-                    for j in range(2):
-                        if i == j:
-                            uu = m / 3.0 * ee + 156.0 * k * perp - (m / 2.0 if r == c else 0.0)
-                            tt = ct[i][j] * k * l * l * perp - m / 2.0 * l * l / 12.0 * perp
-                        else:
-                            uu = m / 6.0 * ee + 54.0 * k * perp
-                            tt = ct[i][j] * k * l * l * perp
-                        ut = -cu[i][j] * k * l * ex[r][c]
-                        blk[6 * i + r, 6 * j + c] = uu
-                        blk[6 * i + 3 + r, 6 * j + 3 + c] = tt
-                        blk[6 * i + r, 6 * j + 3 + c] = ut
-                        blk[6 * j + 3 + c, 6 * i + r] = ut
-        # T^T blk T with T = identity but for the blocks -[a]x (end translation from the
-        # master's rotation), applied in place: first the rotation columns, then the rows
-        for side in range(2):
-            a = a1 if side == 0 else a2
-            s = ((0.0, -a[2], a[1]), (a[2], 0.0, -a[0]), (-a[1], a[0], 0.0))
-            for c in range(3):
-                for i in range(12):
-                    acc = blk[i, 6 * side + 3 + c]
-                    for r in range(3):
-                        acc -= blk[i, 6 * side + r] * s[r][c]
-                    blk[i, 6 * side + 3 + c] = acc
-            for c in range(3):
-                for j in range(12):
-                    acc = blk[6 * side + 3 + c, j]
-                    for r in range(3):
-                        acc -= s[r][c] * blk[6 * side + r, j]
-                    blk[6 * side + 3 + c, j] = acc
-        for i in range(12):
-            row = dofs[n, i]
-            if row < 0:
-                continue
-            for j in range(12):
-                col = dofs[n, j]
-                if col >= 0:
-                    out[row, _at(row, col, half)] += blk[i, j]
+        kl = k * l
+        # translations: axial m/6 [2 1; 1 2], transverse m/420 [156 54; 54 156], minus m/2 I
+        p_d, q_d = m / 3.0 - 156.0 * k, 156.0 * k - m / 2.0
+        p_o, q_o = m / 6.0 - 54.0 * k, 54.0 * k
+        # rotations: m l^2/420 [4 -3; -3 4] minus the lumped m l^2/24 (transverse only)
+        t_d, t_o = 4.0 * kl * l - m * l * l / 24.0, -3.0 * kl * l
+        # translation-rotation: Hermite w_i theta_j coefficients [22 -13; 13 -22] m l/420
+        w11, w12, w21, w22 = 22.0 * kl, -13.0 * kl, 13.0 * kl, -22.0 * kl
+        b1, b2 = dofs[n, 0], dofs[n, 6]  # first DOF of each end, -1 if clamped
+        if b1 >= 0:
+            _add_translation_block(out, b1, b1, p_d, q_d, e, False, half)
+            _add_coupling_block(out, b1, b1 + 3, p_d, q_d, w11, e, a1, g1, half)
+            _add_rotation_block(out, b1 + 3, b1 + 3, p_d, q_d, w11, w11, t_d, e, a1, a1, g1, g1, False, half)
+        if b2 >= 0:
+            _add_translation_block(out, b2, b2, p_d, q_d, e, False, half)
+            _add_coupling_block(out, b2, b2 + 3, p_d, q_d, w22, e, a2, g2, half)
+            _add_rotation_block(out, b2 + 3, b2 + 3, p_d, q_d, w22, w22, t_d, e, a2, a2, g2, g2, False, half)
+        if b1 >= 0 and b2 >= 0:
+            _add_translation_block(out, b1, b2, p_o, q_o, e, True, half)
+            _add_coupling_block(out, b1, b2 + 3, p_o, q_o, w12, e, a2, g2, half)
+            _add_coupling_block(out, b2, b1 + 3, p_o, q_o, w21, e, a1, g1, half)
+            _add_rotation_block(out, b1 + 3, b2 + 3, p_o, q_o, w12, w21, t_o, e, a1, a2, g1, g2, True, half)
+
 
 @njit(cache=True)
 def _gravity_residual(r, q, free, inertia, g_vec):
