@@ -43,6 +43,9 @@ from bha_ros.model.full.element_kernel import (
 # hht_step recomputes its Jacobian after this many iterations with one (a slowly
 # converging kept Jacobian costs more residual evaluations than a fresh tangent)
 _KEPT_ITERATIONS = 8
+# band_factor keeps a diagonal pivot of the step's Jacobian that is at least this fraction
+# of the largest entry below it in its column (the multipliers then at most 10)
+_PIVOT_THRESHOLD = 0.1
 
 
 @njit(inline="always", cache=True)
@@ -316,12 +319,17 @@ def _gravity_tangent(kt, q, free, inertia, g_vec, half):
 
 @njit(cache=True)
 def _step_jacobian(jac, piv, lead, kt, alpha, half):
-    """jac = lead + (1 + alpha) kt (banded), factorised."""
-    jac[:, :] = 0.0
+    """jac = lead + (1 + alpha) kt (banded), factorised with threshold pivoting: the
+    mass over beta dt^2 makes the diagonal strong (on the default mesh every pivot is more
+    than a sixth of its column's largest entry), so the pivots stand without swaps or fill
+    and the LU costs about half that of classic partial pivoting; on fine meshes the few
+    weaker rotation pivots are swapped."""
     for i in range(jac.shape[0]):
-        for c in range(2 * half + 1):
+        for c in range(np.uint64(2 * half + 1)):  # unsigned: vectorised (see banded._ix)
             jac[i, c] = lead[i, c] + (1.0 + alpha) * kt[i, c]
-    band_factor(jac, piv, half)
+        for c in range(np.uint64(2 * half + 1), np.uint64(jac.shape[1])):
+            jac[i, c] = 0.0
+    band_factor(jac, piv, half, _PIVOT_THRESHOLD)
 
 
 @njit(cache=True)
