@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from bha_ros.model.banded import AVAILABLE as AVAILABLE  # re-exported: Structure reads kernel.AVAILABLE
-from bha_ros.model.banded import band_factor, band_solve, njit, row_dot
+from bha_ros.model.banded import _ix, band_factor, band_solve, njit, row_dot
 from bha_ros.model.full.element_kernel import (
     _col,
     _cross,
@@ -90,17 +90,30 @@ def assemble_into(force, stiff, x, q, mesh, mat, tangent, half):
         else:
             total += element_tangent(x[m1], q[m1], offsets[n, 0], x[m2], q[m2], offsets[n, 1], mat, n, f0, k_el,
                                      grad, hess, mats, lin)
-        for i in range(12):
-            row = dofs[n, i]
-            if row < 0:
+        for si in range(2):  # an end's six DOF are consecutive from dofs[n, 6 si] (or clamped)
+            bi = dofs[n, 6 * si]
+            if bi < 0:
                 continue
-            force[row] += f0[i]
+            for r in range(6):
+                force[bi + r] += f0[6 * si + r]
             if tangent:
-                for j in range(12):
-                    col = dofs[n, j]
-                    if col >= 0:
-                        stiff[row, _at(row, col, half)] += k_el[i, j]
+                for sj in range(2):
+                    bj = dofs[n, 6 * sj]
+                    if bj >= 0:
+                        _add_block6(stiff, bi, bj, k_el, 6 * si, 6 * sj, half)
     return total
+
+
+@njit(inline="always", cache=True)
+def _add_block6(out, bi, bj, blk, r0, c0, half):
+    """out[bi + r, bj + c] += blk[r0 + r, c0 + c] for r, c < 6 (out dense if half < 0, else
+    banded): one master pair's block of an element matrix, the columns of a row adjacent in
+    either storage (unsigned indices, see banded._ix: a vectorised row)."""
+    for r in range(6):
+        row = bi + r
+        first = _ix(_at(row, bj, half))
+        for c in range(_ix(6)):
+            out[row, first + c] += blk[r0 + r, _ix(c0) + c]
 
 
 @njit(cache=True)
