@@ -205,13 +205,15 @@ def geometry(x, q, mesh):
 def _add_translation_block(out, i0, j0, p, q, e, mirror, half):
     """Add the (translation, translation) block p e e^T + q I of an element's consistent
     correction at matrix rows i0.., columns j0.. (see consistent_correction), kg; also its
-    transpose at (j0, i0) if `mirror`."""
+    transpose at (j0, i0) if `mirror`. The storage indices unsigned (fewer instructions,
+    see banded._ix), as in the other blocks."""
     for r in range(3):
+        first = _ix(_at(i0 + r, j0, half))
         for c in range(3):
             val = p * e[r] * e[c] + (q if r == c else 0.0)
-            out[i0 + r, _at(i0 + r, j0 + c, half)] += val
+            out[i0 + r, first + _ix(c)] += val
             if mirror:
-                out[j0 + c, _at(j0 + c, i0 + r, half)] += val
+                out[j0 + c, _ix(_at(j0 + c, i0 + r, half))] += val
 
 
 @njit(inline="always", cache=True)
@@ -223,10 +225,11 @@ def _add_coupling_block(out, i0, j0, p, q, w, e, a, g, half):
     sx = ((0.0, s[2], -s[1]), (-s[2], 0.0, s[0]), (s[1], -s[0], 0.0))  # -[s]x
     for r in range(3):
         pe = p * e[r]
+        first = _ix(_at(i0 + r, j0, half))
         for c in range(3):
             val = sx[r][c] - pe * g[c]
-            out[i0 + r, _at(i0 + r, j0 + c, half)] += val
-            out[j0 + c, _at(j0 + c, i0 + r, half)] += val
+            out[i0 + r, first + _ix(c)] += val
+            out[j0 + c, _ix(_at(j0 + c, i0 + r, half))] += val
 
 
 @njit(inline="always", cache=True)
@@ -241,11 +244,12 @@ def _add_rotation_block(out, i0, j0, p, q, w_ij, w_ji, t, e, a_i, a_j, g_i, g_j,
     k = _lin(w_ji, e, q, a_i)
     for r in range(3):
         er, ar, pg = e[r], a_j[r], p * g_i[r]
+        first = _ix(_at(i0 + r, j0, half))
         for c in range(3):
             val = (diag if r == c else 0.0) - er * h[c] - ar * k[c] + pg * g_j[c]
-            out[i0 + r, _at(i0 + r, j0 + c, half)] += val
+            out[i0 + r, first + _ix(c)] += val
             if mirror:
-                out[j0 + c, _at(j0 + c, i0 + r, half)] += val
+                out[j0 + c, _ix(_at(j0 + c, i0 + r, half))] += val
 
 
 @njit(cache=True)
