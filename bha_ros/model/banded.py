@@ -23,20 +23,31 @@ def njit(**options):
 
 
 @njit(inline="always", cache=True)
-def row_dot(a, i, vec, half):
-    """Row i of the banded a (half bandwidth `half`, at most 2 half + 1 entries) times vec."""
-    acc = 0.0
-    for j in range(max(0, i - half), min(vec.shape[0], i + half + 1)):
-        acc += a[i, j - i + half] * vec[j]
-    return acc
-
-
-@njit(inline="always", cache=True)
 def _ix(i):
     """The index i (>= 0) as an unsigned integer: numba then leaves out its wraparound of
     negative indices, whose extra instructions in every access keep LLVM from vectorising
     the short loops over a row of the band (they took about twice as long with it)."""
     return np.uint64(i)
+
+
+@njit(inline="always", cache=True)
+def row_dot(a, i, vec, half):
+    """Row i of the banded a (half bandwidth `half`, at most 2 half + 1 entries) times vec,
+    as four partial sums: independent chains of additions, where one chain would wait on
+    the latency of each addition (the sum's rounding differs from the sequential one's)."""
+    lo = max(0, i - half)
+    count = min(vec.shape[0], i + half + 1) - lo
+    col, v = _ix(lo - i + half), _ix(lo)  # storage column and vec index of entry (i, lo)
+    s0 = s1 = s2 = s3 = 0.0
+    for b in range(count // 4):
+        t = _ix(4 * b)
+        s0 += a[i, col + t] * vec[v + t]
+        s1 += a[i, col + t + _ix(1)] * vec[v + t + _ix(1)]
+        s2 += a[i, col + t + _ix(2)] * vec[v + t + _ix(2)]
+        s3 += a[i, col + t + _ix(3)] * vec[v + t + _ix(3)]
+    for t in range(_ix(count // 4 * 4), _ix(count)):
+        s0 += a[i, col + t] * vec[v + t]
+    return (s0 + s1) + (s2 + s3)
 
 
 @njit(cache=True)
