@@ -70,38 +70,48 @@ def assemble(x, q, mesh, mat, tangent):
 def assemble_into(force, stiff, x, q, mesh, mat, tangent, half):
     """assemble() into given arrays (overwritten; stiff untouched unless `tangent`; stiff
     dense if half < 0, else banded), so that the time step reuses its work arrays; returns
-    the energy (J)."""
-    end_master, offsets, dofs = mesh.end_master, mesh.offsets, mesh.dofs
-    n_el = end_master.shape[0]
+    the energy (J). One loop over the elements per case, so that the residual's does not
+    carry the tangent's code and work arrays."""
+    end_master, offsets = mesh.end_master, mesh.offsets
     force[:] = 0.0
-    if tangent:
-        stiff[:, :] = 0.0
     f0 = np.empty(12)
+    total = 0.0
+    if not tangent:
+        for n in range(end_master.shape[0]):
+            m1, m2 = end_master[n, 0], end_master[n, 1]
+            total += element_master(x[m1], q[m1], offsets[n, 0], x[m2], q[m2], offsets[n, 1], mat, n, f0)
+            _add_element(force, stiff, mesh.dofs, n, f0, f0, False, half)
+        return total
+    stiff[:, :] = 0.0
     k_el = np.empty((12, 12))
     grad = np.empty((5, 12))
     hess = np.empty((4, 12))
     mats = np.empty((11, 3, 3))
     lin = np.empty((3, 3, 12))
-    total = 0.0
-    for n in range(n_el):
+    for n in range(end_master.shape[0]):
         m1, m2 = end_master[n, 0], end_master[n, 1]
-        if not tangent:
-            total += element_master(x[m1], q[m1], offsets[n, 0], x[m2], q[m2], offsets[n, 1], mat, n, f0)
-        else:
-            total += element_tangent(x[m1], q[m1], offsets[n, 0], x[m2], q[m2], offsets[n, 1], mat, n, f0, k_el,
-                                     grad, hess, mats, lin)
-        for si in range(2):  # an end's six DOF are consecutive from dofs[n, 6 si] (or clamped)
-            bi = dofs[n, 6 * si]
-            if bi < 0:
-                continue
-            for r in range(6):
-                force[bi + r] += f0[6 * si + r]
-            if tangent:
-                for sj in range(2):
-                    bj = dofs[n, 6 * sj]
-                    if bj >= 0:
-                        _add_block6(stiff, bi, bj, k_el, 6 * si, 6 * sj, half)
+        total += element_tangent(x[m1], q[m1], offsets[n, 0], x[m2], q[m2], offsets[n, 1], mat, n, f0, k_el,
+                                 grad, hess, mats, lin)
+        _add_element(force, stiff, mesh.dofs, n, f0, k_el, True, half)
     return total
+
+
+@njit(inline="always", cache=True)
+def _add_element(force, stiff, dofs, n, f0, k_el, tangent, half):
+    """Add element n's end forces f0 (12,) to force and, if `tangent`, its tangent k_el
+    (12, 12) to stiff (dense if half < 0, else banded); an end's six DOF are consecutive
+    from dofs[n, 6 side] (or clamped)."""
+    for si in range(2):
+        bi = dofs[n, 6 * si]
+        if bi < 0:
+            continue
+        for r in range(6):
+            force[bi + r] += f0[6 * si + r]
+        if tangent:
+            for sj in range(2):
+                bj = dofs[n, 6 * sj]
+                if bj >= 0:
+                    _add_block6(stiff, bi, bj, k_el, 6 * si, 6 * sj, half)
 
 
 @njit(inline="always", cache=True)
