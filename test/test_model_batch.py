@@ -37,9 +37,7 @@ def test_run_and_advance_take_the_steps_step_takes(config, top):
     advanced = build_model(config)
     advanced.reset()
     last = advanced.advance(pressures)
-    # the same steps, compiled in two call chains: equal to round-off (numba may contract
-    # a multiply-add to an FMA in one and not the other)
-    assert np.abs(last.plate_poses - snaps[-1].plate_poses).max() < 1e-12
+    assert np.array_equal(last.plate_poses, snaps[-1].plate_poses)
     assert last.time_s == pytest.approx(snaps[-1].time_s)
 
 
