@@ -47,10 +47,15 @@ def test_calibration_refuses_what_gives_no_gain():
         mean_counts(np.array([[100.0] * 6, [120.0] * 6]), BASE.names)
 
 
-def test_cli_bad_input_is_one_line_and_nothing_is_written(tmp_path):
+@pytest.mark.parametrize("args, message", [
+    (["--travel-mm-per-volt", "-3"], "--travel-mm-per-volt: -3.0 not allowed: must be > 0"),
+    (["--travel-mm-per-volt", "328.9", "--wait", "0"], "--wait: 0.0 not allowed: must be a number of seconds > 0"),
+    (["--travel-mm-per-volt", "328.9", "--timeout", "nan"], "--timeout: nan not allowed"),
+])
+def test_cli_bad_input_is_one_line_and_nothing_is_written(tmp_path, args, message):
     out = tmp_path / "pots.yaml"
-    run = subprocess.run([sys.executable, "-m", "bha_ros", "calibrate-pots", "--out", str(out),
-                          "--travel-mm-per-volt", "-3"], capture_output=True, text=True, timeout=60)
+    run = subprocess.run([sys.executable, "-m", "bha_ros", "calibrate-pots", "--out", str(out), *args],
+                         capture_output=True, text=True, timeout=60)
     assert run.returncode != 0
-    assert "--travel-mm-per-volt: -3.0 not allowed: must be > 0" in run.stderr
+    assert message in run.stderr
     assert "Traceback" not in run.stderr and not out.exists()

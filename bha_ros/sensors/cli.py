@@ -42,6 +42,8 @@ def register(subparsers) -> None:
     p.add_argument("--samples", type=int, default=40, help="pot readings averaged per position (default 40)")
     p.add_argument("--vented-mbar", type=float, default=10.0, help="vented when every pressure is below this")
     p.add_argument("--timeout", type=float, default=20.0, help="seconds to wait for venting and readings")
+    p.add_argument("--wait", type=float, default=10.0, metavar="S",
+                   help="seconds to wait for pressure_command's vent service to appear (default 10)")
     p.add_argument("--namespace", default="bha")
     p.add_argument("--yes", action="store_true", help="do not prompt before the reference reading (scripts)")
     p.set_defaults(handler=_calibrate)
@@ -60,6 +62,10 @@ def _check(args) -> None:
         raise BhaError(f"--travel-mm-per-volt: {args.travel_mm_per_volt} not allowed: must be > 0")
     if args.samples < 1:
         raise BhaError(f"--samples: {args.samples} not allowed: must be >= 1")
+    for name in ("timeout", "wait"):
+        value = getattr(args, name)
+        if not (np.isfinite(value) and value > 0):
+            raise BhaError(f"--{name}: {value} not allowed: must be a number of seconds > 0")
     if args.out.exists() and args.out.is_dir():
         raise BhaError(f"--out: {args.out} is a directory")
 
@@ -74,7 +80,7 @@ def _calibrate(args) -> int:
     base = load_pot_calibration(base_path)
     rest_length = (np.array(args.rest_lengths) * 1e-3 if args.rest_lengths else base.rest_length_m)
     with _Arm(args.namespace) as arm:
-        arm.vent_and_wait(args.vented_mbar, args.timeout)
+        arm.vent_and_wait(args.vented_mbar, args.timeout, args.wait)
         rest = mean_counts(arm.readings(args.samples, args.timeout), base.names)
         print(f"rest counts: {np.round(rest, 1).tolist()}", file=sys.stderr)
         if args.reference_lengths is not None:
@@ -145,9 +151,12 @@ class _Arm:
                 raise BhaError(f"calibrate-pots: timed out after {timeout_s:g} s waiting for {what}; nothing written")
             self.executor.spin_once(timeout_sec=0.02)
 
-    def vent_and_wait(self, vented_mbar: float, timeout_s: float) -> None:
-        if not self.vent.wait_for_service(timeout_sec=timeout_s):
-            raise BhaError(f"calibrate-pots: no {self.ns}/pressure_command/vent service "
+    def vent_and_wait(self, vented_mbar: float, timeout_s: float, wait_s: float) -> None:
+        """Vent through pressure_command (its service found within wait_s: discovery, apart
+        from the venting's own timeout_s) and wait for every measured pressure to fall below
+        vented_mbar."""
+        if not self.vent.wait_for_service(timeout_sec=wait_s):
+            raise BhaError(f"calibrate-pots: no {self.ns}/pressure_command/vent service after {wait_s:g} s "
                            "(is pressure_command running?); nothing written")
         future = self.vent.call_async(self.trigger.Request())
         self._spin_until(future.done, timeout_s, "the vent service")
