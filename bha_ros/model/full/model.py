@@ -309,7 +309,11 @@ class FullArmModel:
         p = self._check_pressures(pressures_pa)
         w = self._check_wrench(tip_wrench)
         if self.structure.compiled:
-            snap = self._compiled_step(p, w)
+            snap = self._compiled_step(p, w, self._k_before)
+            if snap is None and self._k_before is not NO_TANGENT:
+                # at a sudden change the extrapolated tangent can mislead Newton: once more
+                # with the state's own (a compiled step costs far less than the safeguarded one)
+                snap = self._compiled_step(p, w, NO_TANGENT)
             if snap is not None:
                 return snap
         p0, w0 = self._dyn_p, self._dyn_w
@@ -337,10 +341,10 @@ class FullArmModel:
         self._time += self.dt_s
         return self._snapshot(state.x, state.q, p, state.v, self._time, {}, arcs=False, arrays=arrays)
 
-    def _compiled_step(self, p: np.ndarray, w: np.ndarray) -> ArmSnapshot | None:
+    def _compiled_step(self, p: np.ndarray, w: np.ndarray, k_before: np.ndarray) -> ArmSnapshot | None:
         """The step as one call of dynamics.step_and_snapshot (step, state check and snapshot
-        arrays), the fast path of `step`; None if its Newton did not converge (the state is
-        then unchanged).
+        arrays), the fast path of `step`, its first Jacobian extrapolated with k_before (see
+        kernel.hht_step); None if its Newton did not converge (the state is then unchanged).
 
         Raises:
             NumericalFault: the new state is outside the bounds (the state is unchanged).
@@ -348,7 +352,7 @@ class FullArmModel:
         args = self._kernel_args()
         args.external[self._tip_dof:self._tip_dof + 6] = w
         ok, *end, extremes, nodes, lengths, poses, rotvec = step_and_snapshot(
-            tuple(self._dyn), self._k_before, args.inertia, args.mesh, args.material, args.law, p, self.gravity_base,
+            tuple(self._dyn), k_before, args.inertia, args.mesh, args.material, args.law, p, self.gravity_base,
             args.external, args.settings, args.shown)
         if not ok:
             return None
