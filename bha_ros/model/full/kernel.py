@@ -56,12 +56,6 @@ _PIVOT_THRESHOLD = 0.1
 
 
 @njit(inline="always", cache=True)
-def size_guess(last_size, ratio):
-    """The residual size expected after an iteration of a linearly converging Newton."""
-    return last_size * ratio
-
-
-@njit(inline="always", cache=True)
 def _at(row, col, half):
     """Storage column of matrix entry (row, col): dense if half < 0, else banded with half
     bandwidth `half` (entry at [row, col - row + half]; see the module docstring)."""
@@ -504,7 +498,7 @@ def hht_step(state, k_before, inertia, mesh, loads, settings):
     for it in range(settings.max_iterations):
         # the tangent with the residual when this evaluation is likely the last (a tangent
         # is needed at the end state, and one call costs less than two)
-        fresh = not near and size_guess(last_size, ratio) <= _LAST_GUESS * settings.tol
+        fresh = not near and last_size * ratio <= _LAST_GUESS * settings.tol  # the residual expected here
         assemble_into(f, kt, x, q, mesh, mat, fresh, half)
         for i in range(ndof):
             r[i] = f[i] - ext[i]

@@ -335,11 +335,17 @@ class FullArmModel:
             except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as exc:
                 raise health.NumericalFault(f"{self._step_name(p)}: {exc}") from None
         arrays = self._checked_arrays(lambda: self._step_name(p), state.x, state.q, state.v)
-        self._k_before = self._dyn.tangent if pieces == 1 else NO_TANGENT
+        self._commit_step(state, p, w, extrapolate=pieces == 1)
+        return self._snapshot(state.x, state.q, p, state.v, self._time, {}, arcs=False, arrays=arrays)
+
+    def _commit_step(self, state: DynamicState, p: np.ndarray, w: np.ndarray, extrapolate: bool) -> None:
+        """Make state, reached by one step of dt_s at pressures p and wrench w, the current
+        one; extrapolate: the state before it is one step of dt_s back (its tangent serves the
+        next step's first Jacobian; not after substeps)."""
+        self._k_before = self._dyn.tangent if extrapolate else NO_TANGENT
         self._dyn = state
         self._dyn_p, self._dyn_w = p.copy(), w.copy()
         self._time += self.dt_s
-        return self._snapshot(state.x, state.q, p, state.v, self._time, {}, arcs=False, arrays=arrays)
 
     def _compiled_step(self, p: np.ndarray, w: np.ndarray, k_before: np.ndarray) -> ArmSnapshot | None:
         """The step as one call of dynamics.step_and_snapshot (step, state check and snapshot
@@ -358,10 +364,7 @@ class FullArmModel:
             return None
         state = DynamicState(*end)
         self._check_state(lambda: self._step_name(p), state.x, state.q, state.v, extremes)
-        self._k_before = self._dyn.tangent
-        self._dyn = state
-        self._dyn_p, self._dyn_w = p.copy(), w.copy()
-        self._time += self.dt_s
+        self._commit_step(state, p, w, extrapolate=True)
         return self._snapshot(state.x, state.q, p, state.v, self._time, {}, arcs=False, arrays=(nodes, lengths, poses),
                               tip_rotvec=rotvec)
 
