@@ -161,6 +161,15 @@ def bag_loss(bag: Path, witness: Witness, topics: dict[str, type]) -> dict[str, 
     return lost
 
 
+def setpoint_link_seen(node) -> bool:
+    """Whether node's view of the graph shows the controller publishing /bha/pressure_setpoint
+    and pressure_command subscribed to it."""
+    topic = "/bha/pressure_setpoint"
+    publishers = {info.node_name for info in node.get_publishers_info_by_topic(topic)}
+    subscribers = {info.node_name for info in node.get_subscriptions_info_by_topic(topic)}
+    return "controller" in publishers and "pressure_command" in subscribers
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--duration", type=float, default=600.0, help="measured run, s (default 600)")
@@ -192,6 +201,11 @@ def main() -> int:
             wait_until(lambda: witness.messages("/bha/tip_pose") and target_pub.get_subscription_count() > 0
                        and {GATEWAY, SIMULATOR, "/bha/controller"} <= set(witness.status), 180,
                        "simulator publishing, controller subscribed, every node reporting")
+            # The controller publishes from the first target on: the gateway must hear it from
+            # then, or its first set-points count as lost (a discovery race, not a loss).
+            wait_until(lambda: setpoint_link_seen(witness.node), 60,
+                       "the controller's set-point publisher and the gateway's subscription")
+            time.sleep(1.0)  # the graph the witness sees runs a little ahead of the pair's own match
             t0 = time.monotonic()
             rss0: dict[str, int] = {}
             holds: list[tuple[float, float, np.ndarray]] = []
