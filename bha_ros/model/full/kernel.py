@@ -432,7 +432,8 @@ def hht_step(state, k_before, inertia, mesh, loads, settings):
     end, which the next step's damping and first Jacobian need). That one is evaluated with
     the residual when the evaluation is expected to be the last (the residual converges
     linearly with a kept Jacobian: the last reduction predicts the next); should it not be
-    the last after all, the Jacobian is rebuilt with it.
+    the last after all, Newton goes on with the kept Jacobian, and that tangent serves as the
+    end state's if its residual was within _NEAR tolerances (else one is evaluated at the end).
     k_before: the tangent of the state one step (of this dt) before, or a (0, 0) array if
     there is none: the first Jacobian then takes the tangent extrapolated to the end of the
     step, 2 tangent - k_before (the damping takes the state's own), which saves about one
