@@ -11,8 +11,9 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-# Full channel order of the six bending bellows: section 1 (base) then section 2.
-BELLOWS_NAMES: tuple[str, ...] = ("s1_b1", "s1_b2", "s1_b3", "s2_b1", "s2_b2", "s2_b3")
+from bha_ros.names import BELLOWS_NAMES
+
+__all__ = ["BELLOWS_NAMES", "ArmModel", "ArmSnapshot", "Trajectory"]
 
 
 @dataclass

@@ -1,5 +1,5 @@
 """Thin rclpy nodes: they translate topics, services and parameters to the pure packages."""
 
-# Every node lives under this namespace unless remapped (`--ros-args -r __ns:=/other`), so
-# that two arms can run side by side and `ros2 run bha_ros simulator` matches the docs.
-DEFAULT_NAMESPACE = "bha"
+from bha_ros.names import DEFAULT_NAMESPACE
+
+__all__ = ["DEFAULT_NAMESPACE"]
