@@ -57,8 +57,8 @@ def run(duration_s: float, rate_hz: float) -> dict:
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.01)
         taken = gateway.gateway.validator.accepted - before
-        link = gateway.link.status()
-        failed_requests = gateway.terminal.counters.failed_requests
+        link = gateway.backend.link.status()
+        failed_requests = gateway.backend.terminal.counters.failed_requests
         emulator.silent = False
         executor.shutdown()
         gateway.close()

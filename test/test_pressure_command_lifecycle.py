@@ -70,7 +70,7 @@ def test_transitions_drive_the_terminal(managed):
     emulator, make = managed
     node = make()
     assert node.trigger_configure() == SUCCESS
-    assert emulator.requests == [] and node.terminal is not None  # bus open, nothing sent
+    assert emulator.requests == [] and node.backend.terminal is not None  # bus open, nothing sent
     assert node.trigger_activate() == SUCCESS
     assert emulator.requests[:3] == [START] + VENT and emulator.closed_loop  # then the link polls
     assert not isinstance(_setpoint(node, 0.5), Rejection)
@@ -86,7 +86,7 @@ def test_transitions_drive_the_terminal(managed):
     assert node.trigger_deactivate() == SUCCESS
     sent = len(emulator.requests)
     assert node.trigger_cleanup() == SUCCESS
-    assert node.terminal is None and len(emulator.requests) == sent  # already vented and off
+    assert node.backend.terminal is None and len(emulator.requests) == sent  # already vented and off
     assert node.trigger_shutdown() == SUCCESS
 
 

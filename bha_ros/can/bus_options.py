@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from bha_ros.can.settings import CanSettings, load_can_settings
 
@@ -18,16 +19,29 @@ def add_bus_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--channel", help="python-can channel, replaces the settings' (can0, ...)")
 
 
-def bus_settings(can_config: str | Path | None, interface: str | None, channel: str | None) -> CanSettings:
-    """CAN settings from `can_config` (default: the installed config/can.yaml), interface and
-    channel replaced where given, as the gateway reads its parameters.
+ANY_REPLY_ID = -1  # reply_id value that accepts replies on any id (CanSettings.reply_id None)
+
+
+def bus_settings(can_config: str | Path | None, interface: str | None = None, channel: str | None = None, *,
+                 bitrate: int | None = None, request_id: int | None = None, reply_id: int | None = None,
+                 base: CanSettings | None = None) -> CanSettings:
+    """CAN settings from `base` or else `can_config` (default: the installed config/can.yaml),
+    each of interface, channel, bitrate, request_id and reply_id replaced where given (not
+    None or empty); reply_id `ANY_REPLY_ID` accepts any id. The gateway's parameters, `bha
+    bringup` and the failsafe vent all read their settings this way.
 
     Raises:
         ConfigError: the settings file is not valid. BhaError: no installed default.
     """
-    if not can_config:
-        from bha_ros.nodes.model_files import share_config
+    if base is None:
+        if not can_config:
+            from bha_ros.share import share_config
 
-        can_config = share_config("can.yaml")
-    settings = load_can_settings(can_config)
-    return replace(settings, interface=interface or settings.interface, channel=channel or settings.channel)
+            can_config = share_config("can.yaml")
+        base = load_can_settings(can_config)
+    changes: dict[str, Any] = {k: v for k, v in (("interface", interface), ("channel", channel),
+                                                    ("bitrate", bitrate), ("request_id", request_id))
+                                if v is not None and v != ""}
+    if reply_id is not None:
+        changes["reply_id"] = None if reply_id == ANY_REPLY_ID else reply_id
+    return replace(base, **changes)
