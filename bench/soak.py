@@ -40,9 +40,9 @@ from geometry_msgs.msg import PointStamped, PoseStamped  # noqa: E402
 
 from bha_msgs.msg import ArmState, BellowsPressures  # noqa: E402
 from bha_ros.bag import BagReader  # noqa: E402
-from bha_ros.bringup import share_file  # noqa: E402
 from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA  # noqa: E402
 from bha_ros.model.build import build_model  # noqa: E402
+from bha_ros.share import share_file  # noqa: E402
 from ros_harness import NodeProcesses, Probe, wait_until  # noqa: E402
 
 NODES = ("simulator", "pressure_command", "controller", "recorder")

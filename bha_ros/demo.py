@@ -21,11 +21,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from bha_ros.bringup import Suite, installed_node, share_file
+from bha_ros.errors import BhaError
+from bha_ros.processes import Suite, suite_nodes
+from bha_ros.share import share_file
+from bha_ros.suite import SuiteOptions
 
 if TYPE_CHECKING:  # rclpy is imported only when a scenario runs
     from rclpy.client import Client
-from bha_ros.errors import BhaError
 
 NAMESPACE = "demo"
 
@@ -143,28 +145,16 @@ class _Driver:
         self.rclpy.shutdown(context=self.context)
 
 
-def _suite(out: Path, nodes: dict[str, dict[str, object]]) -> Suite:
-    from bha_ros.bringup import virtual_arm_node
-
-    def build(exe: str, overrides: dict[str, object]):
-        terminal = str(overrides.get("can_terminal", ""))
-        if exe == "simulator" and terminal.startswith("remote:"):
-            rest = {k: v for k, v in overrides.items() if k != "can_terminal"}
-            return virtual_arm_node(NAMESPACE, rest, terminal.removeprefix("remote:"))
-        return installed_node(exe, NAMESPACE, overrides)
-
-    return Suite([build(exe, overrides) for exe, overrides in nodes.items()], log_dir=out / "logs")
-
-
 @contextmanager
-def _running(out: Path, nodes: dict[str, dict[str, object]], ready_topics: list[str], inputs: str):
+def _running(out: Path, options: SuiteOptions, ready_topics: list[str], inputs: str):
     """The suite up, a driver connected to it (its `inputs` publisher matched by the node
     and the recorder, the recorder on `ready_topics`); on exit the recorder's last chunk
     is given time to close and a node that died fails the scenario."""
-    with _suite(out, nodes) as suite:
+    nodes = suite_nodes(options)
+    with Suite(nodes, log_dir=out / "logs") as suite:
         driver = _Driver(suite)
         try:
-            _say(f"waiting for {', '.join(nodes)}")
+            _say(f"waiting for {', '.join(n.name for n in nodes)}")
             publisher = getattr(driver, inputs)
             driver.spin_until(lambda: publisher.get_subscription_count() >= 2 and driver.state is not None
                               and driver.recorder_ready(ready_topics), 90, "the nodes to come up")
@@ -184,6 +174,21 @@ def _plot(bag: Path, out: Path) -> dict:
     return json.loads((out / "summary.json").read_text())
 
 
+def paper_options(bag: Path) -> SuiteOptions:
+    """Scenario (a)'s suite: the paper model without controller, recorded. Paused, the
+    simulator publishes /clock but stands still: the other nodes keep the wall clock."""
+    return SuiteOptions(model="paper", namespace=NAMESPACE, controller=False, record=str(bag), overrides={
+        "simulator": {"start_paused": True, "publish_clock": True, "valve_time_constant": 0.0,
+                      "valve_rate_limit": 0.0, "markers_rate": 10.0}})
+
+
+def full_options(backend: str, bag: Path, bus_url: str, real_time_factor: float) -> SuiteOptions:
+    """Scenario (b)'s suite: `bha bringup`'s (backend can: on the virtual arm at `bus_url`),
+    recorded, on simulated time."""
+    return SuiteOptions(backend=backend, namespace=NAMESPACE, record=str(bag), virtual_arm_bus=bus_url,
+                        sim_time=True, overrides={"simulator": {"real_time_factor": real_time_factor}})
+
+
 def scenario_paper(out: Path) -> dict:
     """The seed's Table 1 run: 1 s from rest under its pressures and plate loads."""
     from bha_ros.model.build import build_model
@@ -194,13 +199,8 @@ def scenario_paper(out: Path) -> dict:
         raise BhaError("demo: the installed config/paper.yaml does not build the paper model")
     pressures = model.params.pressures_pa
     bag = out / "bag"
-    nodes: dict[str, dict[str, object]] = {
-        "simulator": {"model": "paper", "start_paused": True, "publish_clock": True,
-                      "valve_time_constant": 0.0, "valve_rate_limit": 0.0, "markers_rate": 10.0},
-        "pressure_command": {},
-        "recorder": {"output": str(bag)},
-    }
-    with _running(out, nodes, ["arm_state", "tip_pose", "pressure", "pressure_setpoint"], "setpoint") as driver:
+    topics = ["arm_state", "tip_pose", "pressure", "pressure_setpoint"]
+    with _running(out, paper_options(bag), topics, "setpoint") as driver:
         _say(f"(a) Table 1 pressures {np.round(pressures).astype(int).tolist()} Pa -> pressure_setpoint")
         driver.send_pressures(pressures)
         # Paused, the valves hold still; the command must have reached the simulator.
@@ -228,27 +228,19 @@ def scenario_full(out: Path, backend: str = "sim", real_time_factor: float = 1.0
     estimator's tip estimate (string pots and measured pressures), as on the real arm.
     Backend `can`: the simulated arm is the valve terminal on a loopback CAN bus and the
     gateway drives it over CAN (bha_ros.can.virtual_arm)."""
-    from bha_ros.bringup import virtual_bus
+    from bha_ros.can.virtual_arm import free_loopback_port, loopback_bus_url, running_bus_server
     from bha_ros.model.build import build_model
 
     model = build_model(share_file("config/arm.yaml"))
     targets = [model.static(np.array(p) * 1e5).tip_position_m.copy() for p in _TARGET_PRESSURES_BAR]
     bag = out / "bag"
-    with virtual_bus(backend == "can", out / "logs") as bus_url:
-        simulator: dict[str, object] = {"model": "full", "publish_clock": True, "real_time_factor": real_time_factor}
-        gateway: dict[str, object] = {"use_sim_time": True}
-        if bus_url is not None:
-            simulator["can_terminal"] = f"remote:{bus_url}"
-            gateway.update(backend="can", interface="remote", channel=bus_url, autostart=True)
-        nodes = {
-            "simulator": simulator,
-            "pressure_command": gateway,
-            "estimator": {"use_sim_time": True,
-                          "pressure_topic": "pressure" if bus_url else "pressure_readback"},
-            "controller": {"use_sim_time": True},
-            "recorder": {"output": str(bag)},
-        }
-        errors = _drive_full(out, nodes, targets)
+    bus_url = loopback_bus_url(free_loopback_port()) if backend == "can" else ""
+    options = full_options(backend, bag, bus_url, real_time_factor)
+    if bus_url:
+        with running_bus_server(bus_url, out / "logs"):
+            errors = _drive_full(out, options, targets)
+    else:
+        errors = _drive_full(out, options, targets)
     _say(f"(b) bag written: {bag}; plotting")
     summary = _plot(bag, out)
     summary["backend"] = backend
@@ -256,10 +248,10 @@ def scenario_full(out: Path, backend: str = "sim", real_time_factor: float = 1.0
     return summary
 
 
-def _drive_full(out: Path, nodes: dict, targets: list[np.ndarray]) -> dict[str, list[float]]:
+def _drive_full(out: Path, options: SuiteOptions, targets: list[np.ndarray]) -> dict[str, list[float]]:
     """Scenario (b)'s sequence; the true tip errors after each hold, mm."""
     errors: dict[str, list[float]] = {"targets": [], "push": [], "released": []}
-    with _running(out, nodes, ["arm_state", "tip_pose", "tip_target", "tip_wrench"], "target") as driver:
+    with _running(out, options, ["arm_state", "tip_pose", "tip_target", "tip_wrench"], "target") as driver:
 
         def error_after(target: np.ndarray, seconds: float) -> float:
             driver.hold(seconds)

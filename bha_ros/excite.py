@@ -67,7 +67,7 @@ def run(args) -> int:
     design = design_excitation(args.duration, args.max_bar * 1e5, args.seed)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-    from bha_ros.bringup import Suite, installed_node
+    from bha_ros.processes import Suite, installed_node
 
     ns = "/" + args.namespace.strip("/")
     nodes = []

@@ -115,7 +115,7 @@ def _send(args) -> int:
 
 
 def _record(args) -> int:
-    from bha_ros.bringup import find_executable
+    from bha_ros.processes import find_executable
 
     exe = find_executable("recorder")
     cmd = [str(exe), "--ros-args", "-r", f"__ns:=/{args.namespace.strip('/')}", "-p", f"output:={args.output}"]

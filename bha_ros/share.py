@@ -5,6 +5,8 @@ from pathlib import Path
 
 from bha_ros.errors import BhaError
 
+PACKAGE = "bha_ros"
+
 # The config file each model kind reads by default.
 DEFAULT_CONFIG = {"full": "arm.yaml", "paper": "paper.yaml"}
 
@@ -34,3 +36,10 @@ def share_config(name: str) -> Path:
     if not path.is_file():
         raise BhaError(f"installed config file {path} not found (run `make setup`)")
     return path
+
+
+def share_file(relative: str, package: str = PACKAGE) -> Path:
+    """share/<package>/<relative> of the installed package (not checked to exist)."""
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory(package)) / relative

@@ -1,28 +1,63 @@
 """Bring up the BHA suite in a ROS 2 install: `ros2 launch bha_ros bha.launch.py`.
 
-Arguments: backend:=sim|can, model:=full|paper, namespace:=bha, controller:=true|false,
-record:=false|true, rviz:=false|true (rviz2 with rviz/bha.rviz, where rviz2 is installed),
-feedback:=estimate|truth|<PoseStamped topic> (the controller's measured tip:
-the estimator's tip_estimate, the simulator's tip_pose, or e.g. motion capture), tip_pose:=<the
-topic `truth` reads>, can_config:=, interface:=, channel:= (CAN backend: which terminal).
-The estimator starts with the controller.
-With model:=paper the controller is not started (the paper model does not bend with pressure).
+The nodes, their parameters and their order come from bha_ros.suite's table, the one `bha
+bringup` (outside a ROS install) and `bha demo` start from: the launch arguments are that
+table's options (see ARGUMENTS below, or `ros2 launch bha_ros bha.launch.py --show-args`).
 On the CAN backend, if pressure_command exits abnormally, `bha can failsafe-vent` vents the
 terminal and stops its closed loop, and the launch ends with a non-zero status.
-Outside a ROS install, `bha bringup` starts the same processes with the same supervision.
 """
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess, LogInfo, OpaqueFunction, RegisterEventHandler
-from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-from launch_ros.parameter_descriptions import ParameterValue
-from launch_ros.substitutions import FindPackageShare
 
-from bha_ros.bringup import find_executable
+from bha_ros.processes import find_executable
+from bha_ros.share import share_file
+from bha_ros.suite import SuiteOptions, suite_table
 
 CAN_ARGS = ("can_config", "interface", "channel")  # pressure_command parameters, empty = can.yaml's
+# name -> (default, description); every one is a SuiteOptions field but rviz.
+ARGUMENTS = {
+    "backend": ("sim", "where commands go: sim (the simulator is the arm) or can (the valve terminal over CAN)"),
+    "model": ("full", "simulator model: full, or paper (the seed's; no controller then: it does not bend)"),
+    "namespace": ("bha", "ROS namespace of every node"),
+    "controller": ("true", "start the estimator and the tip controller (true | false)"),
+    "record": ("", "bag folder for the recorder (every topic under the namespace); empty = no recorder"),
+    "feedback": ("estimate", "the controller's measured tip: estimate (string pots), truth (the simulator's "
+                             "tip_pose) or a PoseStamped topic (motion capture)"),
+    "can_config": ("", "backend can: CAN settings YAML; empty = the installed config/can.yaml"),
+    "interface": ("", "backend can: python-can interface (socketcan, pcan, ...); empty = from can_config"),
+    "channel": ("", "backend can: python-can channel (can0, PCAN_USBBUS1, ...); empty = from can_config"),
+    "rviz": ("false", "true: start rviz2 with rviz/bha.rviz, where rviz2 is installed"),
+}
+
+
+def _true(text: str) -> bool:
+    if text.lower() not in ("true", "false", "1", "0"):
+        raise ValueError(f"launch argument {text!r}: use true or false")
+    return text.lower() in ("true", "1")
+
+
+def suite_options(context) -> SuiteOptions:
+    """The launch arguments as the suite's options (checked as `bha bringup` checks them)."""
+    arg = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
+    return SuiteOptions(backend=arg["backend"], model=arg["model"], namespace=arg["namespace"],
+                        controller=_true(arg["controller"]), record=arg["record"], feedback=arg["feedback"],
+                        **{name: arg[name] for name in CAN_ARGS})
+
+
+def suite_actions(context) -> list:
+    """One Node per row of the suite's table, and the failsafe on the gateway's exit."""
+    options = suite_options(context)
+    actions: list = []
+    for spec in suite_table(options):
+        node = Node(package="bha_ros", executable=spec.executable, namespace=options.namespace, output="screen",
+                    parameters=[str(share_file(spec.params_file)), dict(spec.parameters)])
+        actions.append(node)
+        if spec.executable == "pressure_command":
+            actions.append(RegisterEventHandler(OnProcessExit(target_action=node, on_exit=_failsafe_on_gateway_exit)))
+    return actions
 
 
 def _failsafe_on_gateway_exit(event, context):
@@ -48,51 +83,9 @@ def _failsafe_on_gateway_exit(event, context):
 
 
 def generate_launch_description() -> LaunchDescription:
-    ns = LaunchConfiguration("namespace")
-    config = PathJoinSubstitution([FindPackageShare("bha_ros"), "config"])
-    args = [
-        DeclareLaunchArgument("backend", default_value="sim", description="sim | can"),
-        DeclareLaunchArgument("model", default_value="full", description="full | paper"),
-        DeclareLaunchArgument("namespace", default_value="bha"),
-        DeclareLaunchArgument("controller", default_value="true"),
-        DeclareLaunchArgument("record", default_value="false"),
-        DeclareLaunchArgument("feedback", default_value="estimate",
-                              description="estimate | truth | a PoseStamped topic (motion capture)"),
-        DeclareLaunchArgument("rviz", default_value="false", description="true: start rviz2 with rviz/bha.rviz"),
-        DeclareLaunchArgument("tip_pose", default_value="tip_pose",
-                              description="measured tip topic for the controller (e.g. motion capture)"),
-        *[DeclareLaunchArgument(name, default_value="") for name in CAN_ARGS],
-    ]
-    backend = LaunchConfiguration("backend")
-    # The simulator runs only with the sim backend; on hardware the arm is real.
-    is_sim = IfCondition(PythonExpression(["'", backend, "' == 'sim'"]))
-    run_controller = IfCondition(PythonExpression(
-        ["'", LaunchConfiguration("controller"), "'.lower() == 'true' and not ('", backend,
-         "' == 'sim' and '", LaunchConfiguration("model"), "' == 'paper')"]))
-    gateway_params = {"backend": backend, **{name: ParameterValue(LaunchConfiguration(name), value_type=str)
-                                             for name in CAN_ARGS}}
-    gateway = Node(package="bha_ros", executable="pressure_command", namespace=ns,
-                   parameters=[PathJoinSubstitution([config, "pressure_command.yaml"]), gateway_params])
-    nodes = [
-        Node(package="bha_ros", executable="simulator", namespace=ns, condition=is_sim,
-             parameters=[PathJoinSubstitution([config, "simulator.yaml"]), {"model": LaunchConfiguration("model")}]),
-        gateway,
-        # The estimator: pots plus the terminal-like read-back in simulation, plus the
-        # gateway's CAN read-back on hardware.
-        Node(package="bha_ros", executable="estimator", namespace=ns, condition=run_controller,
-             parameters=[PathJoinSubstitution([config, "estimator.yaml"]),
-                         {"pressure_topic": PythonExpression(["'pressure_readback' if '", backend,
-                                                              "' == 'sim' else 'pressure'"])}]),
-        Node(package="bha_ros", executable="controller", namespace=ns, condition=run_controller,
-             remappings=[("tip_pose", LaunchConfiguration("tip_pose"))],
-             parameters=[PathJoinSubstitution([config, "controller.yaml"]),
-                         {"feedback": LaunchConfiguration("feedback")}]),
-        Node(package="bha_ros", executable="recorder", namespace=ns,
-             condition=IfCondition(LaunchConfiguration("record")),
-             parameters=[PathJoinSubstitution([config, "recorder.yaml"])]),
-        RegisterEventHandler(OnProcessExit(target_action=gateway, on_exit=_failsafe_on_gateway_exit)),
-    ]
-    return LaunchDescription(args + nodes + [OpaqueFunction(function=rviz_if_asked)])
+    args = [DeclareLaunchArgument(name, default_value=default, description=description)
+            for name, (default, description) in ARGUMENTS.items()]
+    return LaunchDescription(args + [OpaqueFunction(function=suite_actions), OpaqueFunction(function=rviz_if_asked)])
 
 
 def rviz_if_asked(context) -> list:

@@ -1,6 +1,6 @@
 """Helpers for integration tests: nodes as separate processes (bringup's Suite), a probe node in the test.
 
-Executables are found exactly as `ros2 run` finds them (bha_ros.bringup.find_executable:
+Executables are found exactly as `ros2 run` finds them (bha_ros.processes.find_executable:
 the ament index), and every test gets its own ROS domain so runs never cross-talk.
 """
 from __future__ import annotations
@@ -18,8 +18,8 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from bha_ros.bag import BagError, BagReader
-from bha_ros.bringup import NodeProcess, Suite, node_args
 from bha_ros.can.virtual_arm import free_loopback_port, loopback_bus_url, start_bus_server
+from bha_ros.processes import NodeProcess, Suite, node_args
 
 
 def node_env(domain_id: int) -> dict[str, str]:

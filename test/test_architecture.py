@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from bha_ros.command.backends import backend_class
+
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "figure_architecture.py"
 
@@ -20,7 +22,7 @@ def _script():
 
 
 def _topic_edges():
-    return sorted({(s, d, label) for edges in _script().GRAPH.values() for s, d, label, kind in edges
+    return sorted({(backend, s, d, label) for backend, edges in _script().GRAPH.items() for s, d, label, kind in edges
                    if kind == "topic"})
 
 
@@ -31,12 +33,19 @@ def _node_code(node: str) -> str:
     return "\n".join([text] + [(ROOT / "bha_ros" / "nodes" / f"{h}.py").read_text() for h in sorted(helpers)])
 
 
-@pytest.mark.parametrize("source, destination, topic", _topic_edges())
-def test_topic_edge_is_in_the_nodes_code(source, destination, topic):
-    pub = _node_code(source)
-    sub = _node_code(destination)
-    assert re.search(rf'create_publisher\(\s*\w+,\s*"{re.escape(topic)}"', pub), f"{source} does not publish {topic}"
-    assert re.search(rf'create_subscription\(\s*\w+,\s*"{re.escape(topic)}"', sub), \
+def _publishes(node: str, topic: str, backend: str) -> bool:
+    """The node's code creates the publisher, or (the gateway) its backend declares the topic."""
+    if node == "pressure_command":
+        kind = backend_class(backend)
+        if topic in (kind.command_topic, kind.readback_topic):
+            return True
+    return re.search(rf'create_publisher\(\s*\w+,\s*"{re.escape(topic)}"', _node_code(node)) is not None
+
+
+@pytest.mark.parametrize("backend, source, destination, topic", _topic_edges())
+def test_topic_edge_is_in_the_nodes_code(backend, source, destination, topic):
+    assert _publishes(source, topic, backend), f"{source} does not publish {topic} (backend {backend})"
+    assert re.search(rf'create_subscription\(\s*\w+,\s*"{re.escape(topic)}"', _node_code(destination)), \
         f"{destination} does not subscribe {topic}"
 
 

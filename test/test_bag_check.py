@@ -11,7 +11,7 @@ from mcap.reader import make_reader
 from bha_ros.bag import BagWriter
 from bha_ros.bag import messages as msgs
 from bha_ros.bag.check import check_bag
-from bha_ros.bringup import find_executable
+from bha_ros.processes import find_executable
 
 MESSAGES = 400
 

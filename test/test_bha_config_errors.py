@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from bha_ros.bringup import find_executable
+from bha_ros.processes import find_executable
 
 COMMANDS = (["modes"], ["static"], ["simulate", "--duration", "0.01", "--out", "{tmp}/sim"],
             ["workspace", "--out", "{tmp}/ws"])

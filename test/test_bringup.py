@@ -7,8 +7,9 @@ import sys
 
 import pytest
 
-from bha_ros.bringup import CanBus, suite_nodes
 from bha_ros.cli import main as bha
+from bha_ros.processes import suite_nodes
+from bha_ros.suite import SuiteOptions
 from ros_harness import Probe, node_env, wait_until
 
 pytestmark = pytest.mark.ros
@@ -37,18 +38,6 @@ def test_bringup_paper_model_starts_the_suite_and_ctrl_c_stops_all(ros_domain_id
         probe.close()
 
 
-def test_bringup_suite_composition():
-    names = lambda nodes: [n.executable for n in nodes]  # noqa: E731
-    assert names(suite_nodes("sim", "full", "bha", True, None)) == ["simulator", "pressure_command", "estimator",
-                                                                     "controller"]
-    assert names(suite_nodes("can", "full", "bha", False, "bag")) == ["pressure_command", "recorder"]
-    can = suite_nodes("can", "full", "bha", False, None, can_bus=CanBus(interface="pcan"))[0]
-    assert "backend:=can" in can.ros_args and "__ns:=/bha" in can.ros_args and "interface:=pcan" in can.ros_args
-    controller = suite_nodes("sim", "full", "bha", True, None, tip_pose="/mocap/tip")[-1]
-    assert "feedback:=/mocap/tip" in controller.ros_args
-    assert "feedback:=estimate" in suite_nodes("sim", "full", "bha", True, None)[-1].ros_args
-
-
 def test_can_options_need_the_can_backend(capsys):
     assert bha(["bringup", "--interface", "pcan"]) == 2
     assert "need --backend can" in capsys.readouterr().err
@@ -68,9 +57,11 @@ def test_virtual_arm_needs_the_can_backend(capsys):
 
 
 def test_virtual_arm_suite_talks_over_the_loopback_bus():
-    nodes = suite_nodes("can", "full", "bha", True, None, bus_url="ws://127.0.0.1:5000/")
+    nodes = suite_nodes(SuiteOptions(backend="can", virtual_arm_bus="ws://127.0.0.1:5000/"))
     assert [n.executable for n in nodes] == ["simulator", "pressure_command", "estimator", "controller"]
     sim, gateway, estimator = (" ".join(n.ros_args) for n in nodes[:3])
     assert "can_terminal:=remote:ws://127.0.0.1:5000/" in sim
     assert "backend:=can" in gateway and "interface:=remote" in gateway and "channel:=ws://127.0.0.1:5000/" in gateway
     assert "pressure_topic:=pressure" in estimator  # the gateway's CAN read-back, as on hardware
+    # The other nodes wait until the virtual arm's terminal answers, and it stops last.
+    assert nodes[0].ready is not None and nodes[0].stop_last and not nodes[1].stop_last

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from bha_msgs.msg import BellowsPressures
-from bha_ros.bringup import find_executable
 from bha_ros.model.build import build_model
+from bha_ros.processes import find_executable
 from bha_ros.sensors.calibration_file import load_pot_calibration
 from ros_harness import NodeProcesses, Probe, node_env, wait_until
 

@@ -9,8 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from bha_ros.bringup import find_executable
 from bha_ros.cli import COMMANDS, build_parser
+from bha_ros.processes import find_executable
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -7,18 +7,17 @@ PyPI), and everything it names must exist in the install.
 """
 from __future__ import annotations
 
-import importlib.util
 import subprocess
-import sys
 import types
 from pathlib import Path
 
 import pytest
+from launch_stub import load_launch_file
 
-from bha_ros.bringup import find_executable, share_file
 from bha_ros.can.emulator import ValveTerminalEmulator
 from bha_ros.can.transport import CanTransport, ValveTerminalClient
 from bha_ros.errors import BhaError
+from bha_ros.processes import find_executable
 from ros_harness import NodeProcesses, Probe, node_env, shared_can_bus, wait_until
 
 EXECUTABLES = ("simulator", "pressure_command", "controller", "recorder", "estimator")
@@ -73,75 +72,35 @@ def test_default_namespace_is_bha_and_remappable(remap, expected, ros_domain_id,
 
 
 # --- the launch file -----------------------------------------------------------------------
-class _Recorded:
-    def __init__(self, *args, **kwargs):
-        self.args, self.kwargs = args, kwargs
-
-
-class _LaunchConfiguration(_Recorded):
-    """Stand-in whose perform(context) looks the argument up in a dict context."""
-
-    def perform(self, context: dict) -> str:
-        return context[self.args[0]]
-
-
-def _stub_launch_api(monkeypatch) -> None:
-    names = {
-        "launch": ["LaunchDescription"],
-        "launch.actions": ["DeclareLaunchArgument", "ExecuteProcess", "LogInfo", "OpaqueFunction",
-                           "RegisterEventHandler"],
-        "launch.conditions": ["IfCondition"],
-        "launch.event_handlers": ["OnProcessExit"],
-        "launch.substitutions": ["PathJoinSubstitution", "PythonExpression"],
-        "launch_ros.actions": ["Node"],
-        "launch_ros.parameter_descriptions": ["ParameterValue"],
-        "launch_ros.substitutions": ["FindPackageShare"],
-    }
-    for module, classes in names.items():
-        mod = types.ModuleType(module)
-        for cls in classes:
-            setattr(mod, cls, type(cls, (_Recorded,), {}))
-        monkeypatch.setitem(sys.modules, module, mod)
-    sys.modules["launch.substitutions"].LaunchConfiguration = _LaunchConfiguration
-    monkeypatch.setitem(sys.modules, "launch_ros", types.ModuleType("launch_ros"))
-
-
-def _load_launch_file(monkeypatch):
-    _stub_launch_api(monkeypatch)
-    path = share_file("launch/bha.launch.py")
-    assert path.is_file(), "launch file not installed to share/bha_ros/launch"
-    spec = importlib.util.spec_from_file_location("bha_launch", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+LAUNCH_DEFAULTS = {"backend": "sim", "model": "full", "namespace": "bha", "controller": "true", "record": "out/bag",
+                   "feedback": "estimate", "can_config": "", "interface": "", "channel": "", "rviz": "false"}
 
 
 def test_launch_file_names_installed_executables_and_params(monkeypatch):
-    module = _load_launch_file(monkeypatch)
-    description = module.generate_launch_description()
-    entities = description.args[0]
-    nodes = [e for e in entities if type(e).__name__ == "Node"]
+    module = load_launch_file(monkeypatch)
+    entities = module.generate_launch_description().args[0]
+    declared = [e for e in entities if type(e).__name__ == "DeclareLaunchArgument"]
+    assert {e.args[0] for e in declared} == set(LAUNCH_DEFAULTS)
+    for argument in declared:  # `ros2 launch --show-args` shows a description for each
+        assert len(argument.kwargs["description"]) > 10, argument.args[0]
+    actions = module.suite_actions(LAUNCH_DEFAULTS)
+    nodes = [a for a in actions if type(a).__name__ == "Node"]
     assert sorted(n.kwargs["executable"] for n in nodes) == sorted(EXECUTABLES)
-    declared = {e.args[0] for e in entities if type(e).__name__ == "DeclareLaunchArgument"}
-    assert {"backend", "model", "namespace"} <= declared
     for node in nodes:
-        assert node.kwargs["package"] == "bha_ros"
+        assert node.kwargs["package"] == "bha_ros" and node.kwargs["namespace"] == "bha"
         find_executable(node.kwargs["executable"])
-        params_file = node.kwargs["parameters"][0].args[0][-1]
-        assert share_file(f"config/{params_file}").is_file(), params_file
-
-    controller = next(n for n in nodes if n.kwargs["executable"] == "controller")
-    assert controller.kwargs["remappings"][0][0] == "tip_pose"
-    assert {"tip_pose", "can_config", "interface", "channel"} <= declared
-    handlers = [e for e in entities if type(e).__name__ == "RegisterEventHandler"]
+        assert Path(node.kwargs["parameters"][0]).is_file(), node.kwargs["parameters"][0]
+    handlers = [a for a in actions if type(a).__name__ == "RegisterEventHandler"]
     gateway = next(n for n in nodes if n.kwargs["executable"] == "pressure_command")
     assert [h.args[0].kwargs["target_action"] for h in handlers] == [gateway]
+    with pytest.raises(ValueError, match=r"launch argument 'yes': use true or false"):
+        module.suite_actions({**LAUNCH_DEFAULTS, "controller": "yes"})
 
 
 def test_launch_failsafe_vents_the_terminal_after_a_gateway_crash(monkeypatch, tmp_path):
     """The launch file's exit handler, called as launch would call it after a SIGKILL; the
     command it returns is run here against the emulator on a bus shared between processes."""
-    module = _load_launch_file(monkeypatch)
+    module = load_launch_file(monkeypatch)
     crashed = types.SimpleNamespace(returncode=-9)
     on_exit = module._failsafe_on_gateway_exit
     with shared_can_bus(tmp_path) as bus:

@@ -12,9 +12,10 @@ from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParametersAtomically
 from rclpy.parameter import Parameter
 
-from bha_ros.bringup import find_executable, share_file
 from bha_ros.errors import BhaError
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
+from bha_ros.processes import find_executable
+from bha_ros.share import share_file
 from ros_harness import NodeProcesses, Probe, node_env, wait_until
 
 pytestmark = pytest.mark.ros

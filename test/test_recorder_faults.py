@@ -13,7 +13,7 @@ from test_recorder_live import RELIABLE, NumberedPublishers, arm_state
 
 from bha_msgs.msg import ArmState
 from bha_ros.bag import BagReader
-from bha_ros.bringup import find_executable
+from bha_ros.processes import find_executable
 from ros_harness import Probe, node_env
 
 pytestmark = pytest.mark.ros

@@ -13,7 +13,8 @@ import pytest
 from rclpy.node import NodeNameNonExistentError
 from std_srvs.srv import SetBool
 
-from bha_ros.bringup import suite_nodes
+from bha_ros.processes import suite_nodes
+from bha_ros.suite import SuiteOptions
 from ros_harness import NodeProcesses, Probe, node_env, wait_until
 
 pytestmark = pytest.mark.ros
@@ -39,10 +40,9 @@ def _servers(probe: Probe, names: list[str]) -> dict[str, list[str]]:
 
 
 def test_no_two_nodes_offer_the_same_service(ros_domain_id, tmp_path):
-    # What `bha bringup --record` starts, with its installed params files (the paper model
-    # for the simulator only because it starts fastest; services do not depend on it).
+    # What `bha bringup --record` starts, with its installed params files.
     nodes = NodeProcesses(ros_domain_id, tmp_path)
-    suite = suite_nodes("sim", "paper", "bha", controller=True, record=str(tmp_path / "bag"))
+    suite = suite_nodes(SuiteOptions(record=str(tmp_path / "bag")))
     names = [n.executable for n in suite]
     assert {"simulator", "pressure_command", "controller", "recorder"} <= set(names)
     for node in suite:

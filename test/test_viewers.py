@@ -13,10 +13,10 @@ import pytest
 import yaml
 from test_executables import _stub_launch_api
 
-from bha_ros.bringup import share_file
 from bha_ros.frames import ArmFrames, chain_transforms
 from bha_ros.model.build import build_model
 from bha_ros.robot_model import rest_geometry, urdf
+from bha_ros.share import share_file
 from bha_ros.tip_path import TipPath
 
 ROOT = Path(__file__).resolve().parents[1]

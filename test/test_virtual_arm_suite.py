@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from bha_msgs.msg import BellowsPressures, StringPotReadings
-from bha_ros.bringup import find_executable
+from bha_ros.processes import find_executable
 from ros_harness import Probe, node_env, wait_until
 
 pytestmark = pytest.mark.ros

@@ -17,6 +17,8 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -137,3 +139,23 @@ def wait_for_terminal(url: str, timeout_s: float, process: subprocess.Popen | No
             except TransportError:
                 continue
     raise BhaError(f"no valve terminal answered on {url} within {timeout_s:g} s")
+
+
+@contextmanager
+def running_bus_server(url: str, log_dir: Path | None = None) -> Iterator[str]:
+    """The loopback bus server of `url` (from `loopback_bus_url`) while the block runs; its
+    output goes to log_dir/can_bus_server.log (None: discarded)."""
+    port = int(url.rstrip("/").rsplit(":", 1)[1])
+    if log_dir is not None:
+        log_dir.mkdir(parents=True, exist_ok=True)
+    server = start_bus_server(port, log=None if log_dir is None else log_dir / "can_bus_server.log")
+    try:
+        yield url
+    finally:
+        server.terminate()
+        try:
+            server.wait(5.0)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait()
+

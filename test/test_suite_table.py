@@ -1,0 +1,104 @@
+"""One table of the suite: `bha bringup`, the launch file and `bha demo` start the same graph
+(the same executables, in the same order, with the same parameters), and the table refuses
+options that do not go together."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from launch_stub import load_launch_file
+
+from bha_ros import demo
+from bha_ros.errors import BhaError
+from bha_ros.processes import NodeProcess, suite_nodes
+from bha_ros.share import share_file
+from bha_ros.suite import SuiteOptions, suite_table
+
+# Option sets a user reaches through both bringup and the launch file.
+CASES = [
+    SuiteOptions(),
+    SuiteOptions(model="paper"),
+    SuiteOptions(record="out/bag", feedback="truth", namespace="arm2"),
+    SuiteOptions(backend="can", interface="pcan", channel="PCAN_USBBUS1", feedback="/mocap/tip"),
+    SuiteOptions(backend="can", controller=False, can_config="/etc/bha/can.yaml", record="b"),
+]
+
+
+def _text(value: object) -> str:
+    return str(value).lower() if isinstance(value, bool) else str(value)
+
+
+def _from_process(node: NodeProcess) -> tuple[str, str, str, dict[str, str]]:
+    """(executable, namespace, params file, parameters) out of a process's ROS arguments."""
+    args = node.ros_args
+    namespace = next(a.removeprefix("__ns:=") for a in args if a.startswith("__ns:="))
+    params_file = args[args.index("--params-file") + 1]
+    overrides = dict(args[i + 1].split(":=", 1) for i, a in enumerate(args) if a == "-p")
+    return node.executable, namespace, params_file, overrides
+
+
+def _from_launch(action) -> tuple[str, str, str, dict[str, str]]:
+    params_file, overrides = action.kwargs["parameters"]
+    return (action.kwargs["executable"], "/" + action.kwargs["namespace"], params_file,
+            {k: _text(v) for k, v in overrides.items()})
+
+
+def _launch_arguments(o: SuiteOptions) -> dict[str, str]:
+    return {"backend": o.backend, "model": o.model, "namespace": o.namespace, "controller": _text(o.controller),
+            "record": o.record, "feedback": o.feedback, "can_config": o.can_config, "interface": o.interface,
+            "channel": o.channel, "rviz": "false"}
+
+
+@pytest.mark.parametrize("options", CASES, ids=lambda o: f"{o.backend}-{o.model}-{o.feedback}")
+def test_bringup_and_the_launch_file_start_the_same_graph(monkeypatch, options):
+    launch = load_launch_file(monkeypatch)
+    launched = [_from_launch(a) for a in launch.suite_actions(_launch_arguments(options))
+                if type(a).__name__ == "Node"]
+    started = [_from_process(n) for n in suite_nodes(options)]
+    assert launched == started
+    assert [node[0] for node in started] == [spec.executable for spec in suite_table(options)]
+
+
+def test_the_demo_starts_bringups_graph_with_its_own_tuning(tmp_path):
+    bag = tmp_path / "bag"
+    full = demo.full_options("sim", bag, "", 1.0)
+    bringup = SuiteOptions(namespace=full.namespace, record=str(bag))
+    assert [s.executable for s in suite_table(full)] == [s.executable for s in suite_table(bringup)]
+    for tuned, plain in zip(suite_table(full), suite_table(bringup)):
+        # The demo only adds its clock and pacing to what bringup sets.
+        assert plain.parameters.items() <= tuned.parameters.items(), tuned.executable
+        assert set(tuned.parameters) - set(plain.parameters) <= {"use_sim_time", "publish_clock", "real_time_factor"}
+    on_can = suite_table(demo.full_options("can", bag, "ws://127.0.0.1:5000/", 1.0))
+    assert [s.executable for s in on_can] == [s.executable for s in suite_table(bringup)]
+    assert on_can[0].terminal and on_can[0].parameters["can_terminal"] == "remote:ws://127.0.0.1:5000/"
+    assert on_can[1].parameters["backend"] == "can" and on_can[2].parameters["pressure_topic"] == "pressure"
+    paper = suite_table(demo.paper_options(bag))
+    assert [s.executable for s in paper] == ["simulator", "pressure_command", "recorder"]
+
+
+def test_the_table_per_backend():
+    sim = {s.executable: s.parameters for s in suite_table(SuiteOptions())}
+    assert list(sim) == ["simulator", "pressure_command", "estimator", "controller"]
+    assert sim["estimator"]["pressure_topic"] == "pressure_readback" and sim["pressure_command"]["backend"] == "sim"
+    can = {s.executable: s.parameters for s in suite_table(SuiteOptions(backend="can", interface="pcan"))}
+    assert list(can) == ["pressure_command", "estimator", "controller"]  # the arm is real: no simulator
+    assert can["pressure_command"] == {"backend": "can", "interface": "pcan"}
+    assert can["estimator"]["pressure_topic"] == "pressure"
+    assert [s.executable for s in suite_table(SuiteOptions(model="paper"))] == ["simulator", "pressure_command"]
+    params = share_file("config/recorder.yaml")
+    assert Path(suite_nodes(SuiteOptions(record="x"))[-1].ros_args[3]) == params
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    (dict(backend="serial"), r"backend 'serial' not allowed; allowed: sim, can"),
+    (dict(model="rigid"), r"model 'rigid' not allowed; allowed: full, paper"),
+    (dict(interface="pcan"), r"need --backend can"),
+    (dict(virtual_arm_bus="ws://127.0.0.1:1/"), r"--virtual-arm needs --backend can"),
+    (dict(backend="can", virtual_arm_bus="ws://127.0.0.1:1/", channel="can0"), r"brings its own loopback bus"),
+    (dict(overrides={"rviz": {}}), r"overrides for rviz: not a node of the suite"),
+    (dict(overrides={"pressure_command": {"backend": "can"}}), r"pressure_command: backend: set by the suite"),
+    (dict(feedback=""), r"feedback must be estimate, truth or a PoseStamped topic"),
+])
+def test_options_that_do_not_go_together_are_refused(options, message):
+    with pytest.raises(BhaError, match=message):
+        suite_table(SuiteOptions(**options))
