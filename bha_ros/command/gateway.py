@@ -1,5 +1,9 @@
 """The pressure_command gateway's behaviour as a state machine, with time passed in.
 
+Time: the gateway's own clock (every ``now_s``: watchdog, slew limit, keep-alive) must be
+one that cannot stop, the steady clock; only set-point stamps are judged against the
+senders' clock (ROS time), passed separately.
+
 What it decides, and nothing else (the node wires topics, services and the backend):
 - which set-points are accepted (`SetpointValidator`, the stamp's age, enabled or not,
   active or not: inactive is the managed node's stopped state, vented at once);
@@ -110,17 +114,21 @@ class Gateway:
 
     # --- inputs ------------------------------------------------------------------------
     def on_setpoint(self, names: Sequence[str], pressures_pa: Sequence[float], stamp_s: float,
-                    now_s: float) -> np.ndarray | Rejection:
+                    now_s: float, stamp_clock_s: float | None = None) -> np.ndarray | Rejection:
         """Take a set-point (names may be empty: full channel order) stamped ``stamp_s``
         (0 = not stamped); return the new target (Pa, channel order) or why it is refused.
-        A refused set-point leaves the last valid command in force."""
+        A refused set-point leaves the last valid command in force.
+
+        ``now_s`` is the gateway's own clock (the watchdog's, steady); the stamp is judged
+        against ``stamp_clock_s``, the clock the senders stamp with (ROS time, simulated with
+        use_sim_time), default ``now_s``."""
         if not self.active:
             return self.validator.count(Rejection(RejectReason.INACTIVE,
                                                   "gateway not active (lifecycle: configure, activate)"))
         if not self.enabled:
             return self.validator.count(Rejection(RejectReason.DISABLED,
                                                   "gateway disabled (call its ~/enable)"))
-        late = check_stamp(stamp_s, now_s, self.config.max_setpoint_age_s,
+        late = check_stamp(stamp_s, now_s if stamp_clock_s is None else stamp_clock_s, self.config.max_setpoint_age_s,
                            self.config.future_tolerance_s)
         if late is not None:
             return self.validator.count(late)

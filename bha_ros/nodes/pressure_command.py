@@ -14,13 +14,17 @@ the lifecycle services.
 """
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Header
 from std_srvs.srv import SetBool, Trigger
@@ -59,8 +63,8 @@ PARAMS = (
     ParamSpec("watchdog_timeout", 1.0, "No set-point for this long trips the watchdog, s (changeable at run "
               "time)", minimum=0.01, maximum=60.0),
     ParamSpec("max_setpoint_age", DEFAULT_MAX_SETPOINT_AGE_S,
-              "Refuse set-points stamped longer ago than this, s, by this node's clock (simulated "
-              f"with use_sim_time), or over {FUTURE_TOLERANCE_S:g} s ahead; stamp 0 = now; 0 = off",
+              "Refuse set-points stamped longer ago than this, s, by ROS time (simulated with "
+              f"use_sim_time), or over {FUTURE_TOLERANCE_S:g} s ahead; stamp 0 = now; 0 = off",
               minimum=0.0, maximum=3600.0, read_only=True),
     ParamSpec("watchdog_action", "vent", "On a watchdog trip: vent (all 0 Pa) or hold the last command",
               read_only=True, choices=("vent", "hold")),
@@ -120,9 +124,14 @@ class PressureCommandNode(LifecycleNode):
         self._transition_error = ""
         self.rejections = LogThrottle(self.get_logger().warning)  # counts are on /diagnostics
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
+        # Every timer that guards the arm runs on the steady clock: a simulated clock that
+        # stops (use_sim_time, a paused or dead simulator) must not stop the watchdog, the
+        # slew ramp of a vent or the diagnostics.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.add_on_set_parameters_callback(self._refuse_clock_change)
         if kind.readback_topic is not None:
             self.pub_readback = self.create_publisher(BellowsPressures, kind.readback_topic, qos)
-            self.create_timer(self.backend.readback_period_s, self._publish_readback)
+            self.create_timer(self.backend.readback_period_s, self._publish_readback, clock=steady)
         # Subscribed in every state: while not active, set-points are refused and counted. The
         # reader keeps 100 (1 s of a 100 Hz sender), so set-points that arrive while the node is
         # stalled wait and are judged by their stamp (max_setpoint_age), not dropped unseen.
@@ -130,8 +139,8 @@ class PressureCommandNode(LifecycleNode):
                                  QoSProfile(depth=SETPOINT_QUEUE_DEPTH))
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.create_service(Trigger, "~/vent", self._on_vent)
-        self.create_timer(1.0 / self.p["output_rate"], self._advance)
-        self.create_timer(1.0, self._publish_diagnostics)
+        self.create_timer(1.0 / self.p["output_rate"], self._advance, clock=steady)
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.get_logger().info(f"backend {self.p['backend']}: {self.backend.describe()}; max "
                                f"{self.p['max_pressure']:g} Pa, slew {self.p['slew_rate']:g} Pa/s, watchdog "
                                f"{self.p['watchdog_timeout']:g} s -> {self.p['watchdog_action']}")
@@ -205,12 +214,27 @@ class PressureCommandNode(LifecycleNode):
                                 pressures=[float(v) for v in pressures_pa])
 
     # --- command path ---------------------------------------------------------------------
-    def _now(self) -> float:
+    @staticmethod
+    def _now() -> float:
+        """The gateway's own clock, s: steady, whatever use_sim_time says."""
+        return time.monotonic()
+
+    def _stamp_clock(self) -> float:
+        """The clock set-point stamps are judged by, s: ROS time (simulated with use_sim_time)."""
         return self.get_clock().now().nanoseconds * 1e-9
+
+    @staticmethod
+    def _refuse_clock_change(params: list[Parameter]) -> SetParametersResult:
+        if any(p.name == "use_sim_time" for p in params):
+            return SetParametersResult(successful=False, reason=(
+                "use_sim_time cannot change while pressure_command runs (the clock that judges set-point "
+                "stamps would jump; its safety timers are steady either way): restart it with the value"))
+        return SetParametersResult(successful=True)
 
     def _on_setpoint(self, msg: BellowsPressures) -> None:
         stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        result = self.gateway.on_setpoint(list(msg.names), list(msg.pressures), stamp_s, self._now())
+        result = self.gateway.on_setpoint(list(msg.names), list(msg.pressures), stamp_s, self._now(),
+                                          self._stamp_clock())
         if isinstance(result, Rejection):
             self.rejections.warn(result.reason.value, f"set-point rejected ({result.reason.value}): "
                                  f"{result.message}; last valid command stays in force")
