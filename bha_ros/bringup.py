@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 from bha_ros.cli_args import add_namespace
 from bha_ros.processes import Suite, suite_nodes
 from bha_ros.suite import BACKENDS, MODELS, SuiteOptions
+from bha_ros.supervision.heartbeat import free_udp_port
 
 if TYPE_CHECKING:
     from bha_ros.can.settings import CanSettings
@@ -58,7 +59,8 @@ def _bringup(args) -> int:
     options = SuiteOptions(backend=args.backend, model=args.model, namespace=args.namespace,
                            controller=not args.no_controller, record=args.record or "",
                            feedback=args.tip_pose or "estimate", can_config=args.can_config or "",
-                           interface=args.interface or "", channel=args.channel or "", virtual_arm_bus=bus_url)
+                           interface=args.interface or "", channel=args.channel or "", virtual_arm_bus=bus_url,
+                           watchdog_port=free_udp_port() if args.backend == "can" else 0)
     if not bus_url:
         return _run_suite(options, args.log_dir)
     from bha_ros.can.virtual_arm import running_bus_server
@@ -84,17 +86,34 @@ def _run_suite(options: SuiteOptions, log_dir: Path | None) -> int:
                 dead = suite.failed()
                 if dead:
                     name, code = dead[0]
-                    print(f"bha bringup: {name} exited with status {code}; stopping the rest", file=sys.stderr)
                     status = 1
+                    if options.backend == "can" and name == "pressure_command":
+                        # The vent comes first: every other node (the virtual arm too) waits for it.
+                        print(f"bha bringup: pressure_command exited with status {code}; the terminal is "
+                              "vented before anything else stops", file=sys.stderr)
+                        _vent_first(suite, options)
+                    print(f"bha bringup: {name} exited with status {code}; stopping the rest", file=sys.stderr)
                     break
-                time.sleep(0.2)
+                time.sleep(0.05)
         except KeyboardInterrupt:
             print("bha bringup: stopping", file=sys.stderr)
-        codes = suite.stop()
-    gateway_code = codes.get("pressure_command", 0)
-    if options.backend == "can" and gateway_code != 0:
-        return _failsafe(terminal_settings(options), gateway_code)
+        suite.stop()
     return status
+
+
+def _vent_first(suite: Suite, options: SuiteOptions) -> None:
+    """The gateway died on the CAN backend: its independent watchdog vents the terminal within
+    its time-out and exits once the gateway is gone; if it does not report a complete vent,
+    vent from here."""
+    from bha_ros.supervision.deadman import DEFAULT_TIMEOUT_S, EXIT_VENTED
+
+    code = suite.wait("gateway_watchdog", DEFAULT_TIMEOUT_S + 10.0)
+    if code == EXIT_VENTED:
+        print("bha bringup: the gateway's watchdog vented the terminal", file=sys.stderr)
+        return
+    print(f"bha bringup: the gateway's watchdog did not report a complete vent "
+          f"({'still running' if code is None else f'status {code}'}): venting from here", file=sys.stderr)
+    _failsafe(terminal_settings(options))
 
 
 def terminal_settings(options: SuiteOptions) -> CanSettings:
@@ -107,13 +126,11 @@ def terminal_settings(options: SuiteOptions) -> CanSettings:
     return bus_settings(options.can_config, options.interface, options.channel)
 
 
-def _failsafe(settings: CanSettings, gateway_code: int) -> int:
-    """The gateway ended without its clean stop: vent the terminal from here. Always 1."""
+def _failsafe(settings: CanSettings) -> None:
+    """Vent the terminal from here (the last resort)."""
     from bha_ros.can.failsafe import failsafe_vent
 
-    print(f"bha bringup: pressure_command ended with status {gateway_code} on the CAN backend; "
-          f"failsafe vent of the terminal on {settings.interface}:{settings.channel}", file=sys.stderr)
+    print(f"bha bringup: failsafe vent of the terminal on {settings.interface}:{settings.channel}", file=sys.stderr)
     report = failsafe_vent(settings)
     print(f"bha bringup: failsafe vent {'done' if report.ok else 'INCOMPLETE'}: {report.describe()}",
           file=sys.stderr)
-    return 1

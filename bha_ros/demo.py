@@ -185,8 +185,11 @@ def paper_options(bag: Path) -> SuiteOptions:
 def full_options(backend: str, bag: Path, bus_url: str, real_time_factor: float) -> SuiteOptions:
     """Scenario (b)'s suite: `bha bringup`'s (backend can: on the virtual arm at `bus_url`),
     recorded, on simulated time."""
+    from bha_ros.supervision.heartbeat import free_udp_port
+
     return SuiteOptions(backend=backend, namespace=NAMESPACE, record=str(bag), virtual_arm_bus=bus_url,
-                        sim_time=True, overrides={"simulator": {"real_time_factor": real_time_factor}})
+                        watchdog_port=free_udp_port() if backend == "can" else 0, sim_time=True,
+                        overrides={"simulator": {"real_time_factor": real_time_factor}})
 
 
 def scenario_paper(out: Path) -> dict:

@@ -16,7 +16,8 @@ from pathlib import Path
 
 from bha_ros.errors import BhaError
 from bha_ros.share import PACKAGE, share_file
-from bha_ros.suite import NodeSpec, SuiteOptions, suite_table
+from bha_ros.suite import NodeSpec, Role, SuiteOptions, suite_table
+from bha_ros.supervision.supervisor import supervisor_environment
 
 
 def find_executable(name: str, package: str = PACKAGE) -> Path:
@@ -45,18 +46,21 @@ class NodeProcess:
     """One node to start: executable name, ROS arguments, log name and its process once started."""
 
     executable: str
-    ros_args: list[str] = field(default_factory=list)
+    ros_args: list[str] = field(default_factory=list)  # a process that is not a ROS node: its arguments
     process: subprocess.Popen | None = None
     name: str = ""  # log file and lookup name; empty = the executable's
     # Called with the started process; returns once the node is ready for the next ones.
     ready: Callable[[subprocess.Popen], None] | None = None
-    stop_last: bool = False  # stopped after the others (the virtual arm: the gateway vents through it)
+    stop_order: int = 0  # higher stops later (the watchdog after the gateway, the virtual arm last)
+    exit_wait_s: float = 0.0  # on stop, first wait this long for it to exit by itself (the watchdog)
+    ros: bool = True
 
     def __post_init__(self) -> None:
         self.name = self.name or self.executable
 
     def command(self) -> list[str]:
-        return [str(find_executable(self.executable)), "--ros-args", *self.ros_args]
+        exe = str(find_executable(self.executable))
+        return [exe, "--ros-args", *self.ros_args] if self.ros else [exe, *self.ros_args]
 
 
 def node_args(namespace: str | None, params_file: Path | None, overrides: Mapping[str, object],
@@ -109,8 +113,10 @@ class Suite:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             out = open(self.log_dir / f"{node.name}.log", "w")
         # Own session: a terminal's Ctrl-C reaches only us, and we forward exactly one
-        # SIGINT to each child (a second one would cut short a node's clean stop).
-        node.process = subprocess.Popen(node.command(), env=self.env, stdout=out,
+        # SIGINT to each child (a second one would cut short a node's clean stop). Each
+        # child is told who supervises it, and stops (the gateway vents) once we are gone.
+        env = {**(self.env if self.env is not None else os.environ), **supervisor_environment()}
+        node.process = subprocess.Popen(node.command(), env=env, stdout=out,
                                         stderr=subprocess.STDOUT if out else None,
                                         start_new_session=True)
         if out is not None:
@@ -145,14 +151,26 @@ class Suite:
         return node.process.returncode
 
     def stop(self, grace_s: float = 5.0) -> dict[str, int]:
-        """SIGINT every child, then SIGTERM and SIGKILL those that do not exit in time; nodes
-        marked `stop_last` after the others."""
-        for last in (False, True):
-            self._stop([n for n in self.nodes if n.stop_last == last], grace_s)
+        """SIGINT every child, then SIGTERM and SIGKILL those that do not exit in time, in
+        `stop_order` (the watchdog once the gateway has gone, the virtual arm last)."""
+        for order in sorted({n.stop_order for n in self.nodes}):
+            self._stop([n for n in self.nodes if n.stop_order == order], grace_s)
         return {n.name: n.process.returncode for n in self.nodes if n.process is not None}
+
+    def wait(self, name: str, timeout_s: float) -> int | None:
+        """Wait up to `timeout_s` for node `name` to exit by itself; its exit code, or None."""
+        process = self.node(name).process
+        assert process is not None
+        try:
+            return process.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            return None
 
     @staticmethod
     def _stop(nodes: list[NodeProcess], grace_s: float) -> None:
+        own_exit = time.monotonic() + max((n.exit_wait_s for n in nodes), default=0.0)
+        while time.monotonic() < own_exit and any(n.process is not None and n.process.poll() is None for n in nodes):
+            time.sleep(0.02)
         running = [(n.name, n.process) for n in nodes if n.process is not None and n.process.poll() is None]
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             for _, process in running:
@@ -176,16 +194,39 @@ def installed_node(executable: str, namespace: str, overrides: Mapping[str, obje
 
 
 def node_process(spec: NodeSpec, namespace: str) -> NodeProcess:
-    """The process of one node of the table; the virtual arm's terminal makes the nodes
-    after it wait until it answers (the gateway's start-up would otherwise find none)."""
-    node = installed_node(spec.executable, namespace, spec.parameters)
-    if spec.terminal:
+    """The process of one row of the table. The nodes after the virtual arm's terminal wait
+    until it answers, and those after the watchdog until it listens (the gateway's start-up
+    would otherwise find neither)."""
+    if not spec.ros:
+        node = NodeProcess(spec.executable, spec.options(), ros=False)
+    else:
+        node = installed_node(spec.executable, namespace, spec.parameters)
+    node.stop_order = int(spec.role)
+    if spec.role is Role.TERMINAL:
         from bha_ros.can.virtual_arm import wait_for_terminal
 
         url = str(spec.parameters["can_terminal"]).removeprefix("remote:")
         node.ready = lambda process: wait_for_terminal(url, 120.0, process)
-        node.stop_last = True
+    elif spec.role is Role.WATCHDOG:
+        from bha_ros.supervision.deadman import DEFAULT_TIMEOUT_S
+
+        node.ready = lambda process: _wait_for_watchdog(int(str(spec.parameters["port"])), 30.0, process)
+        # A gateway that stopped cleanly says so and the watchdog exits; one that could not
+        # vent did not, and the watchdog vents after its time-out: wait for either.
+        node.exit_wait_s = DEFAULT_TIMEOUT_S + 5.0
     return node
+
+
+def _wait_for_watchdog(port: int, timeout_s: float, process: subprocess.Popen) -> None:
+    from bha_ros.supervision.heartbeat import LOOPBACK, ping
+
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if process.poll() is not None:
+            raise BhaError(f"gateway_watchdog exited with status {process.returncode} before it listened")
+        if ping(port, 0.5):
+            return
+    raise BhaError(f"gateway_watchdog not answering on {LOOPBACK}:{port} after {timeout_s:g} s")
 
 
 def suite_nodes(options: SuiteOptions) -> list[NodeProcess]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from enum import IntEnum
 
 from bha_ros.errors import BhaError
 from bha_ros.names import DEFAULT_NAMESPACE
@@ -34,6 +35,8 @@ class SuiteOptions:
         can_config, interface, channel: which terminal (backend can); empty = config/can.yaml's.
         virtual_arm_bus: backend can: URL of a loopback CAN bus on which the simulator is the
             valve terminal (a rehearsal without hardware); empty = real hardware.
+        watchdog_port: backend can: UDP port on 127.0.0.1 of the gateway's independent watchdog
+            (gateway_watchdog, the dead man's switch); every CAN suite has one.
         sim_time: the simulator publishes /clock and the gateway, estimator and controller run
             on it (the demo: simulated time stays true when the model is slower than real
             time); the recorder keeps the wall clock for its receive times.
@@ -51,6 +54,7 @@ class SuiteOptions:
     interface: str = ""
     channel: str = ""
     virtual_arm_bus: str = ""
+    watchdog_port: int = 0
     sim_time: bool = False
     overrides: Mapping[str, Mapping[str, object]] = field(default_factory=dict)
 
@@ -69,6 +73,11 @@ class SuiteOptions:
         if self.virtual_arm_bus and bus:
             raise BhaError("--virtual-arm brings its own loopback bus: drop --can-config, --interface and "
                            "--channel")
+        if self.backend == "can" and not 1 <= self.watchdog_port <= 65535:
+            raise BhaError(f"watchdog_port {self.watchdog_port}: the CAN backend runs with an independent "
+                           "watchdog on a UDP port 1..65535 of 127.0.0.1")
+        if self.backend == "sim" and self.watchdog_port:
+            raise BhaError("watchdog_port: the independent watchdog guards the CAN backend's terminal only")
         unknown = sorted(set(self.overrides) - set(EXECUTABLES))
         if unknown:
             raise BhaError(f"overrides for {', '.join(unknown)}: not a node of the suite "
@@ -81,20 +90,37 @@ class SuiteOptions:
         return self.controller and not (self.backend == "sim" and self.model == "paper")
 
 
+class Role(IntEnum):
+    """What a process is to the suite; the value is its stop order (higher stops later)."""
+
+    NODE = 0
+    WATCHDOG = 1
+    TERMINAL = 2
+
+
 @dataclass(frozen=True)
 class NodeSpec:
     """One node of the suite.
 
     Attributes:
         executable: the bha_ros executable (`ros2 run bha_ros <executable>`).
-        parameters: over its installed params file config/<executable>.yaml.
-        terminal: the simulator as the valve terminal of a virtual arm: the nodes after it
-            wait until its terminal answers, and it stops last (the gateway vents through it).
+        parameters: over its installed params file config/<executable>.yaml; for a process
+            that is not a ROS node (`ros` false), its command-line options (--name value).
+        role: NODE; WATCHDOG: the gateway's dead man's switch, up (answering) before the
+            gateway starts, stopped after it, left running if the supervisor dies; TERMINAL:
+            the simulator as the valve terminal of a virtual arm: the nodes after it wait
+            until its terminal answers, and it stops last (everything vents through it).
+        ros: a ROS node (started with --ros-args and its params file).
     """
 
     executable: str
     parameters: dict[str, object] = field(default_factory=dict)
-    terminal: bool = False
+    role: Role = Role.NODE
+    ros: bool = True
+
+    def options(self) -> list[str]:
+        """A process that is not a ROS node: its parameters as command-line options."""
+        return [item for key, value in self.parameters.items() for item in (f"--{key.replace('_', '-')}", str(value))]
 
     @property
     def params_file(self) -> str:
@@ -102,10 +128,10 @@ class NodeSpec:
         return f"config/{self.executable}.yaml"
 
 
-EXECUTABLES = ("simulator", "pressure_command", "estimator", "controller", "recorder")
+EXECUTABLES = ("simulator", "gateway_watchdog", "pressure_command", "estimator", "controller", "recorder")
 # What the table sets from the options: a scenario's overrides may not replace these.
-_DECIDED = {"simulator": ("model", "can_terminal"), "pressure_command": ("backend", "interface", "channel",
-                                                                         "can_config"),
+_DECIDED = {"simulator": ("model", "can_terminal"), "gateway_watchdog": ("port", "interface", "channel", "can_config"),
+            "pressure_command": ("backend", "interface", "channel", "can_config", "watchdog_port"),
             "estimator": ("pressure_topic",), "controller": ("feedback",), "recorder": ("output",)}
 
 
@@ -120,14 +146,17 @@ def suite_table(options: SuiteOptions) -> list[NodeSpec]:
             simulator["publish_clock"] = True
         if o.virtual_arm_bus:
             simulator["can_terminal"] = f"remote:{o.virtual_arm_bus}"
-        nodes.append(NodeSpec("simulator", simulator, terminal=bool(o.virtual_arm_bus)))
+        nodes.append(NodeSpec("simulator", simulator, Role.TERMINAL if o.virtual_arm_bus else Role.NODE))
     gateway: dict[str, object] = {"backend": o.backend, **clock}
-    if o.virtual_arm_bus:
-        # A simulation: no manual activation step.
-        gateway.update(interface="remote", channel=o.virtual_arm_bus, autostart=True)
-    else:
-        gateway.update({k: v for k, v in (("can_config", o.can_config), ("interface", o.interface),
-                                          ("channel", o.channel)) if v})
+    if o.backend == "can":
+        # Which terminal: the virtual arm's loopback bus, or the user's (empty = can.yaml's).
+        bus = ({"interface": "remote", "channel": o.virtual_arm_bus} if o.virtual_arm_bus else
+               {k: v for k, v in (("can_config", o.can_config), ("interface", o.interface),
+                                  ("channel", o.channel)) if v})
+        nodes.append(NodeSpec("gateway_watchdog", {"port": o.watchdog_port, **bus}, Role.WATCHDOG, ros=False))
+        gateway.update(bus, watchdog_port=o.watchdog_port)
+        if o.virtual_arm_bus:
+            gateway["autostart"] = True  # a simulation: no manual activation step
     nodes.append(NodeSpec("pressure_command", gateway))
     if o.runs_controller:
         # The estimator works from the pots and the measured pressures: in simulation the
@@ -145,4 +174,4 @@ def _with_overrides(node: NodeSpec, overrides: Mapping[str, object]) -> NodeSpec
     if decided:
         raise BhaError(f"{node.executable}: {', '.join(decided)}: set by the suite's options, not by "
                        "overrides")
-    return NodeSpec(node.executable, {**node.parameters, **overrides}, node.terminal)
+    return NodeSpec(node.executable, {**node.parameters, **overrides}, node.role, node.ros)

@@ -3,9 +3,12 @@
 The nodes, their parameters and their order come from bha_ros.suite's table, the one `bha
 bringup` (outside a ROS install) and `bha demo` start from: the launch arguments are that
 table's options (see ARGUMENTS below, or `ros2 launch bha_ros bha.launch.py --show-args`).
-On the CAN backend, if pressure_command exits abnormally, `bha can failsafe-vent` vents the
-terminal and stops its closed loop, and the launch ends with a non-zero status.
+On the CAN backend the gateway's independent watchdog (gateway_watchdog) runs beside it and
+vents the terminal when the gateway's heartbeat stops; if the watchdog cannot report a
+complete vent, `bha can failsafe-vent` tries once more, and the launch ends with a non-zero
+status. Every node stops (the gateway vents) if this launch process is killed.
 """
+
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess, LogInfo, OpaqueFunction, RegisterEventHandler
 from launch.event_handlers import OnProcessExit
@@ -14,7 +17,10 @@ from launch_ros.actions import Node
 
 from bha_ros.processes import find_executable
 from bha_ros.share import share_file
-from bha_ros.suite import SuiteOptions, suite_table
+from bha_ros.suite import Role, SuiteOptions, suite_table
+from bha_ros.supervision.deadman import EXIT_CLEAN, EXIT_VENTED
+from bha_ros.supervision.heartbeat import free_udp_port
+from bha_ros.supervision.supervisor import supervisor_environment
 
 CAN_ARGS = ("can_config", "interface", "channel")  # pressure_command parameters, empty = can.yaml's
 # name -> (default, description); every one is a SuiteOptions field but rviz.
@@ -44,42 +50,59 @@ def suite_options(context) -> SuiteOptions:
     arg = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     return SuiteOptions(backend=arg["backend"], model=arg["model"], namespace=arg["namespace"],
                         controller=_true(arg["controller"]), record=arg["record"], feedback=arg["feedback"],
+                        watchdog_port=free_udp_port() if arg["backend"] == "can" else 0,
                         **{name: arg[name] for name in CAN_ARGS})
 
 
 def suite_actions(context) -> list:
-    """One Node per row of the suite's table, and the failsafe on the gateway's exit."""
+    """One action per row of the suite's table (the nodes, the watchdog), and what follows
+    the watchdog's exit."""
     options = suite_options(context)
     actions: list = []
     for spec in suite_table(options):
-        node = Node(package="bha_ros", executable=spec.executable, namespace=options.namespace, output="screen",
-                    parameters=[str(share_file(spec.params_file)), dict(spec.parameters)])
-        actions.append(node)
-        if spec.executable == "pressure_command":
-            actions.append(RegisterEventHandler(OnProcessExit(target_action=node, on_exit=_failsafe_on_gateway_exit)))
+        if not spec.ros:  # the watchdog: a plain process
+            process = ExecuteProcess(cmd=[str(find_executable(spec.executable)), *spec.options()], output="screen",
+                                     name=spec.executable)
+            actions.append(process)
+            if spec.role is Role.WATCHDOG:
+                actions.append(RegisterEventHandler(OnProcessExit(target_action=process,
+                                                                  on_exit=_failsafe_after_watchdog)))
+            continue
+        actions.append(Node(package="bha_ros", executable=spec.executable, namespace=options.namespace,
+                            output="screen", parameters=[str(share_file(spec.params_file)), dict(spec.parameters)],
+                            additional_env=supervisor_environment()))
     return actions
 
 
-def _failsafe_on_gateway_exit(event, context):
-    """pressure_command ended: on the CAN backend with a non-zero status, vent from here."""
-    if event.returncode == 0 or LaunchConfiguration("backend").perform(context) != "can":
+def _failsafe_after_watchdog(event, context):
+    """The gateway's watchdog ended: after the gateway's clean goodbye nothing is left to do;
+    after its vent the launch fails (the gateway died); else vent from here once more."""
+    if event.returncode == EXIT_CLEAN:
         return None
+    if event.returncode == EXIT_VENTED:
+        return [LogInfo(msg="the gateway died and its watchdog vented the terminal"),
+                OpaqueFunction(function=_fail(f"gateway_watchdog vented the terminal (status {event.returncode})"))]
     cmd = [str(find_executable("bha")), "can", "failsafe-vent"]
     for name in CAN_ARGS:
         value = LaunchConfiguration(name).perform(context)
         if value:
             cmd += [f"--{name.replace('_', '-')}", value]
 
-    def fail(_context):
-        # An exception in an action is how a launch ends with a non-zero exit status.
-        raise RuntimeError(f"pressure_command exited with status {event.returncode} on the CAN "
-                           "backend; failsafe vent attempted (see its line above)")
-
     vent = ExecuteProcess(cmd=cmd, output="screen", name="failsafe_vent")
-    return [LogInfo(msg=f"pressure_command exited with status {event.returncode}: failsafe vent of the "
+    fail = _fail(f"gateway_watchdog exited with status {event.returncode} without a complete vent; failsafe "
+                 "vent attempted (see its line above)")
+    return [LogInfo(msg=f"gateway_watchdog exited with status {event.returncode}: failsafe vent of the "
                         "valve terminal"),
             vent,
             RegisterEventHandler(OnProcessExit(target_action=vent, on_exit=[OpaqueFunction(function=fail)]))]
+
+
+def _fail(message: str):
+    def fail(_context):
+        # An exception in an action is how a launch ends with a non-zero exit status.
+        raise RuntimeError(message)
+
+    return fail
 
 
 def generate_launch_description() -> LaunchDescription:

@@ -57,11 +57,16 @@ def test_virtual_arm_needs_the_can_backend(capsys):
 
 
 def test_virtual_arm_suite_talks_over_the_loopback_bus():
-    nodes = suite_nodes(SuiteOptions(backend="can", virtual_arm_bus="ws://127.0.0.1:5000/"))
-    assert [n.executable for n in nodes] == ["simulator", "pressure_command", "estimator", "controller"]
-    sim, gateway, estimator = (" ".join(n.ros_args) for n in nodes[:3])
+    nodes = suite_nodes(SuiteOptions(backend="can", virtual_arm_bus="ws://127.0.0.1:5000/", watchdog_port=5001))
+    assert [n.executable for n in nodes] == ["simulator", "gateway_watchdog", "pressure_command", "estimator",
+                                             "controller"]
+    sim, watchdog, gateway, estimator = (" ".join(n.ros_args) for n in nodes[:4])
+    assert watchdog == "--port 5001 --interface remote --channel ws://127.0.0.1:5000/"
+    assert "watchdog_port:=5001" in gateway
     assert "can_terminal:=remote:ws://127.0.0.1:5000/" in sim
     assert "backend:=can" in gateway and "interface:=remote" in gateway and "channel:=ws://127.0.0.1:5000/" in gateway
     assert "pressure_topic:=pressure" in estimator  # the gateway's CAN read-back, as on hardware
-    # The other nodes wait until the virtual arm's terminal answers, and it stops last.
-    assert nodes[0].ready is not None and nodes[0].stop_last and not nodes[1].stop_last
+    # The other nodes wait until the virtual arm's terminal answers (and the watchdog listens);
+    # the watchdog stops after the gateway, the virtual arm last.
+    assert nodes[0].ready is not None and nodes[1].ready is not None
+    assert [n.stop_order for n in nodes] == [2, 1, 0, 0, 0]

@@ -1,5 +1,6 @@
-"""`bha bringup --backend can`: when the gateway is SIGKILLed, bringup vents the terminal and
-stops its closed loop with a CAN client of its own, and exits 1.
+"""`bha bringup --backend can`: when the gateway is SIGKILLed, its independent watchdog (the
+dead man's switch bringup starts beside it) vents the terminal and stops its closed loop with
+a CAN client of its own before any other node is stopped, and bringup exits 1.
 
 The processes share a CAN bus through python-can-remote: a server on 127.0.0.1 bridges one
 python-can `virtual` bus; the emulator (in this process), the gateway and bringup's failsafe
@@ -13,6 +14,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 
 import pytest
 
@@ -69,11 +71,17 @@ def test_gateway_killed_terminal_ends_vented(shared_bus, ros_domain_id, tmp_path
                    30, "the terminal pressurised through the gateway")
         pid = int(re.search(r"pressure_command \(pid (\d+)\)", err_path.read_text()).group(1))
         os.kill(pid, signal.SIGKILL)
+        killed = time.monotonic()
         stop_sending.set()
+        wait_until(lambda: emulator.setpoints_mbar == [0] * 8, 10, "the watchdog's vent")
+        # The goal is 1.5 s (the watchdog's 0.5 s time-out, then opening the bus and the vent:
+        # bench/fault_matrix.py measures it); the bound leaves room for a loaded machine.
+        assert time.monotonic() - killed < 3.0
         assert bringup.wait(60) == 1
         text = err_path.read_text()
-        assert "pressure_command ended with status -9" in text, text
-        assert "failsafe vent done" in text, text
+        first = text.index("pressure_command exited with status -9; the terminal is vented before anything else")
+        assert first < text.index("the gateway's watchdog vented the terminal") < text.index("stopping the rest"), text
+        assert "vent done" in (tmp_path / "logs" / "gateway_watchdog.log").read_text()
         assert not emulator.closed_loop
         assert emulator.setpoints_mbar == [0] * 8
         assert max(emulator.pressures_mbar()) <= DEFAULT_VENTED_BELOW_MBAR + 0.5  # read-back rounds to 1 mbar

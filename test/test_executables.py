@@ -90,24 +90,33 @@ def test_launch_file_names_installed_executables_and_params(monkeypatch):
         assert node.kwargs["package"] == "bha_ros" and node.kwargs["namespace"] == "bha"
         find_executable(node.kwargs["executable"])
         assert Path(node.kwargs["parameters"][0]).is_file(), node.kwargs["parameters"][0]
-    handlers = [a for a in actions if type(a).__name__ == "RegisterEventHandler"]
-    gateway = next(n for n in nodes if n.kwargs["executable"] == "pressure_command")
-    assert [h.args[0].kwargs["target_action"] for h in handlers] == [gateway]
+    assert not [a for a in actions if type(a).__name__ == "RegisterEventHandler"]  # no watchdog on sim
+    can = module.suite_actions({**LAUNCH_DEFAULTS, "backend": "can", "interface": "pcan"})
+    watchdog = next(a for a in can if type(a).__name__ == "ExecuteProcess")
+    assert watchdog.kwargs["cmd"][0] == str(find_executable("gateway_watchdog"))
+    handlers = [a for a in can if type(a).__name__ == "RegisterEventHandler"]
+    assert [h.args[0].kwargs["target_action"] for h in handlers] == [watchdog]
     with pytest.raises(ValueError, match=r"launch argument 'yes': use true or false"):
         module.suite_actions({**LAUNCH_DEFAULTS, "controller": "yes"})
 
 
-def test_launch_failsafe_vents_the_terminal_after_a_gateway_crash(monkeypatch, tmp_path):
-    """The launch file's exit handler, called as launch would call it after a SIGKILL; the
-    command it returns is run here against the emulator on a bus shared between processes."""
+def test_launch_vents_once_more_when_the_watchdog_could_not(monkeypatch, tmp_path):
+    """The launch file's handler of the watchdog's exit, called as launch would call it: after
+    a clean goodbye nothing, after the watchdog's vent the launch fails, after an incomplete
+    vent `bha can failsafe-vent` runs (here against the emulator on a bus shared between
+    processes) and then the launch fails."""
+    from bha_ros.supervision.deadman import EXIT_CLEAN, EXIT_VENT_INCOMPLETE, EXIT_VENTED
+
     module = load_launch_file(monkeypatch)
-    crashed = types.SimpleNamespace(returncode=-9)
-    on_exit = module._failsafe_on_gateway_exit
+    on_exit = module._failsafe_after_watchdog
     with shared_can_bus(tmp_path) as bus:
         args = {"backend": "can", "can_config": "", "interface": "remote", "channel": bus}
-        assert on_exit(types.SimpleNamespace(returncode=0), args) is None  # a clean stop vented itself
-        assert on_exit(crashed, {**args, "backend": "sim"}) is None
-        actions = on_exit(crashed, args)
+        assert on_exit(types.SimpleNamespace(returncode=EXIT_CLEAN), args) is None
+        vented = on_exit(types.SimpleNamespace(returncode=EXIT_VENTED), args)
+        assert [type(a).__name__ for a in vented] == ["LogInfo", "OpaqueFunction"]
+        with pytest.raises(RuntimeError, match="vented the terminal"):
+            vented[1].kwargs["function"](None)
+        actions = on_exit(types.SimpleNamespace(returncode=EXIT_VENT_INCOMPLETE), args)
         vent = next(a for a in actions if type(a).__name__ == "ExecuteProcess")
         cmd = vent.kwargs["cmd"]
         assert cmd[0] == str(find_executable("bha")) and "--can-config" not in cmd
@@ -122,5 +131,5 @@ def test_launch_failsafe_vents_the_terminal_after_a_gateway_crash(monkeypatch, t
         # After the vent, the launch is made to end with a non-zero status.
         handler = next(a for a in actions if type(a).__name__ == "RegisterEventHandler").args[0]
         assert handler.kwargs["target_action"] is vent
-        with pytest.raises(RuntimeError, match="status -9"):
+        with pytest.raises(RuntimeError, match=f"status {EXIT_VENT_INCOMPLETE} without a complete vent"):
             handler.kwargs["on_exit"][0].kwargs["function"](None)

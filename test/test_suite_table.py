@@ -12,15 +12,16 @@ from bha_ros import demo
 from bha_ros.errors import BhaError
 from bha_ros.processes import NodeProcess, suite_nodes
 from bha_ros.share import share_file
-from bha_ros.suite import SuiteOptions, suite_table
+from bha_ros.suite import Role, SuiteOptions, suite_table
+from bha_ros.supervision.supervisor import supervisor_environment
 
 # Option sets a user reaches through both bringup and the launch file.
 CASES = [
     SuiteOptions(),
     SuiteOptions(model="paper"),
     SuiteOptions(record="out/bag", feedback="truth", namespace="arm2"),
-    SuiteOptions(backend="can", interface="pcan", channel="PCAN_USBBUS1", feedback="/mocap/tip"),
-    SuiteOptions(backend="can", controller=False, can_config="/etc/bha/can.yaml", record="b"),
+    SuiteOptions(backend="can", interface="pcan", channel="PCAN_USBBUS1", feedback="/mocap/tip", watchdog_port=5001),
+    SuiteOptions(backend="can", controller=False, can_config="/etc/bha/can.yaml", record="b", watchdog_port=5002),
 ]
 
 
@@ -28,16 +29,23 @@ def _text(value: object) -> str:
     return str(value).lower() if isinstance(value, bool) else str(value)
 
 
-def _from_process(node: NodeProcess) -> tuple[str, str, str, dict[str, str]]:
-    """(executable, namespace, params file, parameters) out of a process's ROS arguments."""
+def _from_process(node: NodeProcess) -> tuple:
+    """(executable, namespace, params file, parameters) out of a process's ROS arguments, or
+    (executable, its arguments) for a process that is not a ROS node."""
     args = node.ros_args
+    if not node.ros:
+        return node.executable, args
     namespace = next(a.removeprefix("__ns:=") for a in args if a.startswith("__ns:="))
     params_file = args[args.index("--params-file") + 1]
     overrides = dict(args[i + 1].split(":=", 1) for i, a in enumerate(args) if a == "-p")
     return node.executable, namespace, params_file, overrides
 
 
-def _from_launch(action) -> tuple[str, str, str, dict[str, str]]:
+def _from_launch(action) -> tuple:
+    if type(action).__name__ == "ExecuteProcess":
+        exe, *args = action.kwargs["cmd"]
+        return Path(exe).name, args
+    assert action.kwargs["additional_env"] == supervisor_environment()  # the nodes stop with the launch
     params_file, overrides = action.kwargs["parameters"]
     return (action.kwargs["executable"], "/" + action.kwargs["namespace"], params_file,
             {k: _text(v) for k, v in overrides.items()})
@@ -52,8 +60,9 @@ def _launch_arguments(o: SuiteOptions) -> dict[str, str]:
 @pytest.mark.parametrize("options", CASES, ids=lambda o: f"{o.backend}-{o.model}-{o.feedback}")
 def test_bringup_and_the_launch_file_start_the_same_graph(monkeypatch, options):
     launch = load_launch_file(monkeypatch)
+    monkeypatch.setattr(launch, "free_udp_port", lambda: options.watchdog_port)  # bringup's pick, here
     launched = [_from_launch(a) for a in launch.suite_actions(_launch_arguments(options))
-                if type(a).__name__ == "Node"]
+                if type(a).__name__ in ("Node", "ExecuteProcess")]
     started = [_from_process(n) for n in suite_nodes(options)]
     assert launched == started
     assert [node[0] for node in started] == [spec.executable for spec in suite_table(options)]
@@ -69,9 +78,12 @@ def test_the_demo_starts_bringups_graph_with_its_own_tuning(tmp_path):
         assert plain.parameters.items() <= tuned.parameters.items(), tuned.executable
         assert set(tuned.parameters) - set(plain.parameters) <= {"use_sim_time", "publish_clock", "real_time_factor"}
     on_can = suite_table(demo.full_options("can", bag, "ws://127.0.0.1:5000/", 1.0))
-    assert [s.executable for s in on_can] == [s.executable for s in suite_table(bringup)]
-    assert on_can[0].terminal and on_can[0].parameters["can_terminal"] == "remote:ws://127.0.0.1:5000/"
-    assert on_can[1].parameters["backend"] == "can" and on_can[2].parameters["pressure_topic"] == "pressure"
+    bringup_can = SuiteOptions(backend="can", namespace=full.namespace, record=str(bag),
+                               virtual_arm_bus="ws://127.0.0.1:5000/", watchdog_port=on_can[1].parameters["port"])
+    assert [s.executable for s in on_can] == [s.executable for s in suite_table(bringup_can)]
+    assert on_can[0].role is Role.TERMINAL and on_can[0].parameters["can_terminal"] == "remote:ws://127.0.0.1:5000/"
+    assert on_can[1].role is Role.WATCHDOG and on_can[1].parameters["channel"] == "ws://127.0.0.1:5000/"
+    assert on_can[2].parameters["backend"] == "can" and on_can[3].parameters["pressure_topic"] == "pressure"
     paper = suite_table(demo.paper_options(bag))
     assert [s.executable for s in paper] == ["simulator", "pressure_command", "recorder"]
 
@@ -80,9 +92,12 @@ def test_the_table_per_backend():
     sim = {s.executable: s.parameters for s in suite_table(SuiteOptions())}
     assert list(sim) == ["simulator", "pressure_command", "estimator", "controller"]
     assert sim["estimator"]["pressure_topic"] == "pressure_readback" and sim["pressure_command"]["backend"] == "sim"
-    can = {s.executable: s.parameters for s in suite_table(SuiteOptions(backend="can", interface="pcan"))}
-    assert list(can) == ["pressure_command", "estimator", "controller"]  # the arm is real: no simulator
-    assert can["pressure_command"] == {"backend": "can", "interface": "pcan"}
+    can = {s.executable: s.parameters for s in suite_table(SuiteOptions(backend="can", interface="pcan",
+                                                                        watchdog_port=5003))}
+    # The arm is real: no simulator; its gateway beside an independent watchdog on the same bus.
+    assert list(can) == ["gateway_watchdog", "pressure_command", "estimator", "controller"]
+    assert can["pressure_command"] == {"backend": "can", "interface": "pcan", "watchdog_port": 5003}
+    assert can["gateway_watchdog"] == {"port": 5003, "interface": "pcan"}
     assert can["estimator"]["pressure_topic"] == "pressure"
     assert [s.executable for s in suite_table(SuiteOptions(model="paper"))] == ["simulator", "pressure_command"]
     params = share_file("config/recorder.yaml")
@@ -94,7 +109,10 @@ def test_the_table_per_backend():
     (dict(model="rigid"), r"model 'rigid' not allowed; allowed: full, paper"),
     (dict(interface="pcan"), r"need --backend can"),
     (dict(virtual_arm_bus="ws://127.0.0.1:1/"), r"--virtual-arm needs --backend can"),
-    (dict(backend="can", virtual_arm_bus="ws://127.0.0.1:1/", channel="can0"), r"brings its own loopback bus"),
+    (dict(backend="can", virtual_arm_bus="ws://127.0.0.1:1/", channel="can0", watchdog_port=1),
+     r"brings its own loopback bus"),
+    (dict(backend="can"), r"watchdog_port 0: the CAN backend runs with an independent watchdog"),
+    (dict(watchdog_port=5000), r"guards the CAN backend's terminal only"),
     (dict(overrides={"rviz": {}}), r"overrides for rviz: not a node of the suite"),
     (dict(overrides={"pressure_command": {"backend": "can"}}), r"pressure_command: backend: set by the suite"),
     (dict(feedback=""), r"feedback must be estimate, truth or a PoseStamped topic"),

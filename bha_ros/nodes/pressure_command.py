@@ -41,6 +41,7 @@ from bha_ros.log_throttle import LogThrottle
 from bha_ros.names import BELLOWS_NAMES, DEFAULT_NAMESPACE
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
+from bha_ros.supervision.heartbeat import LOOPBACK, GatewayHeartbeat
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 SETPOINT_QUEUE_DEPTH = 100  # set-points the reader holds for a stalled node (1 s at 100 Hz)
@@ -80,6 +81,10 @@ PARAMS = (
               maximum=0x7FF, read_only=True),
     ParamSpec("reply_id", -2, "Standard id of replies; -1 = any id, -2 = from can_config", minimum=-2,
               maximum=0x7FF, read_only=True),
+    ParamSpec("watchdog_port", 0, "UDP port on 127.0.0.1 of the independent watchdog (gateway_watchdog) this "
+              "gateway beats to; activation waits for its answer and the gateway vents and exits when it stops "
+              "answering; 0 = none (bha bringup and the launch file start one on the CAN backend)",
+              minimum=0, maximum=65535, read_only=True),
     ParamSpec("poll_rate", 20.0, "Read-back rate of the terminal's pressures, Hz", minimum=0.5, maximum=200.0,
               read_only=True),
     AUTOSTART,
@@ -139,7 +144,11 @@ class PressureCommandNode(LifecycleNode):
                                  QoSProfile(depth=SETPOINT_QUEUE_DEPTH))
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.create_service(Trigger, "~/vent", self._on_vent)
-        self.create_timer(1.0 / self.p["output_rate"], self._advance, clock=steady)
+        # The heartbeat goes from the same timer as the safety logic: a gateway frozen,
+        # deadlocked or dead stops beating, and its watchdog vents the terminal.
+        self.heartbeat = GatewayHeartbeat(self.p["watchdog_port"]) if self.p["watchdog_port"] else None
+        self.failure: str | None = None  # set: the runner stops the node (vented) with this line
+        self.create_timer(1.0 / self.p["output_rate"], self._tick, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.get_logger().info(f"backend {self.p['backend']}: {self.backend.describe()}; max "
                                f"{self.p['max_pressure']:g} Pa, slew {self.p['slew_rate']:g} Pa/s, watchdog "
@@ -162,6 +171,7 @@ class PressureCommandNode(LifecycleNode):
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
+            self._await_watchdog()
             self.backend.activate()
         except BhaError as exc:
             return self._failed("activate", exc)
@@ -187,22 +197,35 @@ class PressureCommandNode(LifecycleNode):
         self.close()
         return TransitionCallbackReturn.SUCCESS
 
+    def _await_watchdog(self, timeout_s: float = 3.0) -> None:
+        """With an independent watchdog: nothing is forwarded before it has answered."""
+        if self.heartbeat is None or self.heartbeat.answered:
+            return
+        if not self.heartbeat.wait_for_watchdog(timeout_s):
+            raise BhaError(f"no independent watchdog answered on {LOOPBACK}:{self.heartbeat.port} within "
+                           f"{timeout_s:g} s (start gateway_watchdog --port {self.heartbeat.port}, or set "
+                           "watchdog_port 0 to run without one)")
+
     def _failed(self, transition: str, exc: BhaError) -> TransitionCallbackReturn:
         self._transition_error = str(exc)
         self.get_logger().error(f"{transition} failed: {exc}")
         return TransitionCallbackReturn.FAILURE
 
-    def _stop_forwarding(self) -> None:
-        """Vent now (no ramp), stop forwarding and stop the backend (CAN: closed loop off)."""
+    def _stop_forwarding(self) -> bool:
+        """Vent now (no ramp), stop forwarding and stop the backend (CAN: closed loop off);
+        False if the backend reported an error doing so."""
         if not self.gateway.active:
-            return
+            return True
         self.gateway.deactivate(self._now())
         self.backend.deactivate()
-        self._log_backend_errors()
+        return self._log_backend_errors()
 
-    def _log_backend_errors(self) -> None:
-        for error in self.backend.take_errors():
+    def _log_backend_errors(self) -> bool:
+        """Log what the backend reported; True if nothing."""
+        errors = self.backend.take_errors()
+        for error in errors:
             self.get_logger().error(error)
+        return not errors
 
     def _publish_readback(self) -> None:
         pressures_pa = self.backend.take_readback_pa()
@@ -239,6 +262,16 @@ class PressureCommandNode(LifecycleNode):
             self.rejections.warn(result.reason.value, f"set-point rejected ({result.reason.value}): "
                                  f"{result.message}; last valid command stays in force")
             return
+        self._advance()
+
+    def _tick(self) -> None:
+        """The output timer: heartbeat, then the gateway's step."""
+        if self.heartbeat is not None and self.failure is None:
+            self.heartbeat.beat(self.gateway.active)
+            if self.heartbeat.watchdog_lost():
+                self.failure = (f"the independent watchdog on {LOOPBACK}:{self.heartbeat.port} stopped answering "
+                                f"for {self.heartbeat.ack_timeout_s:g} s: venting and exiting")
+                return
         self._advance()
 
     def _advance(self) -> None:
@@ -313,10 +346,16 @@ class PressureCommandNode(LifecycleNode):
         self._state_machine.destroy_when_not_in_use()
 
     def close(self) -> None:
-        """On every stop (idempotent): vented, the backend stopped and closed."""
-        self._stop_forwarding()
+        """On every stop (idempotent): vented, the backend stopped and closed; the watchdog
+        is told only when every step succeeded (else it vents the terminal itself)."""
+        vented = self._stop_forwarding()
         self.backend.close()
-        self._log_backend_errors()
+        closed = self._log_backend_errors()
+        if self.heartbeat is not None:
+            if vented and closed:
+                self.heartbeat.bye()
+            self.heartbeat.close()
+            self.heartbeat = None
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -4,6 +4,7 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import TypeVar
 
@@ -18,6 +19,7 @@ from rclpy.signals import SignalHandlerOptions
 from bha_ros.errors import BhaError
 from bha_ros.nodes.parameters import use_sources
 from bha_ros.nodes.ros_args import parse_ros_args
+from bha_ros.supervision.supervisor import SupervisorWatch
 
 N = TypeVar("N", bound=Node)
 
@@ -38,6 +40,9 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
     A mistake in the ROS arguments (a params file that is missing, broken or not one, a
     malformed `-p`, an unknown parameter) or a BhaError while building the node (bad
     parameter or config) prints one line and returns 2: a user mistake is not a crash.
+    A node started by a supervisor (`bha bringup`, the launch file: BHA_SUPERVISOR_PID in
+    its environment) stops the same way, status 1, when that supervisor is gone (killed,
+    its terminal closed): the gateway then vents, nothing runs on unwatched.
     A node that meets a fault it cannot work around (the recorder on a full disk) sets its
     `failure` attribute to the reason (raising from a callback would make the executor
     log a stack trace): the loop ends, `close()` runs, the reason is printed as one line
@@ -63,6 +68,7 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
         rclpy.logging.set_logger_level("rcl", rclpy.logging.LoggingSeverity.UNSET)
     with init:
         try:
+            supervisor = SupervisorWatch.from_environment()
             node = factory()
         except BhaError as exc:
             return _refuse(name, str(exc))
@@ -70,9 +76,14 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
         executor.add_node(node)
         code = 0
         try:
-            while not stop.is_set() and getattr(node, "failure", None) is None:
+            next_check, orphaned = time.monotonic(), ""
+            while not stop.is_set() and not orphaned and getattr(node, "failure", None) is None:
                 executor.spin_once(timeout_sec=_STOP_POLL_S)
-            failure = getattr(node, "failure", None)
+                if supervisor is not None and time.monotonic() >= next_check:
+                    next_check = time.monotonic() + _STOP_POLL_S
+                    if not supervisor.alive():
+                        orphaned = f"{supervisor.describe()} is gone: stopping (nothing runs unwatched)"
+            failure = getattr(node, "failure", None) or orphaned or None
             if failure is not None:
                 code = _refuse(name, failure, status=1)
             elif on_stop is not None:
