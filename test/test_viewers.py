@@ -2,7 +2,6 @@
 the RViz config and Foxglove layout load, and the launch file's rviz:=true."""
 from __future__ import annotations
 
-import importlib.util
 import json
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -11,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import yaml
-from test_executables import _stub_launch_api
+from launch_stub import load_launch_file
 
 from bha_ros.frames import ArmFrames, chain_transforms
 from bha_ros.model.build import build_model
@@ -96,20 +95,13 @@ def test_foxglove_layout_loads_and_every_panel_is_placed():
             assert config["paths"] and all(p["value"].startswith("/bha/") for p in config["paths"])
 
 
-def _launch_module(monkeypatch):
-    _stub_launch_api(monkeypatch)
-    spec = importlib.util.spec_from_file_location("bha_launch", share_file("launch/bha.launch.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_launch_rviz_true_starts_rviz2_only_where_installed(monkeypatch):
-    module = _launch_module(monkeypatch)
+    module = load_launch_file(monkeypatch)
     entities = module.generate_launch_description().args[0]
     assert "rviz" in {e.args[0] for e in entities if type(e).__name__ == "DeclareLaunchArgument"}
-    (opaque,) = [e for e in entities if type(e).__name__ == "OpaqueFunction"]
-    run = opaque.kwargs["function"]
+    opaques = [e.kwargs["function"] for e in entities if type(e).__name__ == "OpaqueFunction"]
+    assert module.rviz_if_asked in opaques
+    run = module.rviz_if_asked
     assert run(SimpleNamespace(launch_configurations={"rviz": "false"})) == []
     # This set-up has no rviz2: the launch says so instead of failing.
     (said,) = run(SimpleNamespace(launch_configurations={"rviz": "true"}))
