@@ -17,8 +17,3 @@ HARDWARE_MAX_PRESSURE_BAR = HARDWARE_MAX_PRESSURE_PA / PA_PER_BAR
 def bar_to_pa(bar: float) -> float:
     """Pressure in Pa from bar."""
     return float(bar) * PA_PER_BAR
-
-
-def pa_to_bar(pa: float) -> float:
-    """Pressure in bar from Pa."""
-    return float(pa) / PA_PER_BAR

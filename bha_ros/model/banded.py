@@ -154,39 +154,3 @@ def from_band(band: np.ndarray, half: int) -> np.ndarray:
         rows = np.arange(max(0, -offset), min(n, n - offset))
         dense[rows, rows + offset] = band[rows, offset + half]
     return dense
-
-
-@njit(cache=True)
-def band_cholesky(a, half):
-    """Cholesky factor L (A = L L^T) of the symmetric banded a, in place in its lower band
-    (columns 0..half of the storage); False if A is not positive definite (a is then
-    partly overwritten). n half^2 / 2 operations, a quarter of band_factor's."""
-    n = a.shape[0]
-    for i in range(n):
-        for j in range(max(0, i - half), i + 1):
-            s = a[i, j - i + half]
-            for k in range(max(0, i - half), j):
-                s -= a[i, k - i + half] * a[j, k - j + half]
-            if i == j:
-                if not s > 0.0:
-                    return False
-                a[i, half] = np.sqrt(s)
-            else:
-                a[i, j - i + half] = s / a[j, half]
-    return True
-
-
-@njit(cache=True)
-def cholesky_solve(a, rhs, half):
-    """rhs <- A^-1 rhs with the factor of band_cholesky."""
-    n = rhs.shape[0]
-    for i in range(n):
-        acc = rhs[i]
-        for k in range(max(0, i - half), i):
-            acc -= a[i, k - i + half] * rhs[k]
-        rhs[i] = acc / a[i, half]
-    for i in range(n - 1, -1, -1):
-        acc = rhs[i]
-        for k in range(i + 1, min(n, i + half + 1)):
-            acc -= a[k, i - k + half] * rhs[k]
-        rhs[i] = acc / a[i, half]
