@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bha_ros.analysis.bag_plots import plot_bag
+from bha_ros.analysis.bag_report import plot_bag
 from bha_ros.bag import BagReader, BagWriter, qos_profile
 from bha_ros.bag import messages as m
 from bha_ros.model.build import build_model

@@ -12,7 +12,9 @@ from matplotlib.image import imread
 from scipy.optimize import brentq
 
 import bha_ros.cli
-from bha_ros.analysis.bag_plots import TopicSeries, plot_bag, time_axis, tip_period
+from bha_ros.analysis.bag_metrics import tip_period
+from bha_ros.analysis.bag_report import plot_bag
+from bha_ros.analysis.bag_series import TopicSeries, time_axis
 from bha_ros.bag import BagReader, BagWriter
 from bha_ros.bag import messages as msgs
 from bha_ros.bag.typestore import default_typestore

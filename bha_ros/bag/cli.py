@@ -95,7 +95,7 @@ def _export(args: argparse.Namespace) -> int:
 
 def _plot(args: argparse.Namespace) -> int:
     # Imported here: matplotlib is slow to load and only this command needs it.
-    from bha_ros.analysis.bag_plots import plot_bag
+    from bha_ros.analysis.bag_report import plot_bag
 
     if args.out.exists() and not args.out.is_dir():
         raise BagError(f"--out {args.out} exists and is not a directory")
