@@ -5,9 +5,13 @@ publisher, and the one line that matters scrolls away. `LogThrottle` passes the 
 warning of each reason at once, then counts the repeats and writes one summary per reason
 at most every `period_s` (from the next repeat, or from `flush()` on a timer once repeats
 stop). The exact counts belong on /diagnostics; the log says that it keeps happening.
+
+It is the one way the nodes throttle their warnings: rclpy's `throttle_duration_sec` drops
+the repeats without saying how many there were.
 """
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -26,7 +30,8 @@ class LogThrottle:
     """Write `message` via `write` the first time a reason occurs, then summaries.
 
     `clock` returns seconds (monotonic wall time by default: a paused simulation must not
-    stop the summaries).
+    stop the summaries). Thread-safe: a node's worker thread may warn while its timer
+    flushes.
     """
 
     def __init__(self, write: Callable[[str], object], period_s: float = DEFAULT_PERIOD_S,
@@ -37,26 +42,29 @@ class LogThrottle:
         self.period_s = period_s
         self.clock = clock
         self._reasons: dict[str, _Repeats] = {}
+        self._lock = threading.Lock()
 
     def warn(self, reason: str, message: str) -> None:
         """One occurrence of `reason`; `message` describes this one."""
-        now = self.clock()
-        repeats = self._reasons.get(reason)
-        if repeats is None:
-            self._reasons[reason] = _Repeats(last_written_s=now)
-            self.write(message)
-            return
-        repeats.count += 1
-        repeats.latest = message
-        if now - repeats.last_written_s >= self.period_s:
-            self._summarise(repeats, now)
+        with self._lock:
+            now = self.clock()
+            repeats = self._reasons.get(reason)
+            if repeats is None:
+                self._reasons[reason] = _Repeats(last_written_s=now)
+                self.write(message)
+                return
+            repeats.count += 1
+            repeats.latest = message
+            if now - repeats.last_written_s >= self.period_s:
+                self._summarise(repeats, now)
 
     def flush(self) -> None:
         """Write the summaries that are due (call it from a timer, e.g. at 1 Hz)."""
-        now = self.clock()
-        for repeats in self._reasons.values():
-            if repeats.count and now - repeats.last_written_s >= self.period_s:
-                self._summarise(repeats, now)
+        with self._lock:
+            now = self.clock()
+            for repeats in self._reasons.values():
+                if repeats.count and now - repeats.last_written_s >= self.period_s:
+                    self._summarise(repeats, now)
 
     def _summarise(self, repeats: _Repeats, now: float) -> None:
         self.write(f"{repeats.count} more in the last {now - repeats.last_written_s:.1f} s, latest: {repeats.latest}")

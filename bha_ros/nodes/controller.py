@@ -170,7 +170,7 @@ class ControllerNode(Node):
             target = self.frames.to_base(msg)
         except BhaError as exc:
             self.status = (DiagnosticStatus.WARN, f"tip_target refused: {exc}")
-            self.get_logger().warning(self.status[1], throttle_duration_sec=1.0)
+            self.warnings.warn("tip_target refused", self.status[1])
             return
         self.move_tip.preempt("preempted by a target on tip_target")
         self.target_m = target

@@ -29,6 +29,7 @@ from bha_msgs.msg import BellowsPressures, StringPotReadings
 from bha_ros.errors import BhaError
 from bha_ros.estimation.estimator import EstimatorConfig, PressureAidedFilter, ShapeEstimate, estimate
 from bha_ros.estimation.model_correction import ModelCorrection, PlateCorrection
+from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.build import build_model
 from bha_ros.model.full.model import FullArmModel
 from bha_ros.nodes import DEFAULT_NAMESPACE, convert
@@ -102,6 +103,7 @@ class EstimatorNode(Node):
         self.counts = {"readings": 0, "rejected": 0, "corrections": 0, "length_corrections": 0,
                        "correction_failures": 0}
         self.status = (DiagnosticStatus.WARN, "waiting for string_pots")
+        self.warnings = LogThrottle(self.get_logger().warning)  # counts are on /diagnostics
         qos = QoSProfile(depth=10)
         newest = QoSProfile(depth=1)
         self.pub_tip = self.create_publisher(PoseWithCovarianceStamped, "tip_estimate", qos)
@@ -115,19 +117,21 @@ class EstimatorNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
 
     # --- inputs ------------------------------------------------------------------------
-    def _reject(self, what: str) -> None:
+    def _reject(self, reason: str, what: str) -> None:
         self.counts["rejected"] += 1
-        self.get_logger().warning(what, throttle_duration_sec=2.0)
+        self.warnings.warn(reason, what)
 
     def _on_pressures(self, msg: BellowsPressures) -> None:
         names = list(msg.names) or list(self.names)
         if sorted(names) != sorted(self.names) or len(msg.pressures) != len(names):
-            return self._reject(f"{self.p['pressure_topic']}: need one pressure per bellows {self.names}, got "
+            return self._reject("pressure names",
+                                f"{self.p['pressure_topic']}: need one pressure per bellows {self.names}, got "
                                 f"names {names} with {len(msg.pressures)} values")
         by_name = dict(zip(names, msg.pressures))
         p = np.array([by_name[n] for n in self.names], float)
         if not np.all(np.isfinite(p)):
-            return self._reject(f"{self.p['pressure_topic']}: non-finite pressure {p.tolist()}")
+            return self._reject("pressure not finite",
+                                f"{self.p['pressure_topic']}: non-finite pressure {p.tolist()}")
         # A read-back can be a few mbar outside the model's range (noise); the model needs it inside.
         with self._lock:
             self.pressures = np.clip(p, 0.0, self.correction_model.model.params.max_pressure_pa
@@ -138,19 +142,20 @@ class EstimatorNode(Node):
     def _lengths(self, msg: StringPotReadings) -> np.ndarray | None:
         names = list(msg.names)
         if sorted(names) != sorted(self.names):
-            self._reject(f"string_pots: need pots {self.names}, got {names}")
+            self._reject("pot names", f"string_pots: need pots {self.names}, got {names}")
             return None
         use_counts = self.p["use_raw_counts"] or not msg.lengths
         values = msg.raw_counts if use_counts else msg.lengths
         if len(values) != len(names):
-            self._reject(f"string_pots: {len(names)} names but {len(values)} "
-                         f"{'raw_counts' if use_counts else 'lengths'}")
+            self._reject("pot count", f"string_pots: {len(names)} names but {len(values)} "
+                                      f"{'raw_counts' if use_counts else 'lengths'}")
             return None
         by_name = dict(zip(names, values))
         v = np.array([by_name[n] for n in self.names], float)
         lengths = self.calibration.lengths_m(v) if use_counts else v
         if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
-            self._reject(f"string_pots: lengths {np.round(lengths, 4).tolist()} m not usable (must be > 0)")
+            self._reject("pot lengths",
+                         f"string_pots: lengths {np.round(lengths, 4).tolist()} m not usable (must be > 0)")
             return None
         return lengths
 
@@ -231,8 +236,7 @@ class EstimatorNode(Node):
                 solved = self._next_correction(correction_model)
             except BhaError as exc:
                 self.counts["correction_failures"] += 1
-                self.get_logger().warning(f"model correction failed, keeping the last one: {exc}",
-                                          throttle_duration_sec=5.0)
+                self.warnings.warn("correction failed", f"model correction failed, keeping the last one: {exc}")
                 solved = None
             if solved is None:
                 continue
@@ -251,6 +255,7 @@ class EstimatorNode(Node):
             self._worker.join(5.0)
 
     def _publish_diagnostics(self) -> None:
+        self.warnings.flush()
         level, message = self.status
         st = DiagnosticStatus(level=level, name=f"{self.get_namespace().rstrip('/')}/estimator", message=message)
         st.values = [KeyValue(key=k, value=str(v)) for k, v in self.counts.items()]

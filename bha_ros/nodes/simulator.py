@@ -206,8 +206,7 @@ class SimulatorNode(Node):
     def _on_command(self, msg: BellowsPressures) -> None:
         if self.terminal is not None:
             self.counts["rejected"] += 1
-            self.get_logger().warning("sim/pressure_command ignored: commands come over CAN (can_terminal)",
-                                      throttle_duration_sec=5.0)
+            self.warnings.warn("command ignored", "sim/pressure_command ignored: commands come over CAN (can_terminal)")
             return
         # The gateway validated it already; the same check here keeps a stray publisher on
         # sim/pressure_command from stopping the model with a value it cannot take.
