@@ -24,7 +24,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from bha_msgs.msg import ArmState, BellowsPressures  # noqa: E402
-from ros_harness import NodeProcesses, Probe, wait_until  # noqa: E402
+from ros_harness import NodeProcesses, Probe  # noqa: E402
+from waiting import wait_until  # noqa: E402
 
 
 def main() -> int:

@@ -36,7 +36,8 @@ from visualization_msgs.msg import MarkerArray  # noqa: E402
 from bha_msgs.msg import ArmState, BellowsPressures  # noqa: E402
 from bha_ros.bag import BagReader  # noqa: E402
 from bha_ros.model.interface import BELLOWS_NAMES  # noqa: E402
-from ros_harness import NodeProcesses, Probe, node_env, on_disk_counts, wait_until  # noqa: E402
+from ros_harness import NodeProcesses, Probe, node_env, on_disk_counts  # noqa: E402
+from waiting import wait_until  # noqa: E402
 
 # Topics the simulator publishes under its namespace, and their default rates, Hz.
 SIM_TOPICS = {"/bha/arm_state": ArmState, "/bha/pressure": BellowsPressures, "/bha/tip_pose": PoseStamped,

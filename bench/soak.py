@@ -43,7 +43,8 @@ from bha_ros.bag import BagReader  # noqa: E402
 from bha_ros.bringup import share_file  # noqa: E402
 from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA  # noqa: E402
 from bha_ros.model.build import build_model  # noqa: E402
-from ros_harness import NodeProcesses, Probe, wait_until  # noqa: E402
+from ros_harness import NodeProcesses, Probe  # noqa: E402
+from waiting import wait_until  # noqa: E402
 
 NODES = ("simulator", "pressure_command", "controller", "recorder")
 CONTROL_RATE_HZ = 50.0  # the controller's default rate

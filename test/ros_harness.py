@@ -11,7 +11,7 @@ import subprocess
 import threading
 import time
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
 import rclpy
@@ -20,6 +20,7 @@ from rclpy.executors import SingleThreadedExecutor
 from bha_ros.bag import BagError, BagReader
 from bha_ros.bringup import NodeProcess, Suite, node_args
 from bha_ros.can.virtual_arm import free_loopback_port, loopback_bus_url, start_bus_server
+from waiting import wait_until
 
 
 def node_env(domain_id: int) -> dict[str, str]:
@@ -99,16 +100,6 @@ class Probe:
         self.node.destroy_node()
         self.executor.shutdown()
         rclpy.shutdown(context=self.context)
-
-
-def wait_until(condition: Callable[[], bool], timeout_s: float, what: str, period_s: float = 0.01) -> None:
-    """Poll `condition` until true; fail the test naming `what` after `timeout_s`."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if condition():
-            return
-        time.sleep(period_s)
-    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
 
 
 def on_disk_counts(bag: Path) -> dict[str, int]:

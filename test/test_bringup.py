@@ -9,7 +9,8 @@ import pytest
 
 from bha_ros.bringup import CanBus, suite_nodes
 from bha_ros.cli import main as bha
-from ros_harness import Probe, node_env, wait_until
+from ros_harness import Probe, node_env
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

@@ -12,7 +12,8 @@ from bha_msgs.msg import BellowsPressures
 from bha_ros.bringup import find_executable
 from bha_ros.model.build import build_model
 from bha_ros.sensors.calibration_file import load_pot_calibration
-from ros_harness import NodeProcesses, Probe, node_env, wait_until
+from ros_harness import NodeProcesses, Probe, node_env
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

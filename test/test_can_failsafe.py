@@ -11,7 +11,7 @@ from bha_ros.can.failsafe import failsafe_vent
 from bha_ros.can.settings import CanSettings
 from bha_ros.can.transport import DEFAULT_VENTED_BELOW_MBAR, ValveTerminalClient
 from bha_ros.cli import main as bha
-from ros_harness import wait_until
+from waiting import wait_until
 
 REPLY_ID = 0x581
 

@@ -2,7 +2,6 @@
 through dropped, late, corrupt and error replies; silence then return; a power cycle restarts
 the closed loop; bounded back-off then giving up; the node's side never waits on the bus."""
 import threading
-import time
 import uuid
 
 import pytest
@@ -12,20 +11,15 @@ from bha_ros.can.emulator import DEFAULT_EMULATOR_REPLY_ID, Fault, ValveTerminal
 from bha_ros.can.link import Backoff, LinkState, TerminalLink
 from bha_ros.can.transport import CanTransport, ValveTerminalClient
 from bha_ros.errors import BhaError
+from waiting import wait_until
 
 # Per-attempt time-out: long enough that an answered request never times out on a loaded
 # machine, short enough that silence is found quickly. Faults are injected, not waited for.
 TIMEOUT_S = 0.3
+# Longest wait for the link to reach a state: generous, a loaded machine must not fail the test.
+WAIT_S = 20.0
 SETPOINT = [1000, 500, 200, 0, 1200, 800, 0, 0]
 OTHER = [300, 300, 300, 300, 300, 300, 0, 0]
-
-
-def wait_until(predicate, what, timeout_s=20.0):
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.005)
 
 
 @pytest.fixture
@@ -57,8 +51,8 @@ def applied(emulator, values):
 
 def test_setpoint_applied_and_read_back(emulator, link):
     link.submit(SETPOINT)
-    wait_until(applied(emulator, SETPOINT), "set-point on the terminal")
-    wait_until(lambda: link.take_readback() == SETPOINT, "read-back of the set-point")
+    wait_until(applied(emulator, SETPOINT), WAIT_S, "set-point on the terminal")
+    wait_until(lambda: link.take_readback() == SETPOINT, WAIT_S, "read-back of the set-point")
     assert link.status().state is LinkState.RUNNING
 
 
@@ -71,7 +65,7 @@ def test_setpoint_applied_and_read_back(emulator, link):
 def test_single_faults_are_retried_without_leaving_running(emulator, client, link, fault, kwargs, counter):
     emulator.inject(fault, command=Command.SET_PRESSURE, **kwargs)
     link.submit(SETPOINT)
-    wait_until(applied(emulator, SETPOINT), "set-point applied despite the fault")
+    wait_until(applied(emulator, SETPOINT), WAIT_S, "set-point applied despite the fault")
     assert getattr(client.counters, counter) >= 1
     assert client.counters.failed_requests == 0
     status = link.status()
@@ -83,44 +77,44 @@ def test_persistent_error_replies_probe_then_resend(emulator, client, link):
     # again and re-sends the set-point, without restarting anything.
     emulator.inject(Fault.ERROR_REPLY, count=3, command=Command.SET_PRESSURE)
     link.submit(SETPOINT)
-    wait_until(applied(emulator, SETPOINT), "set-point re-sent after the probe")
+    wait_until(applied(emulator, SETPOINT), WAIT_S, "set-point re-sent after the probe")
     assert client.counters.failed_requests >= 1
-    wait_until(lambda: link.status().state is LinkState.RUNNING, "running again")
+    wait_until(lambda: link.status().state is LinkState.RUNNING, WAIT_S, "running again")
     assert link.status().restarts == 0
 
 
 def test_silence_then_return(emulator, link):
     link.submit(SETPOINT)
-    wait_until(applied(emulator, SETPOINT), "first set-point")
+    wait_until(applied(emulator, SETPOINT), WAIT_S, "first set-point")
     emulator.silent = True
     link.submit(OTHER)
-    wait_until(lambda: link.status().state is LinkState.NO_REPLY, "the silence noticed")
+    wait_until(lambda: link.status().state is LinkState.NO_REPLY, WAIT_S, "the silence noticed")
     assert "not answering" in link.status().message
     assert emulator.setpoints_mbar == SETPOINT  # nothing got through
     emulator.silent = False
-    wait_until(applied(emulator, OTHER), "the current set-point applied once the terminal answers")
-    wait_until(lambda: link.status().state is LinkState.RUNNING, "running again")
+    wait_until(applied(emulator, OTHER), WAIT_S, "the current set-point applied once the terminal answers")
+    wait_until(lambda: link.status().state is LinkState.RUNNING, WAIT_S, "running again")
     assert link.status().restarts == 0
 
 
 def test_power_cycle_restarts_closed_loop_and_hands_back_a_vented_terminal(emulator, link):
     link.submit(SETPOINT)
-    wait_until(applied(emulator, SETPOINT), "first set-point")
+    wait_until(applied(emulator, SETPOINT), WAIT_S, "first set-point")
     emulator.power_cycle()  # loop off, set-points 0; nothing new is submitted
-    wait_until(link.take_restarted, "the restart flagged to the gateway")
+    wait_until(link.take_restarted, WAIT_S, "the restart flagged to the gateway")
     assert emulator.closed_loop
     assert emulator.setpoints_mbar == [0] * 8
     assert link.status().restarts == 1
     # The old set-point is not re-applied behind the gateway's back; the next one is.
     link.submit(OTHER)
-    wait_until(applied(emulator, OTHER), "the gateway's next set-point applied")
+    wait_until(applied(emulator, OTHER), WAIT_S, "the gateway's next set-point applied")
 
 
 def test_set_refused_because_loop_off_leads_to_restart(emulator, link):
-    wait_until(lambda: link.take_readback() is not None, "link running")
+    wait_until(lambda: link.take_readback() is not None, WAIT_S, "link running")
     emulator.power_cycle()
     link.submit(SETPOINT)  # refused with error replies: loop off
-    wait_until(link.take_restarted, "restart")
+    wait_until(link.take_restarted, WAIT_S, "restart")
     assert emulator.closed_loop and link.status().restarts == 1
 
 

@@ -3,7 +3,6 @@ the wire, read-back, time-outs / error replies / corrupt replies counted and ret
 vent-then-stop sequence on close."""
 import os
 import threading
-import time
 import uuid
 
 import can
@@ -23,19 +22,12 @@ from bha_ros.can.transport import (
     TransportError,
     ValveTerminalClient,
 )
+from waiting import wait_until
 
 # Generous per-attempt time-out for requests that are answered (a loaded 2-core machine must
 # not produce spurious time-outs); tests of time-outs use dropped replies, not slowness.
 ANSWERED_TIMEOUT_S = 1.0
 DROP_TIMEOUT_S = 0.1
-
-
-def wait_until(predicate, timeout_s=5.0):
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError("condition not met before the deadline")
-        time.sleep(0.005)
 
 
 @pytest.fixture
@@ -175,7 +167,7 @@ def test_late_reply_is_discarded_as_stale(emulator, channel):
         emulator.inject(Fault.DELAY, delay_s=0.5, command=Command.STATUS)
         with pytest.raises(ReplyTimeout):
             client.status()
-        wait_until(lambda: emulator.replies_sent == sent + 1)  # the late status reply is out
+        wait_until(lambda: emulator.replies_sent == sent + 1, 5.0, "the late status reply to go out")
         client.reply_timeout_s = ANSWERED_TIMEOUT_S
         assert client.get_pressures_mbar() == [300] * 8
         assert client.counters.stale_frames == 1
@@ -292,7 +284,7 @@ def slow_emulator(channel):
 def _pressurise(client, emulator):
     client.start_closed_loop()
     client.set_pressures_mbar([1500, 0, 0, 0, 0, 1200, 0, 0])
-    wait_until(lambda: emulator.pressures_mbar()[0] > 1400, 10)  # channel 1 above 1.4 bar
+    wait_until(lambda: emulator.pressures_mbar()[0] > 1400, 10.0, "channel 1 above 1.4 bar")
 
 
 def test_clean_close_stops_the_loop_only_once_the_air_is_out(slow_emulator, channel):

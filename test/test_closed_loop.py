@@ -14,7 +14,8 @@ from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 
 from bha_ros.model.build import build_model
 from bha_ros.nodes.target_frames import TIP_TARGET_QOS
-from ros_harness import NodeProcesses, Probe, wait_until
+from ros_harness import NodeProcesses, Probe
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

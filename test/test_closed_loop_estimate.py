@@ -19,7 +19,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from test_closed_loop import SETTLE_S, Loop, _reachable_targets, _wrong_model_config
 
-from ros_harness import NodeProcesses, Probe, wait_until
+from ros_harness import NodeProcesses, Probe
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

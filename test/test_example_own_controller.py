@@ -15,7 +15,8 @@ from geometry_msgs.msg import PointStamped, PoseStamped
 
 from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.model.build import build_model
-from ros_harness import Probe, node_env, wait_until
+from ros_harness import Probe, node_env
+from waiting import wait_until
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "own_controller.py"
 NOMINAL_PA = 0.3e5

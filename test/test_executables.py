@@ -19,7 +19,8 @@ from bha_ros.bringup import find_executable, share_file
 from bha_ros.can.emulator import ValveTerminalEmulator
 from bha_ros.can.transport import CanTransport, ValveTerminalClient
 from bha_ros.errors import BhaError
-from ros_harness import NodeProcesses, Probe, node_env, shared_can_bus, wait_until
+from ros_harness import NodeProcesses, Probe, node_env, shared_can_bus
+from waiting import wait_until
 
 EXECUTABLES = ("simulator", "pressure_command", "controller", "recorder", "estimator")
 

@@ -17,7 +17,8 @@ from rclpy.action import ActionClient
 from bha_msgs.action import MoveTip
 from bha_ros.model.build import build_model
 from bha_ros.nodes.target_frames import TIP_TARGET_QOS
-from ros_harness import NodeProcesses, Probe, node_env, wait_until
+from ros_harness import NodeProcesses, Probe, node_env
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

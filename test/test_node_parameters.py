@@ -15,7 +15,8 @@ from rclpy.parameter import Parameter
 from bha_ros.bringup import find_executable, share_file
 from bha_ros.errors import BhaError
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
-from ros_harness import NodeProcesses, Probe, node_env, wait_until
+from ros_harness import NodeProcesses, Probe, node_env
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

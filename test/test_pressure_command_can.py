@@ -19,7 +19,7 @@ from rclpy.parameter import Parameter
 from bha_msgs.msg import BellowsPressures
 from bha_ros.can.emulator import Fault, ValveTerminalEmulator
 from bha_ros.nodes.pressure_command import PressureCommandNode
-from ros_harness import wait_until
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

@@ -18,7 +18,8 @@ from bha_msgs.msg import BellowsPressures
 from bha_ros.can.emulator import ValveTerminalEmulator
 from bha_ros.command.validate import Rejection, RejectReason
 from bha_ros.nodes.pressure_command import PressureCommandNode
-from ros_harness import NodeProcesses, Probe, node_env, wait_until
+from ros_harness import NodeProcesses, Probe, node_env
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

@@ -24,7 +24,8 @@ import numpy as np
 import pytest
 
 from bha_msgs.msg import BellowsPressures
-from ros_harness import Probe, on_disk_counts, wait_until
+from ros_harness import Probe, on_disk_counts
+from waiting import wait_until
 
 REPO = Path(__file__).resolve().parents[1]
 README = (REPO / "README.md").read_text()

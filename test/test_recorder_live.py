@@ -25,7 +25,8 @@ from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros.bag import BagError, BagReader
 from bha_ros.bringup import find_executable
 from bha_ros.model.interface import BELLOWS_NAMES
-from ros_harness import NodeProcesses, Probe, node_env, on_disk_counts, wait_until
+from ros_harness import NodeProcesses, Probe, node_env, on_disk_counts
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

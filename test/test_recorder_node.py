@@ -15,7 +15,7 @@ import bha_ros.bag.writer
 from bha_msgs.msg import BellowsPressures
 from bha_ros.bag import BagError, BagReader
 from bha_ros.nodes.recorder import RecorderNode, _drain
-from ros_harness import wait_until
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

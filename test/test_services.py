@@ -14,7 +14,8 @@ from rclpy.node import NodeNameNonExistentError
 from std_srvs.srv import SetBool
 
 from bha_ros.bringup import suite_nodes
-from ros_harness import NodeProcesses, Probe, node_env, wait_until
+from ros_harness import NodeProcesses, Probe, node_env
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

@@ -10,7 +10,8 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from std_srvs.srv import Trigger
 
 from bha_msgs.msg import ArmState, BellowsPressures
-from ros_harness import NodeProcesses, Probe, wait_until
+from ros_harness import NodeProcesses, Probe
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 STATE_TOPICS = ("/bha/arm_state", "/bha/tip_pose", "/bha/pressure")

@@ -14,7 +14,8 @@ from std_srvs.srv import SetBool, Trigger
 
 from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros.model.build import build_model
-from ros_harness import NodeProcesses, Probe, wait_until
+from ros_harness import NodeProcesses, Probe
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

@@ -8,7 +8,8 @@ from tf2_msgs.msg import TFMessage
 
 from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros.frames import Transform, compose
-from ros_harness import NodeProcesses, Probe, wait_until
+from ros_harness import NodeProcesses, Probe
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

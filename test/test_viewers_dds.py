@@ -18,7 +18,8 @@ from bha_ros.model.build import build_model
 from bha_ros.nodes.target_frames import TIP_TARGET_QOS
 from bha_ros.nodes.tf_broadcast import TF_STATIC_QOS
 from bha_ros.nodes.viewer_topics import ROBOT_DESCRIPTION_QOS
-from ros_harness import NodeProcesses, Probe, wait_until
+from ros_harness import NodeProcesses, Probe
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]

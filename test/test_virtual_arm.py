@@ -1,8 +1,6 @@
 """The virtual arm's CAN side: the terminal protocol over a bus shared through 127.0.0.1."""
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -16,6 +14,7 @@ from bha_ros.can.virtual_arm import (
     start_bus_server,
 )
 from bha_ros.model.interface import BELLOWS_NAMES
+from waiting import wait_until
 
 
 @pytest.fixture
@@ -55,7 +54,5 @@ def test_physics_terminal_takes_setpoints_and_reports_the_simulated_pressures(bu
             terminal.report_pa(BELLOWS_NAMES, np.zeros(6))  # vented: the close waits for this read-back
         finally:
             client.close()  # vents and stops the closed loop, as the gateway does
-        deadline = time.monotonic() + 5
-        while terminal.closed_loop and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert not terminal.closed_loop and terminal.setpoints_mbar == [0] * 8
+        wait_until(lambda: not terminal.closed_loop, 5.0, "the terminal to leave closed loop")
+        assert terminal.setpoints_mbar == [0] * 8

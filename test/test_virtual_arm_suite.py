@@ -11,7 +11,8 @@ import pytest
 
 from bha_msgs.msg import BellowsPressures, StringPotReadings
 from bha_ros.bringup import find_executable
-from ros_harness import Probe, node_env, wait_until
+from ros_harness import Probe, node_env
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

@@ -16,7 +16,8 @@ import pytest
 from tf2_msgs.msg import TFMessage
 
 from bha_msgs.msg import ArmState
-from ros_harness import Probe, wait_until
+from ros_harness import Probe
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 
