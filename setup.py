@@ -1,9 +1,14 @@
 """ament_python package `bha_ros`: nodes, model, CAN codec, bags and the `bha` command."""
+import xml.etree.ElementTree as ElementTree
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = "bha_ros"
+# package.xml is what ROS reads: the version is written there only (bha_ros.__version__
+# reads the installed metadata this produces; test/test_version.py checks the three agree).
+VERSION = ElementTree.parse(Path(__file__).resolve().parent / "package.xml").findtext("version")
 
 # ROS executables: `ros2 run bha_ros <name>` finds them in lib/bha_ros (see setup.cfg).
 NODE_EXECUTABLES = [
@@ -13,7 +18,7 @@ NODE_EXECUTABLES = [
 
 setup(
     name=PACKAGE,
-    version="0.1.0",
+    version=VERSION,
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),

@@ -15,7 +15,6 @@ import sys
 from collections.abc import Callable, Sequence
 from types import ModuleType
 
-from bha_ros import __version__
 from bha_ros.errors import BhaError
 
 # Every command: the module whose register() adds it, and the help `bha --help` shows (the
@@ -42,6 +41,21 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+class _VersionAction(argparse.Action):
+    """`--version`: prints "bha_ros VERSION" and exits; the version is looked up only then."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS) -> None:
+        super().__init__(option_strings, dest=dest, default=argparse.SUPPRESS, nargs=0,
+                         help="show the version and exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> None:
+        import bha_ros
+
+        print(f"bha_ros {bha_ros.__version__}")
+        parser.exit()
+
+
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The `bha` parser with the full parser of the command in `argv` (None: all of them)
     and a one-line entry for every other command.
@@ -57,7 +71,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
             "seed paper's model); every subcommand has its own --help."
         ),
     )
-    parser.add_argument("--version", action="version", version=f"bha_ros {__version__}")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     if argv is None:
         for module in dict.fromkeys(module for module, _ in COMMANDS.values()):

@@ -69,7 +69,7 @@ fi
 # directory is the ROS layout, for colcon's build into install/ (where `ros2 run` and
 # `bha bringup` look the nodes up); the legacy `setup.py develop` that pip would otherwise
 # run reads it too and hid `bha` in .venv/lib/bha_ros.
-pkg_hash=$(hash_of setup.py setup.cfg)
+pkg_hash=$(hash_of setup.py setup.cfg package.xml)  # package.xml: the version
 if [ "$(cat "$VENV/.package-hash" 2>/dev/null)" != "$pkg_hash" ] || [ ! -x "$VENV/bin/bha" ]; then
   say "installing bha_ros into the venv (editable)"
   pip_q install --quiet --no-deps --no-build-isolation --use-pep517 -e . > "$VENV/.package-install.log" 2>&1 \
