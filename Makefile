@@ -9,7 +9,7 @@ help:
 	@echo "make demo   set up, then run the main job (simulated arm, bags, plots under out/demo/)"
 	@echo "make test   set up, then run the test suite"
 	@echo "make bench  set up, then run the benchmarks (JSON on stdout)"
-	@echo "make lint   set up, then ruff (ruff.toml) and mypy (mypy.ini)"
+	@echo "make lint   set up, then ruff (ruff.toml, every Python file) and mypy (mypy.ini)"
 	@echo "make setup  only the set-up: .venv, CMake fix, colcon build of bha_msgs and bha_ros"
 	@echo "make clean  remove build/, install/, log/ and out/ (keeps .venv)"
 
@@ -26,7 +26,7 @@ bench: setup
 	@bash scripts/run_bench.sh
 
 lint: setup
-	@. scripts/env.sh && ruff check bha_ros test bench; r=$$?; mypy; m=$$?; exit $$(( r || m ))
+	@. scripts/env.sh && ruff check .; r=$$?; mypy; m=$$?; exit $$(( r || m ))
 
 clean:
 	rm -rf build install log out

@@ -61,8 +61,8 @@ class JacobianIntegralLaw:
 class OwnController(Node):
     def __init__(self) -> None:
         super().__init__("own_controller")
-        rate = self.declare_parameter("rate", 20.0).value
-        ki = self.declare_parameter("ki", 1.0).value
+        rate = float(self.declare_parameter("rate", 20.0).value)
+        ki = float(self.declare_parameter("ki", 1.0).value)
         self.law = JacobianIntegralLaw(ArmTipModel(build_model(model_config_path("full", ""))), ki_per_s=ki)
         self.dt_s = 1.0 / rate
         self.tip: np.ndarray | None = None

@@ -78,7 +78,7 @@ def _draw(ax, backend: str) -> None:
     for src, dst, label, kind in GRAPH[backend]:
         (x0, y0), (x1, y1) = _border(NODES[backend][src], NODES[backend][dst]), \
             _border(NODES[backend][dst], NODES[backend][src])
-        pair = tuple(sorted((src, dst)))
+        pair = (min(src, dst), max(src, dst))
         bend = 0.25 * seen.get(pair, 0)
         seen[pair] = seen.get(pair, 0) + 1
         style = {"can": "-", "can link": "-", "topic": "-", "param": "-", "external": "--", "all": ":",
@@ -101,8 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     FigureCanvasAgg(fig)
     for ax, backend in zip(fig.subplots(1, 2), ("sim", "can")):
         _draw(ax, backend)
-    fig.text(0.5, 0.02, "solid: topic or CAN link; dashed: from or to tools outside the suite; dotted: the recorder takes "
-             "every topic under the namespace. All topics relative to the namespace (default /bha).",
+    fig.text(0.5, 0.02, "solid: topic or CAN link; dashed: from or to tools outside the suite; dotted: the recorder "
+             "takes every topic under the namespace. All topics relative to the namespace (default /bha).",
              ha="center", fontsize=8)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     args.out.parent.mkdir(parents=True, exist_ok=True)

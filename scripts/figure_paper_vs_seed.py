@@ -46,6 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     configured = build_model(ROOT / "config" / "paper.yaml")
+    assert isinstance(configured, PaperModel), "config/paper.yaml must be a `model: paper` config"
     params = configured.params
     third = PaperModel(replace(params, pressures_pa=params.pressures_pa / 3.0,
                                flow_velocities_m_s=params.flow_velocities_m_s / math.sqrt(3.0)))

@@ -19,9 +19,11 @@ def main() -> int:
     for dist in md.distributions():
         name = dist.metadata["Name"]
         key = name.lower().replace("_", "-")
-        if str(dist._path).endswith(".egg-info") or key in SKIP:
+        # _path: where the metadata lives (public only on PathDistribution, what distributions() yields).
+        if str(getattr(dist, "_path", "")).endswith(".egg-info") or key in SKIP:
             continue
-        if dist.read_text("direct_url.json") and "editable" in dist.read_text("direct_url.json"):
+        direct_url = dist.read_text("direct_url.json")
+        if direct_url and "editable" in direct_url:
             continue
         pins[key] = f"{name}=={dist.version}"
     out = Path(__file__).resolve().parents[1] / "requirements.txt"

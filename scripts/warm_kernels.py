@@ -12,12 +12,15 @@ import numpy as np
 
 from bha_ros.identify.simulate import valve_responses
 from bha_ros.model.build import build_model
+from bha_ros.model.full.model import FullArmModel
+from bha_ros.model.paper import PaperModel
 
 
 def main() -> int:
     start = time.monotonic()
     root = Path(__file__).resolve().parents[1]
     model = build_model(root / "config" / "arm.yaml")
+    assert isinstance(model, FullArmModel), "config/arm.yaml must be a `model: full` config"
     pressures = np.array([0.5, 0.1, 0.1, 0.2, 0.2, 0.2]) * 1e5
     model.static(pressures)
     model.tip_jacobian(pressures)
@@ -27,6 +30,7 @@ def main() -> int:
         model.step(pressures)
     model.run(np.tile(pressures, (2, 1)))  # the batch path (kernel.run_steps)
     paper = build_model(root / "config" / "paper.yaml")
+    assert isinstance(paper, PaperModel), "config/paper.yaml must be a `model: paper` config"
     paper.advance(np.tile(paper.params.pressures_pa, (3, 1)))
     valve_responses([(0.05, 1.5e6)], np.tile(pressures, (3, 1)), 0.01, None)  # bha identify's valve stage
     print(f"[setup] model kernels compiled and cached ({time.monotonic() - start:.0f} s)")
