@@ -7,9 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from bha_ros.analysis.plots import plot_backbones
 from bha_ros.cli import main
+from bha_ros.model.build import build_model
 from bha_ros.model.interface import BELLOWS_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,10 +58,31 @@ def test_static_json_has_tip_and_every_bellows(capsys):
     assert data["bellows"]["s2_b1"][-1] == data["tip"]
 
 
-def test_static_tip_force_moves_the_tip_along_x(capsys):
-    base = run_json(capsys, "static", "--config", CONFIG)["tip"][0]
-    pushed = run_json(capsys, "static", "--config", CONFIG, "--tip-force", 0.5, 0, 0)["tip"][0]
-    assert pushed > base
+def test_static_tip_force_unpressurised_is_the_cantilever_deflection(capsys, tmp_path):
+    """No pressure and no flow: the bundle is the equivalent cantilever (3 EI, length 2 L of
+    Table 1), whose tip moves F (2L)^3 / (3 * 3 EI) under a tip force F; the Hermite beam
+    elements are exact for a tip load, so only rounding remains. The configured plate
+    forces act in both solves and cancel in the difference (the model is linear)."""
+    config = yaml.safe_load(CONFIG.read_text())
+    config["flow_velocities"]["value"] = [0.0] * 6
+    still = tmp_path / "no_flow.yaml"
+    still.write_text(yaml.safe_dump(config))
+    zero = ["--pressures-bar", *[0] * 6]
+    base = np.array(run_json(capsys, "static", "--config", still, *zero)["tip"])
+    pushed = np.array(run_json(capsys, "static", "--config", still, *zero, "--tip-force", 0.5, 0, 0)["tip"])
+    ei, length = 3 * 155000.0 * math.pi * 0.0341**3 * 0.0007, 2 * 0.1014
+    assert pushed[0] - base[0] == pytest.approx(0.5 * length**3 / (3 * ei), rel=1e-6)
+    assert pushed[1:] == pytest.approx(base[1:], abs=1e-12)
+
+
+def test_static_tip_force_at_the_configured_pressures_is_the_api_solve(capsys):
+    """`--tip-force` reaches the model as the tip wrench (plate 2, x, N): the CLI's tip is
+    the static solve of the API with the same force, at the configured pressures."""
+    model = build_model(CONFIG)
+    pressures = model.reset().pressures_pa
+    expected = model.static(pressures, np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.0])).tip_position_m
+    pushed = run_json(capsys, "static", "--config", CONFIG, "--tip-force", 0.5, 0, 0)["tip"]
+    assert pushed == pytest.approx(expected.tolist(), abs=1e-12)
 
 
 def test_simulate_writes_csv_plots_and_period(capsys, tmp_path):
