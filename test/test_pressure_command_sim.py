@@ -10,6 +10,7 @@ from waiting import wait_until
 pytestmark = pytest.mark.ros
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
 
 from bha_msgs.msg import BellowsPressures  # noqa: E402
 
@@ -39,6 +40,14 @@ def gateway(request, ros_domain_id, tmp_path):
 
 def _send(pub, pressures, names=()):
     pub.publish(BellowsPressures(names=list(names), pressures=[float(v) for v in pressures]))
+
+
+def _stamped(probe, pub, pressures) -> BellowsPressures:
+    """Publish a full set-point stamped with the probe's clock now; return it."""
+    msg = BellowsPressures(header=Header(stamp=probe.node.get_clock().now().to_msg()),
+                           pressures=[float(v) for v in pressures])
+    pub.publish(msg)
+    return msg
 
 
 def _last_command(probe):
@@ -117,15 +126,35 @@ def test_a_flood_of_bad_setpoints_logs_the_first_then_summaries(gateway):
     assert len(negative) == 1, negative
 
 
-@pytest.mark.parametrize("gateway", [0.6], indirect=True)
-def test_watchdog_vents_when_setpoints_stop(gateway):
+WATCHDOG_S = 0.6
+# How much later than WATCHDOG_S after the set-point's stamp the first vented command may be
+# stamped: the set-point's delivery to the gateway, one output period (10 ms) and the timer's
+# lateness on a loaded 2-core machine (measured: 5 to 15 ms). A watchdog 1.7 times too slow
+# fails, and so does one that trips early.
+WATCHDOG_MARGIN_S = 0.4
+
+
+def _stamp_s(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+@pytest.mark.parametrize("gateway", [WATCHDOG_S], indirect=True)
+def test_watchdog_vents_its_time_out_after_the_last_setpoint(gateway):
     probe, pub, _ = gateway
     good = np.full(6, 40000.0)
-    _send(pub, good)
+    # Stamped now by the probe's clock, the system clock the gateway stamps its commands with:
+    # the gateway receives it no earlier, so its watchdog cannot trip before sent_s + WATCHDOG_S.
+    sent_s = _stamp_s(_stamped(probe, pub, good))
     wait_until(lambda: np.allclose(_last_command(probe), good), 15, "set-point applied")
-    # Nothing more is sent: after 0.6 s the watchdog vents (slew-limited to 0).
+    # Nothing more is sent: the watchdog vents (slew-limited to 0).
     wait_until(lambda: np.allclose(_last_command(probe), 0.0), 15, "watchdog to vent")
-    wait_until(lambda: (_diag_value(probe, "watchdog_trips") or "0") != "0", 5, "trip counted")
+    commands = probe.messages("/bha/sim/pressure_command")
+    applied = next(i for i, m in enumerate(commands) if np.allclose(m.pressures, good))
+    vented = next(m for m in commands[applied:] if np.all(np.array(m.pressures) < good))
+    trip_s = _stamp_s(vented) - sent_s
+    print(f"first vented command {trip_s:.3f} s after the set-point's stamp (watchdog {WATCHDOG_S} s)")
+    assert WATCHDOG_S <= trip_s <= WATCHDOG_S + WATCHDOG_MARGIN_S, f"vented {trip_s:.3f} s after the set-point"
+    wait_until(lambda: (_diag_value(probe, "watchdog_trips") or "0") == "1", 5, "one trip counted")
 
 
 def test_bha_send_reaches_the_gateway(gateway, ros_domain_id):
