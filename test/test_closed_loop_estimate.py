@@ -9,7 +9,7 @@ Simulated time throughout (/clock), the simulator paced at a quarter of the wall
 (the simulator does not wait for them); the controller's defaults (no filter of its own on
 the estimate, ki 2 1/s) keep the loop within the bound up to about 0.15 s of it, measured
 without DDS in test_control_sampled_loop.py; the controller reports the latency it sees
-(feedback_age_max_s on /diagnostics), printed here.
+(feedback_age_max_s on /diagnostics), printed and bounded here.
 """
 from __future__ import annotations
 
@@ -25,6 +25,12 @@ from waiting import wait_until
 pytestmark = pytest.mark.ros
 
 TOLERANCE_M = 5e-3  # the goal on the estimate (pots: 1.6 mm a count)
+# Bound (s, simulated) on the typical feedback age, the median of the controller's per-second
+# maxima: the computing latency test_control_sampled_loop.py shows the loop settling within
+# TOLERANCE_M with, held all along (0.3 s rings it). The median, not the largest: a lone
+# stall is no sustained latency (two runs here: medians 0.010 and 0.000 s, their largest
+# seconds 0.040 and 0.190 s; the ages count in steps of /clock).
+FEEDBACK_AGE_MEDIAN_MAX_S = 0.1
 
 
 @pytest.fixture(scope="module")
@@ -88,6 +94,13 @@ def test_ten_seeded_targets_within_5mm_of_truth_after_3s_on_the_estimate(loop):
     print(f"controller's feedback age, largest per second (simulated s): median {np.median(ages):.3f}, "
           f"max {max(ages):.3f}")
     assert max(errors) <= TOLERANCE_M, [f"{e * 1e3:.2f} mm" for e in errors]
+    # The loop ran within the latency its settling is shown for. The ages mean something only
+    # if the estimates carry the simulator's (simulated) time: the controller counts no
+    # unstamped feedback and none from the future, so either would leave the ages at 0.0.
+    assert len(ages) >= 10 and np.median(ages) <= FEEDBACK_AGE_MEDIAN_MAX_S, ages
+    stamp = loop.probe.last("/bha/tip_estimate").header.stamp
+    estimate_s = stamp.sec + stamp.nanosec * 1e-9
+    assert abs(estimate_s - loop.tip()[0]) < 1.0, f"latest estimate stamped {estimate_s} s, tip_pose {loop.tip()[0]} s"
     # Settled means settled: with the 20 Hz pots, the filters and the valve lag in the loop,
     # the tip stays within the settled bound while it holds (no growing oscillation); what
     # remains is the wander the estimate's noise (about 1-2 mm) drives.
