@@ -10,7 +10,8 @@ import pytest
 from bha_ros.cli import main as bha
 from bha_ros.processes import suite_nodes
 from bha_ros.suite import SuiteOptions
-from ros_harness import Probe, node_env, wait_until
+from ros_harness import Probe, node_env
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

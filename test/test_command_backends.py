@@ -18,7 +18,7 @@ from bha_ros.command.backends.can import CanBackend, settings_from_parameters
 from bha_ros.command.backends.sim import SimBackend
 from bha_ros.errors import BhaError
 from bha_ros.names import BELLOWS_NAMES
-from ros_harness import wait_until
+from waiting import wait_until
 
 REPLY_ID = 0x581
 START = bytes([0x1F, 0xE0])

@@ -18,7 +18,8 @@ from bha_ros.can.emulator import ValveTerminalEmulator
 from bha_ros.can.transport import CanTransport, ValveTerminalClient
 from bha_ros.errors import BhaError
 from bha_ros.processes import find_executable
-from ros_harness import NodeProcesses, Probe, node_env, shared_can_bus, wait_until
+from ros_harness import NodeProcesses, Probe, node_env, shared_can_bus
+from waiting import wait_until
 
 EXECUTABLES = ("simulator", "pressure_command", "controller", "recorder", "estimator")
 

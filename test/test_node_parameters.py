@@ -16,7 +16,8 @@ from bha_ros.errors import BhaError
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.processes import find_executable
 from bha_ros.share import share_file
-from ros_harness import NodeProcesses, Probe, node_env, wait_until
+from ros_harness import NodeProcesses, Probe, node_env
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

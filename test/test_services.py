@@ -15,7 +15,8 @@ from std_srvs.srv import SetBool
 
 from bha_ros.processes import suite_nodes
 from bha_ros.suite import SuiteOptions
-from ros_harness import NodeProcesses, Probe, node_env, wait_until
+from ros_harness import NodeProcesses, Probe, node_env
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 
