@@ -30,8 +30,8 @@ sys.path.insert(0, str(ROOT))
 from bha_ros.can.channel_map import DEFAULT_CHANNEL_MAP, ChannelMap  # noqa: E402
 from bha_ros.can.transport import CanTransport, ValveTerminalClient  # noqa: E402
 from bha_ros.can.virtual_arm import PhysicsTerminal, free_loopback_port, loopback_bus_url, start_bus_server  # noqa: E402
-from bha_ros.model.interface import BELLOWS_NAMES  # noqa: E402
 from bha_ros.model.valves import ValveModel  # noqa: E402
+from bha_ros.names import BELLOWS_NAMES  # noqa: E402
 from bha_ros.sensors.pressure_readback import PressureReadback, PressureReadbackSpec  # noqa: E402
 
 BITS_8_BYTE_FRAME = (111, 135)  # standard id, 8 data bytes, with interframe space: no / worst stuffing

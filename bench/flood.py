@@ -37,7 +37,7 @@ from soak import Witness, missed_periods, out_of_range, rss_kib  # noqa: E402
 
 from bha_msgs.msg import BellowsPressures  # noqa: E402
 from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA  # noqa: E402
-from bha_ros.model.interface import BELLOWS_NAMES  # noqa: E402
+from bha_ros.names import BELLOWS_NAMES  # noqa: E402
 from ros_harness import NodeProcesses, wait_until  # noqa: E402
 
 OUTPUT_RATE_HZ = 100.0  # the gateway's default output_rate

@@ -35,7 +35,7 @@ from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from bha_msgs.msg import ArmState, BellowsPressures  # noqa: E402
 from bha_ros.bag import BagReader  # noqa: E402
-from bha_ros.model.interface import BELLOWS_NAMES  # noqa: E402
+from bha_ros.names import BELLOWS_NAMES  # noqa: E402
 from ros_harness import NodeProcesses, Probe, node_env, on_disk_counts, wait_until  # noqa: E402
 
 # Topics the simulator publishes under its namespace, and their default rates, Hz.

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from bha_ros.nodes import DEFAULT_NAMESPACE
+from bha_ros.names import DEFAULT_NAMESPACE
 
 _CONFIG_HELP = "model config YAML, e.g. config/paper.yaml (its `model:` key picks the model)"
 
@@ -19,6 +19,6 @@ def add_json(parser: argparse.ArgumentParser, help: str = "print one JSON object
 
 
 def add_namespace(parser: argparse.ArgumentParser, help: str = "ROS namespace of the nodes") -> None:
-    """`--namespace NS`, default the nodes' own (bha_ros.nodes.DEFAULT_NAMESPACE)."""
+    """`--namespace NS`, default the nodes' own (bha_ros.names.DEFAULT_NAMESPACE)."""
     parser.add_argument("--namespace", default=DEFAULT_NAMESPACE, metavar="NS",
                         help=f"{help} (default {DEFAULT_NAMESPACE})")

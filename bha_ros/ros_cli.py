@@ -8,7 +8,7 @@ import time
 
 from bha_ros.cli_args import add_namespace
 from bha_ros.errors import BhaError
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 from bha_ros.units import HARDWARE_MAX_PRESSURE_BAR, bar_to_pa
 
 DEFAULT_RATE_HZ = 10.0

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from bha_ros.model.interface import ArmSnapshot
+from bha_ros.snapshot import ArmSnapshot
 
 # Message classes by "pkg/msg/Name".
 MessageTypes = Mapping[str, Callable[..., Any]]

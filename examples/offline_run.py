@@ -20,7 +20,7 @@ from bha_ros.analysis.bag_plots import plot_bag
 from bha_ros.bag import BagReader, BagWriter, qos_profile
 from bha_ros.bag import messages as m
 from bha_ros.model.build import build_model
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 
 NAMESPACE = "/bha"
 

@@ -30,8 +30,8 @@ from rclpy.node import Node
 from bha_msgs.msg import BellowsPressures
 from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.model.build import build_model
-from bha_ros.model.interface import BELLOWS_NAMES
-from bha_ros.nodes.model_files import model_config_path
+from bha_ros.names import BELLOWS_NAMES
+from bha_ros.share import model_config_path
 
 
 class JacobianIntegralLaw:

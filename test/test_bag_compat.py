@@ -14,7 +14,7 @@ import bha_ros.cli
 from bha_ros.bag import BagReader, BagWriter, qos_profile
 from bha_ros.bag import messages as msgs
 from bha_ros.bag.typestore import default_typestore, message_definition
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 
 T0_NS = 1_700_000_000_000_000_000
 N = 50

@@ -16,7 +16,8 @@ from bha_ros.analysis.bag_plots import TopicSeries, plot_bag, time_axis, tip_per
 from bha_ros.bag import BagReader, BagWriter
 from bha_ros.bag import messages as msgs
 from bha_ros.bag.typestore import default_typestore
-from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot
+from bha_ros.names import BELLOWS_NAMES
+from bha_ros.snapshot import ArmSnapshot
 
 REPO = Path(__file__).resolve().parents[1]
 RATE_HZ = 100

@@ -17,7 +17,8 @@ from rosbags.highlevel import AnyReader
 from bha_ros.bag import BagError, BagReader, BagWriter, qos_profile
 from bha_ros.bag import messages as msgs
 from bha_ros.bag.typestore import default_typestore
-from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot
+from bha_ros.names import BELLOWS_NAMES
+from bha_ros.snapshot import ArmSnapshot
 
 RATE_HZ = 100
 DURATION_S = 10

@@ -19,7 +19,7 @@ import pytest
 from bha_msgs.msg import BellowsPressures
 from bha_ros.can.emulator import ValveTerminalEmulator
 from bha_ros.can.transport import DEFAULT_VENTED_BELOW_MBAR
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 from ros_harness import Probe, node_env, shared_can_bus, wait_until
 
 pytestmark = pytest.mark.ros

@@ -8,7 +8,7 @@ from bha_ros.command.gateway import Gateway, GatewayConfig, NoticeLevel
 from bha_ros.command.validate import Rejection, RejectReason
 from bha_ros.command.watchdog import WatchdogAction
 from bha_ros.errors import BhaError
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 
 FAST = 1e9  # Pa/s: the slew limit out of the way where a test is not about it
 T0 = 1000.0

@@ -15,7 +15,7 @@ from bha_ros.command.validate import (
     check_max_pressure,
     validate_setpoint,
 )
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 # Same examples on every run (no flaky draws), no per-example deadline on a loaded machine.

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 from std_msgs.msg import Header
 
-from bha_ros.model.interface import ArmSnapshot
 from bha_ros.nodes import convert
+from bha_ros.snapshot import ArmSnapshot
 
 
 @pytest.mark.parametrize("seconds,sec,nanosec", [

@@ -32,8 +32,8 @@ from bha_ros.identify.simulate import valve_responses
 from bha_ros.identify.synthetic import simulate_to_bags
 from bha_ros.model.build import build_model
 from bha_ros.model.full import FullArmModel, params_from_config
-from bha_ros.model.interface import BELLOWS_NAMES
 from bha_ros.model.valves import ValveModel
+from bha_ros.names import BELLOWS_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config" / "arm.yaml"

@@ -10,7 +10,7 @@ import pytest
 
 from bha_ros.analysis.plots import plot_backbones
 from bha_ros.cli import main
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config" / "paper.yaml"

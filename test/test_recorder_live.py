@@ -24,7 +24,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros.bag import BagError, BagReader
 from bha_ros.bringup import find_executable
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 from ros_harness import NodeProcesses, Probe, node_env, on_disk_counts, wait_until
 
 pytestmark = pytest.mark.ros

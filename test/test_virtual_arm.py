@@ -15,7 +15,7 @@ from bha_ros.can.virtual_arm import (
     loopback_bus_url,
     start_bus_server,
 )
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 
 
 @pytest.fixture

@@ -35,7 +35,7 @@ from bha_ros.analysis.step_response import DEFAULT_TOLERANCE_M, disturbance_metr
 from bha_ros.bag.errors import BagError
 from bha_ros.bag.reader import BagReader
 from bha_ros.errors import BhaError
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 from bha_ros.paths import make_output_dir
 
 ARM_STATE = "bha_msgs/msg/ArmState"

@@ -11,7 +11,7 @@ import numpy as np
 
 from bha_ros import snapshot_msgs
 from bha_ros.bag.typestore import default_typestore
-from bha_ros.model.interface import ArmSnapshot
+from bha_ros.snapshot import ArmSnapshot
 
 ARM_STATE = snapshot_msgs.ARM_STATE
 BELLOWS_PRESSURES = "bha_msgs/msg/BellowsPressures"

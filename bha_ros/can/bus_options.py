@@ -26,7 +26,7 @@ def bus_settings(can_config: str | Path | None, interface: str | None, channel: 
         ConfigError: the settings file is not valid. BhaError: no installed default.
     """
     if not can_config:
-        from bha_ros.nodes.model_files import share_config
+        from bha_ros.share import share_config
 
         can_config = share_config("can.yaml")
     settings = load_can_settings(can_config)

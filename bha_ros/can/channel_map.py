@@ -14,7 +14,7 @@ import numpy as np
 from bha_ros.can.codec import TERMINAL_CHANNELS
 from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 from bha_ros.units import PA_PER_MBAR
 
 OPTIONAL_NAMES: tuple[str, ...] = ("rotation", "gripper")

@@ -149,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _installed_simulator_config() -> Path:
-    from bha_ros.nodes.model_files import share_config
+    from bha_ros.share import share_config
 
     return share_config("simulator.yaml")
 

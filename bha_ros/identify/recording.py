@@ -17,7 +17,7 @@ import numpy as np
 from bha_ros.bag import BagReader
 from bha_ros.command.validate import Rejection, validate_setpoint
 from bha_ros.errors import BhaError
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 MEASURES = ("tip", "lengths")

@@ -24,8 +24,8 @@ from bha_ros.identify.excitation import Excitation
 from bha_ros.model.full.model import FullArmModel
 from bha_ros.model.full.params import FullParams
 from bha_ros.model.full.rotations import matrix_to_quaternion
-from bha_ros.model.interface import BELLOWS_NAMES
 from bha_ros.model.valves import ValveModel
+from bha_ros.names import BELLOWS_NAMES
 
 # Stamps start here (ns since the epoch): a zero stamp would mean "no stamp".
 _T0_NS = 1_700_000_000 * 1_000_000_000

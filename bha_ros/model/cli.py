@@ -21,8 +21,9 @@ from bha_ros.cli_args import add_config, add_json
 from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
 from bha_ros.model.build import MODEL_KINDS, build_model
-from bha_ros.model.interface import ArmModel, ArmSnapshot
+from bha_ros.model.interface import ArmModel
 from bha_ros.paths import make_output_dir
+from bha_ros.snapshot import ArmSnapshot
 
 PA_PER_BAR = 1e5
 _MAX_STEPS = 5_000_000

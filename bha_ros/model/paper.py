@@ -33,10 +33,12 @@ import scipy.linalg
 from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
 from bha_ros.model import banded, health, paper_kernel
-from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot, Trajectory
+from bha_ros.model.interface import Trajectory
 from bha_ros.model.modal import eigenvalues_rad2_s2, frequencies_hz
 from bha_ros.model.newmark import HHTCoefficients, HHTIntegrator, ModalRunner
 from bha_ros.model.planar import MASS_MATRICES, BeamSpec, PlanarStructure
+from bha_ros.names import BELLOWS_NAMES
+from bha_ros.snapshot import ArmSnapshot
 
 # Joints of the arm: the clamped base and the two section plates.
 BASE, PLATE_1, PLATE_2 = 0, 1, 2

@@ -34,14 +34,14 @@ from bha_ros.errors import BhaError
 from bha_ros.frames import ArmFrames
 from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.build import MODEL_KINDS, build_model
-from bha_ros.nodes import DEFAULT_NAMESPACE
+from bha_ros.names import DEFAULT_NAMESPACE
 from bha_ros.nodes.feedback import feedback_topic, position_of
-from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.move_tip_server import MoveTipServer
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
 from bha_ros.nodes.target_frames import TIP_TARGET_QOS, TargetFrames
 from bha_ros.nodes.viewer_topics import tracking_markers
+from bha_ros.share import model_config_path
 from bha_ros.tip_path import TipPath
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 

@@ -11,7 +11,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros import snapshot_msgs
-from bha_ros.model.interface import ArmSnapshot
+from bha_ros.snapshot import ArmSnapshot
 
 # rclpy's classes of the types the snapshot mapping builds.
 _TYPES = dict(zip(snapshot_msgs.ARM_STATE_TYPES, (ArmState, Point, Pose, Quaternion, Twist, Vector3)))

@@ -31,11 +31,12 @@ from bha_ros.estimation.estimator import EstimatorConfig, PressureAidedFilter, S
 from bha_ros.estimation.model_correction import ModelCorrection, PlateCorrection
 from bha_ros.model.build import build_model
 from bha_ros.model.full.model import FullArmModel
-from bha_ros.nodes import DEFAULT_NAMESPACE, convert
-from bha_ros.nodes.model_files import model_config_path, share_config
+from bha_ros.names import DEFAULT_NAMESPACE
+from bha_ros.nodes import convert
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
 from bha_ros.sensors.calibration_file import load_pot_calibration
+from bha_ros.share import model_config_path, share_config
 
 PARAMS = (
     ParamSpec("model_config", "", "Full model config for the correction; empty = share/bha_ros/config/arm.yaml",

@@ -35,8 +35,7 @@ from bha_ros.command.validate import FUTURE_TOLERANCE_S, Rejection
 from bha_ros.command.watchdog import WatchdogAction
 from bha_ros.errors import BhaError
 from bha_ros.log_throttle import LogThrottle
-from bha_ros.model.interface import BELLOWS_NAMES
-from bha_ros.nodes import DEFAULT_NAMESPACE
+from bha_ros.names import BELLOWS_NAMES, DEFAULT_NAMESPACE
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
@@ -219,7 +218,7 @@ class PressureCommandNode(LifecycleNode):
     def _open_terminal(self, settings) -> None:
         from bha_ros.can.settings import load_can_settings
         from bha_ros.can.transport import TransportError, ValveTerminalClient
-        from bha_ros.nodes.model_files import share_config
+        from bha_ros.share import share_config
 
         if settings is None:
             settings = load_can_settings(self.p["can_config"] or share_config("can.yaml"))

@@ -14,12 +14,12 @@ from std_msgs.msg import Header
 
 from bha_msgs.msg import BellowsPressures, StringPotReadings
 from bha_ros.errors import BhaError
-from bha_ros.model.interface import ArmSnapshot
-from bha_ros.nodes.model_files import share_config
 from bha_ros.nodes.parameters import ParamSpec
 from bha_ros.sensors.calibration_file import load_pot_calibration
 from bha_ros.sensors.pressure_readback import PressureReadback, PressureReadbackSpec
 from bha_ros.sensors.string_pots import PotSensorSpec, StringPots
+from bha_ros.share import share_config
+from bha_ros.snapshot import ArmSnapshot
 
 SENSOR_PARAMS = (
     ParamSpec("sensors.pressure.enabled", True, "Publish the terminal-like read-back on pressure_readback",

@@ -37,10 +37,9 @@ from bha_ros.errors import BhaError
 from bha_ros.frames import ArmFrames, mount_transform
 from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.build import MODEL_KINDS, build_model
-from bha_ros.model.interface import ArmSnapshot
 from bha_ros.model.valves import ValveModel
-from bha_ros.nodes import DEFAULT_NAMESPACE, convert
-from bha_ros.nodes.model_files import model_config_path
+from bha_ros.names import DEFAULT_NAMESPACE
+from bha_ros.nodes import convert
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
 from bha_ros.nodes.simulated_sensors import SENSOR_PARAMS, SimulatedSensors
@@ -49,6 +48,8 @@ from bha_ros.nodes.viewer_topics import publish_robot_description
 from bha_ros.nodes.virtual_terminal import TERMINAL_PARAMS, VirtualTerminal
 from bha_ros.pacer import RealTimePacer
 from bha_ros.robot_model import rest_geometry, urdf
+from bha_ros.share import model_config_path
+from bha_ros.snapshot import ArmSnapshot
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 PARAMS = (

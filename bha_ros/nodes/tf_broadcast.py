@@ -13,7 +13,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from tf2_msgs.msg import TFMessage
 
 from bha_ros.frames import ArmFrames, Transform, chain_transforms
-from bha_ros.model.interface import ArmSnapshot
+from bha_ros.snapshot import ArmSnapshot
 
 # tf2_ros's own profiles: /tf keeps a deep queue, /tf_static is latched for late joiners.
 TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

@@ -12,9 +12,9 @@ import numpy as np
 from rclpy.node import Node
 
 from bha_ros.errors import BhaError
-from bha_ros.nodes.model_files import share_config
 from bha_ros.nodes.parameters import ParamSpec
 from bha_ros.sensors.pressure_readback import PressureReadback, PressureReadbackSpec
+from bha_ros.share import share_config
 
 TERMINAL_PARAMS = (
     ParamSpec("can_terminal", "", "Be the valve terminal on this CAN bus, interface:channel (e.g. "

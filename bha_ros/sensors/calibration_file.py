@@ -19,7 +19,7 @@ import numpy as np
 import yaml
 
 from bha_ros.config_file import Section
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 from bha_ros.sensors.string_pots import PotCalibration
 
 

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from bha_ros.errors import BhaError
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 
 if TYPE_CHECKING:  # rclpy is imported only when the command runs
     from rclpy.client import Client
@@ -72,9 +72,9 @@ def _check(args) -> None:
 
 def _calibrate(args) -> int:
     _check(args)
-    from bha_ros.nodes.model_files import share_config
     from bha_ros.sensors.calibration_file import load_pot_calibration, write_pot_calibration
     from bha_ros.sensors.pot_calibration import calibrate, mean_counts
+    from bha_ros.share import share_config
 
     base_path = args.base or share_config("string_pots.yaml")
     base = load_pot_calibration(base_path)

@@ -44,7 +44,9 @@ from bha_ros.model.full.newton import ConvergenceError, NewtonOptions, Tangent, 
 from bha_ros.model.full.params import FullParams
 from bha_ros.model.full.rotations import exp_so3, matrix_to_quaternion, quaternion_to_rotvec
 from bha_ros.model.full.topology import arm_structure
-from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot, Trajectory
+from bha_ros.model.interface import Trajectory
+from bha_ros.names import BELLOWS_NAMES
+from bha_ros.snapshot import ArmSnapshot
 
 _MIN_LOAD_STEP = 1.0 / 256.0
 _MAX_SUBSTEPS = 8

@@ -14,7 +14,7 @@ from scipy.stats import qmc
 
 from bha_ros.model.full.model import FullArmModel
 from bha_ros.model.full.newton import ConvergenceError
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
 
 
 @dataclass

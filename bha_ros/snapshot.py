@@ -1,0 +1,47 @@
+"""The arm's configuration at one instant, as every model reports it and every layer reads it
+(nodes, bags, CLIs, the controller).
+
+The bottom of the package beside bha_ros.names: imports nothing of bha_ros. SI units, base
+frame with z along the undeformed arm; pressures in the order of bha_ros.names.BELLOWS_NAMES.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class ArmSnapshot:
+    """The arm's configuration at one instant (or a static equilibrium).
+
+    Attributes:
+        time_s: simulated time, s (0 for a static solution).
+        pressures_pa: (6,) gauge pressure of each bellows, Pa.
+        node_positions_m: one (n_i, 3) array per bellows, FE node positions from the
+            bellows' base to its tip, m, base frame.
+        bellows_lengths_m: (6,) arc length of each bellows backbone, m.
+        plate_poses: (2, 7) pose of each section's end plate: x, y, z (m), then a unit
+            quaternion qx, qy, qz, qw.
+        tip_velocity: (6,) linear (m/s) then angular (rad/s) velocity of the tip plate.
+        extra: model-specific results, JSON-serialisable (e.g. the `full` model's fitted
+            arc parameters per section); the CLI adds them to its JSON output.
+    """
+
+    time_s: float
+    pressures_pa: np.ndarray
+    node_positions_m: list[np.ndarray]
+    bellows_lengths_m: np.ndarray
+    plate_poses: np.ndarray
+    tip_velocity: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def tip_position_m(self) -> np.ndarray:
+        """(3,) position of the tip (centre of the last plate), m."""
+        return self.plate_poses[-1, :3]
+
+    @property
+    def tip_quaternion(self) -> np.ndarray:
+        """(4,) orientation of the tip plate as qx, qy, qz, qw."""
+        return self.plate_poses[-1, 3:]
