@@ -244,7 +244,7 @@ def suite_nodes(backend: str, model: str, namespace: str, controller: bool, reco
 
 
 def register(subparsers) -> None:
-    from bha_ros.can.bus_options import add_bus_options
+    from bha_ros.cli_args import add_bus_options
 
     p = subparsers.add_parser(
         "bringup", help="start the node suite as processes (Ctrl-C stops them all)",
@@ -346,7 +346,7 @@ def _run_suite(args, bus_url: str | None) -> int:
 
 def failsafe_settings(can_bus: CanBus):
     """The CanSettings the gateway reads from the same parameters."""
-    from bha_ros.can.bus_options import bus_settings
+    from bha_ros.can.settings import bus_settings
 
     return bus_settings(can_bus.can_config, can_bus.interface, can_bus.channel)
 

@@ -1,7 +1,9 @@
 """The `bha` command (also `python -m bha_ros`).
 
-Each group of subcommands lives next to the code it drives and exposes
-``register(subparsers)``; this module only assembles them and turns a `BhaError` into a
+Each group of subcommands exposes ``register(subparsers)``: the offline ones live in
+bha_ros/subcommands/ (argparse and output over the pure packages), the ROS-facing ones in the
+top-level module that does the work (bringup, demo, excite, ros_cli, ...). This module only
+assembles them and turns a `BhaError` into a
 one-line message with exit status 2. As in ros2cli, only the group of the command given is
 imported: `bha --help` imports none (it lists the commands from `COMMANDS`), and a missing
 optional dependency only breaks the commands that need it.
@@ -21,13 +23,14 @@ from bha_ros.errors import BhaError
 # Every command: the module whose register() adds it, and the help `bha --help` shows (the
 # same as the module gives; a test keeps the two equal and this table complete).
 COMMANDS: dict[str, tuple[str, str]] = {
-    "modes": ("bha_ros.model.cli", "natural frequencies of the arm (Hz)"),
-    "static": ("bha_ros.model.cli", "static deflection under the configured loads"),
-    "simulate": ("bha_ros.model.cli", "time response; writes a CSV and two plots"),
-    "workspace": ("bha_ros.model.full.cli", "reachable tip set of the full model over 0 to the maximum pressure"),
-    "bag": ("bha_ros.bag.cli", "inspect and export rosbag2 bags (no ROS install needed)"),
-    "plot": ("bha_ros.bag.cli", "plots and summary.json from a recorded bag"),
-    "can": ("bha_ros.can.cli", "encode, decode and watch valve-terminal CAN frames"),
+    "modes": ("bha_ros.subcommands.model", "natural frequencies of the arm (Hz)"),
+    "static": ("bha_ros.subcommands.model", "static deflection under the configured loads"),
+    "simulate": ("bha_ros.subcommands.model", "time response; writes a CSV and two plots"),
+    "workspace": ("bha_ros.subcommands.workspace",
+                  "reachable tip set of the full model over 0 to the maximum pressure"),
+    "bag": ("bha_ros.subcommands.bag", "inspect and export rosbag2 bags (no ROS install needed)"),
+    "plot": ("bha_ros.subcommands.bag", "plots and summary.json from a recorded bag"),
+    "can": ("bha_ros.subcommands.can", "encode, decode and watch valve-terminal CAN frames"),
     "bringup": ("bha_ros.bringup", "start the node suite as processes (Ctrl-C stops them all)"),
     "send": ("bha_ros.ros_cli", "publish a pressure set-point to pressure_setpoint (once, or held at a rate)"),
     "record": ("bha_ros.ros_cli", "record topics to a rosbag2 MCAP bag (the recorder node, in the foreground)"),
@@ -36,9 +39,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "vent": ("bha_ros.service_cli", "vent the arm through the gateway (slew-limited to 0 bar)"),
     "lifecycle": ("bha_ros.lifecycle_cli", "show or change the lifecycle state of the gateway (pressure_command)"),
     "demo": ("bha_ros.demo", "the main job: both scenarios, bags and plots under out/demo/"),
-    "identify": ("bha_ros.identify.cli", "fit the full model's parameters to a recorded bag (nonlinear least squares)"),
+    "identify": ("bha_ros.subcommands.identify",
+                 "fit the full model's parameters to a recorded bag (nonlinear least squares)"),
     "excite": ("bha_ros.excite", "play the identification excitation through pressure_command and record a bag"),
-    "calibrate-pots": ("bha_ros.sensors.cli", "calibrate the string pots (vents the arm first)"),
+    "calibrate-pots": ("bha_ros.subcommands.calibrate_pots", "calibrate the string pots (vents the arm first)"),
 }
 
 

@@ -22,3 +22,13 @@ def add_namespace(parser: argparse.ArgumentParser, help: str = "ROS namespace of
     """`--namespace NS`, default the nodes' own (bha_ros.names.DEFAULT_NAMESPACE)."""
     parser.add_argument("--namespace", default=DEFAULT_NAMESPACE, metavar="NS",
                         help=f"{help} (default {DEFAULT_NAMESPACE})")
+
+
+def add_bus_options(parser: argparse.ArgumentParser) -> None:
+    """--can-config, --interface, --channel: which valve terminal (the pressure_command
+    parameters of the same names; bha_ros.can.settings.bus_settings reads them)."""
+    parser.add_argument("--can-config", metavar="PATH",
+                        help="CAN settings YAML (default: the installed config/can.yaml)")
+    parser.add_argument("--interface", help="python-can interface, replaces the settings' "
+                                            "(socketcan, pcan, virtual, remote)")
+    parser.add_argument("--channel", help="python-can channel, replaces the settings' (can0, ...)")

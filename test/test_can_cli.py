@@ -13,8 +13,8 @@ import can
 import pytest
 
 from bha_ros import cli
-from bha_ros.can.cli import TrafficDecoder, parse_frame, run_monitor
 from bha_ros.can.emulator import ValveTerminalEmulator
+from bha_ros.can.traffic import TrafficDecoder, parse_frame, run_monitor
 from bha_ros.can.transport import CanTransport, ValveTerminalClient
 from bha_ros.errors import BhaError
 
@@ -166,8 +166,8 @@ def _monitor_args(*argv: str):
 
 
 def test_monitor_takes_bus_and_ids_from_the_installed_can_yaml():
-    from bha_ros.can.cli import monitor_settings
     from bha_ros.can.settings import load_can_settings
+    from bha_ros.subcommands.can import monitor_settings
 
     settings = monitor_settings(_monitor_args())
     repo = load_can_settings(ROOT / "config" / "can.yaml")

@@ -36,7 +36,8 @@ def test_help_imports_no_command_group():
     script = ("import sys, json\nfrom bha_ros.cli import main\n"
               "try:\n    main(['--help'])\nexcept SystemExit as e:\n    code = e.code\n"
               "mods = sorted(m for m in sys.modules if m.split('.')[0] in ('numpy', 'rclpy', 'can', 'mcap') "
-              "or m.startswith(('bha_ros.model', 'bha_ros.can', 'bha_ros.bag', 'bha_ros.demo')))\n"
+              "or m.startswith(('bha_ros.model', 'bha_ros.can', 'bha_ros.bag', 'bha_ros.demo', "
+              "'bha_ros.subcommands')))\n"
               "print(json.dumps([code, mods]), file=sys.stderr)")
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
     code, imported = json.loads(result.stderr.strip().splitlines()[-1])

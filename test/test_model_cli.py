@@ -75,7 +75,7 @@ def test_simulate_writes_csv_plots_and_period(capsys, tmp_path):
 
 
 def test_simulate_progress_goes_to_stderr_and_stdout_is_only_json(capsys, tmp_path, monkeypatch):
-    import bha_ros.model.cli as model_cli
+    import bha_ros.subcommands.model as model_cli
 
     monkeypatch.setattr(model_cli, "_PROGRESS_MIN_STEPS", 10)
     code, out, err = run(capsys, "simulate", "--config", CONFIG, "--duration", 0.05, "--out", tmp_path, "--json")

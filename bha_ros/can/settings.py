@@ -1,12 +1,13 @@
 """The CAN settings file (config/can.yaml): bus, link timing, status bits and channel map."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from bha_ros.can.channel_map import DEFAULT_CHANNEL_MAP, ChannelMap
 from bha_ros.can.codec import CodecError, StatusLayout
 from bha_ros.config_file import Section
+from bha_ros.share import share_config
 
 DEFAULT_BITRATE = 1_000_000  # bit/s, the terminal's bus rate
 DEFAULT_REQUEST_ID = 0x601
@@ -82,3 +83,15 @@ def load_can_settings(path: str | Path) -> CanSettings:
     root.finish()
     return CanSettings(interface, channel, int(bitrate), request_id, reply_id, reply_timeout,
                        start_timeout, retries, layout, channel_map)
+
+
+def bus_settings(can_config: str | Path | None, interface: str | None, channel: str | None) -> CanSettings:
+    """CAN settings from `can_config` (default: the installed config/can.yaml), interface and
+    channel replaced where given, as the gateway reads its parameters (`bha bringup` and
+    `bha can monitor|failsafe-vent` take the same three options, bha_ros.cli_args.add_bus_options).
+
+    Raises:
+        ConfigError: the settings file is not valid. BhaError: no installed default.
+    """
+    settings = load_can_settings(can_config or share_config("can.yaml"))
+    return replace(settings, interface=interface or settings.interface, channel=channel or settings.channel)

@@ -1,6 +1,6 @@
 """`bha modes`, `bha static`, `bha simulate`: the arm models from the command line.
 
-These work with any `ArmModel` (see interface.py): they use only the protocol and merge
+These work with any `ArmModel` (bha_ros.model.interface): they use only the protocol and merge
 `ArmSnapshot.extra` into their JSON. Options a model cannot take (e.g. `--flow-velocity`
 for a model without flow) are an error naming the option.
 """
