@@ -1,4 +1,6 @@
-"""Arguments several `bha` subcommands share, defined once (name, metavar, default, help)."""
+"""Arguments several `bha` subcommands share, defined once (name, metavar, default, help).
+
+Application layer (docs/architecture.md, "Layers"): only the commands import this."""
 from __future__ import annotations
 
 import argparse

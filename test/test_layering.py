@@ -1,11 +1,11 @@
 """Imports point down (docs/architecture.md, "Layers"), checked on the source with ast.
 
-Every import counts: module level, inside functions, under `if TYPE_CHECKING:`. Three
-layers, bottom-up: the library (every sub-package but nodes/ and subcommands/, and the
-top-level modules not named below), the nodes (bha_ros/nodes/), the application (the
+Every import counts: module level, inside functions, under `if TYPE_CHECKING:`. Four
+layers, bottom-up: the foundation (the top-level modules in FOUNDATION), the library (every
+other sub-package and top-level module), the nodes (bha_ros/nodes/), the application (the
 entry points in APPLICATION). An import may point to its own layer or one below, never up;
 no two rooms (a sub-package, or a top-level module) import each other, directly or round a
-longer cycle; rclpy only in the nodes and the application.
+longer cycle; rclpy only in the nodes and the application, argparse only in the application.
 """
 from __future__ import annotations
 
@@ -17,18 +17,22 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "bha_ros"
 
-# The application layer: what `bha` and the launch file start, and the ROS clients of the
-# `bha` commands. They may import the nodes and rclpy; nothing below imports them.
+# The foundation: what every layer may import; it imports nothing above it.
+FOUNDATION = frozenset({"__init__.py", "names.py", "snapshot.py", "share.py", "errors.py", "units.py",
+                        "config_file.py", "paths.py"})
+NODES = "nodes"
+# The application layer: what `bha` and the launch file start, the ROS clients of the `bha`
+# commands and their shared options. They may import the nodes and rclpy; nothing below does.
 APPLICATION = frozenset({
-    "cli.py", "__main__.py", "subcommands",           # `bha`, its offline subcommands
-    "bringup.py", "demo.py", "excite.py",            # processes, scenarios, excitation
+    "cli.py", "__main__.py", "subcommands", "cli_args.py",  # `bha`, offline subcommands, options
+    "bringup.py", "demo.py", "excite.py",                   # processes, scenarios, excitation
     "ros_cli.py", "move_cli.py", "service_cli.py", "lifecycle_cli.py", "service_call.py",
 })
-NODES = "nodes"
-# Modules that need a ROS runtime (rcl): rclpy itself and what imports it.
-ROS_RUNTIME = frozenset({"rclpy", "tf2_ros", "launch_ros", "rosbag2_py"})
+LAYERS = ("foundation", "library", "nodes", "application")
 
-LAYERS = ("library", "nodes", "application")
+# Third-party modules allowed only from a layer up (index into LAYERS), and why.
+# rclpy and what imports it need a ROS runtime (rcl); command-line parsing is the application's.
+LOWEST_LAYER = {"rclpy": 2, "tf2_ros": 2, "launch_ros": 2, "rosbag2_py": 2, "argparse": 3}
 
 
 @dataclass(frozen=True)
@@ -82,18 +86,25 @@ def room_of_module(module: str, package: Path) -> str | None:
     return parts[1] if (package / parts[1]).is_dir() else f"{parts[1]}.py"
 
 
-def layer(room: str, application: frozenset[str]) -> int:
-    return 2 if room in application else 1 if room == NODES else 0
+def layer(room: str, application: frozenset[str], foundation: frozenset[str]) -> int:
+    """Index into LAYERS of a room."""
+    if room in application:
+        return 3
+    return 2 if room == NODES else 0 if room in foundation else 1
 
 
-def upward_imports(package: Path, application: frozenset[str] = APPLICATION) -> list[str]:
+def upward_imports(package: Path, application: frozenset[str] = APPLICATION,
+                   foundation: frozenset[str] = FOUNDATION) -> list[str]:
     """One line per import that points to a higher layer."""
     found = []
     for imp in find_imports(package):
         source, target = room_of_file(imp.path, package), room_of_module(imp.module, package)
-        if target is not None and layer(target, application) > layer(source, application):
-            found.append(f"{imp.where(package.parent)} imports {imp.module}: a {LAYERS[layer(source, application)]} "
-                         f"module may not import the {LAYERS[layer(target, application)]} layer ({target})")
+        if target is None:
+            continue
+        low, high = layer(source, application, foundation), layer(target, application, foundation)
+        if high > low:
+            found.append(f"{imp.where(package.parent)} imports {imp.module}: a {LAYERS[low]} module may not "
+                         f"import the {LAYERS[high]} layer ({target})")
     return found
 
 
@@ -132,12 +143,18 @@ def _cycle_from(start: str, edges: dict[str, dict[str, list[Import]]]) -> list[s
     return None
 
 
-def ros_runtime_imports(package: Path, application: frozenset[str] = APPLICATION) -> list[str]:
-    """One line per library module's import of rclpy (or another module that needs rcl)."""
-    return [f"{imp.where(package.parent)} imports {imp.module}: library code never imports a ROS runtime module "
-            f"(only bha_ros/nodes/ and the application: {', '.join(sorted(application))})"
-            for imp in find_imports(package)
-            if imp.module.split(".")[0] in ROS_RUNTIME and layer(room_of_file(imp.path, package), application) == 0]
+def misplaced_imports(package: Path, application: frozenset[str] = APPLICATION,
+                      foundation: frozenset[str] = FOUNDATION) -> list[str]:
+    """One line per import of a module of LOWEST_LAYER below its layer (rclpy in the library...)."""
+    found = []
+    for imp in find_imports(package):
+        top = imp.module.split(".")[0]
+        here = layer(room_of_file(imp.path, package), application, foundation)
+        if top in LOWEST_LAYER and here < LOWEST_LAYER[top]:
+            allowed = LAYERS[LOWEST_LAYER[top]:]
+            found.append(f"{imp.where(package.parent)} imports {imp.module}: {top} only in the "
+                         f"{' and '.join(allowed)} layer{'s' * (len(allowed) > 1)}, not in the {LAYERS[here]}")
+    return found
 
 
 def test_no_import_points_up():
@@ -150,15 +167,15 @@ def test_no_two_rooms_import_each_other():
     assert not found, "\n".join(found)
 
 
-def test_library_code_never_imports_rclpy():
-    found = ros_runtime_imports(PACKAGE)
+def test_rclpy_and_argparse_only_where_they_belong():
+    found = misplaced_imports(PACKAGE)
     assert not found, "\n".join(found)
 
 
-def test_every_application_room_exists():
-    # A renamed entry point must leave the list, or the list would let in a new room unchecked.
-    missing = [room for room in sorted(APPLICATION) if not (PACKAGE / room).exists()]
-    assert not missing, f"APPLICATION names rooms that bha_ros/ does not have: {missing}"
+def test_every_named_room_exists():
+    # A renamed module must leave the lists, or they would let a new room of that name in unchecked.
+    missing = [room for room in sorted(APPLICATION | FOUNDATION) if not (PACKAGE / room).exists()]
+    assert not missing, f"APPLICATION or FOUNDATION names rooms that bha_ros/ does not have: {missing}"
 
 
 def _tree(root: Path, files: dict[str, str]) -> Path:
@@ -169,9 +186,13 @@ def _tree(root: Path, files: dict[str, str]) -> Path:
     return root / "pkg"
 
 
-def test_checker_finds_a_cycle_an_upward_import_and_rclpy(tmp_path):
+APP, BASE = frozenset({"app.py"}), frozenset({"__init__.py", "base.py"})
+
+
+def test_checker_finds_cycles_upward_and_misplaced_imports(tmp_path):
     package = _tree(tmp_path, {
         "__init__.py": "",
+        "base.py": "import argparse\n\nfrom pkg.a.x import f\n",           # foundation -> library
         "a/__init__.py": "",
         "a/x.py": "def f():\n    from pkg.b.y import g\n    return g\n",     # inside a function
         "b/__init__.py": "",
@@ -181,32 +202,32 @@ def test_checker_finds_a_cycle_an_upward_import_and_rclpy(tmp_path):
         "d/__init__.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import rclpy.node\n",
         "nodes/__init__.py": "",
         "nodes/helper.py": "import rclpy\n\nfrom pkg import app\n",         # a node importing the application
-        "app.py": "import rclpy\n\nfrom pkg.nodes import helper\nfrom pkg.a import x\n",
+        "app.py": "import argparse\n\nimport rclpy\n\nfrom pkg.nodes import helper\nfrom pkg.a import x\n",
     })
-    app = frozenset({"app.py"})
-    cycles = room_cycles(package)
-    assert cycles == ["rooms import each other: a -> b -> a\n"
-                      "  a -> b: pkg/a/x.py:2 imports pkg.b.y.g\n"
-                      "  b -> a: pkg/b/y.py:3 imports pkg.a.x",
-                      "rooms import each other: app.py -> nodes -> app.py\n"
-                      "  app.py -> nodes: pkg/app.py:3 imports pkg.nodes.helper\n"
-                      "  nodes -> app.py: pkg/nodes/helper.py:3 imports pkg.app"]
-    up = upward_imports(package, app)
-    assert up == ["pkg/c/z.py:1 imports pkg.nodes.helper: a library module may not import the nodes layer (nodes)",
-                  "pkg/nodes/helper.py:3 imports pkg.app: a nodes module may not import the application layer "
-                  "(app.py)"]
-    ros = ros_runtime_imports(package, app)
-    assert [line.split(": ")[0] for line in ros] == ["pkg/d/__init__.py:3 imports rclpy.node"]
+    assert room_cycles(package) == [
+        "rooms import each other: a -> b -> a\n"
+        "  a -> b: pkg/a/x.py:2 imports pkg.b.y.g\n"
+        "  b -> a: pkg/b/y.py:3 imports pkg.a.x",
+        "rooms import each other: app.py -> nodes -> app.py\n"
+        "  app.py -> nodes: pkg/app.py:5 imports pkg.nodes.helper\n"
+        "  nodes -> app.py: pkg/nodes/helper.py:3 imports pkg.app"]
+    assert upward_imports(package, APP, BASE) == [
+        "pkg/base.py:3 imports pkg.a.x.f: a foundation module may not import the library layer (a)",
+        "pkg/c/z.py:1 imports pkg.nodes.helper: a library module may not import the nodes layer (nodes)",
+        "pkg/nodes/helper.py:3 imports pkg.app: a nodes module may not import the application layer (app.py)"]
+    assert misplaced_imports(package, APP, BASE) == [
+        "pkg/base.py:1 imports argparse: argparse only in the application layer, not in the foundation",
+        "pkg/d/__init__.py:3 imports rclpy.node: rclpy only in the nodes and application layers, not in the library"]
 
 
 def test_checker_passes_a_tree_whose_imports_point_down(tmp_path):
     package = _tree(tmp_path, {
         "__init__.py": "__version__ = '1'\n",
-        "names.py": "",
-        "a/__init__.py": "from pkg import names\nfrom pkg import __version__\n",
-        "b/__init__.py": "from pkg.a import names\n",
-        "nodes/n.py": "import rclpy\n\nfrom pkg.b import names\n",
-        "app.py": "import rclpy\n\nfrom pkg.nodes import n\n",
+        "base.py": "from pkg import __version__\n",
+        "a/__init__.py": "from pkg import base\nfrom pkg import __version__\n",
+        "b/__init__.py": "from pkg.a import base\n",
+        "nodes/n.py": "import rclpy\n\nfrom pkg.b import base\n",
+        "app.py": "import argparse\n\nimport rclpy\n\nfrom pkg.nodes import n\n",
     })
-    app = frozenset({"app.py"})
-    assert room_cycles(package) == [] and upward_imports(package, app) == [] and ros_runtime_imports(package, app) == []
+    assert room_cycles(package) == []
+    assert upward_imports(package, APP, BASE) == [] and misplaced_imports(package, APP, BASE) == []
