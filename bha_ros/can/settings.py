@@ -87,8 +87,8 @@ def load_can_settings(path: str | Path) -> CanSettings:
 
 def bus_settings(can_config: str | Path | None, interface: str | None, channel: str | None) -> CanSettings:
     """CAN settings from `can_config` (default: the installed config/can.yaml), interface and
-    channel replaced where given, as the gateway reads its parameters (`bha bringup` and
-    `bha can monitor|failsafe-vent` take the same three options, bha_ros.cli_args.add_bus_options).
+    channel replaced where given, as the gateway reads its parameters of those names (and
+    `bha bringup`, `bha can monitor|failsafe-vent` their options --can-config, --interface, --channel).
 
     Raises:
         ConfigError: the settings file is not valid. BhaError: no installed default.
