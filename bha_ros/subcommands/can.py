@@ -11,6 +11,7 @@ import sys
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
+from bha_ros.can.bus_options import bus_settings
 from bha_ros.can.codec import (
     ChannelCode,
     Command,
@@ -21,7 +22,7 @@ from bha_ros.can.codec import (
     encode_simple,
     split_command_byte,
 )
-from bha_ros.can.settings import DEFAULT_REQUEST_ID, MAX_STANDARD_ID, CanSettings, bus_settings
+from bha_ros.can.settings import DEFAULT_REQUEST_ID, MAX_STANDARD_ID, CanSettings
 from bha_ros.can.traffic import TrafficDecoder, describe_reply_candidates, format_frame, parse_frame, run_monitor
 from bha_ros.can.transport import open_bus
 from bha_ros.cli_args import add_bus_options
