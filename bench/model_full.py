@@ -98,6 +98,7 @@ def figures(config: str, out_dir: Path) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from bha_ros.analysis.workspace_plot import plot_workspace
     from bha_ros.model.full import workspace
     from bha_ros.model.full.rod import ClampedRod, RodSpec
 
@@ -150,7 +151,7 @@ def figures(config: str, out_dir: Path) -> dict:
     plt.close(fig)
     # 3. workspace with gravity
     ws = workspace.sample_workspace(build_model(config), 512)
-    files["workspace"] = str(workspace.plot(ws, out_dir / "full_workspace.png",
+    files["workspace"] = str(plot_workspace(ws.tip_m[ws.stable], out_dir / "full_workspace.png",
                                             "Reachable tip set, config/arm.yaml, 512 samples of 0-1.5 bar, gravity"))
     files["workspace_summary"] = ws.summary()
     return files

@@ -5,7 +5,8 @@ layers, bottom-up: the foundation (the top-level modules in FOUNDATION), the lib
 other sub-package and top-level module), the nodes (bha_ros/nodes/), the application (the
 entry points in APPLICATION). An import may point to its own layer or one below, never up;
 no two rooms (a sub-package, or a top-level module) import each other, directly or round a
-longer cycle; rclpy only in the nodes and the application, argparse only in the application.
+longer cycle; rclpy only in the nodes and the application, argparse only in the application,
+matplotlib not in model/.
 """
 from __future__ import annotations
 
@@ -33,6 +34,9 @@ LAYERS = ("foundation", "library", "nodes", "application")
 # Third-party modules allowed only from a layer up (index into LAYERS), and why.
 # rclpy and what imports it need a ROS runtime (rcl); command-line parsing is the application's.
 LOWEST_LAYER = {"rclpy": 2, "tf2_ros": 2, "launch_ros": 2, "rosbag2_py": 2, "argparse": 3}
+# Rooms that hold numerics only, and the third-party modules they may not import: figures are
+# drawn in analysis/.
+NUMERICS_ONLY = {"model": frozenset({"matplotlib"})}
 
 
 @dataclass(frozen=True)
@@ -145,15 +149,20 @@ def _cycle_from(start: str, edges: dict[str, dict[str, list[Import]]]) -> list[s
 
 def misplaced_imports(package: Path, application: frozenset[str] = APPLICATION,
                       foundation: frozenset[str] = FOUNDATION) -> list[str]:
-    """One line per import of a module of LOWEST_LAYER below its layer (rclpy in the library...)."""
+    """One line per import of a module of LOWEST_LAYER below its layer (rclpy in the library...)
+    or of a module a NUMERICS_ONLY room may not import."""
     found = []
     for imp in find_imports(package):
         top = imp.module.split(".")[0]
         here = layer(room_of_file(imp.path, package), application, foundation)
+        room = room_of_file(imp.path, package)
         if top in LOWEST_LAYER and here < LOWEST_LAYER[top]:
             allowed = LAYERS[LOWEST_LAYER[top]:]
             found.append(f"{imp.where(package.parent)} imports {imp.module}: {top} only in the "
                          f"{' and '.join(allowed)} layer{'s' * (len(allowed) > 1)}, not in the {LAYERS[here]}")
+        elif top in NUMERICS_ONLY.get(room, ()):
+            found.append(f"{imp.where(package.parent)} imports {imp.module}: {room}/ holds numerics only "
+                         f"(figures are drawn in analysis/)")
     return found
 
 
@@ -200,6 +209,7 @@ def test_checker_finds_cycles_upward_and_misplaced_imports(tmp_path):
         "c/__init__.py": "",
         "c/z.py": "from ..nodes import helper\n",                          # relative, upward
         "d/__init__.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import rclpy.node\n",
+        "model/plot.py": "def draw():\n    from matplotlib import pyplot\n    return pyplot\n",
         "nodes/__init__.py": "",
         "nodes/helper.py": "import rclpy\n\nfrom pkg import app\n",         # a node importing the application
         "app.py": "import argparse\n\nimport rclpy\n\nfrom pkg.nodes import helper\nfrom pkg.a import x\n",
@@ -217,7 +227,8 @@ def test_checker_finds_cycles_upward_and_misplaced_imports(tmp_path):
         "pkg/nodes/helper.py:3 imports pkg.app: a nodes module may not import the application layer (app.py)"]
     assert misplaced_imports(package, APP, BASE) == [
         "pkg/base.py:1 imports argparse: argparse only in the application layer, not in the foundation",
-        "pkg/d/__init__.py:3 imports rclpy.node: rclpy only in the nodes and application layers, not in the library"]
+        "pkg/d/__init__.py:3 imports rclpy.node: rclpy only in the nodes and application layers, not in the library",
+        "pkg/model/plot.py:2 imports matplotlib.pyplot: model/ holds numerics only (figures are drawn in analysis/)"]
 
 
 def test_checker_passes_a_tree_whose_imports_point_down(tmp_path):
@@ -226,6 +237,7 @@ def test_checker_passes_a_tree_whose_imports_point_down(tmp_path):
         "base.py": "from pkg import __version__\n",
         "a/__init__.py": "from pkg import base\nfrom pkg import __version__\n",
         "b/__init__.py": "from pkg.a import base\n",
+        "analysis/fig.py": "import matplotlib\n",
         "nodes/n.py": "import rclpy\n\nfrom pkg.b import base\n",
         "app.py": "import argparse\n\nimport rclpy\n\nfrom pkg.nodes import n\n",
     })

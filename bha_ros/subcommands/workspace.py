@@ -30,6 +30,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_workspace(args: argparse.Namespace) -> int:
+    from bha_ros.analysis.workspace_plot import plot_workspace
     from bha_ros.config_file import Section
     from bha_ros.model.full import FullArmModel, from_config, workspace
 
@@ -46,7 +47,7 @@ def run_workspace(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - start
     csv_path = out / "workspace.csv"
     workspace.write_csv(ws, csv_path)
-    png = workspace.plot(ws, out / "workspace.png",
+    png = plot_workspace(ws.tip_m[ws.stable], out / "workspace.png",
                          f"Reachable tip set, {Path(args.config).name}, {args.samples} samples of 0-"
                          f"{model.params.max_pressure_pa / 1e5:g} bar")
     summary = {"config": str(args.config), "seed": args.seed, "gravity": not args.no_gravity,
