@@ -1,9 +1,9 @@
 """The `bha` command (also `python -m bha_ros`).
 
-Each group of subcommands exposes ``register(subparsers)``: the offline ones live in
-bha_ros/subcommands/ (argparse and output over the pure packages), the ROS-facing ones in the
-top-level module that does the work (bringup, demo, excite, ros_cli, ...). This module only
-assembles them and turns a `BhaError` into a
+Each group of subcommands exposes ``register(subparsers)``: the commands of the pure
+packages (model, bag, can, sensors, identify) live in bha_ros/subcommands/, those of the suite
+itself (bringup, demo, excite, send/record, move, enable/vent, lifecycle) in the top-level
+module that does the work. This module only assembles them and turns a `BhaError` into a
 one-line message with exit status 2. As in ros2cli, only the group of the command given is
 imported: `bha --help` imports none (it lists the commands from `COMMANDS`), and a missing
 optional dependency only breaks the commands that need it.

@@ -1,3 +1,4 @@
-"""The offline `bha` subcommands: argparse and output over the pure packages (model, bag,
-can, sensors, identify), which hold no command-line code. bha_ros.cli imports each module
-only when its command is given; nothing here is imported by a library module."""
+"""The `bha` commands of the pure packages (model, bag and analysis, can, sensors, identify):
+argparse, handlers and output, so that those packages hold no command-line code.
+bha_ros.cli imports each module only when its command is given; no library module or node
+imports them (test/test_layering.py)."""
