@@ -9,7 +9,7 @@ PACKAGE = "bha_ros"
 NODE_EXECUTABLES = [
     f"{name} = {PACKAGE}.nodes.{name}:main"
     for name in ("simulator", "pressure_command", "controller", "recorder", "estimator")
-] + [f"gateway_watchdog = {PACKAGE}.supervision.deadman:main"]  # not a ROS node: the dead man's switch
+] + [f"gateway_watchdog = {PACKAGE}.gateway_watchdog:main"]  # not a ROS node: the dead man's switch
 
 setup(
     name=PACKAGE,

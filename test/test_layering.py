@@ -27,6 +27,7 @@ NODES = "nodes"
 APPLICATION = frozenset({
     "cli.py", "__main__.py", "subcommands", "cli_args.py",  # `bha`, offline subcommands, options
     "bringup.py", "demo.py", "excite.py",                   # processes, scenarios, excitation
+    "gateway_watchdog.py",                                  # the executable of supervision/deadman.py
     "ros_cli.py", "move_cli.py", "service_cli.py", "lifecycle_cli.py", "service_call.py",
 })
 LAYERS = ("foundation", "library", "nodes", "application")

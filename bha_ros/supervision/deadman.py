@@ -8,7 +8,8 @@ whatever happened to the supervisor that started it. It keeps listening after a 
 gateway that resumes (after a freeze) is answered again; once the gateway's process is gone
 the watchdog exits after its vent (status 1, or 4 if the vent was incomplete). A gateway that
 says goodbye has vented itself: the watchdog then exits 0. Started by `bha bringup` and the launch file on the
-CAN backend, in a session of its own (a closed terminal does not stop it).
+CAN backend, in a session of its own (a closed terminal does not stop it); its command line is
+bha_ros/gateway_watchdog.py.
 
 Bus sharing: the watchdog opens the bus when it trips. On socketcan and python-can-remote a
 second client may share the bus with a frozen gateway; a PEAK adapter driven through
@@ -17,11 +18,9 @@ once the gateway's process has released the bus (crashed or killed).
 """
 from __future__ import annotations
 
-import argparse
 import socket
-import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from bha_ros.supervision.heartbeat import LOOPBACK, Datagram, Kind, check_port
@@ -130,49 +129,3 @@ def serve(port: int, vent: Callable[[], tuple[bool, str]], timeout_s: float = DE
                 return EXIT_VENTED if vented_ok else EXIT_VENT_INCOMPLETE
     finally:
         sock.close()
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """`gateway_watchdog --port P [--can-config F] [--interface I] [--channel C]`."""
-    from bha_ros.can.bus_options import add_bus_options, bus_settings
-    from bha_ros.errors import BhaError
-
-    parser = argparse.ArgumentParser(prog="gateway_watchdog", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--port", type=int, required=True, help="UDP port on 127.0.0.1 the gateway beats to")
-    parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S,
-                        help=f"vent after this long without a beat, s (default {DEFAULT_TIMEOUT_S})")
-    add_bus_options(parser)
-    args = parser.parse_args(argv)
-
-    def say(text: str) -> None:
-        print(f"[gateway_watchdog] {text}", file=sys.stderr, flush=True)
-
-    try:
-        if not 0 < args.timeout <= 1.0:
-            raise BhaError(f"--timeout {args.timeout}: must be in (0, 1] s (the terminal must be vented "
-                           "within 1.5 s of the gateway's last beat)")
-        settings = bus_settings(args.can_config, args.interface, args.channel)
-    except BhaError as exc:
-        say(f"error: {exc}")
-        return 2
-
-    def vent() -> tuple[bool, str]:
-        from bha_ros.can.failsafe import failsafe_vent
-
-        report = failsafe_vent(settings)
-        return report.ok, report.describe()
-
-    import signal
-
-    stopping = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stopping.append(True))
-    try:
-        return serve(args.port, vent, args.timeout, say, stop=lambda: bool(stopping))
-    except OSError as exc:
-        say(f"error: cannot listen on {LOOPBACK}:{args.port}: {exc.strerror}")
-        return 2
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
