@@ -25,14 +25,14 @@ NODES = "nodes"
 # The application layer: what `bha` and the launch file start, the ROS clients of the `bha`
 # commands and their shared options. They may import the nodes and rclpy; nothing below does.
 APPLICATION = frozenset({
-    "cli.py", "__main__.py", "subcommands", "cli_args.py",  # `bha`, offline subcommands, options
+    "cli.py", "__main__.py", "subcommands", "cli_args.py",  # `bha`, its subcommands, their options
     "bringup.py", "demo.py", "excite.py",                   # processes, scenarios, excitation
     "gateway_watchdog.py",                                  # the executable of supervision/deadman.py
     "ros_cli.py", "move_cli.py", "service_cli.py", "lifecycle_cli.py", "service_call.py",
 })
 LAYERS = ("foundation", "library", "nodes", "application")
 
-# Third-party modules allowed only from a layer up (index into LAYERS), and why.
+# Third-party modules allowed only from a layer up (index into LAYERS):
 # rclpy and what imports it need a ROS runtime (rcl); command-line parsing is the application's.
 LOWEST_LAYER = {"rclpy": 2, "tf2_ros": 2, "launch_ros": 2, "rosbag2_py": 2, "argparse": 3}
 # Rooms that hold numerics only, and the third-party modules they may not import: figures are
