@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 
 
 def register(subparsers) -> None:
-    from bha_ros.can.bus_options import add_bus_options
+    from bha_ros.cli_args import add_bus_options
 
     p = subparsers.add_parser(
         "bringup", help="start the node suite as processes (Ctrl-C stops them all)",

@@ -21,7 +21,8 @@ from bha_msgs.msg import BellowsPressures
 from bha_ros.can.emulator import ValveTerminalEmulator
 from bha_ros.can.virtual_arm import free_loopback_port, loopback_bus_url, running_bus_server
 from bha_ros.supervision.supervisor import process_alive
-from ros_harness import Probe, node_env, wait_until
+from ros_harness import Probe, node_env
+from waiting import wait_until
 
 VENTED_MBAR = 20.0
 HOLD_BAR = 0.5

@@ -11,7 +11,7 @@ import time
 import pytest
 from can_rig import Rig, left_running
 
-from ros_harness import wait_until
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

@@ -1,23 +1,13 @@
-"""Which valve terminal a command talks to: the options and settings shared by the gateway's
-parameters, `bha bringup` and `bha can failsafe-vent` (no python-can import here)."""
+"""Which valve terminal a command talks to: the settings the gateway's parameters, `bha
+bringup` and `bha can monitor|failsafe-vent` (--can-config, --interface, --channel) read the
+same way (no python-can import here)."""
 from __future__ import annotations
 
-import argparse
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from bha_ros.can.settings import CanSettings, load_can_settings
-
-
-def add_bus_options(parser: argparse.ArgumentParser) -> None:
-    """--can-config, --interface, --channel: the pressure_command parameters of the same names."""
-    parser.add_argument("--can-config", metavar="PATH",
-                        help="CAN settings YAML (default: the installed config/can.yaml)")
-    parser.add_argument("--interface", help="python-can interface, replaces the settings' "
-                                            "(socketcan, pcan, virtual, remote)")
-    parser.add_argument("--channel", help="python-can channel, replaces the settings' (can0, ...)")
-
 
 ANY_REPLY_ID = -1  # reply_id value that accepts replies on any id (CanSettings.reply_id None)
 
