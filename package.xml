@@ -39,6 +39,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-can</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- progress bars of long commands (bha_ros/progress.py) -->
+  <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-lz4-pip</exec_depend>

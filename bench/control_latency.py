@@ -29,6 +29,7 @@ from bha_ros.control.tip_controller import ESTIMATE_FILTER_S, ControllerGains  #
 from bha_ros.estimation.accuracy import wrong_model  # noqa: E402
 from bha_ros.model.build import build_model  # noqa: E402
 from bha_ros.model.full.model import FullArmModel  # noqa: E402
+from bha_ros.progress import track  # noqa: E402
 from bha_ros.sensors.calibration_file import load_pot_calibration  # noqa: E402
 
 GAIN_SETS = {
@@ -60,13 +61,13 @@ def main() -> int:
     rng = np.random.default_rng(2026)
     targets = [plant.static(rng.uniform(0.0, 1.0e5, 6)).tip_position_m.copy() for _ in range(10)]
     out: dict = {"targets": 10, "hold_s": 3.0, "bound_mm": 5.0, "gains": {}}
-    for name, gains in GAIN_SETS.items():
-        rows = out["gains"].setdefault(name, {})
-        for latency in args.latencies:
-            t0 = time.perf_counter()
-            e = errors_mm(latency, gains, targets)
-            rows[f"{latency:g}"] = {"max_mm": max(e), "median_mm": round(float(np.median(e)), 2),
-                                    "errors_mm": e, "wall_s": round(time.perf_counter() - t0, 1)}
+    runs = [(name, gains, latency) for name, gains in GAIN_SETS.items() for latency in args.latencies]
+    for name, gains, latency in track(runs, len(runs), "control_latency: gains x latencies", "run"):
+        t0 = time.perf_counter()
+        e = errors_mm(latency, gains, targets)
+        out["gains"].setdefault(name, {})[f"{latency:g}"] = {
+            "max_mm": max(e), "median_mm": round(float(np.median(e)), 2), "errors_mm": e,
+            "wall_s": round(time.perf_counter() - t0, 1)}
     print(json.dumps(out, indent=2))
     return 0
 

@@ -36,6 +36,7 @@ from scipy.optimize import brentq
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bha_ros.model.full.rod import ClampedRod, RodSpec  # noqa: E402
+from bha_ros.progress import bar  # noqa: E402
 
 EI = 3 * 155000.0 * math.pi * 0.0341**3 * 0.0007   # N m^2, three bellows (Behl et al. Table 1)
 MASS = 3 * 1.643                                    # kg/m
@@ -132,15 +133,18 @@ def cheapest(run, meshes, steps, force, ref):
     cost then timed again as the fastest of BEST_REPEATS runs (a full-model candidate takes
     about 10 ms, so one timing carries the machine's noise)."""
     tried, best = [], None
+    candidates = bar(None, "elastica_compare: candidates", "run")
     for n in meshes:
         for dt in steps:
             times, tips, wall = run(n, dt, force)
+            candidates.update(1)
             err = trajectory_error(times, tips, *ref)
             tried.append({"elements": n, "dt_s": dt, "error": err, "wall_s_per_sim_s": wall / DURATION_S})
             if err <= TOLERANCE:
                 if best is None or wall < best["wall_s_per_sim_s"] * DURATION_S:
                     best = dict(tried[-1])
                 break
+    candidates.close()
     if best is not None:
         walls = [run(best["elements"], best["dt_s"], force)[2] for _ in range(BEST_REPEATS)]
         best["wall_s_per_sim_s"] = min(walls + [best["wall_s_per_sim_s"] * DURATION_S]) / DURATION_S

@@ -30,6 +30,7 @@ sys.path.insert(0, str(ROOT))
 from bha_ros.estimation.accuracy import evaluate  # noqa: E402
 from bha_ros.model.build import build_model  # noqa: E402
 from bha_ros.model.full.model import FullArmModel  # noqa: E402
+from bha_ros.progress import track  # noqa: E402
 from bha_ros.sensors.calibration_file import load_pot_calibration  # noqa: E402
 from bha_ros.sensors.pressure_readback import PressureReadbackSpec  # noqa: E402
 from bha_ros.sensors.string_pots import PotSensorSpec  # noqa: E402
@@ -48,14 +49,14 @@ def main() -> int:
     out = {"samples_requested": args.samples, "pressure_range_bar": [0.0, params.max_pressure_pa / 1e5],
            "pot": pots.__dict__, "readback": readback.__dict__,
            "metres_per_count": float(cal.metres_per_count[0]), "goal": {"median_mm": 3.0, "p95_mm": 8.0}}
-    for filter_s in args.filters:
+    runs = [(filter_s, gravity) for filter_s in args.filters for gravity in (True, False)]
+    for filter_s, gravity in track(runs, len(runs), "estimator_accuracy: filters x gravity", "run"):
         entry = out.setdefault("filter_s", {}).setdefault(f"{filter_s:g}", {})
-        for gravity in (True, False):
-            t0 = time.perf_counter()
-            plant = FullArmModel(params, gravity=gravity)
-            summary = evaluate(plant, cal, pots, readback, filter_s, args.samples, args.seed, gravity).summary()
-            summary["wall_s"] = round(time.perf_counter() - t0, 1)
-            entry["gravity" if gravity else "no_gravity"] = summary
+        t0 = time.perf_counter()
+        plant = FullArmModel(params, gravity=gravity)
+        summary = evaluate(plant, cal, pots, readback, filter_s, args.samples, args.seed, gravity).summary()
+        summary["wall_s"] = round(time.perf_counter() - t0, 1)
+        entry["gravity" if gravity else "no_gravity"] = summary
     print(json.dumps(out, indent=2))
     return 0
 

@@ -11,18 +11,18 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 import time
 from pathlib import Path
 
 from bha_ros.errors import BhaError
+from bha_ros.progress import add_quiet, advance_to, bar, say
 
 _PROGRESS_EVERY = 0.1  # of the duration
 _READY_TIMEOUT_S = 90.0
 
 
 def _say(text: str) -> None:
-    print(f"[excite] {text}", file=sys.stderr, flush=True)
+    say(f"[excite] {text}")
 
 
 def register(subparsers) -> None:
@@ -44,6 +44,7 @@ def register(subparsers) -> None:
                    help="also record this PoseStamped tip topic (motion capture on the real arm)")
     p.add_argument("--namespace", default="bha", help="namespace of the suite (default bha)")
     p.add_argument("--log-dir", type=Path, help="write each started node's output to DIR/<node>.log")
+    add_quiet(p)
     p.set_defaults(handler=run)
 
 
@@ -87,7 +88,7 @@ def run(args) -> int:
     nodes.append(installed_node("recorder", args.namespace, recorder))
     with Suite(nodes, log_dir=args.log_dir) as suite:
         _say(f"started {', '.join(n.executable for n in nodes)} in {ns}")
-        _play(suite, design, ns, args.pose_topic, sim_time)
+        _play(suite, design, ns, args.pose_topic, sim_time, args.quiet)
     _check_bag(out, design.duration_s)
     print(f"bha excite: wrote {out} ({design.duration_s:.0f} s: "
           + ", ".join(f"{s.name} {s.end_s - s.start_s:.0f} s" for s in design.segments) + ")")
@@ -96,9 +97,10 @@ def run(args) -> int:
     return 0
 
 
-def _play(suite, design, ns: str, pose_topic: str | None, sim_time: bool) -> None:
+def _play(suite, design, ns: str, pose_topic: str | None, sim_time: bool, quiet: bool) -> None:
     """Wait for the gateway and the recorder, play the design on the node's clock (simulated
-    time with `sim_time`, else the wall clock), vent."""
+    time with `sim_time`, else the wall clock), vent. Bars (unless `quiet`) show the wait and
+    the seconds played."""
     import numpy as np
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -147,31 +149,35 @@ def _play(suite, design, ns: str, pose_topic: str | None, sim_time: bool) -> Non
         publisher.publish(msg)
 
     try:
-        deadline = time.monotonic() + _READY_TIMEOUT_S
-        while missing():
-            check_alive()
-            if time.monotonic() > deadline:
-                raise BhaError(f"excite: still waiting after {_READY_TIMEOUT_S:g} s for {'; '.join(missing())} "
-                               f"(is the suite running? is the tip pose published, --pose-topic?)")
-            executor.spin_once(timeout_sec=0.05)
+        waited = time.monotonic()
+        with bar(_READY_TIMEOUT_S, "bha excite: waiting for the suite", "s", quiet=quiet) as waiting:
+            while missing():
+                check_alive()
+                if time.monotonic() > waited + _READY_TIMEOUT_S:
+                    raise BhaError(f"excite: still waiting after {_READY_TIMEOUT_S:g} s for {'; '.join(missing())} "
+                                   f"(is the suite running? is the tip pose published, --pose-topic?)")
+                executor.spin_once(timeout_sec=0.05)
+                advance_to(waiting, time.monotonic() - waited)
         _say(f"playing {design.duration_s:.0f} s of excitation to {ns}/pressure_setpoint")
         period = 1.0 / design.rate_hz
         start = clock_s()
         next_report = _PROGRESS_EVERY
         k = 0
-        while k < len(design.times_s):
-            now = clock_s() - start
-            if now >= design.times_s[k]:
-                # a late tick sends the sample now due (skipping none would stretch the design)
-                k = max(k, min(int(now / period), len(design.times_s) - 1))
-                send(design.setpoints_pa[k])
-                k += 1
-                if k / len(design.times_s) >= next_report:
-                    part = next((s.name for s in design.segments if s.start_s <= now < s.end_s), "end")
-                    _say(f"{100 * k // len(design.times_s)} % ({part})")
-                    next_report += _PROGRESS_EVERY
-                    check_alive()
-            executor.spin_once(timeout_sec=0.005)
+        with bar(design.duration_s, "bha excite: played", "s", quiet=quiet) as played:
+            while k < len(design.times_s):
+                now = clock_s() - start
+                if now >= design.times_s[k]:
+                    # a late tick sends the sample now due (skipping none would stretch the design)
+                    k = max(k, min(int(now / period), len(design.times_s) - 1))
+                    send(design.setpoints_pa[k])
+                    k += 1
+                    advance_to(played, min(now, design.duration_s))
+                    if k / len(design.times_s) >= next_report:
+                        part = next((s.name for s in design.segments if s.start_s <= now < s.end_s), "end")
+                        _say(f"{100 * k // len(design.times_s)} % ({part})")
+                        next_report += _PROGRESS_EVERY
+                        check_alive()
+                executor.spin_once(timeout_sec=0.005)
         _say("done; venting and letting the recorder close its last chunk")
         vent_end = time.monotonic() + 1.5
         while time.monotonic() < vent_end:

@@ -6,9 +6,11 @@ import os
 import sys
 import time
 
+from bha_ros import progress
 from bha_ros.cli_args import add_namespace
 from bha_ros.errors import BhaError
 from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.progress import add_quiet
 from bha_ros.units import HARDWARE_MAX_PRESSURE_BAR, bar_to_pa
 
 DEFAULT_RATE_HZ = 10.0
@@ -34,6 +36,7 @@ def register(subparsers) -> None:
     add_namespace(p, help="namespace of the gateway")
     p.add_argument("--wait", type=float, default=5.0, metavar="S",
                    help="seconds to wait for a subscriber (default 5)")
+    add_quiet(p)
     p.set_defaults(handler=_send)
 
     r = subparsers.add_parser(
@@ -89,20 +92,25 @@ def _send(args) -> int:
         if args.hold > 0:
             print(f"holding {bar} bar on {topic} at {args.rate:g} Hz "
                   + ("until Ctrl-C" if math.isinf(args.hold) else f"for {args.hold:g} s"), file=sys.stderr)
-        end = time.monotonic() + args.hold
+        start = time.monotonic()
+        end = start + args.hold
         period = 1.0 / args.rate
         sent = 0
-        try:
-            while True:
-                msg.header.stamp = node.get_clock().now().to_msg()
-                pub.publish(msg)
-                sent += 1
-                next_at = time.monotonic() + period
-                if next_at > end:
-                    break
-                time.sleep(max(0.0, next_at - time.monotonic()))
-        except KeyboardInterrupt:
-            pass  # Ctrl-C ends a hold: the gateway vents after its watchdog_timeout
+        # a bar in seconds held (no total when holding until Ctrl-C); none for one message
+        with progress.bar(None if math.isinf(args.hold) else args.hold, "bha send: held", "s",
+                          quiet=args.quiet or args.hold == 0) as held:
+            try:
+                while True:
+                    msg.header.stamp = node.get_clock().now().to_msg()
+                    pub.publish(msg)
+                    sent += 1
+                    progress.advance_to(held, time.monotonic() - start)
+                    next_at = time.monotonic() + period
+                    if next_at > end:
+                        break
+                    time.sleep(max(0.0, next_at - time.monotonic()))
+            except KeyboardInterrupt:
+                pass  # Ctrl-C ends a hold: the gateway vents after its watchdog_timeout
         # Reliable delivery before the participant goes away: the gateway may match this
         # publisher a moment after this publisher matched it (discovery is not symmetric).
         delivered = pub.wait_for_all_acked(Duration(seconds=args.wait))

@@ -11,7 +11,8 @@ from catkin_pkg.package import parse_package
 ROOT = Path(__file__).resolve().parents[1]
 # Python modules -> their rosdep keys; a ROS package's module is its own key.
 PYTHON_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "numba": "python3-numba", "yaml": "python3-yaml",
-               "can": "python3-can", "matplotlib": "python3-matplotlib", "rosbags": "python3-rosbags-pip",
+               "can": "python3-can", "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm",
+               "rosbags": "python3-rosbags-pip",
                "mcap": "python3-mcap-pip", "mcap_ros2": "python3-mcap-ros2-support-pip",
                "lz4": "python3-lz4-pip", "zstandard": "python3-zstandard-pip",
                "pytest": "python3-pytest", "hypothesis": "python3-hypothesis"}

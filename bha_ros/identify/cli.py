@@ -5,11 +5,11 @@ import argparse
 import datetime
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
 from bha_ros.errors import BhaError
+from bha_ros.progress import add_quiet
 
 _EPILOG = """examples:
   bha identify run1 --config config/arm.yaml --fit bellows_offset effective_area --out fitted.yaml
@@ -62,6 +62,7 @@ def register(subparsers) -> None:
                    help="simulator params file with the starting valve values (default: the installed "
                         "config/simulator.yaml)")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    add_quiet(p)
     p.set_defaults(handler=run)
 
 
@@ -73,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     from bha_ros.identify.pipeline import Options, identify, with_mesh
     from bha_ros.identify.recording import read_recording
     from bha_ros.model.full.config import params_from_config
+    from bha_ros.progress import say
 
     started = time.monotonic()
     fits = check_names(args.fit)
@@ -99,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
                       max_rel_error=args.max_error / 100.0, dynamic_budget_s=args.dynamic_seconds)
 
     def progress(text: str) -> None:
-        print(f"[identify {time.monotonic() - started:6.1f} s] {text}", file=sys.stderr, flush=True)
+        say(f"[identify {time.monotonic() - started:6.1f} s] {text}")
 
     rec = read_recording(args.bag, namespace=args.namespace, measure=args.measure, pose_topic=args.pose_topic)
     progress(f"read {args.bag}: {len(rec.pressure.times_s)} pressures, {len(rec.setpoint.times_s)} set-points, "
@@ -107,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     evaluator = make_evaluator(args.workers, args.dask)
     progress(f"model evaluations on {evaluator.description}")
     try:
-        result = identify(rec, start, start_valve, fits, evaluator, options, progress)
+        result = identify(rec, start, start_valve, fits, evaluator, options, progress, quiet=args.quiet)
     finally:
         evaluator.close()
 

@@ -22,6 +22,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
+from tqdm import tqdm
+
+from bha_ros.progress import bar
 
 ResidualBatch = Callable[[list[np.ndarray]], list[np.ndarray]]
 FACTOR_BOUND = 5.0
@@ -66,13 +69,20 @@ class StageFit:
 
 def fit_stage(stage: str, names: Sequence[str], residuals: ResidualBatch, *, max_rel_error: float = 0.1,
               fd_step: float = 1e-3, scan: Sequence[float] = (),
-              progress: Callable[[str], None] = lambda s: None) -> StageFit:
+              progress: Callable[[str], None] = lambda s: None, quiet: bool = True) -> StageFit:
     """Fit the factors of `names`; `residuals(list of x)` returns the scaled residual vector
     for each full x (log-factors of every name, in order).
 
     `scan`: factors tried along each parameter in turn before the local fit starts from the
     best point found (time responses of a lightly damped arm have local minima; a coarse
-    scan finds the right valley)."""
+    scan finds the right valley). Unless `quiet`, a bar on a terminal counts the model
+    evaluations (their number is not known beforehand)."""
+    with bar(None, f"bha identify: {stage} fit", "evaluation", quiet=quiet) as evaluated:
+        return _fit_stage(stage, names, residuals, max_rel_error, fd_step, scan, progress, evaluated)
+
+
+def _fit_stage(stage: str, names: Sequence[str], residuals: ResidualBatch, max_rel_error: float, fd_step: float,
+               scan: Sequence[float], progress: Callable[[str], None], evaluated: tqdm) -> StageFit:
     n = len(names)
     counter = {"evaluations": 0}
     x_full = np.zeros(n)
@@ -92,6 +102,7 @@ def fit_stage(stage: str, names: Sequence[str], residuals: ResidualBatch, *, max
             for x, r in zip(todo, residuals(todo)):
                 cache[x.tobytes()] = r
             counter["evaluations"] += len(todo)
+            evaluated.update(len(todo))
         return [cache[x.tobytes()] for x in xs]
 
     r0 = batch([x_full])[0]

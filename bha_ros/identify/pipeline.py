@@ -74,9 +74,10 @@ class Result:
 
 def identify(rec: Recording, start: FullParams, start_valve: tuple[float, float], fits: Sequence[Fittable],
              evaluator, options: Options = Options(),
-             progress: Callable[[str], None] = lambda s: None) -> Result:
+             progress: Callable[[str], None] = lambda s: None, quiet: bool = True) -> Result:
     """Fit `fits` to `rec`, starting from `start` and `start_valve` (time constant s, rate
-    limit Pa/s).
+    limit Pa/s); `progress` gets a line per step, and unless `quiet` a bar per stage counts
+    its model evaluations on a terminal.
 
     Raises:
         BhaError: a starting value is 0 (no factor can move it), or the data lack what a
@@ -117,7 +118,8 @@ def identify(rec: Recording, start: FullParams, start_valve: tuple[float, float]
                      for x in xs]
             return [(p.pressures_pa - measured).ravel() / options.pressure_noise_pa for p in evaluator.map(tasks)]
 
-        fit = fit_stage("valve", names, valve_residuals, max_rel_error=options.max_rel_error, progress=progress)
+        fit = fit_stage("valve", names, valve_residuals, max_rel_error=options.max_rel_error, progress=progress,
+                        quiet=quiet)
         result.stages.append(fit)
         result.valve = _valve_with(start_valve, names, np.log([fit.factors().get(n, 1.0) for n in names]))
 
@@ -138,7 +140,8 @@ def identify(rec: Recording, start: FullParams, start_valve: tuple[float, float]
                                    options.measurement_noise_m))
             return out
 
-        fit = fit_stage("static", names, static_residuals, max_rel_error=options.max_rel_error, progress=progress)
+        fit = fit_stage("static", names, static_residuals, max_rel_error=options.max_rel_error, progress=progress,
+                        quiet=quiet)
         result.stages.append(fit)
         result.params = with_factors(result.params, fit.factors())
 
@@ -164,7 +167,7 @@ def identify(rec: Recording, start: FullParams, start_valve: tuple[float, float]
                             options.measurement_noise_m) for k in range(len(xs))]
 
         fit = fit_stage("dynamic", names, dynamic_residuals, max_rel_error=options.max_rel_error,
-                        scan=_DYNAMIC_SCAN, progress=progress)
+                        scan=_DYNAMIC_SCAN, progress=progress, quiet=quiet)
         result.stages.append(fit)
         result.params = with_factors(result.params, fit.factors())
     return result

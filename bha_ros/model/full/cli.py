@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
 from bha_ros.cli_args import add_config
 from bha_ros.errors import BhaError
 from bha_ros.paths import make_output_dir
+from bha_ros.progress import add_quiet, plain_warnings
 
 _MAX_SAMPLES = 20000
 
@@ -22,10 +24,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "sequence), each from the rest pose, with gravity; write workspace.csv and "
                     "workspace.png to --out and print a JSON summary.")
     add_config(parser, help="a `model: full` config, e.g. config/arm.yaml")
-    parser.add_argument("--samples", type=int, default=256, metavar="N", help="pressure samples (default 256)")
+    parser.add_argument("--samples", type=int, default=320, metavar="N",
+                        help="pressure samples (default 320: the 64 corners and 2^8 Sobol points; 64 + a power "
+                             "of two covers the box most evenly)")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the Sobol sequence (default 0)")
     parser.add_argument("--no-gravity", action="store_true", help="switch gravity off")
     parser.add_argument("--out", default="out/workspace", metavar="DIR", help="output folder (default out/workspace)")
+    add_quiet(parser)
     parser.set_defaults(handler=run_workspace)
 
 
@@ -42,7 +47,13 @@ def run_workspace(args: argparse.Namespace) -> int:
     model: FullArmModel = from_config(root, gravity=False if args.no_gravity else None)
     out = make_output_dir(args.out)
     start = time.perf_counter()
-    ws = workspace.sample_workspace(model, args.samples, args.seed)
+    sobol = args.samples - workspace.CORNERS
+    uneven = (f"the {sobol} Sobol samples after the {workspace.CORNERS} corners are not a power of two, so they "
+              f"cover the pressure box a little less evenly (the tip set found is still right); "
+              f"--samples 64 + 2^k (e.g. {workspace.CORNERS + 2 ** max(0, math.ceil(math.log2(max(sobol, 1))))}) "
+              f"covers it evenly")
+    with plain_warnings("workspace", {r"Sobol' points require n to be a power of 2": uneven}):
+        ws = workspace.sample_workspace(model, args.samples, args.seed, quiet=args.quiet)
     elapsed = time.perf_counter() - start
     csv_path = out / "workspace.csv"
     workspace.write_csv(ws, csv_path)

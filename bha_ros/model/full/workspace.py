@@ -15,6 +15,10 @@ from scipy.stats import qmc
 from bha_ros.model.full.model import FullArmModel
 from bha_ros.model.full.newton import ConvergenceError
 from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.progress import track
+
+# The 64 corners of the pressure box, always sampled first.
+CORNERS = 64
 
 
 @dataclass
@@ -42,17 +46,20 @@ class Workspace:
 
 def sample_pressures(count: int, max_pressure_pa: float, seed: int = 0) -> np.ndarray:
     """`count` points of the box [0, max]^6 (scrambled Sobol sequence, reproducible by seed),
-    the 64 corners first so that the extremes are always in."""
+    the 64 corners first so that the extremes are always in. The Sobol points cover the box
+    most evenly when there are a power of two of them (`count` = 64 + 2^k)."""
     corners = np.array(np.meshgrid(*[[0.0, 1.0]] * 6, indexing="ij")).reshape(6, -1).T
-    rest = max(0, count - len(corners))
+    rest = max(0, count - CORNERS)
     inner = qmc.Sobol(d=6, scramble=True, seed=seed).random(rest) if rest else np.empty((0, 6))
     return max_pressure_pa * np.vstack([corners, inner])[:count]
 
 
-def sample_workspace(model: FullArmModel, count: int, seed: int = 0) -> Workspace:
-    """Solve the static tip position at `count` pressure samples (see sample_pressures)."""
+def sample_workspace(model: FullArmModel, count: int, seed: int = 0, quiet: bool = False) -> Workspace:
+    """Solve the static tip position at `count` pressure samples (see sample_pressures),
+    with a progress bar on a terminal unless `quiet`."""
     solved, tips, stable, failed = [], [], [], []
-    for p in sample_pressures(count, model.params.max_pressure_pa, seed):
+    samples = sample_pressures(count, model.params.max_pressure_pa, seed)
+    for p in track(samples, len(samples), "bha workspace: static solves", "solve", quiet=quiet):
         model.static(np.zeros(6))
         try:
             snap = model.static(p)
