@@ -3,13 +3,14 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from bha_ros.bag import BagError, BagReader, BagWriter
-from bha_ros.bag.messages import header
+from bha_ros.bag.messages import header, point_stamped
 from bha_ros.bag.typestore import bha_msgs_dir, default_typestore, message_definition
 
 BHA_TYPES = ("ArmState", "BellowsPressures")
@@ -66,3 +67,70 @@ def test_type_missing_everywhere_is_named(demo_prefix, tmp_path):
         message_definition(get_typestore(Stores.ROS2_KILTED), "demo_msgs/msg/Thing")
     with BagWriter(tmp_path / "b") as bag, pytest.raises(BagError, match="unknown message type 'no_msgs/msg/X'"):
         bag.add_topic("/x", "no_msgs/msg/X")
+
+
+def _move_tip_hashes() -> dict[str, str]:
+    generated = bha_msgs_dir().parent / "action" / "MoveTip.json"
+    if not generated.exists():
+        pytest.skip(f"bha_msgs not built with rosidl ({generated} missing): run `make setup`")
+    return {h["type_name"]: h["hash_string"] for h in json.loads(generated.read_text())["type_hashes"]}
+
+
+# What the MoveTip action puts on the graph: feedback, and with introspection the events.
+ACTION_TOPIC_TYPES = ("bha_msgs/action/MoveTip_FeedbackMessage", "bha_msgs/action/MoveTip_SendGoal_Event",
+                      "bha_msgs/action/MoveTip_GetResult_Event")
+
+
+def test_every_move_tip_message_type_has_rosidls_hash():
+    """Each X_* message type rosidl generated for MoveTip (its JSON names them all) is in the
+    typestore, with rosidl's hash; the services themselves (X_SendGoal, X_GetResult) are not
+    messages."""
+    hashes = _move_tip_hashes()
+    names = [n for n in hashes if n.startswith("bha_msgs/action/MoveTip_")
+             and n not in ("bha_msgs/action/MoveTip_SendGoal", "bha_msgs/action/MoveTip_GetResult")]
+    assert set(ACTION_TOPIC_TYPES) <= set(names)
+    for name in names:
+        assert message_definition(default_typestore(), name)[1] == hashes[name], name
+
+
+def test_action_topics_round_trip_through_a_bag(tmp_path):
+    """The action's topic types written and read back, also from the definitions embedded in
+    the bag only (an empty typestore). mcap_ros2's decoder cannot serve here: its .msg parser
+    refuses type names with "_", which every generated action type has."""
+    store = default_typestore()
+    t = store.types
+    uuid = t["unique_identifier_msgs/msg/UUID"](uuid=np.arange(16, dtype=np.uint8))
+    goal = t["bha_msgs/action/MoveTip_Goal"](target=point_stamped([0.1, 0.0, 0.3], 5), tolerance=0.002,
+                                             duration=2.0)
+    stamp = t["builtin_interfaces/msg/Time"](sec=5, nanosec=0)
+    info = t["service_msgs/msg/ServiceEventInfo"](event_type=1, stamp=stamp, client_gid=np.zeros(16, np.uint8),
+                                                 sequence_number=1)
+    messages = {
+        "/bha/move_tip/_action/feedback": t["bha_msgs/action/MoveTip_FeedbackMessage"](
+            goal_id=uuid, feedback=t["bha_msgs/action/MoveTip_Feedback"](error=0.01, phase="moving", elapsed=0.5)),
+        "/bha/move_tip/_action/send_goal/_service_event": t["bha_msgs/action/MoveTip_SendGoal_Event"](
+            info=info, request=[t["bha_msgs/action/MoveTip_SendGoal_Request"](goal_id=uuid, goal=goal)], response=[]),
+        "/bha/move_tip/_action/cancel_goal/_service_event": t["action_msgs/srv/CancelGoal_Event"](
+            info=info, request=[], response=[t["action_msgs/srv/CancelGoal_Response"](return_code=0, goals_canceling=[
+                t["action_msgs/msg/GoalInfo"](goal_id=uuid, stamp=stamp)])]),
+    }
+    with BagWriter(tmp_path / "bag") as bag:
+        for topic, msg in messages.items():
+            bag.write(topic, msg.__msgtype__, bytes(store.serialize_cdr(msg, msg.__msgtype__)), 7)
+    decoded = {}
+    with (tmp_path / "bag" / "bag_0.mcap").open("rb") as stream:
+        for schema, channel, message in make_reader(stream).iter_messages():
+            assert schema.encoding == "ros2msg"
+            alone = get_typestore(Stores.EMPTY)
+            types = get_types_from_msg(schema.data.decode(), schema.name)
+            alone.register(types)
+            # rosbags files a pkg/srv type under pkg/srv/msg: find it by its short name
+            (name,) = [k for k in types if k.rsplit("/", 1)[1] == schema.name.rsplit("/", 1)[1]]
+            decoded[channel.topic] = alone.deserialize_cdr(message.data, name)
+    assert decoded["/bha/move_tip/_action/feedback"].feedback.phase == "moving"
+    assert decoded["/bha/move_tip/_action/send_goal/_service_event"].request[0].goal.target.point.z == 0.3
+    assert decoded["/bha/move_tip/_action/cancel_goal/_service_event"].response[0].goals_canceling[0].stamp.sec == 5
+    with BagReader(tmp_path / "bag") as bag:
+        ours = {message.topic: obj for message, obj in bag.decoded()}
+    assert ours["/bha/move_tip/_action/send_goal/_service_event"].request[0].goal.tolerance == 0.002
+    assert ours["/bha/move_tip/_action/feedback"].feedback.error == 0.01

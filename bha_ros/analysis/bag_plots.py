@@ -43,6 +43,9 @@ TIP_POSE = "geometry_msgs/msg/PoseStamped"
 PRESSURES = "bha_msgs/msg/BellowsPressures"
 TIP_TARGET = "geometry_msgs/msg/PointStamped"
 TIP_WRENCH = "geometry_msgs/msg/WrenchStamped"
+# The controller's move_tip server publishes its goals on .../move_tip/_action/send_goal/_service_event.
+MOVE_TIP_GOAL = "bha_msgs/action/MoveTip_SendGoal_Event"
+_REQUEST_RECEIVED = 1  # service_msgs/ServiceEventInfo: the server's copy of a goal request
 # Number of instants drawn in backbone.png, evenly spread over the recording.
 BACKBONE_FRAMES = 6
 # Largest ratio of header-stamp span to receive-time span still taken as one clock.
@@ -71,6 +74,7 @@ class BagTopics:
     pressure_setpoint: str | None
     tip_target: str | None
     tip_wrench: str | None = None
+    move_tip_goals: str | None = None
 
 
 def find_topic(bag: BagReader, msgtype: str, suffix: str, namespace: str | None = None) -> str | None:
@@ -101,6 +105,7 @@ def find_topics(bag: BagReader, namespace: str | None = None) -> BagTopics:
         pressure_setpoint=find_topic(bag, PRESSURES, "pressure_setpoint", namespace),
         tip_target=find_topic(bag, TIP_TARGET, "tip_target", namespace),
         tip_wrench=find_topic(bag, TIP_WRENCH, "tip_wrench", namespace),
+        move_tip_goals=find_topic(bag, MOVE_TIP_GOAL, "_service_event", namespace),
     )
 
 
@@ -127,13 +132,16 @@ def read_series(bag: BagReader, topics: BagTopics) -> dict[str, TopicSeries]:
     """One pass over the bag: tip positions (m), pressures (Pa), targets (m) per topic.
 
     Keys: "tip" (from arm_state, else tip_pose), "pressure", "pressure_setpoint", "tip_target",
-    "tip_wrench" (force and torque, N and N m).
+    "tip_wrench" (force and torque, N and N m). "tip_target" holds the targets streamed on
+    tip_target and the targets of the move_tip goals (as the server received them, stamped
+    with its clock) in the order they arrived: both are what the controller was asked to track.
     """
     tip_topic = topics.arm_state or topics.tip_pose
     found = {
         tip_topic: "tip",
         topics.pressure: "pressure",
         topics.pressure_setpoint: "pressure_setpoint",
+        topics.move_tip_goals: "tip_target",
         topics.tip_target: "tip_target",
         topics.tip_wrench: "tip_wrench",
     }
@@ -142,6 +150,14 @@ def read_series(bag: BagReader, topics: BagTopics) -> dict[str, TopicSeries]:
     for message, obj in bag.decoded(list(wanted)):
         key = wanted[message.topic]
         s = series[key]
+        if message.topic == topics.move_tip_goals:
+            if obj.info.event_type != _REQUEST_RECEIVED or not len(obj.request):
+                continue  # the response, or an event without its contents
+            stamp = obj.info.stamp
+            s.header_ns.append(int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec))
+            s.log_ns.append(message.log_time_ns)
+            s.values.append(_position(obj.request[0].goal.target.point))
+            continue
         s.header_ns.append(_stamp_ns(obj))
         s.log_ns.append(message.log_time_ns)
         if key == "tip":

@@ -6,9 +6,12 @@ rosbags' typestore, so they match what rosbag2 writes for the same types.
 """
 from __future__ import annotations
 
+import json
+import re
 from collections.abc import Iterable
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, TypesysError, get_types_from_idl, get_types_from_msg, get_typestore
@@ -51,7 +54,8 @@ def bha_msgs_dir() -> Path:
 
 @lru_cache(maxsize=1)
 def default_typestore() -> Typestore:
-    """A typestore with every ROS 2 Kilted standard message and every bha_msgs message.
+    """A typestore with every ROS 2 Kilted standard message, every bha_msgs message and the
+    topic types of every bha_msgs action (action_types).
 
     Built once per process and shared; `message_definition` adds to it the types it loads
     from the ament index (types are only ever added, never changed).
@@ -63,10 +67,66 @@ def default_typestore() -> Typestore:
 
 @lru_cache(maxsize=1)
 def bha_msgs_types() -> dict:
-    """Parse trees of every bha_msgs message, keyed by "bha_msgs/msg/Name" (read-only)."""
+    """Parse trees of every bha_msgs message ("bha_msgs/msg/Name") and of the types every
+    bha_msgs action puts on the graph ("bha_msgs/action/Name_...", see action_types);
+    read-only."""
     types: dict = {}
     for path in sorted(bha_msgs_dir().glob("*.msg")):
         types.update(get_types_from_msg(path.read_text(encoding="utf-8"), f"{BHA_MSGS_PACKAGE}/msg/{path.stem}"))
+    for path in sorted((bha_msgs_dir().parent / "action").glob("*.action")):
+        types.update(action_types(path.read_text(encoding="utf-8"), f"{BHA_MSGS_PACKAGE}/action/{path.stem}"))
+    types.update(_CANCEL_GOAL_TYPES)
+    return types
+
+
+# What rosidl derives from an action X (the same fields as its generated X_* types): the
+# messages of its topics (_action/feedback; _action/status is action_msgs/GoalStatusArray,
+# a standard type) and the requests, responses and introspection events of its services.
+_ACTION_DERIVED = {
+    "SendGoal_Request": "unique_identifier_msgs/UUID goal_id\n{X}_Goal goal\n",
+    "SendGoal_Response": "bool accepted\nbuiltin_interfaces/Time stamp\n",
+    "GetResult_Request": "unique_identifier_msgs/UUID goal_id\n",
+    "GetResult_Response": "int8 status\n{X}_Result result\n",
+    "FeedbackMessage": "unique_identifier_msgs/UUID goal_id\n{X}_Feedback feedback\n",
+    "SendGoal_Event": "service_msgs/ServiceEventInfo info\n{X}_SendGoal_Request[<=1] request\n"
+                      "{X}_SendGoal_Response[<=1] response\n",
+    "GetResult_Event": "service_msgs/ServiceEventInfo info\n{X}_GetResult_Request[<=1] request\n"
+                       "{X}_GetResult_Response[<=1] response\n",
+}
+# Every action's cancel_goal service is action_msgs/srv/CancelGoal, whose types the Kilted
+# typestore lacks (it holds messages only); its event is on _action/cancel_goal/_service_event.
+# Written as parse trees: rosbags' .msg parser files every type under pkg/msg or pkg/action.
+_GOAL_INFO = (Nodetype.NAME, "action_msgs/msg/GoalInfo")
+_CANCEL_GOAL_TYPES = {
+    "action_msgs/srv/CancelGoal_Request": ([], [("goal_info", _GOAL_INFO)]),
+    "action_msgs/srv/CancelGoal_Response": (
+        [("ERROR_NONE", "int8", 0), ("ERROR_REJECTED", "int8", 1), ("ERROR_UNKNOWN_GOAL_ID", "int8", 2),
+         ("ERROR_GOAL_TERMINATED", "int8", 3)],
+        [("return_code", (Nodetype.BASE, ("int8", 0))), ("goals_canceling", (Nodetype.SEQUENCE, (_GOAL_INFO, 0)))]),
+    "action_msgs/srv/CancelGoal_Event": ([], [
+        ("info", (Nodetype.NAME, "service_msgs/msg/ServiceEventInfo")),
+        ("request", (Nodetype.SEQUENCE, ((Nodetype.NAME, "action_msgs/srv/CancelGoal_Request"), 1))),
+        ("response", (Nodetype.SEQUENCE, ((Nodetype.NAME, "action_msgs/srv/CancelGoal_Response"), 1)))]),
+}
+
+
+def action_types(text: str, action: str) -> dict:
+    """Parse trees of the types rosidl generates for the action `action` ("pkg/action/X")
+    from its .action text: X_Goal, X_Result, X_Feedback and the X_* of _ACTION_DERIVED.
+
+    Raises:
+        BagError: the text is not three sections separated by "---" lines.
+    """
+    sections = re.split(r"^---[ \t]*$", text, flags=re.MULTILINE)
+    if len(sections) != 3:
+        raise BagError(f"{action}: an .action file has three sections (goal, result, feedback) separated "
+                       f"by '---' lines, this one has {len(sections)}")
+    short = action.rsplit("/", 1)[-1]
+    types: dict = {}
+    for part, section in zip(("Goal", "Result", "Feedback"), sections):
+        types.update(get_types_from_msg(section, f"{action}_{part}"))
+    for suffix, fields in _ACTION_DERIVED.items():
+        types.update(get_types_from_msg(fields.format(X=short), f"{action}_{suffix}"))
     return types
 
 
@@ -82,8 +142,88 @@ def message_definition(store: Typestore, msgtype: str) -> tuple[str, str]:
     """
     if msgtype not in store.fielddefs:
         store.register(_types_from_ament_index(store, msgtype))
-    text, _ = store.generate_msgdef(msgtype, ros_version=2)
-    return text, store.hash_rihs01(msgtype)
+    return _definition_text(store, msgtype), _rosidl_hash(msgtype) or store.hash_rihs01(msgtype)
+
+
+def _rosidl_hash(msgtype: str) -> str | None:
+    """The RIHS01 hash rosidl wrote for an action's or a service's type (pkg/action/X_...,
+    pkg/srv/X_...) into the installed X.json, or None when there is none. For these types
+    rosbags' own hash can differ: it hashes `char` (in service_msgs/ServiceEventInfo, part
+    of every introspection event) as char where rosidl hashes uint8."""
+    package, kind, short = msgtype.split("/")
+    if kind not in ("action", "srv"):
+        return None
+    folders = []
+    if package == BHA_MSGS_PACKAGE:
+        folders.append(bha_msgs_dir().parent / kind)
+    else:
+        try:
+            from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+            folders.append(Path(get_package_share_directory(package)) / kind)
+        except (ImportError, PackageNotFoundError, ValueError, OSError):
+            return None
+    for folder in folders:
+        generated = folder / f"{short.split('_', 1)[0]}.json"
+        if generated.is_file():
+            hashes = json.loads(generated.read_text(encoding="utf-8")).get("type_hashes", [])
+            found = {h["type_name"]: h["hash_string"] for h in hashes}
+            if msgtype in found:
+                return found[msgtype]
+    return None
+
+
+def _definition_text(store: Typestore, msgtype: str) -> str:
+    """rosbag2's ros2msg text of `msgtype`: its fields, then each type it uses (depth first,
+    once) under "MSG: pkg/Name". As rosbags' own generate_msgdef, but that one takes only
+    pkg/msg types: an action's (pkg/action/X_Goal, ...) and a service's (pkg/srv/...) are
+    written as pkg/Name too, the only form .msg parsers (rosidl's, mcap_ros2's, Foxglove's)
+    read; the bag's schema name keeps the full type name."""
+    order: list[str] = []
+
+    def visit(name: str) -> None:
+        for _, desc in store.fielddefs[name][1]:
+            kind, payload, _ = _element(desc)
+            if kind == Nodetype.NAME and payload not in order:
+                order.append(payload)
+                visit(payload)
+
+    visit(msgtype)
+    parts = [_fields_text(store, msgtype)]
+    parts += [f"{_IDL_SEPARATOR}MSG: {_written_name(name)}\n{_fields_text(store, name)}" for name in order]
+    return "".join(parts)
+
+
+def _written_name(name: str) -> str:
+    package, _, short = name.split("/")
+    return f"{package}/{short}"
+
+
+def _fields_text(store: Typestore, name: str) -> str:
+    """One type's constants and fields as .msg text (as rosbags writes them for pkg/msg types)."""
+    consts, fields = store.fielddefs[name]
+    lines = [f"{typ} {cname}={value}" for cname, typ, value in consts]
+    for fname, desc in fields:
+        if fname == "structure_needs_at_least_one_member":
+            continue
+        kind, payload, count = _element(desc)
+        if kind == Nodetype.BASE:
+            base, limit = payload
+            text = f"string<={limit}" if base == "string" and limit else base
+        else:
+            text = _written_name(payload)
+        lines.append(f"{text}{count} {fname}")
+    return "\n".join(lines) + "\n"
+
+
+def _element(desc: Any) -> tuple[Any, Any, str]:
+    """A field's element (kind, payload) and its .msg array suffix ("", "[]", "[N]", "[<=N]")."""
+    kind, payload = desc
+    if kind not in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+        return kind, payload, ""
+    (element_kind, element), size = payload
+    suffix = "[]" if size == 0 else f"[<={size}]" if kind == Nodetype.SEQUENCE else f"[{size}]"
+    return element_kind, element, suffix
 
 
 def _types_from_ament_index(store: Typestore, msgtype: str) -> dict:

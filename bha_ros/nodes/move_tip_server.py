@@ -25,6 +25,8 @@ import rclpy
 from rclpy.action import ActionServer, CancelResponse
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import qos_profile_system_default
+from rclpy.service_introspection import ServiceIntrospectionState
 from rclpy.task import Future
 
 from bha_msgs.action import MoveTip
@@ -68,6 +70,11 @@ class MoveTipServer:
         self._executor.add_node(self._node)
         self._server = ActionServer(self._node, MoveTip, "move_tip", self._execute,
                                     cancel_callback=lambda _: CancelResponse.ACCEPT)
+        # Goals, cancels and results also as events on move_tip/_action/*/_service_event,
+        # stamped with the controller's clock: a bag of the session then holds what the arm
+        # was asked to do (`bha plot` draws the goals' targets) beside feedback and status.
+        self._server.configure_introspection(node.get_clock(), qos_profile_system_default,
+                                             ServiceIntrospectionState.CONTENTS)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, name="move_tip", daemon=True)
         self._thread.start()
