@@ -86,7 +86,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                "  bha simulate --config config/paper.yaml --duration 3 --dt 0.0005 --out /tmp/run --json")
     add_config(simulate)
     simulate.add_argument("--duration", type=float, required=True, metavar="T", help="simulated time, s")
-    simulate.add_argument("--dt", type=float, metavar="DT", help="time step, s (default: the config's, 1 ms)")
+    simulate.add_argument("--dt", type=float, metavar="DT",
+                          help="time step, s (default: the config's dt or time_step: 1 ms in config/paper.yaml, "
+                               "10 ms in config/arm.yaml)")
     simulate.add_argument("--out", default="out/simulate", metavar="DIR",
                           help="folder for the CSV and plots (created; default out/simulate)")
     _add_load_options(simulate)
