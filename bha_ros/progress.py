@@ -42,9 +42,13 @@ def bar(total: float | None, what: str, unit: str = "it", *, quiet: bool = False
     """A progress bar of `total` units (None: total unknown, the count and rate only), titled
     `what`; unit "s" counts seconds (shown to 0.01 s). Use it as a context manager; where it
     is not shown every call is a no-op."""
+    seconds = unit == "s"
+    # seconds: no rate ("s/s"), the count to 0.01 s
+    layout = None if not seconds else (
+        "{l_bar}{bar}| {n_fmt}/{total_fmt} s [{elapsed}<{remaining}]" if total is not None else "{desc}: {n_fmt} s")
     return tqdm(total=total, desc=what, unit=unit, file=sys.stderr if stream is None else stream,
                 disable=not shown(quiet, stream), mininterval=_REDRAW_S, dynamic_ncols=True, leave=False,
-                unit_scale=unit == "s")
+                unit_scale=seconds, bar_format=layout)
 
 
 def say(line: str) -> None:
@@ -62,7 +66,10 @@ def track(items: Iterable[T], total: int | None, what: str, unit: str = "it", *,
 
 
 def advance_to(b: tqdm, done: float) -> None:
-    """Move the bar `b` to `done` units (for loops that measure progress, e.g. in seconds)."""
+    """Move the bar `b` to `done` units (for loops that measure progress, e.g. in seconds),
+    at most to its total (past it tqdm warns, with its file path)."""
+    if b.total is not None:
+        done = min(done, b.total)
     if done > b.n:
         b.update(done - b.n)
 

@@ -2,6 +2,7 @@
 line of bha's own (`bha workspace` with a Sobol count that is not a power of two)."""
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import io
 import os
@@ -11,7 +12,9 @@ import subprocess
 import sys
 import termios
 import warnings
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import TextIO
 
 import pytest
 
@@ -20,26 +23,37 @@ from bha_ros import progress
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _drawn_on_pty(quiet: bool) -> str:
-    """What a 5-step bar draws on a pseudo-terminal (the way a user's shell sees it)."""
+@contextlib.contextmanager
+def _terminal() -> Iterator[tuple[TextIO, Callable[[], str]]]:
+    """A stream on a pseudo-terminal (the way a user's shell is seen) and a function that
+    returns what was drawn on it so far."""
     master, slave = pty.openpty()
-    # a new pty is 0 columns wide, where tqdm draws nothing: give it a terminal's size
+    # a new pty is 0 x 0, where tqdm draws nothing: give it a terminal's size
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
-    try:
-        with os.fdopen(os.dup(slave), "w") as terminal:
-            assert terminal.isatty()
-            with progress.bar(5, "solving", "solve", quiet=quiet, stream=terminal) as b:
-                for _ in range(5):
-                    b.update(1)
-            terminal.flush()
-        os.set_blocking(master, False)
+    os.set_blocking(master, False)
+
+    def drawn() -> str:
         try:
             return os.read(master, 65536).decode(errors="replace")
         except BlockingIOError:
             return ""
+    try:
+        with os.fdopen(os.dup(slave), "w") as terminal:
+            assert terminal.isatty()
+            yield terminal, drawn
     finally:
         os.close(master)
         os.close(slave)
+
+
+def _drawn_on_pty(quiet: bool) -> str:
+    """What a 5-step bar draws on a pseudo-terminal."""
+    with _terminal() as (terminal, drawn):
+        with progress.bar(5, "solving", "solve", quiet=quiet, stream=terminal) as b:
+            for _ in range(5):
+                b.update(1)
+        terminal.flush()
+        return drawn()
 
 
 def test_bar_is_drawn_on_a_terminal():
@@ -57,6 +71,15 @@ def test_nothing_is_drawn_when_not_a_terminal():
     with progress.bar(5, "solving", stream=stream) as b:
         b.update(5)
     assert stream.getvalue() == ""
+
+
+def test_advance_to_stops_at_the_total(capsys):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # tqdm warns (TqdmWarning) past the total
+        with _terminal() as (terminal, _), progress.bar(1.0, "held", "s", stream=terminal) as b:
+            progress.advance_to(b, 0.5)
+            progress.advance_to(b, 1.25)
+            assert b.n == 1.0
 
 
 def test_track_yields_every_item_whether_shown_or_not():
