@@ -150,7 +150,7 @@ def _play(suite, design, ns: str, pose_topic: str | None, sim_time: bool, quiet:
 
     try:
         waited = time.monotonic()
-        with bar(_READY_TIMEOUT_S, "bha excite: waiting for the suite", "s", quiet=quiet) as waiting:
+        with bar(None, "bha excite: waiting for the suite", "s", quiet=quiet) as waiting:
             while missing():
                 check_alive()
                 if time.monotonic() > waited + _READY_TIMEOUT_S:
