@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     from bha_ros.identify.pipeline import Options, identify, with_mesh
     from bha_ros.identify.recording import read_recording
     from bha_ros.model.full.config import params_from_config
-    from bha_ros.progress import say
+    from bha_ros.progress import plain_warnings, say
 
     started = time.monotonic()
     fits = check_names(args.fit)
@@ -109,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
     evaluator = make_evaluator(args.workers, args.dask)
     progress(f"model evaluations on {evaluator.description}")
     try:
-        result = identify(rec, start, start_valve, fits, evaluator, options, progress, quiet=args.quiet)
+        with plain_warnings("identify"):
+            result = identify(rec, start, start_valve, fits, evaluator, options, progress, quiet=args.quiet)
     finally:
         evaluator.close()
 
