@@ -36,6 +36,9 @@ def _stamp_ns(obj: Any) -> int:
     return int(obj.header.stamp.sec) * 1_000_000_000 + int(obj.header.stamp.nanosec)
 
 
+_REQUEST_RECEIVED = 1  # service_msgs/ServiceEventInfo: the server's copy of a goal request
+
+
 def _position(p: Any) -> tuple[float, float, float]:
     return (float(p.x), float(p.y), float(p.z))
 
@@ -55,13 +58,16 @@ def read_series(bag: BagReader, topics: BagTopics) -> dict[str, TopicSeries]:
     """One pass over the bag: tip positions (m), pressures (Pa), targets (m) per topic.
 
     Keys: "tip" (from arm_state, else tip_pose), "pressure", "pressure_setpoint", "tip_target",
-    "tip_wrench" (force and torque, N and N m).
+    "tip_wrench" (force and torque, N and N m). "tip_target" holds the targets streamed on
+    tip_target and the targets of the move_tip goals (as the server received them, stamped
+    with its clock) in the order they arrived: both are what the controller was asked to track.
     """
     tip_topic = topics.arm_state or topics.tip_pose
     found = {
         tip_topic: "tip",
         topics.pressure: "pressure",
         topics.pressure_setpoint: "pressure_setpoint",
+        topics.move_tip_goals: "tip_target",
         topics.tip_target: "tip_target",
         topics.tip_wrench: "tip_wrench",
     }
@@ -70,6 +76,14 @@ def read_series(bag: BagReader, topics: BagTopics) -> dict[str, TopicSeries]:
     for message, obj in bag.decoded(list(wanted)):
         key = wanted[message.topic]
         s = series[key]
+        if message.topic == topics.move_tip_goals:
+            if obj.info.event_type != _REQUEST_RECEIVED or not len(obj.request):
+                continue  # the response, or an event without its contents
+            stamp = obj.info.stamp
+            s.header_ns.append(int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec))
+            s.log_ns.append(message.log_time_ns)
+            s.values.append(_position(obj.request[0].goal.target.point))
+            continue
         s.header_ns.append(_stamp_ns(obj))
         s.log_ns.append(message.log_time_ns)
         if key == "tip":

@@ -12,6 +12,8 @@ TIP_POSE = "geometry_msgs/msg/PoseStamped"
 PRESSURES = "bha_msgs/msg/BellowsPressures"
 TIP_TARGET = "geometry_msgs/msg/PointStamped"
 TIP_WRENCH = "geometry_msgs/msg/WrenchStamped"
+# The controller's move_tip server publishes its goals on .../move_tip/_action/send_goal/_service_event.
+MOVE_TIP_GOAL = "bha_msgs/action/MoveTip_SendGoal_Event"
 
 
 @dataclass
@@ -24,6 +26,7 @@ class BagTopics:
     pressure_setpoint: str | None
     tip_target: str | None
     tip_wrench: str | None = None
+    move_tip_goals: str | None = None
 
 
 def find_topic(bag: BagReader, msgtype: str, suffix: str, namespace: str | None = None) -> str | None:
@@ -54,4 +57,5 @@ def find_topics(bag: BagReader, namespace: str | None = None) -> BagTopics:
         pressure_setpoint=find_topic(bag, PRESSURES, "pressure_setpoint", namespace),
         tip_target=find_topic(bag, TIP_TARGET, "tip_target", namespace),
         tip_wrench=find_topic(bag, TIP_WRENCH, "tip_wrench", namespace),
+        move_tip_goals=find_topic(bag, MOVE_TIP_GOAL, "_service_event", namespace),
     )
