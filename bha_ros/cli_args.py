@@ -34,3 +34,10 @@ def add_bus_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--interface", help="python-can interface, replaces the settings' "
                                             "(socketcan, pcan, virtual, remote)")
     parser.add_argument("--channel", help="python-can channel, replaces the settings' (can0, ...)")
+
+
+def add_quiet(parser: argparse.ArgumentParser) -> None:
+    """The `--quiet` option of every command that shows progress (bha_ros.progress)."""
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress bar (none is drawn anyway when stderr is not a terminal)")
+

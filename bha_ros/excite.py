@@ -14,8 +14,9 @@ import os
 import time
 from pathlib import Path
 
+from bha_ros.cli_args import add_quiet
 from bha_ros.errors import BhaError
-from bha_ros.progress import add_quiet, advance_to, bar, say
+from bha_ros.progress import advance_to, bar, say
 
 _PROGRESS_EVERY = 0.1  # of the duration
 _READY_TIMEOUT_S = 90.0

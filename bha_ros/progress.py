@@ -9,7 +9,6 @@ library's message.
 """
 from __future__ import annotations
 
-import argparse
 import contextlib
 import re
 import sys
@@ -22,12 +21,6 @@ from tqdm import tqdm
 T = TypeVar("T")
 # Fewest seconds between two redraws of a bar (a fast loop must not spend its time drawing).
 _REDRAW_S = 0.2
-
-
-def add_quiet(parser: argparse.ArgumentParser) -> None:
-    """The `--quiet` option of every command that shows progress."""
-    parser.add_argument("--quiet", action="store_true",
-                        help="no progress bar (none is drawn anyway when stderr is not a terminal)")
 
 
 def shown(quiet: bool = False, stream: TextIO | None = None) -> bool:

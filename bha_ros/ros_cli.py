@@ -7,10 +7,9 @@ import sys
 import time
 
 from bha_ros import progress
-from bha_ros.cli_args import add_namespace
+from bha_ros.cli_args import add_namespace, add_quiet
 from bha_ros.errors import BhaError
 from bha_ros.names import BELLOWS_NAMES
-from bha_ros.progress import add_quiet
 from bha_ros.units import HARDWARE_MAX_PRESSURE_BAR, bar_to_pa
 
 DEFAULT_RATE_HZ = 10.0

@@ -10,10 +10,11 @@ from pathlib import Path
 import yaml
 
 from bha_ros import demo
-from bha_ros.bringup import suite_nodes
 from bha_ros.cli import COMMANDS, build_parser
 from bha_ros.command.validate import Rejection, RejectReason, validate_setpoint
 from bha_ros.names import BELLOWS_NAMES
+from bha_ros.processes import suite_nodes
+from bha_ros.suite import SuiteOptions
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -81,7 +82,7 @@ def test_ros_doc_names_every_rosdep_key_the_repository_defines():
 def test_readme_bringup_line_names_the_nodes_bringup_starts():
     line = next(li for li in (ROOT / "README.md").read_text().splitlines() if li.startswith("bha bringup  "))
     listed = re.sub(r"\([^)]*\)", "", line.split("#", 1)[1].split(" in /bha")[0])
-    started = [n.executable for n in suite_nodes("sim", "full", "bha", controller=True, record=None)]
+    started = [n.executable for n in suite_nodes(SuiteOptions())]
     assert [name.strip() for name in listed.split(",")] == started
 
 

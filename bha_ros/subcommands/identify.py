@@ -8,8 +8,8 @@ import math
 import time
 from pathlib import Path
 
+from bha_ros.cli_args import add_quiet
 from bha_ros.errors import BhaError
-from bha_ros.progress import add_quiet
 
 _EPILOG = """examples:
   bha identify run1 --config config/arm.yaml --fit bellows_offset effective_area --out fitted.yaml

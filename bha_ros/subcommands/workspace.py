@@ -8,10 +8,10 @@ import math
 import time
 from pathlib import Path
 
-from bha_ros.cli_args import add_config
+from bha_ros.cli_args import add_config, add_quiet
 from bha_ros.errors import BhaError
 from bha_ros.paths import make_output_dir
-from bha_ros.progress import add_quiet, plain_warnings
+from bha_ros.progress import plain_warnings
 
 _MAX_SAMPLES = 20000
 
