@@ -8,6 +8,7 @@ vents the terminal when the gateway's heartbeat stops; if the watchdog cannot re
 complete vent, `bha can failsafe-vent` tries once more, and the launch ends with a non-zero
 status. Every node stops (the gateway vents) if this launch process is killed.
 """
+import time
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess, LogInfo, OpaqueFunction, RegisterEventHandler
@@ -29,7 +30,8 @@ ARGUMENTS = {
     "model": ("full", "simulator model: full, or paper (the seed's; no controller then: it does not bend)"),
     "namespace": ("bha", "ROS namespace of every node"),
     "controller": ("true", "start the estimator and the tip controller (true | false)"),
-    "record": ("", "bag folder for the recorder (every topic under the namespace); empty = no recorder"),
+    "record": ("false", "record every topic under the namespace: true (to bha_<date>_<time> in the working "
+                        "directory, as the recorder names it), false, or a bag folder"),
     "feedback": ("estimate", "the controller's measured tip: estimate (string pots), truth (the simulator's "
                              "tip_pose) or a PoseStamped topic (motion capture)"),
     "can_config": ("", "backend can: CAN settings YAML; empty = the installed config/can.yaml"),
@@ -45,11 +47,18 @@ def _true(text: str) -> bool:
     return text.lower() in ("true", "1")
 
 
+def _bag(record: str) -> str:
+    """record:= as the table's bag folder ("" = no recorder)."""
+    if record.lower() in ("true", "false", "1", "0", ""):
+        return time.strftime("bha_%Y%m%d_%H%M%S") if record and _true(record) else ""
+    return record
+
+
 def suite_options(context) -> SuiteOptions:
     """The launch arguments as the suite's options (checked as `bha bringup` checks them)."""
     arg = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     return SuiteOptions(backend=arg["backend"], model=arg["model"], namespace=arg["namespace"],
-                        controller=_true(arg["controller"]), record=arg["record"], feedback=arg["feedback"],
+                        controller=_true(arg["controller"]), record=_bag(arg["record"]), feedback=arg["feedback"],
                         watchdog_port=free_udp_port() if arg["backend"] == "can" else 0,
                         **{name: arg[name] for name in CAN_ARGS})
 

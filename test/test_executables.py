@@ -7,6 +7,7 @@ PyPI), and everything it names must exist in the install.
 """
 from __future__ import annotations
 
+import re
 import subprocess
 import types
 from pathlib import Path
@@ -99,6 +100,13 @@ def test_launch_file_names_installed_executables_and_params(monkeypatch):
     assert [h.args[0].kwargs["target_action"] for h in handlers] == [watchdog]
     with pytest.raises(ValueError, match=r"launch argument 'yes': use true or false"):
         module.suite_actions({**LAUNCH_DEFAULTS, "controller": "yes"})
+    # record:=false starts no recorder, record:=true one with the recorder's own naming.
+    executables = lambda record: [a.kwargs.get("executable") for a in  # noqa: E731
+                                  module.suite_actions({**LAUNCH_DEFAULTS, "record": record})]
+    assert "recorder" not in executables("false")
+    (recorder,) = [a for a in module.suite_actions({**LAUNCH_DEFAULTS, "record": "true"})
+                   if a.kwargs.get("executable") == "recorder"]
+    assert re.fullmatch(r"bha_\d{8}_\d{6}", recorder.kwargs["parameters"][1]["output"])
 
 
 def test_launch_vents_once_more_when_the_watchdog_could_not(monkeypatch, tmp_path):
