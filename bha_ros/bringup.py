@@ -7,15 +7,12 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from bha_ros.cli_args import add_namespace
 from bha_ros.processes import Suite, suite_nodes
 from bha_ros.suite import BACKENDS, MODELS, SuiteOptions
 from bha_ros.supervision.heartbeat import free_udp_port
-
-if TYPE_CHECKING:
-    from bha_ros.can.settings import CanSettings
+from bha_ros.supervision.vent_first import terminal_settings, vent_first
 
 
 def register(subparsers) -> None:
@@ -70,6 +67,10 @@ def _bringup(args) -> int:
         return _run_suite(options, args.log_dir)
 
 
+def _say(text: str) -> None:
+    print(f"bha bringup: {text}", file=sys.stderr)
+
+
 def _run_suite(options: SuiteOptions, log_dir: Path | None) -> int:
     if options.controller and not options.runs_controller:
         print("bha bringup: the controller is not started with --model paper (the paper model "
@@ -91,7 +92,7 @@ def _run_suite(options: SuiteOptions, log_dir: Path | None) -> int:
                         # The vent comes first: every other node (the virtual arm too) waits for it.
                         print(f"bha bringup: pressure_command exited with status {code}; the terminal is "
                               "vented before anything else stops", file=sys.stderr)
-                        _vent_first(suite, options)
+                        vent_first(options, lambda t: suite.wait("gateway_watchdog", t), _say)
                     print(f"bha bringup: {name} exited with status {code}; stopping the rest", file=sys.stderr)
                     break
                 time.sleep(0.05)
@@ -99,38 +100,3 @@ def _run_suite(options: SuiteOptions, log_dir: Path | None) -> int:
             print("bha bringup: stopping", file=sys.stderr)
         suite.stop()
     return status
-
-
-def _vent_first(suite: Suite, options: SuiteOptions) -> None:
-    """The gateway died on the CAN backend: its independent watchdog vents the terminal within
-    its time-out and exits once the gateway is gone; if it does not report a complete vent,
-    vent from here."""
-    from bha_ros.supervision.deadman import DEFAULT_TIMEOUT_S, EXIT_VENTED
-
-    code = suite.wait("gateway_watchdog", DEFAULT_TIMEOUT_S + 10.0)
-    if code == EXIT_VENTED:
-        print("bha bringup: the gateway's watchdog vented the terminal", file=sys.stderr)
-        return
-    print(f"bha bringup: the gateway's watchdog did not report a complete vent "
-          f"({'still running' if code is None else f'status {code}'}): venting from here", file=sys.stderr)
-    _failsafe(terminal_settings(options))
-
-
-def terminal_settings(options: SuiteOptions) -> CanSettings:
-    """The CanSettings of the terminal the gateway drives, read from the same options (the
-    failsafe vent talks to it with these)."""
-    from bha_ros.can.bus_options import bus_settings
-
-    if options.virtual_arm_bus:
-        return bus_settings(None, "remote", options.virtual_arm_bus)
-    return bus_settings(options.can_config, options.interface, options.channel)
-
-
-def _failsafe(settings: CanSettings) -> None:
-    """Vent the terminal from here (the last resort)."""
-    from bha_ros.can.failsafe import failsafe_vent
-
-    print(f"bha bringup: failsafe vent of the terminal on {settings.interface}:{settings.channel}", file=sys.stderr)
-    report = failsafe_vent(settings)
-    print(f"bha bringup: failsafe vent {'done' if report.ok else 'INCOMPLETE'}: {report.describe()}",
-          file=sys.stderr)
