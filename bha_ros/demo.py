@@ -149,7 +149,8 @@ class _Driver:
 def _running(out: Path, options: SuiteOptions, ready_topics: list[str], inputs: str):
     """The suite up, a driver connected to it (its `inputs` publisher matched by the node
     and the recorder, the recorder on `ready_topics`); on exit the recorder's last chunk
-    is given time to close and a node that died fails the scenario."""
+    is given time to close, a node that died fails the scenario, and the recorder is stopped
+    before the other nodes: the bag ends with the scenario, not in the shutdown's vent."""
     nodes = suite_nodes(options)
     with Suite(nodes, log_dir=out / "logs") as suite:
         driver = _Driver(suite)
@@ -161,6 +162,8 @@ def _running(out: Path, options: SuiteOptions, ready_topics: list[str], inputs: 
             yield driver
             driver.spin_for(1.0)
             driver.check_alive()
+            if suite.stop_node("recorder") != 0:
+                raise BhaError(f"demo: the recorder did not stop cleanly; its log: {out / 'logs' / 'recorder.log'}")
         finally:
             driver.close()
 
