@@ -160,7 +160,8 @@ def _running(out: Path, options: SuiteOptions, ready_topics: list[str], inputs: 
             driver.spin_until(lambda: publisher.get_subscription_count() >= 2 and driver.state is not None
                               and driver.recorder_ready(ready_topics), 90, "the nodes to come up")
             yield driver
-            driver.spin_for(1.0)
+            # What is still in flight reaches the recorder; its stop drains what has arrived.
+            driver.spin_for(0.2)
             driver.check_alive()
             if suite.stop_node("recorder") != 0:
                 raise BhaError(f"demo: the recorder did not stop cleanly; its log: {out / 'logs' / 'recorder.log'}")

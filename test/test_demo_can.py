@@ -1,0 +1,72 @@
+"""The main job's scenario (b) on the CAN backend, as a user runs it (`bha demo --backend can
+--only full`: the virtual arm on a loopback CAN bus, its independent watchdog, the gateway
+over CAN, the estimator and the controller), and its figures checked against the bag they
+come from, read here with the MCAP reference reader (mcap, mcap-ros2-support): each target's
+error at the end of its own hold, no phase stretched into the shutdown's vent."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from ros_harness import node_env
+
+pytestmark = pytest.mark.ros
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _read(bag, topic: str, value) -> tuple[np.ndarray, np.ndarray]:
+    rows = []
+    for path in sorted(bag.glob("*.mcap")):
+        with open(path, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            rows += [(_stamp(m.decoded_message), value(m.decoded_message))
+                     for m in reader.iter_decoded_messages(topics=[topic])]
+    rows.sort(key=lambda row: row[0])
+    return np.array([t for t, _ in rows]), np.array([v for _, v in rows])
+
+
+def test_can_demo_figures_are_the_bags_own(ros_domain_id, tmp_path):
+    out = tmp_path / "demo"
+    run = subprocess.run([sys.executable, "-m", "bha_ros", "demo", "--backend", "can", "--only", "full",
+                          "--out", str(out)], env=node_env(ros_domain_id), capture_output=True, text=True,
+                         timeout=900)
+    assert run.returncode == 0, run.stderr[-3000:]
+    summary = json.loads((out / "summary.json").read_text())["full"]
+    assert summary["backend"] == "can"
+    bag = out / "full" / "bag"
+    tip_t, tip = _read(bag, "/demo/arm_state", lambda m: [m.tip_pose.position.x, m.tip_pose.position.y,
+                                                          m.tip_pose.position.z])
+    target_t, targets = _read(bag, "/demo/tip_target", lambda m: [m.point.x, m.point.y, m.point.z])
+    wrench_t, _ = _read(bag, "/demo/tip_wrench", lambda m: m.wrench.force.x)
+    # The targets in the order sent (the latched topic may repeat one), then the push and
+    # its release: each phase ends where the next begins, the last where the bag ends.
+    first = np.r_[True, np.any(np.diff(targets, axis=0) != 0, axis=1)]
+    starts = list(target_t[first]) + list(wrench_t)
+    ends = starts[1:] + [tip_t[-1] + 1e-9]
+    rows = summary["targets"]
+    assert len(rows) == int(first.sum()) == 4
+    for i, row in enumerate(rows):
+        in_hold = (tip_t >= starts[i]) & (tip_t < ends[i])
+        error_mm = np.linalg.norm(tip[in_hold][-1] - targets[first][i]) * 1e3
+        assert row["settled_error_mm"] == pytest.approx(error_mm, abs=0.006), i
+        assert row["hold_s"] == pytest.approx(3.0, abs=0.1)  # its own hold, nothing after it
+    # The last phase (the push released) ends with the scenario: no vent in the bag, the tip
+    # still at the last target (the shutdown's vent would drop it by about 40 mm).
+    released = summary["tip_loads"][-1]
+    assert released["final_deviation_mm"] == pytest.approx(np.linalg.norm(tip[-1] - targets[-1]) * 1e3, abs=0.006)
+    # (The recorder takes what arrives until it has stopped: the last phase runs up to about a
+    # second past its 3 s hold, never into the vent, which comes after the recorder stopped.)
+    assert released["final_deviation_mm"] < 5.0 and tip_t[-1] - starts[-1] < 3.0 + 1.5
+    # What the demo printed live (the true tip after each hold) is the same instant, so the
+    # same figure within the estimate-driven loop's sample-to-sample motion.
+    live = summary["settled_errors_mm"]
+    assert np.allclose(live["targets"], [r["settled_error_mm"] for r in rows], atol=0.3)
