@@ -30,10 +30,39 @@ def _call(node, srv_type, name: str, request, wait_s: float):
     return call_service(node, srv_type, name, request, wait_s, what="the node running and a managed node")
 
 
+def _state_if_there(node, name: str) -> str | None:
+    from lifecycle_msgs.srv import GetState
+
+    try:
+        return _call(node, GetState, name, GetState.Request(), 0.5).current_state.label
+    except BhaError:
+        return None
+
+
+def _failure(node, base: str, args, before: str, after: str) -> str:
+    """Why a transition did not happen: the node's own reason (its ~/transition_error, where it
+    has one) when the transition ran and failed, else which transitions the state allows."""
+    from lifecycle_msgs.srv import GetAvailableTransitions
+    from std_srvs.srv import Trigger
+
+    if before == after:
+        try:
+            reason = _call(node, Trigger, f"{base}/transition_error", Trigger.Request(), 1.0).message
+        except BhaError:
+            reason = ""  # a managed node without that service: only its log says why
+        if reason.startswith(f"{args.action} failed"):
+            return f"{reason} ({args.node} stays {after})"
+    allowed = _call(node, GetAvailableTransitions, f"{base}/get_available_transitions",
+                    GetAvailableTransitions.Request(), args.wait).available_transitions
+    labels = sorted({t.transition.label for t in allowed if t.transition.label in TRANSITIONS})
+    return (f"{args.action} refused or failed: {args.node} was {before}, is {after} "
+            f"(allowed from {before}: {', '.join(labels) or 'none'}; the node's log says why)")
+
+
 def _run(args) -> int:
     import rclpy
     from lifecycle_msgs.msg import Transition
-    from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
+    from lifecycle_msgs.srv import ChangeState, GetState
 
     base = node_path(args.namespace, args.node)
     with rclpy.init():
@@ -45,13 +74,13 @@ def _run(args) -> int:
                 return 0
             reply = _call(node, ChangeState, f"{base}/change_state",
                           ChangeState.Request(transition=Transition(label=args.action)), args.wait)
-            after = _call(node, GetState, f"{base}/get_state", GetState.Request(), args.wait).current_state.label
+            if reply.success and args.action == "shutdown":
+                # The gateway ends its process on shutdown: it may be gone already.
+                after = _state_if_there(node, f"{base}/get_state") or "finalized (process ended)"
+            else:
+                after = _call(node, GetState, f"{base}/get_state", GetState.Request(), args.wait).current_state.label
             if not reply.success:
-                allowed = _call(node, GetAvailableTransitions, f"{base}/get_available_transitions",
-                                GetAvailableTransitions.Request(), args.wait).available_transitions
-                labels = sorted({t.transition.label for t in allowed if t.transition.label in TRANSITIONS})
-                raise BhaError(f"{args.action} refused or failed: {args.node} was {before}, is {after} "
-                               f"(allowed from {before}: {', '.join(labels) or 'none'}; the node's log says why)")
+                raise BhaError(_failure(node, base, args, before, after))
         finally:
             node.destroy_node()
     print(f"{args.node}: {before} -> {after}", file=sys.stderr)

@@ -12,6 +12,8 @@ from bha_ros.model.interface import BELLOWS_NAMES
 from bha_ros.units import HARDWARE_MAX_PRESSURE_BAR, bar_to_pa
 
 DEFAULT_RATE_HZ = 10.0
+SEND_SOURCE = "bha_send"
+_RESEND_S = 0.5  # re-send an unjudged last set-point this often, s (well within the watchdog's 1 s)
 MIN_RATE_HZ, MAX_RATE_HZ = 1.0, 1000.0  # below 1 Hz the gateway's 1 s watchdog vents between messages
 
 
@@ -22,7 +24,11 @@ def register(subparsers) -> None:
                     "<namespace>/pressure_setpoint, the gateway's input, once it is matched by a "
                     "subscriber. The gateway vents the arm when set-points stop for its watchdog_timeout "
                     "(1 s): --hold S repeats the set-point at --rate for S seconds (inf: until Ctrl-C). "
-                    "Order without --names: " + " ".join(BELLOWS_NAMES) + ".")
+                    "The gateway forwards one source at a time (the arm's owner): while the controller "
+                    "drives the arm, --take-over takes it (the controller pauses until enabled again). "
+                    "Exits 1 with the gateway's reason when it refuses a set-point or another source "
+                    "takes the arm over; says accepted only when the gateway accepted the last one "
+                    "(its setpoint_status). Order without --names: " + " ".join(BELLOWS_NAMES) + ".")
     p.add_argument("--bar", type=float, nargs="+", required=True, metavar="P",
                    help=f"gauge pressures in bar, 0 to {HARDWARE_MAX_PRESSURE_BAR:g}")
     p.add_argument("--names", nargs="+", metavar="NAME", help="channel names of the values (default: full order)")
@@ -31,9 +37,14 @@ def register(subparsers) -> None:
     p.add_argument("--rate", type=float, default=DEFAULT_RATE_HZ, metavar="HZ",
                    help=f"repeat rate while holding, {MIN_RATE_HZ:g}..{MAX_RATE_HZ:g} Hz (default {DEFAULT_RATE_HZ:g}; "
                         "the watchdog needs at least one set-point a second)")
+    p.add_argument("--source", default=SEND_SOURCE, metavar="NAME",
+                   help=f"source name of the set-points (default {SEND_SOURCE}); the gateway forwards one source "
+                        "at a time")
+    p.add_argument("--take-over", action="store_true",
+                   help="take the arm from its current owner (e.g. the controller, which then pauses)")
     add_namespace(p, help="namespace of the gateway")
     p.add_argument("--wait", type=float, default=5.0, metavar="S",
-                   help="seconds to wait for a subscriber (default 5)")
+                   help="seconds to wait for a subscriber and for the gateway's verdict (default 5)")
     p.set_defaults(handler=_send)
 
     r = subparsers.add_parser(
@@ -69,49 +80,92 @@ def _check_timing(hold_s: float, rate_hz: float) -> None:
 def _send(args) -> int:
     pressures_pa = _check_bar(args.bar, args.names)
     _check_timing(args.hold, args.rate)
+    source = args.source.strip()
+    if not source:
+        raise BhaError("--source: empty not allowed: a name such as bha_send (anonymous set-points cannot be told "
+                       "apart)")
     import rclpy
-    from rclpy.duration import Duration
 
-    from bha_msgs.msg import BellowsPressures
+    from bha_msgs.msg import BellowsPressures, SetpointStatus
+    from bha_ros.command.verdicts import SenderWatch, Verdict
 
     topic = f"/{args.namespace.strip('/')}/pressure_setpoint"
     bar = " ".join(f"{v:g}" for v in args.bar)
+    watch = SenderWatch(source)
     with rclpy.init():
         node = rclpy.create_node("bha_send")
+        status = node.create_subscription(
+            SetpointStatus, f"/{args.namespace.strip('/')}/setpoint_status",
+            lambda m: watch.heard(Verdict(m.source, m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec,
+                                          m.accepted, m.reason, m.message, m.owner)), 50)
         pub = node.create_publisher(BellowsPressures, topic, 10)
         deadline = time.monotonic() + args.wait
-        while pub.get_subscription_count() == 0:
+        while pub.get_subscription_count() == 0 or status.get_publisher_count() == 0:
             if time.monotonic() > deadline:
                 raise BhaError(f"no subscriber on {topic} after {args.wait} s: is pressure_command running "
                                f"(in ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')})?")
             time.sleep(0.05)
-        msg = BellowsPressures(names=list(args.names or []), pressures=pressures_pa)
+        msg = BellowsPressures(names=list(args.names or []), pressures=pressures_pa, source=source,
+                               take_over=args.take_over)
         if args.hold > 0:
             print(f"holding {bar} bar on {topic} at {args.rate:g} Hz "
                   + ("until Ctrl-C" if math.isinf(args.hold) else f"for {args.hold:g} s"), file=sys.stderr)
         end = time.monotonic() + args.hold
         period = 1.0 / args.rate
         sent = 0
+
+
+        def publish() -> None:
+            now = node.get_clock().now()
+            msg.header.stamp = now.to_msg()
+            pub.publish(msg)
+            watch.sent(now.nanoseconds)
+
         try:
-            while True:
-                msg.header.stamp = node.get_clock().now().to_msg()
-                pub.publish(msg)
+            while watch.refusal is None:
+                publish()
                 sent += 1
                 next_at = time.monotonic() + period
                 if next_at > end:
                     break
-                time.sleep(max(0.0, next_at - time.monotonic()))
+                _spin_until(node, next_at, lambda: watch.refusal is not None)
         except KeyboardInterrupt:
             pass  # Ctrl-C ends a hold: the gateway vents after its watchdog_timeout
-        # Reliable delivery before the participant goes away: the gateway may match this
-        # publisher a moment after this publisher matched it (discovery is not symmetric).
-        delivered = pub.wait_for_all_acked(Duration(seconds=args.wait))
-        node.destroy_node()
-        if not delivered:
-            raise BhaError(f"{topic}: the last set-point was not acknowledged by its subscribers within "
-                           f"{args.wait:g} s")
-    print(f"sent {bar} bar to {topic}" + (f" ({sent} messages)" if args.hold > 0 else ""), file=sys.stderr)
+        try:
+            # The gateway's verdict on the last set-point (or an earlier refusal). Discovery is not
+            # symmetric: the gateway may match us a moment after we matched it and miss the first
+            # message or its verdict; the same set-point is re-sent (new stamp) until judged.
+            deadline = time.monotonic() + args.wait
+            judged = lambda: watch.confirmed or watch.refusal is not None  # noqa: E731
+            while True:
+                _spin_until(node, min(deadline, time.monotonic() + _RESEND_S), judged)
+                if judged() or time.monotonic() >= deadline:
+                    break
+                publish()
+        finally:
+            node.destroy_node()
+    # Refused or unconfirmed is not a usage mistake (status 2) but a failed send: status 1.
+    if watch.refusal is not None:
+        r = watch.refusal
+        print(f"bha: error: {topic}: set-point refused by the gateway ({r.reason}): {r.message}", file=sys.stderr)
+        return 1
+    if not watch.confirmed:
+        print(f"bha: error: {topic}: no verdict from the gateway on setpoint_status within {args.wait:g} s "
+              f"(sent {sent}; see the gateway's log)", file=sys.stderr)
+        return 1
+    print(f"accepted: {bar} bar on {topic}" + (f" ({sent} messages)" if args.hold > 0 else ""), file=sys.stderr)
     return 0
+
+
+def _spin_until(node, deadline: float, done) -> None:
+    """Serve `node`'s callbacks until monotonic `deadline` or until `done()`."""
+    import rclpy
+
+    while not done():
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return
+        rclpy.spin_once(node, timeout_sec=min(left, 0.05))
 
 
 def _record(args) -> int:

@@ -118,12 +118,12 @@ def test_watchdog_vent_action():
     np.testing.assert_array_equal(gw.tick(T0 + 0.001), full(40_000))
     assert gw.tick(T0 + 1.0) is None  # exactly the time-out: not stale yet
     np.testing.assert_array_equal(gw.tick(T0 + 1.01), np.zeros(6))
-    notices = gw.take_notices()
+    notices = [n for n in gw.take_notices() if not n.ownership]
     assert [n.level for n in notices] == [NoticeLevel.WARNING] and "venting" in notices[0].text
     assert gw.counters(T0 + 1.01)["watchdog_trips"] == 1
     # The next set-point clears the trip.
     gw.on_setpoint([], full(10_000), 0.0, T0 + 2.0)
-    assert "cleared" in gw.take_notices()[0].text
+    assert "cleared" in [n for n in gw.take_notices() if not n.ownership][0].text
     np.testing.assert_array_equal(gw.tick(T0 + 2.0), full(10_000))
     assert gw.counters(T0 + 2.0)["watchdog_tripped"] == 0
 
@@ -135,7 +135,7 @@ def test_watchdog_hold_action_keeps_the_last_command():
     held = gw.tick(T0 + 5.0)  # long after the time-out: keep-alive of the same command
     np.testing.assert_array_equal(held, full(40_000))
     assert gw.watchdog.tripped and gw.counters(T0 + 5.0)["watchdog_trips"] == 1
-    assert gw.take_notices() == []
+    assert [n for n in gw.take_notices() if not n.ownership] == []
 
 
 def test_watchdog_not_armed_before_the_first_setpoint():

@@ -117,6 +117,12 @@ class GatewayBackend(ABC):
     def rearm(self) -> None:  # noqa: B027 - optional hook: only a backend that can give up
         """A backend that gave up (e.g. a failed link) tries again."""
 
+    def vent_blocked(self) -> str | None:
+        """Called on a vent request, after the vent command was forwarded: None if it reaches
+        the actuator, else why not now, one line (the vent stays the command and is applied
+        when the actuator is reachable again; a backend that gave up tries again)."""
+        return None
+
     def health(self) -> BackendHealth:
         """State and counters for /diagnostics."""
         return BackendHealth()

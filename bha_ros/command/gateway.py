@@ -6,7 +6,9 @@ senders' clock (ROS time), passed separately.
 
 What it decides, and nothing else (the node wires topics, services and the backend):
 - which set-points are accepted (`SetpointValidator`, the stamp's age, enabled or not,
-  active or not: inactive is the managed node's stopped state, vented at once);
+  active or not: inactive is the managed node's stopped state, vented at once; and whether
+  their source owns the arm, `Ownership`: one owner at a time, lapsing after the watchdog
+  time; disable and deactivate free the arm);
 - the target: the last accepted set-point, or 0 Pa after `vent`, `enable(False)` or a watchdog
   trip with the vent action (with ``hold`` the last command stays);
 - the command: the target, slew-limited (`SlewLimiter`);
@@ -23,6 +25,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from bha_ros.command.ownership import ANONYMOUS, Ownership
 from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S, SlewLimiter
 from bha_ros.command.validate import (
     FUTURE_TOLERANCE_S,
@@ -78,10 +81,11 @@ class NoticeLevel(StrEnum):
 
 @dataclass(frozen=True)
 class Notice:
-    """A state change worth one log line."""
+    """A state change worth one log line; ``ownership``: a change of the arm's owner."""
 
     level: NoticeLevel
     text: str
+    ownership: bool = False
 
 
 @dataclass
@@ -106,6 +110,7 @@ class Gateway:
         self.slew = SlewLimiter(config.slew_rate_pa_per_s, channels=n)
         self.slew.reset(np.zeros(n), now_s)
         self.watchdog = Watchdog(config.watchdog_timeout_s, config.watchdog_action)
+        self.ownership = Ownership(config.watchdog_timeout_s)
         self.target_pa = np.zeros(n)
         self.enabled = True
         self.active = active
@@ -114,10 +119,12 @@ class Gateway:
 
     # --- inputs ------------------------------------------------------------------------
     def on_setpoint(self, names: Sequence[str], pressures_pa: Sequence[float], stamp_s: float,
-                    now_s: float, stamp_clock_s: float | None = None) -> np.ndarray | Rejection:
+                    now_s: float, stamp_clock_s: float | None = None, source: str = ANONYMOUS,
+                    take_over: bool = False) -> np.ndarray | Rejection:
         """Take a set-point (names may be empty: full channel order) stamped ``stamp_s``
-        (0 = not stamped); return the new target (Pa, channel order) or why it is refused.
-        A refused set-point leaves the last valid command in force.
+        (0 = not stamped) from ``source`` (an `ownership.source_name`; ``take_over``: take
+        the arm from its owner); return the new target (Pa, channel order) or why it is
+        refused. A refused set-point leaves the last valid command in force.
 
         ``now_s`` is the gateway's own clock (the watchdog's, steady); the stamp is judged
         against ``stamp_clock_s``, the clock the senders stamp with (ROS time, simulated with
@@ -132,9 +139,14 @@ class Gateway:
                            self.config.future_tolerance_s)
         if late is not None:
             return self.validator.count(late)
-        result = self.validator(names, pressures_pa)
+        result = self.validator.check(names, pressures_pa)
         if isinstance(result, Rejection):
             return result
+        refused = self.ownership.claim(source, take_over, now_s)
+        self._note_ownership()
+        if refused is not None:
+            return self.validator.count(refused)
+        self.validator.accepted += 1
         if self.watchdog.feed(now_s):
             self._notice(NoticeLevel.INFO, "set-points again: watchdog cleared")
         self.target_pa = result
@@ -145,6 +157,8 @@ class Gateway:
         self.enabled = bool(enabled)
         if not self.enabled:
             self.vent()
+            self.ownership.release("gateway disabled")
+            self._note_ownership()
 
     def vent(self) -> None:
         """Target 0 Pa on every channel (slew-limited); later set-points are accepted."""
@@ -160,6 +174,8 @@ class Gateway:
         (no ramp: the backend is being stopped). Returns the vent command to send now."""
         self.active = False
         self.vent()
+        self.ownership.release("gateway inactive")
+        self._note_ownership()
         zeros = np.zeros(len(self.config.channel_names))
         self.slew.reset(zeros, now_s)
         self._forwarded = _Forwarded(zeros, now_s)
@@ -171,6 +187,7 @@ class Gateway:
         if not (np.isfinite(timeout) and timeout > 0):
             raise BhaError(f"watchdog_timeout = {timeout_s} s: must be a finite value > 0")
         self.watchdog.timeout_s = timeout
+        self.ownership.lapse_s = timeout
 
     def restart_output(self, output_pa: Sequence[float] | np.ndarray, now_s: float) -> None:
         """The backend's actuator restarted at ``output_pa`` (e.g. a terminal after a power
@@ -185,6 +202,8 @@ class Gateway:
         (always None while inactive)."""
         if not self.active:
             return None
+        self.ownership.expire(now_s)
+        self._note_ownership()
         if self.watchdog.check(now_s) and self.watchdog.action is WatchdogAction.VENT \
                 and np.any(self.target_pa):
             self._notice(NoticeLevel.WARNING, f"no set-point for {self.watchdog.timeout_s:g} s: venting")
@@ -213,6 +232,17 @@ class Gateway:
     def _notice(self, level: NoticeLevel, text: str) -> None:
         self._notices.append(Notice(level, text))
 
+    def _note_ownership(self) -> None:
+        for change in self.ownership.take_changes():
+            # A take-over interrupts a sender: worth a warning; the rest is routine.
+            level = NoticeLevel.INFO if change.preempted is None else NoticeLevel.WARNING
+            self._notices.append(Notice(level, change.text, ownership=True))
+
+    @property
+    def owner(self) -> str | None:
+        """The source that owns the arm, or None."""
+        return self.ownership.owner
+
     def counters(self, now_s: float) -> dict[str, int | str]:
         """Accepted/rejected counts by reason, watchdog state, age of the last set-point."""
         values: dict[str, int | str] = {**self.validator.counters(), **self.watchdog.counters()}
@@ -220,4 +250,5 @@ class Gateway:
         values["setpoint_age_s"] = "" if age is None else f"{age:.3f}"
         values["enabled"] = int(self.enabled)
         values["active"] = int(self.active)
+        values["owner"] = self.ownership.owner or ""
         return values

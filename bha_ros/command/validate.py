@@ -45,6 +45,7 @@ class RejectReason(StrEnum):
     INACTIVE = "inactive"
     STALE = "stale"
     FROM_FUTURE = "from_future"
+    NOT_OWNER = "not_owner"  # another source owns the arm (bha_ros.command.ownership)
 
 
 @dataclass(frozen=True)
@@ -165,11 +166,16 @@ class SetpointValidator:
         self.last_rejection: Rejection | None = None
 
     def __call__(self, names: Sequence[str], pressures: Sequence[float]) -> np.ndarray | Rejection:
-        result = validate_setpoint(names, pressures, self.channel_names, self.max_pressure_pa)
-        if isinstance(result, Rejection):
-            return self.count(result)
-        self.accepted += 1
+        """Check and count: a valid set-point counts as accepted."""
+        result = self.check(names, pressures)
+        if not isinstance(result, Rejection):
+            self.accepted += 1
         return result
+
+    def check(self, names: Sequence[str], pressures: Sequence[float]) -> np.ndarray | Rejection:
+        """Check, counting only a rejection (the caller may still refuse, e.g. not the owner)."""
+        result = validate_setpoint(names, pressures, self.channel_names, self.max_pressure_pa)
+        return self.count(result) if isinstance(result, Rejection) else result
 
     def count(self, rejection: Rejection) -> Rejection:
         """Count a rejection decided elsewhere (disabled, stale); return it."""

@@ -4,12 +4,14 @@ Subscribes `tip_target` (PointStamped: streamed targets; latched publishers' las
 taken too) and the measured tip named by `feedback` (bha_ros.nodes.feedback: the estimator's
 `tip_estimate` by default, the simulator's truth `tip_pose`, or any PoseStamped topic such as
 motion capture); publishes
-`pressure_setpoint` (BellowsPressures, by name) at `rate`, `tracking_markers` (current target,
+`pressure_setpoint` (BellowsPressures, by name, source "controller") at `rate`, `tracking_markers` (current target,
 the tip's recent path) and `/diagnostics`; private service
 `~/enable` (std_srvs/SetBool); action `move_tip` (bha_msgs/action/MoveTip). Targets are taken in the
 arm's base frame (<frame_prefix>base), in other frames only through tf2_ros where it is
 installed. The law is in bha_ros.control.tip_controller and the action's logic in
-bha_ros.control.move_tip; this node only wires them to topics.
+bha_ros.control.move_tip; this node only wires them to topics. It reads the gateway's verdicts
+(`setpoint_status`): when another source takes the arm over it pauses (log, /diagnostics) until
+enabled again, then takes the arm back (bha_ros.command.ownership.YieldToOwner).
 """
 from __future__ import annotations
 
@@ -26,7 +28,8 @@ from std_msgs.msg import Header
 from std_srvs.srv import SetBool
 from visualization_msgs.msg import MarkerArray
 
-from bha_msgs.msg import BellowsPressures
+from bha_msgs.msg import BellowsPressures, SetpointStatus
+from bha_ros.command.ownership import CONTROLLER, YieldToOwner
 from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.control.move_tip import MoveTipGoal
 from bha_ros.control.tip_controller import ESTIMATE_FILTER_S, ControllerGains, TipController
@@ -114,6 +117,8 @@ class ControllerNode(Node):
         self.targets = {"targets_rejected": 0, "targets_unreachable": 0}
         qos = QoSProfile(depth=10)
         self.pub = self.create_publisher(BellowsPressures, "pressure_setpoint", qos)
+        self.owner = YieldToOwner(CONTROLLER)
+        self.create_subscription(SetpointStatus, "setpoint_status", self._on_setpoint_status, QoSProfile(depth=20))
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         topic = feedback_topic(self.p["feedback"])
         if topic is None:
@@ -225,8 +230,16 @@ class ControllerNode(Node):
             age = (self.tip_time - Time.from_msg(stamp, clock_type=self.tip_time.clock_type)).nanoseconds * 1e-9
             self.feedback_age_max_s = max(self.feedback_age_max_s, age)
 
+    def _on_setpoint_status(self, msg: SetpointStatus) -> None:
+        paused = self.owner.on_status(msg.source, Time.from_msg(msg.header.stamp).nanoseconds * 1e-9,
+                                      msg.accepted, msg.reason, msg.owner)
+        if paused is not None:
+            self.get_logger().warning(paused)
+
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         self.enabled = bool(request.data)
+        if self.enabled:
+            self.owner.enable(self.get_clock().now().nanoseconds * 1e-9)
         self.law.reset()
         self.last_update = None
         response.success, response.message = True, "enabled" if self.enabled else "disabled"
@@ -237,6 +250,10 @@ class ControllerNode(Node):
         now = self.get_clock().now()
         if not self.enabled or self.law.ff is None:
             self.move_tip.preempt("the controller was disabled")
+            return
+        if self.owner.paused_by is not None:
+            self.move_tip.preempt(f"paused: {self.owner.paused_by} took the arm over")
+            self.last_update = None
             return
         stale = self.tip_time is None or (now - self.tip_time).nanoseconds * 1e-9 > self.p["feedback_timeout"]
         if self.tip is None or stale:
@@ -255,7 +272,7 @@ class ControllerNode(Node):
         u = self.law.update(self.tip, dt)
         self.move_tip.step(dt, self.tip)
         msg = BellowsPressures(header=Header(stamp=now.to_msg()), names=list(self.names),
-                               pressures=[float(v) for v in u])
+                               pressures=[float(v) for v in u], source=CONTROLLER, take_over=self.owner.take_over)
         self.pub.publish(msg)
 
     def close(self) -> None:
@@ -264,9 +281,13 @@ class ControllerNode(Node):
     def _publish_diagnostics(self) -> None:
         self.warnings.flush()
         level, message = self.status
+        if self.owner.paused_by is not None and self.enabled:
+            level = DiagnosticStatus.WARN
+            message = f"paused: {self.owner.paused_by} took the arm over (enable to resume)"
         st = DiagnosticStatus(level=level, name=f"{self.get_namespace().rstrip('/')}/controller", message=message)
         err = None if self.tip is None or self.law.ff is None else np.linalg.norm(self.law.ff.reference_m - self.tip)
         st.values = [KeyValue(key="enabled", value=str(self.enabled)),
+                     KeyValue(key="paused_by", value=self.owner.paused_by or ""),
                      KeyValue(key="tip_error_m", value="" if err is None else f"{err:.5f}"),
                      KeyValue(key="saturated_channels", value=" ".join(
                          n for n, s in zip(self.names, self.law.saturated) if s))]

@@ -6,11 +6,18 @@ watchdog, slew limit, when to forward); where its commands go is a backend chose
 `sim/pressure_command`; `can`, the valve terminal over python-can with its read-back on
 `pressure`). This node only wires the two to ROS, as a managed (lifecycle) node (see
 `PressureCommandNode`). Rejections, watchdog trips, lifecycle and backend state are on
-`/diagnostics`.
+`/diagnostics`; the verdict on set-points on `setpoint_status` (bha_msgs/SetpointStatus,
+thinned: `bha_ros.command.verdicts`), the arm's owner among the set-point sources
+(`bha_ros.command.ownership`) there and on /diagnostics. While active it claims the arm on the
+latched `arm_driver` topic; a second gateway in the namespace refuses to activate
+(`bha_ros.nodes.arm_driver`).
 Private services (one node, one name: /bha/pressure_command/enable is this gateway's switch,
 never the controller's): `~/enable` (std_srvs/SetBool: disabled = vented, set-points
-refused; enabling also re-arms a backend that gave up), `~/vent` (std_srvs/Trigger), and
-the lifecycle services.
+refused; enabling also re-arms a backend that gave up), `~/vent` (std_srvs/Trigger: success
+false when the vent cannot reach the arm now, e.g. a failed CAN link; it stays queued),
+`~/transition_error` (std_srvs/Trigger: the reason of the last failed lifecycle transition,
+empty if the last one succeeded), and the lifecycle services. A lifecycle `shutdown` vents,
+closes the backend and ends the process (exit 0); a finalized node's services answer failure.
 """
 from __future__ import annotations
 
@@ -25,25 +32,30 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 from std_msgs.msg import Header
 from std_srvs.srv import SetBool, Trigger
 
-from bha_msgs.msg import BellowsPressures
+from bha_msgs.msg import BellowsPressures, SetpointStatus
 from bha_ros.command.backend import BackendWiring, GatewayBackend, HealthLevel
 from bha_ros.command.backends import BACKEND_NAMES, backend_class
 from bha_ros.command.gateway import DEFAULT_MAX_SETPOINT_AGE_S, Gateway, GatewayConfig, NoticeLevel
+from bha_ros.command.ownership import source_name
 from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S
 from bha_ros.command.validate import FUTURE_TOLERANCE_S, Rejection
+from bha_ros.command.verdicts import Verdict, VerdictThrottle
 from bha_ros.command.watchdog import WatchdogAction
 from bha_ros.errors import BhaError
 from bha_ros.log_throttle import LogThrottle
 from bha_ros.names import BELLOWS_NAMES, DEFAULT_NAMESPACE
+from bha_ros.nodes import arm_driver
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 SETPOINT_QUEUE_DEPTH = 100  # set-points the reader holds for a stalled node (1 s at 100 Hz)
+DRIVER_TOPIC = "arm_driver"  # latched claim of the gateway that drives this namespace's arm
 
 # Declared after `backend`, whose value decides the default (the table shows the sim one).
 AUTOSTART = ParamSpec("autostart", True, "Configure and activate at start (managed node); default true with "
@@ -82,6 +94,9 @@ PARAMS = (
               maximum=0x7FF, read_only=True),
     ParamSpec("poll_rate", 20.0, "Read-back rate of the terminal's pressures, Hz", minimum=0.5, maximum=200.0,
               read_only=True),
+    ParamSpec("driver_check", arm_driver.DEFAULT_DRIVER_WAIT_S, "Activation first looks this long for another "
+              "gateway driving the arm (latched arm_driver topic) and refuses if one answers, s; 0 = no check",
+              minimum=0.0, maximum=30.0, read_only=True),
     AUTOSTART,
 )
 
@@ -122,6 +137,12 @@ class PressureCommandNode(LifecycleNode):
             max_setpoint_age_s=self.p["max_setpoint_age"]), self._now(), active=False)
         on_change(self, PARAMS, self.p, self._apply_parameters)
         self._transition_error = ""
+        self.finished = False  # after a lifecycle shutdown: bha_ros.nodes.runner ends the process
+        self._driver_claim: Publisher | None = None  # our arm_driver publisher while active
+        self._other_driver = ""  # another gateway's claim heard while we drive
+        self.verdicts = VerdictThrottle()
+        self.pub_status = self.create_publisher(SetpointStatus, "setpoint_status", QoSProfile(depth=20))
+        arm_driver.watch(self, DRIVER_TOPIC, self._on_other_driver)
         self.rejections = LogThrottle(self.get_logger().warning)  # counts are on /diagnostics
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         # Every timer that guards the arm runs on the steady clock: a simulated clock that
@@ -139,6 +160,7 @@ class PressureCommandNode(LifecycleNode):
                                  QoSProfile(depth=SETPOINT_QUEUE_DEPTH))
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.create_service(Trigger, "~/vent", self._on_vent)
+        self.create_service(Trigger, "~/transition_error", self._on_transition_error)
         self.create_timer(1.0 / self.p["output_rate"], self._advance, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.get_logger().info(f"backend {self.p['backend']}: {self.backend.describe()}; max "
@@ -154,6 +176,7 @@ class PressureCommandNode(LifecycleNode):
 
     # --- lifecycle ------------------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._transition_error = ""
         try:
             self.backend.configure()
         except BhaError as exc:
@@ -161,9 +184,14 @@ class PressureCommandNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._transition_error = ""
         try:
+            # Nothing reaches the arm before we know no other gateway drives it.
+            self._driver_claim = arm_driver.claim(self, DRIVER_TOPIC, self.p["driver_check"])
+            self._other_driver = ""
             self.backend.activate()
         except BhaError as exc:
+            self._release_claim()
             return self._failed("activate", exc)
         self.gateway.activate(self._now())
         self._advance()
@@ -171,16 +199,22 @@ class PressureCommandNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._transition_error = ""
         self._stop_forwarding()
         self.get_logger().info("inactive: vented, set-points refused")
         return TransitionCallbackReturn.SUCCESS
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._transition_error = ""
         self.close()
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Vent, close the backend, and end the process: a finalized gateway has no job left."""
+        self._transition_error = ""
         self.close()
+        self.finished = True
+        self.get_logger().info("shut down: vented, backend closed; the process ends")
         return TransitionCallbackReturn.SUCCESS
 
     def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -188,9 +222,13 @@ class PressureCommandNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def _failed(self, transition: str, exc: BhaError) -> TransitionCallbackReturn:
-        self._transition_error = str(exc)
-        self.get_logger().error(f"{transition} failed: {exc}")
+        self._transition_error = f"{transition} failed: {exc}"
+        self.get_logger().error(self._transition_error)
         return TransitionCallbackReturn.FAILURE
+
+    def _on_transition_error(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success, response.message = True, self._transition_error
+        return response
 
     def _stop_forwarding(self) -> None:
         """Vent now (no ramp), stop forwarding and stop the backend (CAN: closed loop off)."""
@@ -198,7 +236,19 @@ class PressureCommandNode(LifecycleNode):
             return
         self.gateway.deactivate(self._now())
         self.backend.deactivate()
+        self._log_notices()
         self._log_backend_errors()
+        self._release_claim()
+
+    def _release_claim(self) -> None:
+        if self._driver_claim is not None:
+            self.destroy_publisher(self._driver_claim)
+            self._driver_claim = None
+
+    def _on_other_driver(self, claim: str) -> None:
+        if self._driver_claim is not None and claim != self._other_driver:
+            self._other_driver = claim
+            self.get_logger().error(f"another gateway drives arm {self.get_namespace()} too: {claim}; stop one")
 
     def _log_backend_errors(self) -> None:
         for error in self.backend.take_errors():
@@ -232,14 +282,27 @@ class PressureCommandNode(LifecycleNode):
         return SetParametersResult(successful=True)
 
     def _on_setpoint(self, msg: BellowsPressures) -> None:
-        stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        result = self.gateway.on_setpoint(list(msg.names), list(msg.pressures), stamp_s, self._now(),
-                                          self._stamp_clock())
-        if isinstance(result, Rejection):
-            self.rejections.warn(result.reason.value, f"set-point rejected ({result.reason.value}): "
-                                 f"{result.message}; last valid command stays in force")
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp_s = stamp_ns * 1e-9
+        source, now = source_name(msg.source), self._now()
+        result = self.gateway.on_setpoint(list(msg.names), list(msg.pressures), stamp_s, now,
+                                          self._stamp_clock(), source=source, take_over=bool(msg.take_over))
+        refused = result if isinstance(result, Rejection) else None
+        self._publish_verdicts(self.verdicts.add(Verdict(
+            source, stamp_ns, refused is None, "" if refused is None else refused.reason.value,
+            "accepted" if refused is None else refused.message, self.gateway.owner or ""), now))
+        if refused is not None:
+            self.rejections.warn(refused.reason.value, f"set-point from {source} rejected ({refused.reason.value}): "
+                                 f"{refused.message}; last valid command stays in force")
             return
         self._advance()
+
+    def _publish_verdicts(self, verdicts: list[Verdict]) -> None:
+        for v in verdicts:
+            header = Header()
+            header.stamp.sec, header.stamp.nanosec = divmod(v.stamp_ns, 1_000_000_000)
+            self.pub_status.publish(SetpointStatus(header=header, source=v.source, accepted=v.accepted,
+                                                   reason=v.reason, message=v.message, owner=v.owner))
 
     def _advance(self) -> None:
         now = self._now()
@@ -249,6 +312,7 @@ class PressureCommandNode(LifecycleNode):
             self.get_logger().warning(f"{self.backend.describe()} restarted vented: command ramps up from 0 Pa")
         command = self.gateway.tick(now)
         self._log_notices()
+        self._publish_verdicts(self.verdicts.due(now))
         if command is not None:
             self._forward(command, now)
 
@@ -265,6 +329,9 @@ class PressureCommandNode(LifecycleNode):
         self.backend.forward(pressures_pa)
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        if self.finished:
+            response.success, response.message = False, "pressure_command is shut down (finalized)"
+            return response
         self.gateway.enable(request.data)
         if self.gateway.enabled:
             self.backend.rearm()  # a backend that gave up tries again
@@ -274,9 +341,14 @@ class PressureCommandNode(LifecycleNode):
         return response
 
     def _on_vent(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        if self.finished:
+            response.success, response.message = False, "pressure_command is shut down (finalized): vented on shutdown"
+            return response
         self.gateway.vent()
         self._advance()
-        response.success, response.message = True, "venting (slew-limited to 0 Pa)"
+        blocked = self.backend.vent_blocked() if self.gateway.active else None
+        response.success = blocked is None
+        response.message = "venting (slew-limited to 0 Pa)" if blocked is None else blocked
         return response
 
     def _apply_parameters(self, changed: dict) -> None:
@@ -300,6 +372,9 @@ class PressureCommandNode(LifecycleNode):
             level, message = HealthLevel.WARN, "disabled (vented)"
         if not self.gateway.active and level == HealthLevel.OK:
             level, message = HealthLevel.WARN, "inactive (vented; lifecycle: configure, activate)"
+        if self._other_driver and self.gateway.active:
+            level, message = HealthLevel.ERROR, f"another gateway drives this arm too: {self._other_driver}"
+        values["last_transition_error"] = self._transition_error
         st = DiagnosticStatus(level=bytes([level]), name=f"{self.get_namespace().rstrip('/')}/pressure_command",
                               message=message, hardware_id=self.p["backend"])
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
@@ -317,6 +392,7 @@ class PressureCommandNode(LifecycleNode):
         self._stop_forwarding()
         self.backend.close()
         self._log_backend_errors()
+        self._release_claim()
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -4,6 +4,7 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import TypeVar
 
@@ -23,6 +24,9 @@ N = TypeVar("N", bound=Node)
 
 # How often the spin loop looks at the stop flag, s.
 _STOP_POLL_S = 0.1
+# A finished node still serves this long: the reply to its last request (a lifecycle
+# shutdown) reaches the caller, and a state query right after it gets an answer, s.
+_FINISH_LINGER_S = 0.5
 
 
 def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = None,
@@ -41,7 +45,9 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
     A node that meets a fault it cannot work around (the recorder on a full disk) sets its
     `failure` attribute to the reason (raising from a callback would make the executor
     log a stack trace): the loop ends, `close()` runs, the reason is printed as one line
-    and the status is 1; a BhaError from `close()` is reported the same way.
+    and the status is 1; a BhaError from `close()` is reported the same way. A node whose
+    job is over (a lifecycle shutdown) sets its `finished` attribute: the loop ends, `close()`
+    runs and the status is 0.
     """
     argv = list(args) if args is not None else list(sys.argv)
     try:
@@ -70,8 +76,10 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
         executor.add_node(node)
         code = 0
         try:
-            while not stop.is_set() and getattr(node, "failure", None) is None:
+            while not (stop.is_set() or getattr(node, "finished", False)) and getattr(node, "failure", None) is None:
                 executor.spin_once(timeout_sec=_STOP_POLL_S)
+            if getattr(node, "finished", False):
+                _linger(executor)
             failure = getattr(node, "failure", None)
             if failure is not None:
                 code = _refuse(name, failure, status=1)
@@ -87,6 +95,12 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
             executor.shutdown()
             node.destroy_node()
     return code
+
+
+def _linger(executor: Executor) -> None:
+    deadline = time.monotonic() + _FINISH_LINGER_S
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=_STOP_POLL_S)
 
 
 def _refuse(name: str, message: str, status: int = 2) -> int:

@@ -60,6 +60,7 @@ class CanBackend(GatewayBackend):
         self.terminal: ValveTerminalClient | None = None
         self.link: TerminalLink | None = None
         self._errors: list[str] = []
+        self._last_mbar: list[int] | None = None  # the newest read-back, terminal order
         # Which entry of the gateway's command feeds each terminal channel (None: vented).
         self._source = [channel_names.index(n) if n in channel_names else None for n in self.channel_map.names]
 
@@ -137,12 +138,26 @@ class CanBackend(GatewayBackend):
         mbar = self.link.take_readback() if self.link is not None else None
         if mbar is None:
             return None
+        self._last_mbar = list(mbar)
         by_name = dict(zip(self.channel_map.names, self.channel_map.from_terminal_mbar(mbar)))
         return np.array([by_name[n] for n in self.channel_names], dtype=float)
 
     def rearm(self) -> None:
         if self.link is not None:
             self.link.rearm()
+
+    def vent_blocked(self) -> str | None:
+        """A vent is the one command worth reaching a failed link for: it re-arms the link (the
+        vent is its desired set-point, sent once the terminal answers)."""
+        if self.link is None:
+            return None
+        self.link.rearm()
+        link = self.link.status()
+        if link.state is LinkState.RUNNING:
+            return None
+        held = "unknown" if self._last_mbar is None else f"max {max(self._last_mbar)} mbar"
+        return (f"CAN link {link.state.value} ({link.message}): vent queued, applied as soon as the terminal "
+                f"answers; terminal last read at {held}")
 
     def health(self) -> BackendHealth:
         if self.link is None:

@@ -11,3 +11,12 @@ string[] names
 
 # Gauge pressure of each channel, Pa.
 float64[] pressures
+
+# Set-points only (pressure_setpoint; empty/false elsewhere). Who sends it: the gateway forwards
+# one source at a time, the arm's owner (docs/safety.md). "controller" is the controller node,
+# "bha_send" `bha send` (or its --source); empty = anonymous (one source named "anonymous").
+string source
+
+# Take the arm from its current owner with this set-point (the owner's set-points are refused
+# from then on). False: refused while another source owns the arm.
+bool take_over

@@ -1,0 +1,74 @@
+"""One driver per arm on the graph: a latched claim topic that a second driver finds.
+
+The node that drives an arm (the gateway, `arm_driver`; the simulator, which is the arm in
+simulation, `sim/arm_driver`) publishes one latched std_msgs/String, e.g. "/bha/pressure_command
+(pid 1234 on host rig)", from the moment it drives the arm until it stops (the publisher is
+destroyed then, and with it the latched sample). Before it starts driving, a node waits up to
+``wait_s`` for such a claim (discovery takes a moment) and refuses with the claim's text.
+
+Two drivers started within the same ``wait_s`` can both miss each other; each also watches the
+topic while it drives (`watch`) and reports another claim on its diagnostics and log.
+"""
+from __future__ import annotations
+
+import os
+import socket
+from collections.abc import Callable
+
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.wait_for_message import wait_for_message
+from std_msgs.msg import String
+
+from bha_ros.errors import BhaError
+
+DEFAULT_DRIVER_WAIT_S = 1.0
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def claim_text(node: Node) -> str:
+    """Who this node is, one line: its full name, process id and host."""
+    return f"{node.get_fully_qualified_name()} (pid {os.getpid()} on {socket.gethostname()})"
+
+
+def arm_name(node: Node) -> str:
+    return node.get_namespace()
+
+
+def find_driver(node: Node, topic: str, wait_s: float) -> str | None:
+    """The claim of another driver on ``topic`` (relative to ``node``'s namespace), waiting up
+    to ``wait_s``; None if none answered. Runs on a probe node of its own, so that it may be
+    called from a callback of a node that an executor spins."""
+    if wait_s <= 0:
+        return None
+    probe = Node(f"{node.get_name()}_driver_check", namespace=node.get_namespace(), context=node.context,
+                 start_parameter_services=False, enable_rosout=False)
+    try:
+        found, msg = wait_for_message(String, probe, topic, qos_profile=LATCHED, time_to_wait=wait_s)
+    finally:
+        probe.destroy_node()
+    return msg.data if found and msg is not None else None
+
+
+def claim(node: Node, topic: str, wait_s: float, what: str = "driven") -> Publisher:
+    """Refuse (BhaError, one line) if another node drives this arm, else publish the claim and
+    return its publisher (destroy it when the node stops driving)."""
+    other = find_driver(node, topic, wait_s)
+    if other is not None:
+        raise BhaError(f"arm {arm_name(node)} already {what} by {other}: stop that one first "
+                       f"(one {node.get_name()} per arm and namespace)")
+    pub = node.create_publisher(String, topic, LATCHED)
+    pub.publish(String(data=claim_text(node)))
+    return pub
+
+
+def watch(node: Node, topic: str, on_other: Callable[[str], None]) -> None:
+    """Call ``on_other(claim)`` for every claim on ``topic`` that is not this node's own."""
+    own = claim_text(node)
+
+    def heard(msg: String) -> None:
+        if msg.data != own:
+            on_other(msg.data)
+
+    node.create_subscription(String, topic, heard, LATCHED)
