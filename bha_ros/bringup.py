@@ -84,7 +84,8 @@ def _run_suite(options: SuiteOptions, log_dir: Path | None) -> int:
                 dead = suite.failed()
                 if dead:
                     name, code = dead[0]
-                    print(f"bha bringup: {name} exited with status {code}; stopping the rest", file=sys.stderr)
+                    print(f"bha bringup: {name} exited with status {code}{_why(suite, name)}; stopping the rest",
+                          file=sys.stderr)
                     status = 1
                     break
                 time.sleep(0.2)
@@ -95,6 +96,14 @@ def _run_suite(options: SuiteOptions, log_dir: Path | None) -> int:
     if options.backend == "can" and gateway_code != 0:
         return _failsafe(terminal_settings(options), gateway_code)
     return status
+
+
+def _why(suite: Suite, name: str) -> str:
+    """The child's one-line error from its log (with --log-dir; without, it is on our stderr)."""
+    if suite.log_dir is None:
+        return ""
+    lines = [line for line in suite.log(name).splitlines() if f"[{name}] error: " in line]
+    return f" ({lines[-1].split('] error: ', 1)[1]})" if lines else ""
 
 
 def terminal_settings(options: SuiteOptions) -> CanSettings:

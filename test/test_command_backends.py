@@ -11,6 +11,7 @@ from can_frames import VENT, assert_ends_with_vent_wait_stop
 
 from bha_ros.can.bus_options import bus_settings
 from bha_ros.can.emulator import ValveTerminalEmulator
+from bha_ros.can.link import Backoff
 from bha_ros.can.settings import CanSettings
 from bha_ros.command.backend import BackendWiring, GatewayBackend, HealthLevel
 from bha_ros.command.backends import BACKEND_NAMES, backend_class
@@ -112,3 +113,28 @@ def test_can_backend_reports_a_terminal_that_does_not_answer(terminal):
 def test_can_backend_needs_every_channel_mapped():
     with pytest.raises(BhaError, match=r"channel_map: no terminal channel for wrist"):
         CanBackend(CanSettings(), (*BELLOWS_NAMES, "wrist"), 0.05)
+
+
+def test_vent_after_a_failed_link_is_queued_said_and_applied_when_the_terminal_answers(terminal):
+    emulator, _ = terminal
+    params = {**UNSET_CAN, "interface": "virtual", "channel": emulator.channel, "reply_id": REPLY_ID}
+    settings = settings_from_parameters(params, base=CanSettings())
+    backend = CanBackend(settings, BELLOWS_NAMES, 0.05, backoff=Backoff(first_s=0.05, max_s=0.1, max_attempts=3))
+    backend.configure()
+    backend.activate()
+    try:
+        backend.forward(np.full(6, 5e4))
+        wait_until(lambda: emulator.setpoints_mbar[:6] == [500] * 6, 5, "0.5 bar on the terminal")
+        wait_until(lambda: (backend.take_readback_pa() is not None) and backend._last_mbar == [500] * 6 + [0, 0],
+                   5, "its read-back")
+        emulator.silent = True
+        wait_until(lambda: backend.health().values["link_state"] == "failed", 30, "the link giving up")
+        backend.forward(np.zeros(6))  # what the gateway forwards on ~/vent
+        blocked = backend.vent_blocked()
+        assert blocked is not None and "vent queued" in blocked and "last read at max 500 mbar" in blocked
+        assert emulator.setpoints_mbar[:6] == [500] * 6  # still inflated: the reply said so
+        emulator.silent = False  # the link is back: the vent goes out without any enable
+        wait_until(lambda: emulator.setpoints_mbar == [0] * 8, 10, "the queued vent on the terminal")
+        assert backend.vent_blocked() is None
+    finally:
+        backend.close()

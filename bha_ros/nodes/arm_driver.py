@@ -22,8 +22,12 @@ from rclpy.wait_for_message import wait_for_message
 from std_msgs.msg import String
 
 from bha_ros.errors import BhaError
+from bha_ros.nodes.parameters import ParamSpec
 
 DEFAULT_DRIVER_WAIT_S = 1.0
+DRIVER_CHECK = ParamSpec("driver_check", DEFAULT_DRIVER_WAIT_S, "Before driving the arm (gateway: on activation; "
+                         "simulator: at start) look this long for another node driving this namespace's arm and "
+                         "refuse if one answers, s; 0 = no check", minimum=0.0, maximum=30.0, read_only=True)
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
 

@@ -94,9 +94,7 @@ PARAMS = (
               maximum=0x7FF, read_only=True),
     ParamSpec("poll_rate", 20.0, "Read-back rate of the terminal's pressures, Hz", minimum=0.5, maximum=200.0,
               read_only=True),
-    ParamSpec("driver_check", arm_driver.DEFAULT_DRIVER_WAIT_S, "Activation first looks this long for another "
-              "gateway driving the arm (latched arm_driver topic) and refuses if one answers, s; 0 = no check",
-              minimum=0.0, maximum=30.0, read_only=True),
+    arm_driver.DRIVER_CHECK,
     AUTOSTART,
 )
 
@@ -292,7 +290,7 @@ class PressureCommandNode(LifecycleNode):
             source, stamp_ns, refused is None, "" if refused is None else refused.reason.value,
             "accepted" if refused is None else refused.message, self.gateway.owner or ""), now))
         if refused is not None:
-            self.rejections.warn(refused.reason.value, f"set-point from {source} rejected ({refused.reason.value}): "
+            self.rejections.warn(refused.reason.value, f"set-point rejected ({refused.reason.value}) from {source}: "
                                  f"{refused.message}; last valid command stays in force")
             return
         self._advance()

@@ -4,7 +4,8 @@ Subscribes `sim/pressure_command` (BellowsPressures) and `tip_wrench` (WrenchSta
 publishes `pressure` (measured, after the valve model), `arm_state`, `tip_pose`,
 `joint_states`, `markers`, `/tf` (base -> plates -> tip, at the arm_state rate and stamps),
 `/tf_static` (mount -> base), `robot_description` (latched URDF), optionally `/clock`, and
-`/diagnostics` (all of them ground truth), and the arm's own sensors as the hardware reports
+`/diagnostics` (all of them ground truth), the latched claim `sim/arm_driver` (a second
+simulator in the namespace refuses to start), and the arm's own sensors as the hardware reports
 them, `pressure_readback` and `string_pots` (bha_ros.nodes.simulated_sensors); its own
 (private) services `~/reset` (std_srvs/Trigger) and `~/pause` (std_srvs/SetBool).
 
@@ -39,7 +40,7 @@ from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.model.interface import ArmSnapshot
 from bha_ros.model.valves import ValveModel
-from bha_ros.nodes import DEFAULT_NAMESPACE, convert
+from bha_ros.nodes import DEFAULT_NAMESPACE, arm_driver, convert
 from bha_ros.nodes.model_files import model_config_path
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
@@ -79,6 +80,7 @@ PARAMS = (
     ParamSpec("mount_rpy", [0.0, 0.0, 0.0], "Orientation of <prefix>base in mount_frame: roll, pitch, yaw, rad",
               read_only=True),
     ParamSpec("start_paused", False, "Start with the simulation paused", read_only=True),
+    arm_driver.DRIVER_CHECK,
 ) + SENSOR_PARAMS + TERMINAL_PARAMS
 
 # Marker sizes, for drawing only: the bellows' mean radius (Behl et al. 2012, Table 1) and
@@ -93,6 +95,9 @@ class SimulatorNode(Node):
     def __init__(self) -> None:
         super().__init__("simulator", namespace=DEFAULT_NAMESPACE)
         self.p = declare_all(self, PARAMS)
+        # One simulated arm per namespace: a second simulator would publish a second arm's state
+        # on the same topics (latched sim/arm_driver; bha_ros.nodes.arm_driver).
+        self._driver_claim = arm_driver.claim(self, "sim/arm_driver", self.p["driver_check"], what="simulated")
         config = model_config_path(self.p["model"], self.p["model_config"])
         overrides = {"dt_s": self.p["dt"]} if self.p["dt"] > 0 else {}
         self.model = build_model(config, **overrides)

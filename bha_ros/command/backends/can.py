@@ -14,7 +14,7 @@ import numpy as np
 
 from bha_ros.can.bus_options import bus_settings
 from bha_ros.can.channel_map import ChannelMap
-from bha_ros.can.link import LinkState, TerminalLink
+from bha_ros.can.link import Backoff, LinkState, TerminalLink
 from bha_ros.can.settings import CanSettings
 from bha_ros.can.transport import TransportError, ValveTerminalClient
 from bha_ros.command.backend import BackendHealth, BackendWiring, GatewayBackend, HealthLevel
@@ -42,6 +42,7 @@ class CanBackend(GatewayBackend):
         channel_names: the gateway's channels; each must be in the channel map. Mapped
             terminal channels that the gateway does not drive stay vented.
         poll_period_s: read-back period, s.
+        backoff: the link's recovery schedule (default: the link's own; tests shorten it).
     """
 
     name = "can"
@@ -49,7 +50,8 @@ class CanBackend(GatewayBackend):
     readback_topic = "pressure"
     autostart_default = False  # hardware: configured and activated by hand (bha lifecycle)
 
-    def __init__(self, settings: CanSettings, channel_names: tuple[str, ...], poll_period_s: float) -> None:
+    def __init__(self, settings: CanSettings, channel_names: tuple[str, ...], poll_period_s: float,
+                 backoff: Backoff | None = None) -> None:
         missing = [n for n in channel_names if n not in settings.channel_map.names]
         if missing:
             raise BhaError(f"channel_map: no terminal channel for {', '.join(missing)}")
@@ -57,6 +59,7 @@ class CanBackend(GatewayBackend):
         self.channel_map: ChannelMap = settings.channel_map
         self.channel_names = channel_names
         self.poll_period_s = float(poll_period_s)
+        self._backoff = backoff
         self.terminal: ValveTerminalClient | None = None
         self.link: TerminalLink | None = None
         self._errors: list[str] = []
@@ -104,7 +107,7 @@ class CanBackend(GatewayBackend):
                 except TransportError:
                     pass  # the activation fails anyway, with the first error
             raise BhaError(f"{self.describe()} did not start its closed loop and vent: {exc}") from None
-        self.link = TerminalLink(terminal, poll_period_s=self.poll_period_s).start()
+        self.link = TerminalLink(terminal, poll_period_s=self.poll_period_s, backoff=self._backoff).start()
 
     def forward(self, command_pa: np.ndarray) -> None:
         if self.link is None:
