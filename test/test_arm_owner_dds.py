@@ -5,6 +5,7 @@ a second gateway or simulator in the namespace refuses; shutdown ends the gatewa
 configure tells its reason to `bha lifecycle`."""
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import threading
@@ -166,7 +167,10 @@ def test_a_second_bringup_in_the_namespace_exits_with_the_reason(ros_domain_id, 
         second = subprocess.run([sys.executable, "-m", "bha_ros", "bringup", "--model", "paper", "--log-dir",
                                  str(tmp_path / "second")], env=env, capture_output=True, text=True, timeout=120)
         assert second.returncode == 1, second.stderr
-        assert "exited with status 2 (arm /bha already " in second.stderr, second.stderr
+        # Whichever of its nodes finds the first suite's first: the gateway or the simulator.
+        assert re.search(r"bha bringup: (pressure_command|simulator) exited with status 2 \((activate failed: )?"
+                         r"arm /bha already (driven|simulated) by /bha/(pressure_command|simulator) \(pid \d+ ",
+                         second.stderr), second.stderr
         assert first.poll() is None
     finally:
         probe.close()
