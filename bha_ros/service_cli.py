@@ -27,7 +27,9 @@ def register(subparsers) -> None:
         "vent", help="vent the arm through the gateway (slew-limited to 0 bar)",
         description="Calls pressure_command's ~/vent service: the gateway ramps every bellows to 0 Pa at "
                     "its slew rate (about 0.15 s from 1.5 bar) and holds it there until a new set-point "
-                    "arrives. For a stop that refuses set-points too, use `bha enable off`.")
+                    "arrives. When the vent cannot reach the arm now (a CAN link that failed) it says so and "
+                    "exits 2; the vent stays queued and goes out as soon as the terminal answers. For a stop "
+                    "that refuses set-points too, use `bha enable off`.")
     add_namespace(v, help="namespace of the gateway")
     _add_wait(v)
     v.set_defaults(handler=_vent)
@@ -50,7 +52,7 @@ def _switch(args, node_name: str, service: str, srv_type, request) -> int:
         finally:
             node.destroy_node()
     if not reply.success:
-        raise BhaError(f"{name} refused: {reply.message}")
+        raise BhaError(f"{name}: {reply.message}")  # the node's reply says what did not happen
     print(f"{node_name}: {reply.message}", file=sys.stderr)
     return 0
 

@@ -34,6 +34,8 @@ HALF_W, HALF_H = 0.11, 0.05  # box half sizes, axes units
 _COMMON_EDGES = [
     ("you / bha send", "pressure_command", "pressure_setpoint", "external"),
     ("controller", "pressure_command", "pressure_setpoint", "topic"),
+    ("pressure_command", "controller", "setpoint_status", "topic"),
+    ("pressure_command", "you / bha send", "setpoint_status", "external"),
     ("you / bha send", "controller", "tip_target, move_tip\n(action: bha move)", "external"),
 ]
 GRAPH = {
