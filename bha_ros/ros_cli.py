@@ -102,8 +102,9 @@ def _send(args) -> int:
         deadline = time.monotonic() + args.wait
         while pub.get_subscription_count() == 0 or status.get_publisher_count() == 0:
             if time.monotonic() > deadline:
-                raise BhaError(f"no subscriber on {topic} after {args.wait} s: is pressure_command running "
-                               f"(in ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')})?")
+                domain = os.environ.get("ROS_DOMAIN_ID", "0")
+                raise BhaError(f"no subscriber on {topic} (or no setpoint_status publisher) after {args.wait} s: "
+                               f"is pressure_command running (in ROS_DOMAIN_ID {domain})?")
             time.sleep(0.05)
         msg = BellowsPressures(names=list(args.names or []), pressures=pressures_pa, source=source,
                                take_over=args.take_over)

@@ -211,10 +211,10 @@ def test_running_the_suite_and_recording(user):
         probe.subscribe(BellowsPressures, "/bha/sim/pressure_command")
 
         send = user(lines.take("bha send --bar 1.0 0 0 0 0.5 0 --hold 3"))
-        count = int(send.finish(r"^sent 1 0 0 0 0.5 0 bar to /bha/pressure_setpoint \((\d+) messages\)$").group(1))
+        count = int(send.finish(r"^accepted: 1 0 0 0 0.5 0 bar on /bha/pressure_setpoint \((\d+) messages\)$").group(1))
         assert count >= 10  # 3 s at 10 Hz, less the start-up
         assert any(np.allclose(m.pressures, held) for m in probe.messages("/bha/sim/pressure_command"))
-        user(lines.take("bha send --bar 0 0 0 0 0 0")).finish(r"^sent 0 0 0 0 0 0 bar to /bha/pressure_setpoint$")
+        user(lines.take("bha send --bar 0 0 0 0 0 0")).finish(r"^accepted: 0 0 0 0 0 0 bar on /bha/pressure_setpoint$")
         wait_until(lambda: np.allclose(_forwarded(probe), 0.0), 15, "the gateway to vent")
 
         name, command, code = _own_node_script()
