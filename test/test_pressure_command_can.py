@@ -177,3 +177,22 @@ def test_silent_bus_does_not_hold_up_setpoints(can_graph):
     emulator.silent = False
     expected = [200] * 6 + [0, 0]  # the last set-point, 20 000 Pa, reaches the terminal
     wait_until(lambda: emulator.setpoints_mbar == expected, 15, "current command applied after the silence")
+
+
+def test_vent_on_a_link_that_does_not_answer_says_so_and_goes_out_when_it_does(can_graph):
+    from std_srvs.srv import Trigger
+
+    emulator, gateway, pub, _, diags, _ = can_graph
+    pub.publish(BellowsPressures(pressures=[v * 1e5 for v in SETPOINT_BAR]))
+    wait_until(lambda: emulator.setpoints_mbar == EXPECTED_MBAR, 10, "set-point on the terminal")
+    wait_until(lambda: gateway.backend._last_mbar is not None and max(gateway.backend._last_mbar) >= 1100, 10,
+               "the read-back of the set-point")
+    emulator.silent = True
+    wait_until(lambda: gateway.backend.link.status().state.value != "running", 15, "the link losing the terminal")
+    reply = gateway._on_vent(Trigger.Request(), Trigger.Response())
+    assert not reply.success, reply.message
+    assert "vent queued, applied as soon as the terminal answers" in reply.message
+    assert "terminal last read at max 1" in reply.message  # 1.2 bar channel, read back near 1200 mbar
+    assert emulator.setpoints_mbar == EXPECTED_MBAR
+    emulator.silent = False
+    wait_until(lambda: emulator.setpoints_mbar == [0] * 8, 15, "the queued vent on the terminal")
