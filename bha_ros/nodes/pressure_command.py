@@ -286,14 +286,14 @@ class PressureCommandNode(LifecycleNode):
         result = self.gateway.on_setpoint(list(msg.names), list(msg.pressures), stamp_s, now,
                                           self._stamp_clock(), source=source, take_over=bool(msg.take_over))
         refused = result if isinstance(result, Rejection) else None
+        if refused is None:
+            self._advance()  # the command first, the verdict after it
+        else:
+            self.rejections.warn(refused.reason.value, f"set-point rejected ({refused.reason.value}) from {source}: "
+                                 f"{refused.message}; last valid command stays in force")
         self._publish_verdicts(self.verdicts.add(Verdict(
             source, stamp_ns, refused is None, "" if refused is None else refused.reason.value,
             "accepted" if refused is None else refused.message, self.gateway.owner or ""), now))
-        if refused is not None:
-            self.rejections.warn(refused.reason.value, f"set-point rejected ({refused.reason.value}) from {source}: "
-                                 f"{refused.message}; last valid command stays in force")
-            return
-        self._advance()
 
     def _publish_verdicts(self, verdicts: list[Verdict]) -> None:
         for v in verdicts:
