@@ -113,6 +113,8 @@ def test_bha_send_reports_a_refusal_of_an_inactive_gateway_and_shutdown_ends_the
     assert "inactive -> finalized" in out.stderr, out.stderr
     process = nodes.node("pressure_command").process
     assert process.wait(timeout=10) == 0, nodes.log("pressure_command")
+    wait_until(lambda: ("pressure_command", "/bha") not in probe.node.get_node_names_and_namespaces(), 15,
+               "the finalized gateway gone from the graph")
     out = bha(ros_domain_id, "vent", "--wait", "1")
     assert out.returncode == 2 and "no service /bha/pressure_command/vent" in out.stderr, out.stderr
 
