@@ -55,10 +55,13 @@ def point_stamped(xyz: Sequence[float], stamp_ns: int, frame_id: str = "base") -
     return _types()[POINT_STAMPED](header=header(stamp_ns, frame_id), point=point(xyz))
 
 
-def bellows_pressures(names: Sequence[str], pressures_pa: Sequence[float] | np.ndarray, stamp_ns: int) -> object:
-    """bha_msgs/BellowsPressures, gauge Pa."""
+def bellows_pressures(names: Sequence[str], pressures_pa: Sequence[float] | np.ndarray, stamp_ns: int,
+                      source: str = "", take_over: bool = False) -> object:
+    """bha_msgs/BellowsPressures, gauge Pa; ``source``/``take_over`` as a set-point's (empty/false
+    on every other topic)."""
     return _types()[BELLOWS_PRESSURES](
-        header=header(stamp_ns, ""), names=list(names), pressures=np.asarray(pressures_pa, dtype=np.float64)
+        header=header(stamp_ns, ""), names=list(names), pressures=np.asarray(pressures_pa, dtype=np.float64),
+        source=source, take_over=take_over,
     )
 
 
