@@ -103,8 +103,8 @@ def main(argv: list[str] | None = None) -> int:
     FigureCanvasAgg(fig)
     for ax, backend in zip(fig.subplots(1, 2), ("sim", "can")):
         _draw(ax, backend)
-    fig.text(0.5, 0.02, "solid: topic or CAN link; dashed: from or to tools outside the suite; dotted: the recorder takes "
-             "every topic under the namespace. All topics relative to the namespace (default /bha).",
+    fig.text(0.5, 0.02, "solid: topic or CAN link; dashed: from or to tools outside the suite; dotted: the recorder "
+             "takes every topic under the namespace. All topics relative to the namespace (default /bha).",
              ha="center", fontsize=8)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     args.out.parent.mkdir(parents=True, exist_ok=True)
