@@ -93,10 +93,19 @@ def _run_suite(options: SuiteOptions, log_dir: Path | None) -> int:
                         print(f"bha bringup: pressure_command exited with status {code}; the terminal is "
                               "vented before anything else stops", file=sys.stderr)
                         vent_first(options, lambda t: suite.wait("gateway_watchdog", t), _say)
-                    print(f"bha bringup: {name} exited with status {code}; stopping the rest", file=sys.stderr)
+                    print(f"bha bringup: {name} exited with status {code}{_why(suite, name)}; stopping the rest",
+                          file=sys.stderr)
                     break
                 time.sleep(0.05)
         except KeyboardInterrupt:
             print("bha bringup: stopping", file=sys.stderr)
         suite.stop()
     return status
+
+
+def _why(suite: Suite, name: str) -> str:
+    """The child's one-line error from its log (with --log-dir; without, it is on our stderr)."""
+    if suite.log_dir is None:
+        return ""
+    lines = [line for line in suite.log(name).splitlines() if f"[{name}] error: " in line]
+    return f" ({lines[-1].split('] error: ', 1)[1]})" if lines else ""

@@ -13,7 +13,8 @@ from geometry_msgs.msg import PoseStamped
 
 from bha_ros.bag import BagReader
 from bha_ros.model.build import build_model
-from ros_harness import NodeProcesses, Probe, node_env, wait_until
+from ros_harness import NodeProcesses, Probe, node_env
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 

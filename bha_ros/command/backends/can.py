@@ -14,7 +14,7 @@ import numpy as np
 
 from bha_ros.can.bus_options import bus_settings
 from bha_ros.can.channel_map import ChannelMap
-from bha_ros.can.link import LinkState, TerminalLink
+from bha_ros.can.link import Backoff, LinkState, TerminalLink
 from bha_ros.can.settings import CanSettings
 from bha_ros.can.transport import TransportError, ValveTerminalClient
 from bha_ros.command.backend import BackendHealth, BackendWiring, GatewayBackend, HealthLevel
@@ -42,6 +42,7 @@ class CanBackend(GatewayBackend):
         channel_names: the gateway's channels; each must be in the channel map. Mapped
             terminal channels that the gateway does not drive stay vented.
         poll_period_s: read-back period, s.
+        backoff: the link's recovery schedule (default: the link's own; tests shorten it).
     """
 
     name = "can"
@@ -49,7 +50,8 @@ class CanBackend(GatewayBackend):
     readback_topic = "pressure"
     autostart_default = False  # hardware: configured and activated by hand (bha lifecycle)
 
-    def __init__(self, settings: CanSettings, channel_names: tuple[str, ...], poll_period_s: float) -> None:
+    def __init__(self, settings: CanSettings, channel_names: tuple[str, ...], poll_period_s: float,
+                 backoff: Backoff | None = None) -> None:
         missing = [n for n in channel_names if n not in settings.channel_map.names]
         if missing:
             raise BhaError(f"channel_map: no terminal channel for {', '.join(missing)}")
@@ -57,9 +59,11 @@ class CanBackend(GatewayBackend):
         self.channel_map: ChannelMap = settings.channel_map
         self.channel_names = channel_names
         self.poll_period_s = float(poll_period_s)
+        self._backoff = backoff
         self.terminal: ValveTerminalClient | None = None
         self.link: TerminalLink | None = None
         self._errors: list[str] = []
+        self._last_mbar: list[int] | None = None  # the newest read-back, terminal order
         # Which entry of the gateway's command feeds each terminal channel (None: vented).
         self._source = [channel_names.index(n) if n in channel_names else None for n in self.channel_map.names]
 
@@ -103,7 +107,7 @@ class CanBackend(GatewayBackend):
                 except TransportError:
                     pass  # the activation fails anyway, with the first error
             raise BhaError(f"{self.describe()} did not start its closed loop and vent: {exc}") from None
-        self.link = TerminalLink(terminal, poll_period_s=self.poll_period_s).start()
+        self.link = TerminalLink(terminal, poll_period_s=self.poll_period_s, backoff=self._backoff).start()
 
     def forward(self, command_pa: np.ndarray) -> None:
         if self.link is None:
@@ -137,12 +141,26 @@ class CanBackend(GatewayBackend):
         mbar = self.link.take_readback() if self.link is not None else None
         if mbar is None:
             return None
+        self._last_mbar = list(mbar)
         by_name = dict(zip(self.channel_map.names, self.channel_map.from_terminal_mbar(mbar)))
         return np.array([by_name[n] for n in self.channel_names], dtype=float)
 
     def rearm(self) -> None:
         if self.link is not None:
             self.link.rearm()
+
+    def vent_blocked(self) -> str | None:
+        """A vent is the one command worth reaching a failed link for: it re-arms the link (the
+        vent is its desired set-point, sent once the terminal answers)."""
+        if self.link is None:
+            return None
+        self.link.rearm()
+        link = self.link.status()
+        if link.state is LinkState.RUNNING:
+            return None
+        held = "unknown" if self._last_mbar is None else f"max {max(self._last_mbar)} mbar"
+        return (f"CAN link {link.state.value} ({link.message}): vent queued, applied as soon as the terminal "
+                f"answers; terminal last read at {held}")
 
     def health(self) -> BackendHealth:
         if self.link is None:
