@@ -21,7 +21,7 @@ def build_model(config_path: str | Path, **overrides) -> ArmModel:
     root = Section.from_file(config_path)
     kind = root.string("model", allowed=MODEL_KINDS)
     if kind == "paper":
-        from bha_ros.model.paper import from_config as paper_from_config
+        from bha_ros.model.paper_config import from_config as paper_from_config
         return paper_from_config(root, **overrides)
     from bha_ros.model.full import from_config as full_from_config
     return full_from_config(root, **overrides)

@@ -5,6 +5,9 @@ A model never hands out a state that is not finite or lies outside the bounds it
 instead and the model keeps its last good state, so a caller (the simulator node, the CLI)
 stops on a clear message rather than passing NaN or an absurd shape on as a result.
 
+Bellows pressures are gauge pressures, each finite, at least 0 and at most the model's
+upper limit (the full model's hardware range; the paper model has none).
+
 Tip wrenches are loads a hand or a gripped object can put on the arm; anything larger is
 refused at the interface as a mistake, not integrated:
     |force| <= TIP_FORCE_LIMIT_N (100 N, twenty times the arm's weight),
@@ -17,6 +20,7 @@ import math
 import numpy as np
 
 from bha_ros.errors import BhaError
+from bha_ros.names import BELLOWS_NAMES
 
 TIP_FORCE_LIMIT_N = 100.0
 TIP_MOMENT_LIMIT_NM = 10.0
@@ -27,6 +31,50 @@ class NumericalFault(BhaError):
     """A step or solve produced a state that is not finite or outside the model's bounds;
     the message names the quantity, its value and the bound. The model's state is the last
     good one; `reset` starts again."""
+
+
+def check_pressures(pressures_pa, high_pa: float = math.inf) -> np.ndarray:
+    """The six bellows pressures (order BELLOWS_NAMES) as a new (6,) float array, Pa gauge.
+
+    Raises:
+        BhaError: not 6 numbers, or a value not finite, below 0 or above high_pa: with a
+            finite high_pa the message names the first such bellows, its value and the
+            range, else it lists the values.
+    """
+    try:
+        p = np.array(pressures_pa, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise BhaError(f"pressures must be 6 numbers in Pa, got {pressures_pa!r}") from None
+    if p.shape != (len(BELLOWS_NAMES),):
+        raise BhaError(f"pressures must be {len(BELLOWS_NAMES)} values (order {', '.join(BELLOWS_NAMES)}), "
+                       f"got {p.size}")
+    values = p.tolist()  # six Python floats: checked faster than by numpy reductions
+    if min(values) >= 0.0 and max(values) <= high_pa and math.isfinite(sum(values)):  # sum: NaN or inf if one is
+        return p
+    if not math.isfinite(high_pa):
+        raise BhaError(f"pressures must be finite gauge pressures >= 0 Pa, got {values}")
+    for name, value in zip(BELLOWS_NAMES, values):
+        if not (math.isfinite(value) and 0.0 <= value <= high_pa):
+            raise BhaError(f"pressure of {name} is {value:g} Pa; allowed: 0 to {high_pa:g} Pa gauge")
+    return p  # only a sum beyond the float range got here: every value is allowed
+
+
+def check_pressure_block(pressures_pa, high_pa: float = math.inf) -> np.ndarray:
+    """(steps, 6) pressures as a new float array, each row checked as check_pressures does.
+
+    Raises:
+        BhaError: not a non-empty (steps, 6) array of numbers, or a row check_pressures refuses.
+    """
+    try:
+        p = np.array(pressures_pa, dtype=float)
+    except (TypeError, ValueError):
+        raise BhaError(f"pressures must be (steps, {len(BELLOWS_NAMES)}) numbers in Pa, got {pressures_pa!r}") from None
+    if p.ndim != 2 or p.shape[1] != len(BELLOWS_NAMES) or len(p) == 0:
+        raise BhaError(f"pressures must be (steps, {len(BELLOWS_NAMES)}) values in Pa, got shape {p.shape}")
+    if not (p.min() >= 0.0 and p.max() <= high_pa and math.isfinite(p.sum())):
+        for row in p:
+            check_pressures(row, high_pa)  # raises, naming the values
+    return p
 
 
 def check_tip_wrench(tip_wrench) -> np.ndarray:

@@ -30,13 +30,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
 from bha_ros.model import banded, health, paper_kernel
 from bha_ros.model.interface import BELLOWS_NAMES, ArmSnapshot, Trajectory
 from bha_ros.model.modal import eigenvalues_rad2_s2, frequencies_hz
 from bha_ros.model.newmark import HHTCoefficients, HHTIntegrator, ModalRunner
-from bha_ros.model.planar import MASS_MATRICES, BeamSpec, PlanarStructure
+from bha_ros.model.planar import BeamSpec, PlanarStructure
 
 # Joints of the arm: the clamped base and the two section plates.
 BASE, PLATE_1, PLATE_2 = 0, 1, 2
@@ -231,16 +230,9 @@ class PaperModel:
 
     # ---- inputs -------------------------------------------------------------------------
     def _pressures(self, pressures_pa: np.ndarray | None) -> np.ndarray:
-        if pressures_pa is None:
-            return self.params.pressures_pa
-        p = np.array(pressures_pa, dtype=float)  # a copy: the model keeps it as its state
-        if p.shape != (len(BELLOWS_NAMES),):
-            raise BhaError(f"pressures must be {len(BELLOWS_NAMES)} values (Pa, order "
-                           f"{', '.join(BELLOWS_NAMES)}), got shape {p.shape}")
-        values = p.tolist()  # Python floats: checked faster than by numpy reductions
-        if not (min(values) >= 0.0 and math.isfinite(sum(values))):  # the sum is NaN or inf if a value is
-            raise BhaError(f"pressures must be finite gauge pressures >= 0 Pa, got {p.tolist()}")
-        return p
+        """The given pressures checked (a new array: the model keeps it as its state), or the
+        configured ones if None."""
+        return self.params.pressures_pa if pressures_pa is None else health.check_pressures(pressures_pa)
 
     def _state_for(self, pressures_pa: np.ndarray) -> _PressureState:
         key = pressures_pa.tobytes()
@@ -368,7 +360,7 @@ class PaperModel:
             BhaError: bad input (nothing is integrated). NumericalFault: a step's state is
                 outside the model's bounds (the model keeps the state before that step).
         """
-        p = self._pressure_block(pressures_pa)
+        p = health.check_pressure_block(pressures_pa)
         f = self.load(tip_wrench)
         if self.compiled:
             self._advance_compiled(p, f)
@@ -377,20 +369,10 @@ class PaperModel:
                 self._step_numpy(row, f)
         return self.snapshot()
 
-    def _pressure_block(self, pressures_pa) -> np.ndarray:
-        p = np.array(pressures_pa, dtype=float)
-        if p.ndim != 2 or p.shape[1] != len(BELLOWS_NAMES) or len(p) == 0:
-            raise BhaError(f"pressures must be (steps, {len(BELLOWS_NAMES)}) values in Pa, got shape {p.shape}")
-        values = p.ravel().tolist()  # Python floats: checked faster than by numpy reductions
-        if not (min(values) >= 0.0 and math.isfinite(sum(values))):  # the sum is NaN or inf if a value is
-            bad = next(row for row in p if not (row.min() >= 0.0 and math.isfinite(row.max())))
-            self._pressures(bad)  # raises, naming the values
-        return p
-
     def run(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> Trajectory:
         """As `advance`, recording the tip after every step (the bellows lengths are
         constant: this model is inextensible)."""
-        p = self._pressure_block(pressures_pa)
+        p = health.check_pressure_block(pressures_pa)
         f = self.load(tip_wrench)
         steps = len(p)
         time0 = self._time_s
@@ -541,71 +523,10 @@ class PaperModel:
                            tip_velocity=velocity, extra=extra)
 
 
-def from_config(root: Section, *, elements_per_bellows: int | None = None, mass: str | None = None,
-                pressure_pa: float | None = None, flow_velocity_m_s: float | None = None,
-                dt_s: float | None = None, gravity: bool | None = None) -> PaperModel:
-    """Build the paper model from a config file's root section (see config/paper.yaml).
-
-    Overrides (None keeps the file's value): `elements_per_bellows`; `mass` "lumped" or
-    "consistent"; `pressure_pa` and `flow_velocity_m_s` replace every bellows' value;
-    `dt_s`. `gravity`: the paper model has none, so only None or False are accepted.
-
-    Raises:
-        ConfigError: a key is missing, unknown, mistyped or out of range.
-        BhaError: an override is out of range.
-    """
-    if gravity:
-        raise BhaError("the paper model has no gravity (the seed paper's equations have none); "
-                       "use the full model for gravity")
-    n = len(BELLOWS_NAMES)
-    bellows = root.section("bellows")
-    youngs = bellows.quantity("youngs_modulus", "Pa", minimum=0.0, exclusive_minimum=True)
-    inertia = bellows.quantity("second_moment_of_area", "m^4", minimum=0.0, exclusive_minimum=True)
-    radius = bellows.quantity("mean_radius", "m", minimum=0.0, exclusive_minimum=True)
-    mass_per_length = bellows.quantity("mass_per_length", "kg/m", minimum=0.0, exclusive_minimum=True)
-    length = bellows.quantity("length", "m", minimum=0.0, exclusive_minimum=True)
-    flow_area = bellows.quantity("flow_area", "m^2", minimum=0.0)
-    bellows.finish()
-    fluid_density = root.quantity("fluid_density", "kg/m^3", minimum=0.0)
-    pressures = root.quantity("pressures", "Pa", minimum=0.0, length=n)
-    flows = root.quantity("flow_velocities", "m/s", minimum=0.0, length=n)
-    plate_forces = root.quantity("plate_forces", "N", length=2)
-    mesh = root.section("mesh")
-    elements = mesh.integer("elements_per_bellows", minimum=1, maximum=200)
-    mass_kind = mesh.string("mass_matrix", allowed=MASS_MATRICES)
-    mesh.finish()
-    integ = root.section("time_integration")
-    dt = integ.quantity("dt", "s", minimum=0.0, exclusive_minimum=True, maximum=1.0)
-    rho_inf = integ.quantity("spectral_radius_infinity", "1", minimum=0.5, maximum=1.0)
-    ray_m = integ.quantity("rayleigh_mass", "1/s", minimum=0.0)
-    ray_k = integ.quantity("rayleigh_stiffness", "s", minimum=0.0)
-    integ.finish()
-    root.finish()
-
-    if elements_per_bellows is not None:
-        if not 1 <= elements_per_bellows <= 200:
-            raise BhaError(f"elements per bellows must be between 1 and 200, got {elements_per_bellows}")
-        elements = elements_per_bellows
-    if mass is not None:
-        if mass not in MASS_MATRICES:
-            raise BhaError(f"mass matrix must be one of {', '.join(MASS_MATRICES)}, got {mass!r}")
-        mass_kind = mass
-    if pressure_pa is not None:
-        pressures = np.full(n, _override(pressure_pa, "pressure", "Pa", 0.0))
-    if flow_velocity_m_s is not None:
-        flows = np.full(n, _override(flow_velocity_m_s, "flow velocity", "m/s", 0.0))
-    if dt_s is not None:
-        dt = _override(dt_s, "time step", "s", 0.0, exclusive=True)
-    return PaperModel(PaperParameters(
-        youngs_modulus_pa=youngs, second_moment_m4=inertia, mean_radius_m=radius,
-        mass_per_length_kg_m=mass_per_length, bellows_length_m=length, flow_area_m2=flow_area,
-        fluid_density_kg_m3=fluid_density, pressures_pa=pressures, flow_velocities_m_s=flows,
-        plate_forces_n=plate_forces, elements_per_bellows=elements, mass_matrix=mass_kind,
-        dt_s=dt, rho_inf=rho_inf, rayleigh_mass_1_s=ray_m, rayleigh_stiffness_s=ray_k))
-
-
-def _override(value: float, what: str, unit: str, minimum: float, exclusive: bool = False) -> float:
-    v = float(value)
-    if not math.isfinite(v) or v < minimum or (exclusive and v == minimum):
-        raise BhaError(f"{what} must be a finite number {'>' if exclusive else '>='} {minimum:g} {unit}, got {value}")
-    return v
+def __getattr__(name: str):
+    """`from_config` lives in bha_ros.model.paper_config; model/cli.py still looks it up
+    here (imported on first use: paper_config imports this module)."""
+    if name == "from_config":
+        from bha_ros.model.paper_config import from_config
+        return from_config
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
