@@ -69,7 +69,7 @@ class StepSettings(NamedTuple):
 
 
 class AxialLaw(NamedTuple):
-    """FullParams.axial_law and the element constants in the form kernel.run_steps takes."""
+    """The constants of the axial law (kernel.material_at) per bellows, as the kernels take them."""
 
     ea0: np.ndarray               # (6,) unpressurised EA = k_axial L per bellows, N
     effective_area: float         # m^2

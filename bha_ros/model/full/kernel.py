@@ -25,6 +25,8 @@ the band only, so its cost grows linearly with the mesh. The static solver's mat
 """
 from __future__ import annotations
 
+from enum import IntEnum
+
 import numpy as np
 
 from bha_ros.model.banded import AVAILABLE as AVAILABLE  # re-exported: Structure reads kernel.AVAILABLE
@@ -49,6 +51,17 @@ _KEPT_ITERATIONS = 8
 # by Newton corrections of that size: about 1e-8 m here)
 _LAST_GUESS = 1.0
 _NEAR = 10.0
+
+
+
+class Outcome(IntEnum):
+    """How a compiled step or run of steps ended; the kernels return the int value (numba
+    compiles the members as constants), Python reads it as Outcome(value)."""
+
+    DONE = 0           # every step taken, each new state within the bounds
+    NOT_CONVERGED = 1  # the compiled Newton did not converge: take the step the safeguarded way
+    OUT_OF_BOUNDS = 2  # the new state is outside the bounds: NumericalFault, the state before kept
+
 
 # band_factor keeps a diagonal pivot of the step's Jacobian that is at least this fraction
 # of the largest entry below it in its column (the multipliers then at most 10)
@@ -416,16 +429,54 @@ def state_extremes(x, q, v, end_master, offsets, l0):
 
 
 @njit(cache=True)
+def within_bounds(extremes, bounds):
+    """Whether a state with these state_extremes is within bounds: (smallest strain,
+    largest strain, largest bend (rad), largest node speed (m/s)), a tuple of floats.
+    The one check of every path: compiled in the kernels, its Python original
+    (`within_bounds.py_func`) where Python checks extremes a kernel returned."""
+    finite, low, high, turn, speed = extremes
+    return finite and bounds[0] <= low and high <= bounds[1] and turn <= bounds[2] and speed <= bounds[3]
+
+
+@njit(cache=True)
+def step_matrices(state, inertia, mesh, settings):
+    """The banded matrices hht_step builds at the start of a step from `state`: the mass
+    matrix (inertia.base_mass plus the rotation-dependent blocks, plus the consistent-mass
+    correction if inertia.element_mass is not empty), Rayleigh damping
+    C = damping_mass M + damping_stiffness sym(tangent) and the lead matrix
+    c_a M + (1 + alpha) c_v C of the Newmark increment (c_a = 1 / (beta dt^2),
+    c_v = gamma / (beta dt))."""
+    x0, q0, _, _, _, k0 = state
+    ndof, half = mesh.ndof, mesh.half_band
+    dt, alpha = settings.dt, settings.alpha
+    mass = inertia.base_mass.copy()
+    mass_blocks(mass, q0, inertia, half)
+    if inertia.element_mass.shape[0] > 0:
+        consistent_correction(mass, x0, q0, mesh, inertia.element_mass, half)
+    beta = 0.25 * (1.0 - alpha) ** 2
+    c_a = 1.0 / (beta * dt * dt)
+    c_v = (0.5 - alpha) / (beta * dt)
+    b_half = settings.damping_stiffness * 0.5
+    width = k0.shape[1]
+    damp = np.zeros((ndof, width))
+    lead = np.zeros((ndof, width))
+    for i in range(ndof):
+        for c in range(max(0, half - i), min(2 * half + 1, ndof - i + half)):
+            j = i + c - half
+            damp[i, c] = settings.damping_mass * mass[i, c] + b_half * (k0[i, c] + k0[j, i - j + half])
+            lead[i, c] = c_a * mass[i, c] + (1.0 + alpha) * c_v * damp[i, c]
+    return mass, damp, lead
+
+
+@njit(cache=True)
 def hht_step(state, k_before, inertia, mesh, loads, settings):
     """One HHT-alpha step by Newton with a kept Jacobian (the fast path of
     dynamics.hht_step) from `state` (x, q, v, a, static residual, banded static tangent)
     under the end-of-step `loads` (material, gravity field, dead external forces on the
     DOF; the gravity of the master masses is added here).
 
-    Builds the step's matrices as the Python path does: the mass matrix at the start of
-    the step (inertia.base_mass plus the rotation-dependent blocks, plus the consistent-mass
-    correction if inertia.element_mass is not empty) and Rayleigh damping
-    C = damping_mass M + damping_stiffness sym(tangent), all banded. Newton starts with the
+    Builds the step's matrices as the Python path does (step_matrices: mass, damping, lead
+    at the start of the step, banded). Newton starts with the
     state's tangent in its Jacobian and recomputes it only when an iteration fails to cut
     the residual by settings.contraction or after _KEPT_ITERATIONS iterations with it (a
     tangent costs several residual evaluations: most steps then need none but the one at the
@@ -449,23 +500,12 @@ def hht_step(state, k_before, inertia, mesh, loads, settings):
     for j in range(free.shape[0]):  # weight of the master masses
         for u in range(3):
             ext[6 * j + u] += inertia.mass[free[j]] * g_vec[u]
-    mass = inertia.base_mass.copy()
-    mass_blocks(mass, q0, inertia, half)
-    if inertia.element_mass.shape[0] > 0:
-        consistent_correction(mass, x0, q0, mesh, inertia.element_mass, half)
+    mass, damp, lead = step_matrices(state, inertia, mesh, settings)
     beta = 0.25 * (1.0 - alpha) ** 2
     gamma = 0.5 - alpha
     c_a = 1.0 / (beta * dt * dt)
     c_v = gamma / (beta * dt)
-    b_half = settings.damping_stiffness * 0.5
     width = k0.shape[1]
-    damp = np.zeros((ndof, width))
-    lead = np.zeros((ndof, width))
-    for i in range(ndof):
-        for c in range(max(0, half - i), min(2 * half + 1, ndof - i + half)):
-            j = i + c - half
-            damp[i, c] = settings.damping_mass * mass[i, c] + b_half * (k0[i, c] + k0[j, i - j + half])
-            lead[i, c] = c_a * mass[i, c] + (1.0 + alpha) * c_v * damp[i, c]
     # acc = c_a delta + acc_c and vel = c_v delta + vel_c (Newmark), so the HHT residual
     # M acc + (1 + alpha) (C vel + r) - alpha (C v0 + r0) is lead delta + fixed + (1 + alpha) r:
     # one band product per iteration
@@ -566,7 +606,14 @@ def hht_step(state, k_before, inertia, mesh, loads, settings):
 @njit(cache=True)
 def material_at(mat, law, p):
     """Write the element constants at bellows pressures p (Pa, (6,)) into mat's arrays
-    (the axial law of FullParams.axial_law; see FullArmModel.material)."""
+    (ea, eps_rest, n_stiff; l0, ei, gj do not depend on pressure): the model's one axial law.
+
+    Per bellows, with EA0 = law.ea0 (k_axial L, N) and the linear strain
+    q = p A_eff / EA0: force balance p A_eff = EA0 (eps + eps^2 / (2 eps_s)), the
+    convolutions stiffening linearly with strain, so the free axial strain is
+    eps = 2 q / (1 + sqrt(1 + 2 q / eps_s)) and the stiffness EA = EA0 (1 + eps / eps_s);
+    with eps_s = law.stiffening_strain <= 0 the law is linear, eps = q, EA = EA0. The
+    stiffening tension is p A_s - law.flow_tension (the paper's rho A V^2)."""
     eps = np.empty(6)
     ea = np.empty(6)
     tension = np.empty(6)
@@ -587,30 +634,32 @@ def material_at(mat, law, p):
 
 
 @njit(cache=True)
-def run_steps(state, k_before, inertia, mesh, loads, settings, law, bounds, pressures, first, tip, lengths, tip_x,
-              tip_q, bellows_m):
-    """Steps first, first + 1, ... of a run, step k at the pressures pressures[k] (loads:
-    its material arrays are overwritten per step; gravity and external forces as given),
-    each by hht_step, each state checked against bounds (smallest and largest strain,
-    largest bend, largest speed). Records per step the tip master's position tip_x[k] and
-    rotation tip_q[k] and the bellows lengths bellows_m[k] (sum of the arc lengths of the
-    elements of lengths[b], which lists each bellows' elements).
+def run_steps(state, k_before, arm, pressures, first, record):
+    """Steps first, first + 1, ... of a run, step k at the pressures pressures[k], each by
+    hht_step, each new state checked by within_bounds.
 
-    k_before: as hht_step's, for the first of them.
+    arm: (inertia, mesh, loads, settings, law, bounds) as hht_step and within_bounds take
+    them (loads: its material arrays are overwritten per step by material_at; gravity and
+    external forces as given). record: (tip, bellows_elements, tip_x, tip_q, bellows_m):
+    per step k the tip master's position tip_x[k] and rotation tip_q[k] and the bellows
+    lengths bellows_m[k] (sum of the arc lengths of bellows_elements[b], each bellows'
+    elements) are written. k_before: as hht_step's, for the first of the steps.
 
-    Returns (steps done, why stopped: 0 finished, 1 not converged (the caller takes that
-    step the safeguarded way), 2 the new state is outside the bounds, the state after the
-    last step done (x, q, v, a, residual, tangent), the tangent one step before that state
-    (k_before of the next step), and the rejected state's x, q, v)."""
+    Returns (steps done, Outcome value (DONE; NOT_CONVERGED or OUT_OF_BOUNDS at step
+    `steps done`), the state after the last step done (x, q, v, a, residual, tangent), the
+    tangent one step before that state (k_before of the next step), the rejected state's
+    (x, q, v))."""
+    inertia, mesh, loads, settings, law, bounds = arm
+    tip, lengths, tip_x, tip_q, bellows_m = record
     x, q, v, a, r, k = state
     for s in range(first, pressures.shape[0]):
         material_at(loads.material, law, pressures[s])
         ok, x1, q1, v1, a1, r1, k1, _ = hht_step((x, q, v, a, r, k), k_before, inertia, mesh, loads, settings)
         if not ok:
-            return s, 1, x, q, v, a, r, k, k_before, x1, q1, v1
-        finite, low, high, turn, speed = state_extremes(x1, q1, v1, mesh.end_master, mesh.offsets, loads.material.l0)
-        if not (finite and bounds[0] <= low and high <= bounds[1] and turn <= bounds[2] and speed <= bounds[3]):
-            return s, 2, x, q, v, a, r, k, k_before, x1, q1, v1
+            return s, Outcome.NOT_CONVERGED.value, (x, q, v, a, r, k), k_before, (x1, q1, v1)
+        extremes = state_extremes(x1, q1, v1, mesh.end_master, mesh.offsets, loads.material.l0)
+        if not within_bounds(extremes, bounds):
+            return s, Outcome.OUT_OF_BOUNDS.value, (x, q, v, a, r, k), k_before, (x1, q1, v1)
         k_before = k
         x, q, v, a, r, k = x1, q1, v1, a1, r1, k1
         _, arc = geometry(x, q, mesh)
@@ -623,7 +672,7 @@ def run_steps(state, k_before, inertia, mesh, loads, settings, law, bounds, pres
             for e in range(lengths.shape[1]):
                 acc += arc[lengths[b, e]]
             bellows_m[s, b] = acc
-    return pressures.shape[0], 0, x, q, v, a, r, k, k_before, x, q, v
+    return pressures.shape[0], Outcome.DONE.value, (x, q, v, a, r, k), k_before, (x, q, v)
 
 
 @njit(cache=True)

@@ -20,6 +20,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
+from typing import NoReturn
 
 import numpy as np
 import scipy.linalg as sla
@@ -39,6 +40,7 @@ from bha_ros.model.full.dynamics import (
     step_at_pressures,
     step_settings,
 )
+from bha_ros.model.full.kernel import Outcome
 from bha_ros.model.full.kinematics import Arc, fit_arc
 from bha_ros.model.full.newton import ConvergenceError, NewtonOptions, Tangent, on_pair, solve
 from bha_ros.model.full.params import FullParams
@@ -53,6 +55,9 @@ _BACKBONE_SAMPLES = 4  # points per element for the arc fit
 STRAIN_RANGE = (-0.8, 3.0)
 MAX_ELEMENT_TURN_RAD = 2.0
 MAX_NODE_SPEED_M_S = 50.0
+# kernel.within_bounds' Python original, for extremes a kernel returned to Python (the same
+# check the kernels run compiled, without a call into numba per step)
+_within_bounds = getattr(kernel.within_bounds, "py_func", kernel.within_bounds)
 
 
 @dataclass
@@ -106,7 +111,7 @@ class FullArmModel:
 
     def __init__(self, params: FullParams, gravity: bool = True) -> None:
         self.params = params
-        self.pressure_range_pa = (0.0, float(params.max_pressure_pa))  # what _check_pressures takes
+        self.pressure_range_pa = (0.0, float(params.max_pressure_pa))  # what health.check_pressures takes
         self.dt_s = params.dt_s
         self.structure, self.layout = arm_structure(params)
         world_g = np.array([0.0, 0.0, -params.gravity_m_s2 if gravity else 0.0])
@@ -114,20 +119,19 @@ class FullArmModel:
         n_e = params.elements_per_bellows
         section_of = self.layout.element_bellows // 3
         self._l0 = np.array(params.section_lengths_m)[section_of] / n_e
-        self._flow_tension = (params.air_density_kg_m3 * params.flow_area_m2
-                              * np.asarray(params.flow_velocity_m_s) ** 2)
+        flow_tension = params.air_density_kg_m3 * params.flow_area_m2 * np.asarray(params.flow_velocity_m_s) ** 2
         self._no_speed = np.zeros(0)  # a static state has no velocities to check
-        self._bellows_length = np.repeat(np.asarray(params.section_lengths_m, dtype=float), 3)
         n_el = len(self.layout.element_bellows)
         self._ei = np.full(n_el, params.bending_stiffness_nm2)
         self._gj = np.full(n_el, params.torsional_stiffness_nm2)
         self._law = AxialLaw(
-            ea0=params.axial_stiffness_n_m * self._bellows_length, effective_area=float(params.effective_area_m2),
+            ea0=params.axial_stiffness_n_m * np.repeat(np.asarray(params.section_lengths_m, dtype=float), 3),
+            effective_area=float(params.effective_area_m2),
             stiffening_strain=float(params.axial_stiffening_strain or 0.0),
             stiffening_area=float(params.stiffening_area_m2),
-            flow_tension=np.asarray(self._flow_tension, dtype=float) * np.ones(6),
+            flow_tension=np.asarray(flow_tension, dtype=float) * np.ones(6),
             element_bellows=np.asarray(self.layout.element_bellows))
-        self._bounds = np.array([*STRAIN_RANGE, MAX_ELEMENT_TURN_RAD, MAX_NODE_SPEED_M_S])
+        self._bounds = (*STRAIN_RANGE, MAX_ELEMENT_TURN_RAD, MAX_NODE_SPEED_M_S)  # as kernel.within_bounds takes them
         self._tip = int(self.layout.plate_masters[-1])
         self._plates = self.layout.plate_masters[1:]  # the end plates a snapshot shows
         self._tip_dof = 6 * int(self.structure.dof_of_master[self._tip])
@@ -152,13 +156,11 @@ class FullArmModel:
     # ---- loads ---------------------------------------------------------------------
     def material(self, pressures_pa: np.ndarray) -> ElementMaterial:
         """Element constants at these bellows pressures (Pa, (6,))."""
-        p = np.asarray(pressures_pa, dtype=float)
-        prm = self.params
-        eps, ea = prm.axial_law(p, self._bellows_length)
-        eb = self.layout.element_bellows
-        n_stiff = p * prm.stiffening_area_m2 - self._flow_tension
-        return ElementMaterial(l0=self._l0, ei=self._ei, gj=self._gj, ea=ea[eb], eps_rest=eps[eb],
-                               n_stiff=n_stiff[eb])
+        n_el = len(self._l0)
+        mat = ElementMaterial(l0=self._l0, ei=self._ei, gj=self._gj, ea=np.empty(n_el), eps_rest=np.empty(n_el),
+                              n_stiff=np.empty(n_el))
+        kernel.material_at(mat, self._law, np.asarray(pressures_pa, dtype=float))  # the axial law
+        return mat
 
     def _evaluate(self, p: np.ndarray, wrench: np.ndarray, g_scale: float):
         """Static residual closure: (x, q, tangent) -> (energy or None, residual, tangent)."""
@@ -191,7 +193,7 @@ class FullArmModel:
             ConvergenceError: no equilibrium found (names the pressures).
             NumericalFault: the equilibrium lies outside the model's bounds.
         """
-        p = self._check_pressures(pressures_pa)
+        p = health.check_pressures(pressures_pa, self.params.max_pressure_pa)
         w = self._check_wrench(tip_wrench)
         self._equilibrium(p, w)
         eq = self._eq
@@ -254,7 +256,7 @@ class FullArmModel:
         Implicit differentiation of the equilibrium r(q, p) = 0: dq/dp = -K^-1 dr/dp, with
         dr/dp by central differences of the residual (no extra Newton solves).
         """
-        p = self._check_pressures(pressures_pa)
+        p = health.check_pressures(pressures_pa, self.params.max_pressure_pa)
         w = self._check_wrench(tip_wrench)
         self._equilibrium(p, w)
         x, q, k = self._eq.x, self._eq.q, self._eq_stiffness()
@@ -274,7 +276,8 @@ class FullArmModel:
         (zero if None), from the symmetric part of the tangent and the mass matrix."""
         if not isinstance(count, int) or not 1 <= count <= self.structure.ndof:
             raise BhaError(f"mode count {count!r} not allowed: must be 1..{self.structure.ndof}")
-        p = self._check_pressures(np.zeros(6) if pressures_pa is None else pressures_pa)
+        p = health.check_pressures(np.zeros(6) if pressures_pa is None else pressures_pa,
+                                   self.params.max_pressure_pa)
         self._equilibrium(p, np.zeros(6))
         k = self._eq_stiffness()
         m = self.structure.mass_matrix(self._eq.x, self._eq.q)
@@ -285,7 +288,8 @@ class FullArmModel:
     def reset(self, pressures_pa: np.ndarray | None = None) -> ArmSnapshot:
         """Return to rest at t = 0: the static equilibrium (with gravity) at these pressures,
         zero pressures if None."""
-        p = self._check_pressures(np.zeros(6) if pressures_pa is None else pressures_pa)
+        p = health.check_pressures(np.zeros(6) if pressures_pa is None else pressures_pa,
+                                   self.params.max_pressure_pa)
         self._equilibrium(p, np.zeros(6))
         eq = self._eq
         r0 = self._evaluate(p, np.zeros(6), 1.0)(eq.x, eq.q, False)[1]
@@ -306,50 +310,38 @@ class FullArmModel:
             NumericalFault: the new state is outside the model's bounds (the model keeps
                 the previous state).
         """
-        p = self._check_pressures(pressures_pa)
+        p = health.check_pressures(pressures_pa, self.params.max_pressure_pa)
         w = self._check_wrench(tip_wrench)
+        return self._step(p, w, self._compiled_tries())
+
+    def _compiled_tries(self) -> tuple[np.ndarray, ...]:
+        """The k_before (see kernel.hht_step) of each compiled try of the next step: the
+        one extrapolating from the step before, then, since at a sudden change the
+        extrapolated tangent can mislead Newton, the state's own (a compiled step costs far
+        less than the safeguarded one)."""
+        return (NO_TANGENT,) if self._k_before is NO_TANGENT else (self._k_before, NO_TANGENT)
+
+    def _step(self, p: np.ndarray, w: np.ndarray, tries: tuple[np.ndarray, ...]) -> ArmSnapshot:
+        """The one way a step of dt_s at checked pressures p and wrench w is taken (`step`
+        and `run` call it): compiled with each k_before of tries until one converges, else
+        the safeguarded way (substeps); the new state checked, made current, its snapshot.
+
+        Raises:
+            ConvergenceError, NumericalFault: as `step` (the state is then unchanged).
+        """
         if self.structure.compiled:
-            snap = self._compiled_step(p, w, self._k_before)
-            if snap is None and self._k_before is not NO_TANGENT:
-                # at a sudden change the extrapolated tangent can mislead Newton: once more
-                # with the state's own (a compiled step costs far less than the safeguarded one)
-                snap = self._compiled_step(p, w, NO_TANGENT)
-            if snap is not None:
-                return snap
-        p0, w0 = self._dyn_p, self._dyn_w
-        pieces = 1
-        while True:
-            try:
-                state = self._dyn
-                for i in range(1, pieces + 1):  # the last piece ends at the step's p, w exactly
-                    f = i / pieces
-                    state = self._substep(state, p if i == pieces else p0 + f * (p - p0),
-                                          w if i == pieces else w0 + f * (w - w0), self.dt_s / pieces,
-                                          compiled=pieces > 1)  # the whole step failed compiled
-                break
-            except ConvergenceError:
-                pieces *= 2
-                if pieces > _MAX_SUBSTEPS:
-                    raise ConvergenceError(
-                        f"{self._step_name(p)}: Newton failed even with {_MAX_SUBSTEPS} substeps") from None
-            except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as exc:
-                raise health.NumericalFault(f"{self._step_name(p)}: {exc}") from None
+            for k_before in tries:
+                snap = self._compiled_step(p, w, k_before)
+                if snap is not None:
+                    return snap
+        state, pieces = self._safeguarded_step(p, w)
         arrays = self._checked_arrays(lambda: self._step_name(p), state.x, state.q, state.v)
         self._commit_step(state, p, w, extrapolate=pieces == 1)
         return self._snapshot(state.x, state.q, p, state.v, self._time, {}, arcs=False, arrays=arrays)
 
-    def _commit_step(self, state: DynamicState, p: np.ndarray, w: np.ndarray, extrapolate: bool) -> None:
-        """Make state, reached by one step of dt_s at pressures p and wrench w, the current
-        one; extrapolate: the state before it is one step of dt_s back (its tangent serves the
-        next step's first Jacobian; not after substeps)."""
-        self._k_before = self._dyn.tangent if extrapolate else NO_TANGENT
-        self._dyn = state
-        self._dyn_p, self._dyn_w = p.copy(), w.copy()
-        self._time += self.dt_s
-
     def _compiled_step(self, p: np.ndarray, w: np.ndarray, k_before: np.ndarray) -> ArmSnapshot | None:
-        """The step as one call of dynamics.step_and_snapshot (step, state check and snapshot
-        arrays), the fast path of `step`, its first Jacobian extrapolated with k_before (see
+        """The step as one call of dynamics.step_and_snapshot (step, state extremes and
+        snapshot arrays), its first Jacobian extrapolated with k_before (see
         kernel.hht_step); None if its Newton did not converge (the state is then unchanged).
 
         Raises:
@@ -360,13 +352,66 @@ class FullArmModel:
         ok, *end, extremes, nodes, lengths, poses, rotvec = step_and_snapshot(
             tuple(self._dyn), k_before, args.inertia, args.mesh, args.material, args.law, p, self.gravity_base,
             args.external, args.settings, args.shown)
-        if not ok:
-            return None
         state = DynamicState(*end)
-        self._check_state(lambda: self._step_name(p), state.x, state.q, state.v, extremes)
+        outcome = (Outcome.NOT_CONVERGED if not ok else
+                   Outcome.DONE if _within_bounds(extremes, self._bounds) else Outcome.OUT_OF_BOUNDS)
+        if not self._settle(outcome, lambda: self._step_name(p), (state.x, state.q, state.v), extremes):
+            return None
         self._commit_step(state, p, w, extrapolate=True)
         return self._snapshot(state.x, state.q, p, state.v, self._time, {}, arcs=False, arrays=(nodes, lengths, poses),
                               tip_rotvec=rotvec)
+
+    def _settle(self, outcome: Outcome, name: Callable[[], str], rejected: tuple[np.ndarray, np.ndarray, np.ndarray],
+                extremes: tuple | None = None) -> bool:
+        """The one place a compiled step's outcome (in `step` or `run`) is handled: True if
+        DONE, False if NOT_CONVERGED (the caller takes the step another way); OUT_OF_BOUNDS
+        raises. name: the step for the message; rejected: the new state's (x, q, v);
+        extremes: its state_extremes if known.
+
+        Raises:
+            NumericalFault: OUT_OF_BOUNDS, naming the step, the quantity and its bound (the
+                model's state is the one before the step).
+        """
+        if outcome is Outcome.DONE:
+            return True
+        if outcome is Outcome.NOT_CONVERGED:
+            return False
+        self._bounds_fault(name, *rejected, extremes)
+
+    def _safeguarded_step(self, p: np.ndarray, w: np.ndarray) -> tuple[DynamicState, int]:
+        """The step in 1, 2, 4 or 8 pieces (the first split that converges; the loads ramp
+        from the last step's to p, w), each a _substep: the state it ends in, the pieces.
+
+        Raises:
+            ConvergenceError: not even 8 pieces converge. NumericalFault: a linear solve failed.
+        """
+        p0, w0 = self._dyn_p, self._dyn_w
+        pieces = 1
+        while True:
+            try:
+                state = self._dyn
+                for i in range(1, pieces + 1):  # the last piece ends at the step's p, w exactly
+                    f = i / pieces
+                    state = self._substep(state, p if i == pieces else p0 + f * (p - p0),
+                                          w if i == pieces else w0 + f * (w - w0), self.dt_s / pieces,
+                                          compiled=pieces > 1)  # the whole step failed compiled
+                return state, pieces
+            except ConvergenceError:
+                pieces *= 2
+                if pieces > _MAX_SUBSTEPS:
+                    raise ConvergenceError(
+                        f"{self._step_name(p)}: Newton failed even with {_MAX_SUBSTEPS} substeps") from None
+            except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as exc:
+                raise health.NumericalFault(f"{self._step_name(p)}: {exc}") from None
+
+    def _commit_step(self, state: DynamicState, p: np.ndarray, w: np.ndarray, extrapolate: bool) -> None:
+        """Make state, reached by one step of dt_s at pressures p and wrench w, the current
+        one; extrapolate: the state before it is one step of dt_s back (its tangent serves the
+        next step's first Jacobian; not after substeps)."""
+        self._k_before = self._dyn.tangent if extrapolate else NO_TANGENT
+        self._dyn = state
+        self._dyn_p, self._dyn_w = p.copy(), w.copy()
+        self._time += self.dt_s
 
     def _kernel_args(self) -> _CompiledArgs:
         """The compiled step's constant arguments (built on the first compiled step)."""
@@ -389,53 +434,40 @@ class FullArmModel:
     def run(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> Trajectory:
         """As `advance`, recording the tip and the bellows lengths after every step.
 
-        The steps run in one call of kernel.run_steps (no Python per step); a step the
-        compiled Newton does not converge is taken by `step` (safeguarded, substeps) and
-        the run goes on compiled. Without numba every step is a `step` call."""
-        p = self._pressure_block(pressures_pa)
+        The steps run in one call of kernel.run_steps (no Python per step); a step it does
+        not converge is taken by _step (the compiled retry with the state's own tangent,
+        then the safeguarded way) and the run goes on compiled. Without numba every step
+        is a _step call."""
+        p = health.check_pressure_block(pressures_pa, self.params.max_pressure_pa)
         w = self._check_wrench(tip_wrench)
         steps = len(p)
         out = Trajectory(time_s=self._time + self.dt_s * np.arange(1, steps + 1), pressures_pa=p,
                          tip_position_m=np.empty((steps, 3)), tip_rotation=np.empty((steps, 3, 3)),
                          bellows_lengths_m=np.empty((steps, 6)))
+        record = (self._tip, self.layout.bellows_elements, out.tip_position_m, out.tip_rotation, out.bellows_lengths_m)
         st = self.structure
         first = 0
         while first < steps:
-            if not st.compiled:
-                done, why = first, 1
-            else:
-                loads = self.step_loads(p[first], w)
-                settings = self._settings(self.dt_s)
-                done, why, *state, k_before, bad_x, bad_q, bad_v = kernel.run_steps(
-                    self._dyn, self._k_before, st.kernel_inertia, st.kernel_mesh, loads, settings, self._law,
-                    self._bounds, p, first, self._tip, self.layout.bellows_elements, out.tip_position_m,
-                    out.tip_rotation, out.bellows_lengths_m)
+            done, tries = first, self._compiled_tries()
+            if st.compiled:
+                arm = (st.kernel_inertia, st.kernel_mesh, self.step_loads(p[first], w), self._settings(self.dt_s),
+                       self._law, self._bounds)
+                done, why, state, k_before, rejected = kernel.run_steps(self._dyn, self._k_before, arm, p, first,
+                                                                        record)
                 if done > first:
                     self._dyn, self._k_before = DynamicState(*state), k_before
                     self._dyn_p, self._dyn_w = p[done - 1].copy(), w.copy()
                     self._time = float(out.time_s[done - 1])
-                if why == 0:
+                name = partial(self._step_name, p[min(done, steps - 1)])  # done = steps: DONE, no name needed
+                if self._settle(Outcome(why), name, rejected):
                     break
-                if why == 2:
-                    self._check_state(
-                        partial(self._describe, f"time step at t = {self._time + self.dt_s:.4f} s", p[done]),
-                        bad_x, bad_q, bad_v)
-            snap = self.step(p[done], w)  # the safeguarded way (or raises)
+                tries = self._compiled_tries()[1:]  # the first is the try that just failed
+            snap = self._step(p[done], w, tries)
             out.tip_position_m[done] = snap.tip_position_m
             out.tip_rotation[done] = self._dyn.q[self._tip]
             out.bellows_lengths_m[done] = snap.bellows_lengths_m
             first = done + 1
         return out
-
-    def _pressure_block(self, pressures_pa) -> np.ndarray:
-        """(steps, 6) pressures, each row checked as `step` checks one."""
-        p = np.array(pressures_pa, dtype=float)
-        if p.ndim != 2 or p.shape[1] != 6 or len(p) == 0:
-            raise BhaError(f"pressures must be (steps, 6) values in Pa, got shape {p.shape}")
-        if not (p.min() >= 0.0 and p.max() <= self.params.max_pressure_pa):
-            for row in p:
-                self._check_pressures(row)  # raises, naming the bellows and value
-        return p
 
     def _step_name(self, p: np.ndarray) -> str:
         """The current step for messages (built only when one is needed)."""
@@ -546,22 +578,6 @@ class FullArmModel:
                 for s in snapshot.extra["sections"]]
 
     # ---- checks --------------------------------------------------------------------
-    def _check_pressures(self, pressures_pa) -> np.ndarray:
-        try:
-            p = np.asarray(pressures_pa, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise BhaError(f"pressures must be 6 numbers in Pa, got {pressures_pa!r}") from None
-        if p.shape != (6,):
-            raise BhaError(f"pressures must be 6 values (order {', '.join(BELLOWS_NAMES)}), got {p.size}")
-        values = p.tolist()  # six Python floats: faster to check than numpy reductions
-        if min(values) >= 0.0 and max(values) <= self.params.max_pressure_pa and math.isfinite(sum(values)):
-            return p
-        for name, value in zip(BELLOWS_NAMES, p):
-            if not (math.isfinite(value) and 0.0 <= value <= self.params.max_pressure_pa):
-                raise BhaError(f"pressure of {name} is {value:g} Pa; allowed: 0 to "
-                               f"{self.params.max_pressure_pa:g} Pa gauge")
-        return p
-
     def check_tip_wrench(self, tip_wrench: np.ndarray) -> None:
         """Raise BhaError unless the wrench is 6 finite values within the limits of
         bha_ros.model.health (any direction is fine)."""
@@ -574,19 +590,27 @@ class FullArmModel:
     def _check_state(self, name: Callable[[], str], x: np.ndarray, q: np.ndarray, v: np.ndarray | None,
                      extremes: tuple | None = None) -> None:
         """Raise health.NumericalFault (its message starting with name()) unless the state
-        is finite and within the bounds; extremes: its Structure.state_extremes if known."""
-        finite, low, high, turn, speed = extremes or self.structure.state_extremes(
-            x, q, self._no_speed if v is None else v, self._l0)
-        if (finite and STRAIN_RANGE[0] <= low and high <= STRAIN_RANGE[1] and turn <= MAX_ELEMENT_TURN_RAD
-                and speed <= MAX_NODE_SPEED_M_S):
-            return
+        is within the bounds (kernel.within_bounds); extremes: its Structure.state_extremes
+        if known."""
+        v = self._no_speed if v is None else v
+        extremes = extremes or self.structure.state_extremes(x, q, v, self._l0)
+        if not _within_bounds(extremes, self._bounds):
+            self._bounds_fault(name, x, q, v, extremes)
+
+    def _bounds_fault(self, name: Callable[[], str], x: np.ndarray, q: np.ndarray, v: np.ndarray,
+                      extremes: tuple | None) -> NoReturn:
+        """Raise the health.NumericalFault of a state outside the bounds, naming the first
+        quantity beyond its bound (message starting with name()); extremes: the state's
+        Structure.state_extremes if known."""
+        finite, low, high, turn, speed = extremes or self.structure.state_extremes(x, q, v, self._l0)
         what = name()
         if not finite:
-            health.check_finite(what, positions=x, rotations=q, velocities=self._no_speed if v is None else v)
+            health.check_finite(what, positions=x, rotations=q, velocities=v)
         health.check_bound(what, "smallest element strain", low, *STRAIN_RANGE, "")
         health.check_bound(what, "largest element strain", high, *STRAIN_RANGE, "")
         health.check_bound(what, "largest element bend", turn, 0.0, MAX_ELEMENT_TURN_RAD, "rad")
         health.check_bound(what, "largest node speed", speed, 0.0, MAX_NODE_SPEED_M_S, "m/s")
+        raise health.NumericalFault(f"{what}: state outside the model's bounds; state discarded")
 
     @staticmethod
     def _describe(what: str, p: np.ndarray) -> str:

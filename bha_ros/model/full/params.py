@@ -11,8 +11,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-import numpy as np
-
 from bha_ros.errors import BhaError
 
 MASS_MATRICES = ("lumped", "consistent")
@@ -41,7 +39,7 @@ class FullParams:
     mass_per_length_kg_m: float                # of one bellows
     axial_stiffness_n_m: float                 # k_axial of one unpressurised bellows, N/m
     effective_area_m2: float                   # pressure force = p * A_eff
-    axial_stiffening_strain: float | None      # None: linear elongation law (see axial_law)
+    axial_stiffening_strain: float | None      # None: linear elongation law (see kernel.material_at)
     stiffening_area_m2: float                  # paper's stiffening tension p * this area
     flow_area_m2: float                        # area of the air flow, for rho A V^2
     air_density_kg_m3: float
@@ -92,20 +90,3 @@ class FullParams:
                 value = changes.get(attr, getattr(self, attr))
                 changes[attr] = tuple(v * factor for v in value) if isinstance(value, tuple) else value * factor
         return replace(self, **changes)
-
-    def axial_law(self, pressure_pa: np.ndarray, length_m: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Free axial strain eps_a (-) and axial stiffness EA (N) of bellows of reference
-        length `length_m` at these pressures (Pa).
-
-        Force balance p A_eff = k0 L0 (eps + eps^2 / (2 eps_s)): the convolutions stiffen
-        linearly with strain, EA = k0 L0 (1 + eps / eps_s). With eps_s = None the law is
-        linear, eps = p A_eff / (k0 L0), EA = k0 L0.
-        """
-        p = np.asarray(pressure_pa, dtype=float)
-        ea0 = self.axial_stiffness_n_m * length_m
-        q = p * self.effective_area_m2 / ea0  # linear strain
-        if self.axial_stiffening_strain is None:
-            return q, np.full_like(p, ea0)
-        es = self.axial_stiffening_strain
-        eps = 2.0 * q / (1.0 + np.sqrt(1.0 + 2.0 * q / es))  # root of eps + eps^2/(2 es) = q
-        return eps, ea0 * (1.0 + eps / es)
