@@ -15,22 +15,18 @@ RNG = np.random.default_rng(11)
 
 
 def _step_jacobians(elements_per_bellows: int) -> tuple[list[np.ndarray], list[np.ndarray], float, int]:
-    """The lead matrices (c_a M + (1 + alpha) c_v C) and static tangents of hht_step at
-    states along a fast swing, banded, with alpha and the half bandwidth."""
+    """The lead matrices (kernel.step_matrices, as hht_step builds them) and static tangents
+    at states along a fast swing, banded, with alpha and the half bandwidth."""
     model = build_model("config/arm.yaml", elements_per_bellows=elements_per_bellows)
     model.reset()
-    st, prm = model.structure, model.params
-    alpha, dt = prm.hht_alpha, model.dt_s
-    beta = 0.25 * (1.0 - alpha) ** 2
-    c_a, c_v = 1.0 / (beta * dt * dt), (0.5 - alpha) / (beta * dt)
+    st, alpha = model.structure, model.params.hht_alpha
+    settings = model._settings(model.dt_s)
     leads, tangents = [], []
     for k in range(1, 31):
-        model.step(min(1.0, k * dt / 0.1) * np.array([1.5, 0.0, 0.0, 0.0, 1.5, 0.3]) * 1e5)
+        model.step(min(1.0, k * model.dt_s / 0.1) * np.array([1.5, 0.0, 0.0, 0.0, 1.5, 0.3]) * 1e5)
         if k % 10 == 0:
             s = model._dyn
-            k_sym = st.from_band(s.tangent)
-            damp = prm.damping_mass_1_s * st.mass_matrix(s.x, s.q) + 0.5 * prm.damping_stiffness_s * (k_sym + k_sym.T)
-            leads.append(st.to_band(c_a * st.mass_matrix(s.x, s.q) + (1.0 + alpha) * c_v * damp))
+            leads.append(kernel.step_matrices(tuple(s), st.kernel_inertia, st.kernel_mesh, settings)[2])
             tangents.append(s.tangent)
     return leads, tangents, alpha, st.half_band
 
