@@ -25,6 +25,8 @@ from bha_ros.names import BELLOWS_NAMES
 TIP_FORCE_LIMIT_N = 100.0
 TIP_MOMENT_LIMIT_NM = 10.0
 _WRENCH_NAMES = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+_SIX = (len(BELLOWS_NAMES),)
+_SMALL_BLOCK = 600  # values (100 steps): a block up to this size is checked as Python floats
 
 
 class NumericalFault(BhaError):
@@ -34,7 +36,8 @@ class NumericalFault(BhaError):
 
 
 def check_pressures(pressures_pa, high_pa: float = math.inf) -> np.ndarray:
-    """The six bellows pressures (order BELLOWS_NAMES) as a new (6,) float array, Pa gauge.
+    """The six bellows pressures (order BELLOWS_NAMES) as a (6,) float array, Pa gauge (the
+    given array itself if it is one: copy it to keep it).
 
     Raises:
         BhaError: not 6 numbers, or a value not finite, below 0 or above high_pa: with a
@@ -42,12 +45,14 @@ def check_pressures(pressures_pa, high_pa: float = math.inf) -> np.ndarray:
             range, else it lists the values.
     """
     try:
-        p = np.array(pressures_pa, dtype=float).reshape(-1)
+        p = np.asarray(pressures_pa, dtype=float)
     except (TypeError, ValueError):
         raise BhaError(f"pressures must be 6 numbers in Pa, got {pressures_pa!r}") from None
-    if p.shape != (len(BELLOWS_NAMES),):
-        raise BhaError(f"pressures must be {len(BELLOWS_NAMES)} values (order {', '.join(BELLOWS_NAMES)}), "
-                       f"got {p.size}")
+    if p.shape != _SIX:
+        p = p.reshape(-1)
+        if p.shape != _SIX:
+            raise BhaError(f"pressures must be {len(BELLOWS_NAMES)} values (order {', '.join(BELLOWS_NAMES)}), "
+                           f"got {p.size}")
     values = p.tolist()  # six Python floats: checked faster than by numpy reductions
     if min(values) >= 0.0 and max(values) <= high_pa and math.isfinite(sum(values)):  # sum: NaN or inf if one is
         return p
@@ -71,7 +76,13 @@ def check_pressure_block(pressures_pa, high_pa: float = math.inf) -> np.ndarray:
         raise BhaError(f"pressures must be (steps, {len(BELLOWS_NAMES)}) numbers in Pa, got {pressures_pa!r}") from None
     if p.ndim != 2 or p.shape[1] != len(BELLOWS_NAMES) or len(p) == 0:
         raise BhaError(f"pressures must be (steps, {len(BELLOWS_NAMES)}) values in Pa, got shape {p.shape}")
-    if not (p.min() >= 0.0 and p.max() <= high_pa and math.isfinite(p.sum())):
+    if p.size <= _SMALL_BLOCK:  # as Python floats: faster than numpy's reductions on a small block
+        values = p.ravel().tolist()
+        allowed = (min(values) >= 0.0 and (high_pa == math.inf or max(values) <= high_pa)
+                   and math.isfinite(sum(values)))
+    else:
+        allowed = p.min() >= 0.0 and p.max() <= high_pa and math.isfinite(p.sum())
+    if not allowed:
         for row in p:
             check_pressures(row, high_pa)  # raises, naming the values
     return p

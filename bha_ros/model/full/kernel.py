@@ -53,7 +53,6 @@ _LAST_GUESS = 1.0
 _NEAR = 10.0
 
 
-
 class Outcome(IntEnum):
     """How a compiled step or run of steps ended; the kernels return the int value (numba
     compiles the members as constants), Python reads it as Outcome(value)."""

@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import partial
 from typing import NoReturn
 
 import numpy as np
@@ -355,18 +354,18 @@ class FullArmModel:
         state = DynamicState(*end)
         outcome = (Outcome.NOT_CONVERGED if not ok else
                    Outcome.DONE if _within_bounds(extremes, self._bounds) else Outcome.OUT_OF_BOUNDS)
-        if not self._settle(outcome, lambda: self._step_name(p), (state.x, state.q, state.v), extremes):
+        if not self._settle(outcome, p, (state.x, state.q, state.v), extremes):
             return None
         self._commit_step(state, p, w, extrapolate=True)
         return self._snapshot(state.x, state.q, p, state.v, self._time, {}, arcs=False, arrays=(nodes, lengths, poses),
                               tip_rotvec=rotvec)
 
-    def _settle(self, outcome: Outcome, name: Callable[[], str], rejected: tuple[np.ndarray, np.ndarray, np.ndarray],
+    def _settle(self, outcome: Outcome, p: np.ndarray, rejected: tuple[np.ndarray, np.ndarray, np.ndarray],
                 extremes: tuple | None = None) -> bool:
         """The one place a compiled step's outcome (in `step` or `run`) is handled: True if
         DONE, False if NOT_CONVERGED (the caller takes the step another way); OUT_OF_BOUNDS
-        raises. name: the step for the message; rejected: the new state's (x, q, v);
-        extremes: its state_extremes if known.
+        raises. p: the step's pressures (for the message); rejected: the new state's
+        (x, q, v); extremes: its state_extremes if known.
 
         Raises:
             NumericalFault: OUT_OF_BOUNDS, naming the step, the quantity and its bound (the
@@ -376,7 +375,7 @@ class FullArmModel:
             return True
         if outcome is Outcome.NOT_CONVERGED:
             return False
-        self._bounds_fault(name, *rejected, extremes)
+        self._bounds_fault(lambda: self._step_name(p), *rejected, extremes)
 
     def _safeguarded_step(self, p: np.ndarray, w: np.ndarray) -> tuple[DynamicState, int]:
         """The step in 1, 2, 4 or 8 pieces (the first split that converges; the loads ramp
@@ -458,8 +457,7 @@ class FullArmModel:
                     self._dyn, self._k_before = DynamicState(*state), k_before
                     self._dyn_p, self._dyn_w = p[done - 1].copy(), w.copy()
                     self._time = float(out.time_s[done - 1])
-                name = partial(self._step_name, p[min(done, steps - 1)])  # done = steps: DONE, no name needed
-                if self._settle(Outcome(why), name, rejected):
+                if self._settle(Outcome(why), p[min(done, steps - 1)], rejected):  # done = steps: DONE
                     break
                 tries = self._compiled_tries()[1:]  # the first is the try that just failed
             snap = self._step(p[done], w, tries)
