@@ -437,7 +437,7 @@ def within_bounds(extremes, bounds):
     return finite and bounds[0] <= low and high <= bounds[1] and turn <= bounds[2] and speed <= bounds[3]
 
 
-@njit(cache=True)
+@njit(inline="always", cache=True)
 def step_matrices(state, inertia, mesh, settings):
     """The banded matrices hht_step builds at the start of a step from `state`: the mass
     matrix (inertia.base_mass plus the rotation-dependent blocks, plus the consistent-mass
