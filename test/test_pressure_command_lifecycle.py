@@ -18,7 +18,8 @@ from bha_msgs.msg import BellowsPressures
 from bha_ros.can.emulator import ValveTerminalEmulator
 from bha_ros.command.validate import Rejection, RejectReason
 from bha_ros.nodes.pressure_command import PressureCommandNode
-from ros_harness import NodeProcesses, Probe, node_env, wait_until
+from ros_harness import NodeProcesses, Probe, node_env
+from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 
@@ -70,7 +71,7 @@ def test_transitions_drive_the_terminal(managed):
     emulator, make = managed
     node = make()
     assert node.trigger_configure() == SUCCESS
-    assert emulator.requests == [] and node.terminal is not None  # bus open, nothing sent
+    assert emulator.requests == [] and node.backend.terminal is not None  # bus open, nothing sent
     assert node.trigger_activate() == SUCCESS
     assert emulator.requests[:3] == [START] + VENT and emulator.closed_loop  # then the link polls
     assert not isinstance(_setpoint(node, 0.5), Rejection)
@@ -86,7 +87,7 @@ def test_transitions_drive_the_terminal(managed):
     assert node.trigger_deactivate() == SUCCESS
     sent = len(emulator.requests)
     assert node.trigger_cleanup() == SUCCESS
-    assert node.terminal is None and len(emulator.requests) == sent  # already vented and off
+    assert node.backend.terminal is None and len(emulator.requests) == sent  # already vented and off
     assert node.trigger_shutdown() == SUCCESS
 
 

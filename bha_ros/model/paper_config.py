@@ -8,9 +8,9 @@ import numpy as np
 
 from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
-from bha_ros.model.interface import BELLOWS_NAMES
 from bha_ros.model.paper import PaperModel, PaperParameters
 from bha_ros.model.planar import MASS_MATRICES
+from bha_ros.names import BELLOWS_NAMES
 
 
 def from_config(root: Section, *, elements_per_bellows: int | None = None, mass: str | None = None,

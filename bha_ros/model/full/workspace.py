@@ -14,7 +14,11 @@ from scipy.stats import qmc
 
 from bha_ros.model.full.model import FullArmModel
 from bha_ros.model.full.newton import ConvergenceError
-from bha_ros.model.interface import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES
+from bha_ros.progress import track
+
+# The 64 corners of the pressure box, always sampled first.
+CORNERS = 64
 
 
 @dataclass
@@ -42,17 +46,20 @@ class Workspace:
 
 def sample_pressures(count: int, max_pressure_pa: float, seed: int = 0) -> np.ndarray:
     """`count` points of the box [0, max]^6 (scrambled Sobol sequence, reproducible by seed),
-    the 64 corners first so that the extremes are always in."""
+    the 64 corners first so that the extremes are always in. The Sobol points cover the box
+    most evenly when there are a power of two of them (`count` = 64 + 2^k)."""
     corners = np.array(np.meshgrid(*[[0.0, 1.0]] * 6, indexing="ij")).reshape(6, -1).T
-    rest = max(0, count - len(corners))
+    rest = max(0, count - CORNERS)
     inner = qmc.Sobol(d=6, scramble=True, seed=seed).random(rest) if rest else np.empty((0, 6))
     return max_pressure_pa * np.vstack([corners, inner])[:count]
 
 
-def sample_workspace(model: FullArmModel, count: int, seed: int = 0) -> Workspace:
-    """Solve the static tip position at `count` pressure samples (see sample_pressures)."""
+def sample_workspace(model: FullArmModel, count: int, seed: int = 0, quiet: bool = False) -> Workspace:
+    """Solve the static tip position at `count` pressure samples (see sample_pressures),
+    with a progress bar on a terminal unless `quiet`."""
     solved, tips, stable, failed = [], [], [], []
-    for p in sample_pressures(count, model.params.max_pressure_pa, seed):
+    samples = sample_pressures(count, model.params.max_pressure_pa, seed)
+    for p in track(samples, len(samples), "bha workspace: static solves", "solve", quiet=quiet):
         model.static(np.zeros(6))
         try:
             snap = model.static(p)
@@ -72,29 +79,3 @@ def write_csv(ws: Workspace, path: Path) -> None:
         writer.writerow([f"{n}_bar" for n in BELLOWS_NAMES] + ["tip_x_m", "tip_y_m", "tip_z_m", "stable"])
         for p, tip, ok in zip(ws.pressures_pa, ws.tip_m, ws.stable):
             writer.writerow([f"{v / 1e5:.5f}" for v in p] + [f"{v:.6e}" for v in tip] + [int(ok)])
-
-
-def plot(ws: Workspace, path: Path, title: str) -> Path:
-    """Top view, side view and a 3-D view of the reachable tip set (stable equilibria)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    tips = ws.tip_m[ws.stable]
-    fig = plt.figure(figsize=(13, 4.4))
-    ax1 = fig.add_subplot(1, 3, 1)
-    sc = ax1.scatter(tips[:, 0], tips[:, 1], c=tips[:, 2], s=6, cmap="viridis")
-    ax1.set(xlabel="x (m)", ylabel="y (m)", title="top view (colour: z)", aspect="equal")
-    fig.colorbar(sc, ax=ax1, label="z (m)")
-    ax2 = fig.add_subplot(1, 3, 2)
-    ax2.scatter(np.hypot(tips[:, 0], tips[:, 1]), tips[:, 2], s=6, c="tab:blue")
-    ax2.set(xlabel="distance from the base axis (m)", ylabel="z (m)", title="side view (all azimuths)",
-            aspect="equal")
-    ax3 = fig.add_subplot(1, 3, 3, projection="3d")
-    ax3.scatter(tips[:, 0], tips[:, 1], tips[:, 2], s=3, c=tips[:, 2], cmap="viridis")
-    ax3.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)", title="reachable tip set")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path

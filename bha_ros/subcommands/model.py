@@ -1,6 +1,6 @@
 """`bha modes`, `bha static`, `bha simulate`: the arm models from the command line.
 
-These work with any `ArmModel` (see interface.py): they use only the protocol and merge
+These work with any `ArmModel` (bha_ros.model.interface): they use only the protocol and merge
 `ArmSnapshot.extra` into their JSON. Options a model cannot take (e.g. `--flow-velocity`
 for a model without flow) are an error naming the option.
 """
@@ -21,8 +21,9 @@ from bha_ros.cli_args import add_config, add_json
 from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
 from bha_ros.model.build import MODEL_KINDS, build_model
-from bha_ros.model.interface import ArmModel, ArmSnapshot
+from bha_ros.model.interface import ArmModel
 from bha_ros.paths import make_output_dir
+from bha_ros.snapshot import ArmSnapshot
 
 PA_PER_BAR = 1e5
 _MAX_STEPS = 5_000_000
@@ -86,7 +87,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                "  bha simulate --config config/paper.yaml --duration 3 --dt 0.0005 --out /tmp/run --json")
     add_config(simulate)
     simulate.add_argument("--duration", type=float, required=True, metavar="T", help="simulated time, s")
-    simulate.add_argument("--dt", type=float, metavar="DT", help="time step, s (default: the config's, 1 ms)")
+    simulate.add_argument("--dt", type=float, metavar="DT",
+                          help="time step, s (default: the config's dt or time_step: 1 ms in config/paper.yaml, "
+                               "10 ms in config/arm.yaml)")
     simulate.add_argument("--out", default="out/simulate", metavar="DIR",
                           help="folder for the CSV and plots (created; default out/simulate)")
     _add_load_options(simulate)
