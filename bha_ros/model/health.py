@@ -35,9 +35,9 @@ class NumericalFault(BhaError):
     good one; `reset` starts again."""
 
 
-def check_pressures(pressures_pa, high_pa: float = math.inf) -> np.ndarray:
-    """The six bellows pressures (order BELLOWS_NAMES) as a (6,) float array, Pa gauge (the
-    given array itself if it is one: copy it to keep it).
+def check_pressures(pressures_pa, high_pa: float = math.inf, copy: bool = False) -> np.ndarray:
+    """The six bellows pressures (order BELLOWS_NAMES) as a (6,) float array, Pa gauge: a
+    new one if `copy` (to keep it), else the given array itself if it is one.
 
     Raises:
         BhaError: not 6 numbers, or a value not finite, below 0 or above high_pa: with a
@@ -45,7 +45,7 @@ def check_pressures(pressures_pa, high_pa: float = math.inf) -> np.ndarray:
             range, else it lists the values.
     """
     try:
-        p = np.asarray(pressures_pa, dtype=float)
+        p = np.array(pressures_pa, dtype=float) if copy else np.asarray(pressures_pa, dtype=float)
     except (TypeError, ValueError):
         raise BhaError(f"pressures must be 6 numbers in Pa, got {pressures_pa!r}") from None
     if p.shape != _SIX:
@@ -54,7 +54,8 @@ def check_pressures(pressures_pa, high_pa: float = math.inf) -> np.ndarray:
             raise BhaError(f"pressures must be {len(BELLOWS_NAMES)} values (order {', '.join(BELLOWS_NAMES)}), "
                            f"got {p.size}")
     values = p.tolist()  # six Python floats: checked faster than by numpy reductions
-    if min(values) >= 0.0 and max(values) <= high_pa and math.isfinite(sum(values)):  # sum: NaN or inf if one is
+    if (min(values) >= 0.0 and (high_pa == math.inf or max(values) <= high_pa)
+            and math.isfinite(sum(values))):  # the sum is NaN or inf if a value is
         return p
     if not math.isfinite(high_pa):
         raise BhaError(f"pressures must be finite gauge pressures >= 0 Pa, got {values}")

@@ -234,7 +234,7 @@ class PaperModel:
     def _pressures(self, pressures_pa: np.ndarray | None) -> np.ndarray:
         """The given pressures checked, as a new array (the model keeps it as its state), or
         the configured ones if None."""
-        return self.params.pressures_pa if pressures_pa is None else health.check_pressures(pressures_pa).copy()
+        return self.params.pressures_pa if pressures_pa is None else health.check_pressures(pressures_pa, copy=True)
 
     def _state_for(self, pressures_pa: np.ndarray) -> _PressureState:
         key = pressures_pa.tobytes()
