@@ -45,10 +45,13 @@
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-lz4-pip</exec_depend>
   <exec_depend>python3-zstandard-pip</exec_depend>
+  <!-- the live viewer (bha view): Foxglove WebSocket server; its protocol client decodes with mcap_ros2 -->
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
+  <exec_depend>python3-websockets-pip</exec_depend>
+  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>python3-mcap-ros2-support-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

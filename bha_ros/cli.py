@@ -33,6 +33,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bringup": ("bha_ros.bringup", "start the node suite as processes (Ctrl-C stops them all)"),
     "send": ("bha_ros.ros_cli", "publish a pressure set-point to pressure_setpoint (once, or held at a rate)"),
     "record": ("bha_ros.ros_cli", "record topics to a rosbag2 MCAP bag (the recorder node, in the foreground)"),
+    "view": ("bha_ros.ros_cli",
+             "see the arm live in Foxglove: a WebSocket server on the suite's topics (no RViz needed)"),
     "move": ("bha_ros.move_cli", "move the tip to a point (MoveTip action of the controller), printing progress"),
     "enable": ("bha_ros.service_cli", "switch the gateway (pressure_command) or the controller on or off"),
     "vent": ("bha_ros.service_cli", "vent the arm through the gateway (slew-limited to 0 bar)"),

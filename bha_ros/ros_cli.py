@@ -1,4 +1,4 @@
-"""`bha send` and `bha record`: the two everyday ROS actions, without ros2cli."""
+"""`bha send`, `bha record` and `bha view`: the everyday ROS actions, without ros2cli."""
 from __future__ import annotations
 
 import math
@@ -13,6 +13,8 @@ from bha_ros.names import BELLOWS_NAMES
 from bha_ros.units import HARDWARE_MAX_PRESSURE_BAR, bar_to_pa
 
 DEFAULT_RATE_HZ = 10.0
+# As bha_ros.viewer.server's (not imported here: `bha --help` would load the Foxglove SDK).
+DEFAULT_VIEW_HOST, DEFAULT_VIEW_PORT = "127.0.0.1", 8765
 MIN_RATE_HZ, MAX_RATE_HZ = 1.0, 1000.0  # below 1 Hz the gateway's 1 s watchdog vents between messages
 
 
@@ -46,6 +48,21 @@ def register(subparsers) -> None:
     r.add_argument("--topics", nargs="+", metavar="TOPIC", help="topics to record (default: all under the namespace)")
     add_namespace(r, help="record the topics under this namespace")
     r.set_defaults(handler=_record)
+
+    v = subparsers.add_parser(
+        "view", help="see the arm live in Foxglove: a WebSocket server on the suite's topics (no RViz needed)",
+        description="Run the viewer node until Ctrl-C: a Foxglove WebSocket server on the suite's topics "
+                    "(the 3-D scene: /tf, robot_description, markers, tracking_markers; pressures, tip, "
+                    "diagnostics). In the Foxglove app: Open connection, Foxglove WebSocket, "
+                    "ws://HOST:PORT, then import the layout foxglove/bha.json. Same as "
+                    "`ros2 run bha_ros viewer`.")
+    v.add_argument("--host", default=DEFAULT_VIEW_HOST,
+                   help=f"address to bind (default {DEFAULT_VIEW_HOST}: this machine only; 0.0.0.0 opens it to "
+                        "the network, with no login)")
+    v.add_argument("--port", type=int, default=DEFAULT_VIEW_PORT,
+                   help=f"WebSocket port, 0..65535, 0 = any free port (default {DEFAULT_VIEW_PORT})")
+    add_namespace(v, help="serve the topics under this namespace")
+    v.set_defaults(handler=_view)
 
 
 def _check_bar(values: list[float], names: list[str] | None) -> list[float]:
@@ -128,5 +145,19 @@ def _record(args) -> int:
     cmd = [str(exe), "--ros-args", "-r", f"__ns:=/{args.namespace.strip('/')}", "-p", f"output:={args.output}"]
     if args.topics:
         cmd += ["-p", "topics:=[" + ",".join(args.topics) + "]"]
+    os.execv(str(exe), cmd)
+    return 0  # not reached: execv replaces this process
+
+
+def _view(args) -> int:
+    from bha_ros.processes import find_executable
+
+    if not 0 <= args.port <= 65535:
+        raise BhaError(f"--port {args.port} not allowed: 0..65535 (0 = any free port)")
+    if not args.host.strip():
+        raise BhaError("--host is empty: give an address to bind (127.0.0.1, 0.0.0.0, ...)")
+    exe = find_executable("viewer")
+    cmd = [str(exe), "--ros-args", "-r", f"__ns:=/{args.namespace.strip('/')}", "-p", f"host:={args.host}",
+           "-p", f"port:={args.port}"]
     os.execv(str(exe), cmd)
     return 0  # not reached: execv replaces this process

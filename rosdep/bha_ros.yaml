@@ -29,3 +29,17 @@ python3-zstandard-pip:
   ubuntu:
     pip:
       packages: [zstandard]
+python3-foxglove-sdk-pip:
+  debian:
+    pip:
+      packages: [foxglove-sdk]
+  ubuntu:
+    pip:
+      packages: [foxglove-sdk]
+python3-websockets-pip:
+  debian:
+    pip:
+      packages: [websockets]
+  ubuntu:
+    pip:
+      packages: [websockets]

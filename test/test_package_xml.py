@@ -15,6 +15,7 @@ PYTHON_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "numba": "pyt
                "rosbags": "python3-rosbags-pip",
                "mcap": "python3-mcap-pip", "mcap_ros2": "python3-mcap-ros2-support-pip",
                "lz4": "python3-lz4-pip", "zstandard": "python3-zstandard-pip",
+               "foxglove": "python3-foxglove-sdk-pip", "websockets": "python3-websockets-pip",
                "pytest": "python3-pytest", "hypothesis": "python3-hypothesis"}
 ROS_MODULES = {"rclpy", "launch", "launch_ros", "ament_index_python", "tf2_ros", "bha_msgs", "tf2_msgs",
                "std_msgs", "geometry_msgs", "sensor_msgs", "visualization_msgs", "diagnostic_msgs", "std_srvs",
@@ -59,7 +60,8 @@ def test_every_import_is_a_declared_dependency():
 def test_keys_missing_from_rosdistro_are_defined_in_the_repository():
     defined = yaml.safe_load((ROOT / "rosdep" / "bha_ros.yaml").read_text())
     pkg = parse_package(str(ROOT / "package.xml"))
-    ours = {d.name for d in pkg.exec_depends + pkg.test_depends} & {"python3-mcap-pip", "python3-mcap-ros2-support-pip"}
+    ours = {d.name for d in pkg.exec_depends + pkg.test_depends} & {"python3-mcap-pip", "python3-mcap-ros2-support-pip",
+                                                                 "python3-foxglove-sdk-pip", "python3-websockets-pip"}
     assert ours and ours <= set(defined)
     for key in ours:
         assert set(defined[key]) >= {"debian", "ubuntu"} and defined[key]["ubuntu"]["pip"]["packages"]

@@ -15,7 +15,6 @@ messages that have already arrived are still written before the bag is closed.
 """
 from __future__ import annotations
 
-import importlib
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -29,6 +28,7 @@ from bha_ros.bag.errors import BagWriteError
 from bha_ros.bag.qos import qos_profile
 from bha_ros.bag.writer import BagWriter
 from bha_ros.errors import BhaError
+from bha_ros.nodes.message_types import message_class
 from bha_ros.nodes.parameters import ParamSpec, declare_all
 from bha_ros.nodes.runner import run_node
 
@@ -86,7 +86,7 @@ class RecorderNode(Node):
                 continue
             offered = [p.qos_profile for p in publishers]
             try:
-                cls = _message_class(msgtype)
+                cls = message_class(msgtype)
                 self.bag.add_topic(topic, msgtype, [_bag_qos(q) for q in offered])
             except BhaError as exc:
                 # One topic the bag cannot describe must not stop the recording of the rest.
@@ -125,22 +125,6 @@ class RecorderNode(Node):
             return  # closed (and reported) when the fault happened
         self.bag.close()
         self.get_logger().info(f"bag closed: {self.bag.message_count} messages")
-
-
-def _message_class(msgtype: str):
-    """The generated Python class of `msgtype` ("pkg/msg/Name", "pkg/action/X_...",
-    "pkg/srv/X_...")."""
-    try:
-        pkg, kind, name = msgtype.split("/")
-        module = importlib.import_module(f"{pkg}.{kind}")
-        if hasattr(module, name):
-            return getattr(module, name)
-        # An action's X_FeedbackMessage (topic _action/feedback) is not exported by pkg.action:
-        # it is in the module that defines X (pkg.action._x).
-        owner = getattr(module, name.split("_", 1)[0])
-        return getattr(importlib.import_module(owner.__module__), name)
-    except (ValueError, ImportError, AttributeError):
-        raise BhaError(f"message type {msgtype} is not importable") from None
 
 
 def _matching_qos(offered: list[QoSProfile]) -> QoSProfile:
