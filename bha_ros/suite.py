@@ -40,6 +40,8 @@ class SuiteOptions:
         sim_time: the simulator publishes /clock and the gateway, estimator and controller run
             on it (the demo: simulated time stays true when the model is slower than real
             time); the recorder keeps the wall clock for its receive times.
+        view: also start the viewer (a Foxglove WebSocket server on the suite's topics,
+            127.0.0.1:8765 by its params file; `bha view` starts one on its own).
         overrides: per executable, parameters over the table's (a scenario's tuning); they
             may not change what the table decides (backend, model, topics).
     """
@@ -56,6 +58,7 @@ class SuiteOptions:
     virtual_arm_bus: str = ""
     watchdog_port: int = 0
     sim_time: bool = False
+    view: bool = False
     overrides: Mapping[str, Mapping[str, object]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -128,11 +131,11 @@ class NodeSpec:
         return f"config/{self.executable}.yaml"
 
 
-EXECUTABLES = ("simulator", "gateway_watchdog", "pressure_command", "estimator", "controller", "recorder")
+EXECUTABLES = ("simulator", "gateway_watchdog", "pressure_command", "estimator", "controller", "recorder", "viewer")
 # What the table sets from the options: a scenario's overrides may not replace these.
 _DECIDED = {"simulator": ("model", "can_terminal"), "gateway_watchdog": ("port", "interface", "channel", "can_config"),
             "pressure_command": ("backend", "interface", "channel", "can_config", "watchdog_port"),
-            "estimator": ("pressure_topic",), "controller": ("feedback",), "recorder": ("output",)}
+            "estimator": ("pressure_topic",), "controller": ("feedback",), "recorder": ("output",), "viewer": ()}
 
 
 def suite_table(options: SuiteOptions) -> list[NodeSpec]:
@@ -166,6 +169,8 @@ def suite_table(options: SuiteOptions) -> list[NodeSpec]:
         nodes.append(NodeSpec("controller", {"model": "full", "feedback": o.feedback, **clock}))
     if o.record:
         nodes.append(NodeSpec("recorder", {"output": o.record}))
+    if o.view:
+        nodes.append(NodeSpec("viewer"))
     return [_with_overrides(node, o.overrides.get(node.executable, {})) for node in nodes]
 
 

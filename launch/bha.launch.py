@@ -37,6 +37,8 @@ ARGUMENTS = {
     "can_config": ("", "backend can: CAN settings YAML; empty = the installed config/can.yaml"),
     "interface": ("", "backend can: python-can interface (socketcan, pcan, ...); empty = from can_config"),
     "channel": ("", "backend can: python-can channel (can0, PCAN_USBBUS1, ...); empty = from can_config"),
+    "view": ("false", "also start the viewer: a Foxglove WebSocket server on ws://127.0.0.1:8765 (true | false; "
+                      "no RViz needed)"),
     "rviz": ("false", "true: start rviz2 with rviz/bha.rviz, where rviz2 is installed"),
 }
 
@@ -59,6 +61,7 @@ def suite_options(context) -> SuiteOptions:
     arg = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     return SuiteOptions(backend=arg["backend"], model=arg["model"], namespace=arg["namespace"],
                         controller=_true(arg["controller"]), record=_bag(arg["record"]), feedback=arg["feedback"],
+                        view=_true(arg["view"]),
                         watchdog_port=free_udp_port() if arg["backend"] == "can" else 0,
                         **{name: arg[name] for name in CAN_ARGS})
 

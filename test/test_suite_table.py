@@ -19,7 +19,7 @@ from bha_ros.supervision.supervisor import supervisor_environment
 CASES = [
     SuiteOptions(),
     SuiteOptions(model="paper"),
-    SuiteOptions(record="out/bag", feedback="truth", namespace="arm2"),
+    SuiteOptions(record="out/bag", feedback="truth", namespace="arm2", view=True),
     SuiteOptions(backend="can", interface="pcan", channel="PCAN_USBBUS1", feedback="/mocap/tip", watchdog_port=5001),
     SuiteOptions(backend="can", controller=False, can_config="/etc/bha/can.yaml", record="b", watchdog_port=5002),
 ]
@@ -54,7 +54,7 @@ def _from_launch(action) -> tuple:
 def _launch_arguments(o: SuiteOptions) -> dict[str, str]:
     return {"backend": o.backend, "model": o.model, "namespace": o.namespace, "controller": _text(o.controller),
             "record": o.record, "feedback": o.feedback, "can_config": o.can_config, "interface": o.interface,
-            "channel": o.channel, "rviz": "false"}
+            "channel": o.channel, "view": _text(o.view), "rviz": "false"}
 
 
 @pytest.mark.parametrize("options", CASES, ids=lambda o: f"{o.backend}-{o.model}-{o.feedback}")
@@ -102,6 +102,10 @@ def test_the_table_per_backend():
     assert [s.executable for s in suite_table(SuiteOptions(model="paper"))] == ["simulator", "pressure_command"]
     params = share_file("config/recorder.yaml")
     assert Path(suite_nodes(SuiteOptions(record="x"))[-1].ros_args[3]) == params
+    assert "viewer" not in sim
+    viewed = suite_table(SuiteOptions(model="paper", view=True))
+    assert [s.executable for s in viewed] == ["simulator", "pressure_command", "viewer"]
+    assert Path(suite_nodes(SuiteOptions(view=True))[-1].ros_args[3]) == share_file("config/viewer.yaml")
 
 
 @pytest.mark.parametrize(("options", "message"), [
