@@ -75,17 +75,25 @@ def forcing(series: dict[str, TopicSeries]) -> str:
     return ", ".join(reasons)
 
 
+def load_steps(series: dict[str, TopicSeries], t_of: dict[str, np.ndarray]) -> list[tuple[float, np.ndarray]]:
+    """Every change of the tip load: (time_s, wrench (6,): force N then torque N m), the
+    first one counted from no load."""
+    wrench = series.get("tip_wrench")
+    if wrench is None or not wrench.values:
+        return []
+    return [(float(t_of[wrench.topic][i]), np.asarray(wrench.values[i]))
+            for i in change_indices(np.asarray(wrench.values), np.zeros(6))]
+
+
 def response_report(tip_t: np.ndarray, tip_xyz: np.ndarray, series: dict[str, TopicSeries],
                     t_of: dict[str, np.ndarray], tolerance_m: float = DEFAULT_TOLERANCE_M) -> dict:
     """Per step target and per tip load step, from its time to the next event (or the end of
     the record): summary entries "targets" and "tip_loads" (empty runs give none)."""
-    target, wrench = series.get("tip_target"), series.get("tip_wrench")
+    target = series.get("tip_target")
     targets = [] if target is None or not target.values else [
         (float(t_of[target.topic][i]), np.asarray(target.values[i]))
         for i in change_indices(np.asarray(target.values))]
-    loads = [] if wrench is None or not wrench.values else [
-        (float(t_of[wrench.topic][i]), np.asarray(wrench.values[i]))
-        for i in change_indices(np.asarray(wrench.values), np.zeros(6))]
+    loads = load_steps(series, t_of)
     events = sorted([t for t, _ in targets] + [t for t, _ in loads])
     record_end = float(tip_t[-1]) + 1e-9
 

@@ -20,19 +20,23 @@ import json
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
-from bha_ros.analysis.bag_figures import plot_pressures, plot_tracking
-from bha_ros.analysis.bag_metrics import forcing, response_report, rounded, tip_period, tracking_error
+from bha_ros.analysis.bag_figures import pressures_figure, save_figure, tracking_figure
+from bha_ros.analysis.bag_metrics import forcing, load_steps, response_report, rounded, tip_period, tracking_error
 from bha_ros.analysis.bag_series import backbone_frames, read_series, time_axis
 from bha_ros.analysis.bag_topics import find_topics
-from bha_ros.analysis.plots import plot_backbones, plot_tip_response
+from bha_ros.analysis.plots import backbones_figure, tip_response_figure
+from bha_ros.analysis.step_response import DEFAULT_TOLERANCE_M
 from bha_ros.bag.errors import BagError
 from bha_ros.bag.reader import BagReader
 from bha_ros.paths import make_output_dir
 
 
-def plot_bag(bag: BagReader, out_dir: str | Path, *, namespace: str | None = None) -> tuple[list[Path], list[str]]:
-    """Write the figures and summary.json of an open bag into `out_dir` (created if missing).
+def plot_bag(bag: BagReader, out_dir: str | Path, *, namespace: str | None = None,
+             figures: dict[str, Figure] | None = None) -> tuple[list[Path], list[str]]:
+    """Write the figures and summary.json of an open bag into `out_dir` (created if missing);
+    `figures`, when given, receives each figure by its file name (to read its axes).
 
     Returns:
         The files written, and a note for every figure that could not be drawn (its topic
@@ -52,8 +56,14 @@ def plot_bag(bag: BagReader, out_dir: str | Path, *, namespace: str | None = Non
     present = [s for s in series.values() if s.values]
     times, time_source = time_axis(present)
     t_of = {s.topic: t for s, t in zip(present, times)}
-    name = bag.path.name
+    source = f"bag {bag.path.name}"  # in the PNGs' metadata: titles say what is drawn, not where from
     written: list[Path] = []
+    drawn = figures if figures is not None else {}
+
+    def save(fig: Figure, file_name: str) -> None:
+        drawn[file_name] = fig
+        written.append(save_figure(fig, out / file_name, source))
+
     notes: list[str] = []
     summary: dict = {
         "bag": str(bag.path),
@@ -66,8 +76,7 @@ def plot_bag(bag: BagReader, out_dir: str | Path, *, namespace: str | None = Non
     tip = series.get("tip")
     if tip is not None and len(tip.values) >= 2:
         tip_t, tip_xyz = t_of[tip.topic], np.asarray(tip.values)
-        written.append(plot_tip_response(tip_t, tip_xyz, out / "tip_response.png",
-                                         f"Tip response, {name}", tip.topic))
+        save(tip_response_figure(tip_t, tip_xyz, "Tip response", tip.topic), "tip_response.png")
         forced = forcing(series)
         if forced:
             summary["dominant_period_s"] = None
@@ -84,14 +93,14 @@ def plot_bag(bag: BagReader, out_dir: str | Path, *, namespace: str | None = Non
 
     if topics.arm_state and tip is not None and tip.topic == topics.arm_state and tip.values:
         frames = backbone_frames(bag, topics.arm_state, t_of[tip.topic])
-        written.append(plot_backbones(frames, out / "backbone.png", f"Backbones, {name}"))
+        save(backbones_figure(frames, "Bellows backbones"), "backbone.png")
     else:
         notes.append("backbone.png not drawn: no .../arm_state (bha_msgs/msg/ArmState) messages")
 
     measured, setpoint = [(t_of[s.topic], np.asarray(s.values)) if s is not None and s.values else None
                           for s in (series.get("pressure"), series.get("pressure_setpoint"))]
     if measured is not None or setpoint is not None:
-        written.append(plot_pressures(measured, setpoint, out / "pressures.png", f"Bellows pressures, {name}"))
+        save(pressures_figure(measured, setpoint, "Bellows pressures"), "pressures.png")
     else:
         notes.append("pressures.png not drawn: no .../pressure or .../pressure_setpoint messages")
 
@@ -99,8 +108,8 @@ def plot_bag(bag: BagReader, out_dir: str | Path, *, namespace: str | None = Non
     if target is not None and target.values and tip is not None and len(tip.values) >= 2:
         target_t, target_xyz = t_of[target.topic], np.asarray(target.values)
         error = tracking_error(t_of[tip.topic], np.asarray(tip.values), target_t, target_xyz)
-        written.append(plot_tracking(t_of[tip.topic], np.asarray(tip.values), target_t, target_xyz, error,
-                                     out / "tracking.png", f"Tip tracking, {name}"))
+        save(tracking_figure(t_of[tip.topic], np.asarray(tip.values), target_t, target_xyz, error, "Tip tracking",
+                             loads=load_steps(series, t_of), tolerance_m=DEFAULT_TOLERANCE_M), "tracking.png")
     if tip is not None and len(tip.values) >= 2:
         summary.update(response_report(t_of[tip.topic], np.asarray(tip.values), series, t_of))
 

@@ -188,12 +188,13 @@ def run_simulate(args: argparse.Namespace) -> int:
     csv_path = out_dir / "tip_response.csv"
     _write_csv(csv_path, history.time, history.tip)
     tip_png = plot_tip_response(history.time, history.tip, out_dir / "tip_response.png",
-                                f"Tip response, {kind} model ({Path(args.config).name})", label)
+                                f"Tip response, {kind} model", label, source=f"config {args.config}")
     span = period if period is not None else history.time[-1]
     frames = history.frames_over(span, _BACKBONE_INSTANTS)
     span_text = f"one period ({period:.3f} s)" if period is not None else "the run"
     backbone_png = plot_backbones(frames, out_dir / "backbone.png",
-                                  f"Backbones over {span_text}, {kind} model\n{label}")
+                                  f"Backbones over {span_text}, {kind} model\n{label}",
+                                  source=f"config {args.config}")
 
     final = history.last
     summary = {"model": kind, "config": str(args.config), "duration_s": steps * dt, "dt_s": dt,
