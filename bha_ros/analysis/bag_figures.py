@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
 
 from bha_ros.names import BELLOWS_NAMES
 
@@ -71,9 +72,9 @@ def plot_pressures(measured: tuple[np.ndarray, np.ndarray] | None, setpoint: tup
     return save_figure(pressures_figure(measured, setpoint, title), out_path, source)
 
 
-def load_label(wrench: Sequence[float]) -> str:
+def load_label(wrench: ArrayLike) -> str:
     """How a tip load step is marked: its force's size and direction, or its removal."""
-    force = np.asarray(wrench[:3], dtype=float)
+    force = np.asarray(wrench, dtype=float)[:3]
     size = float(np.linalg.norm(force))
     if size == 0.0:
         return "load removed"
@@ -83,7 +84,7 @@ def load_label(wrench: Sequence[float]) -> str:
 
 
 def tracking_figure(tip_t: np.ndarray, tip_xyz: np.ndarray, target_t: np.ndarray, target_xyz: np.ndarray,
-                    error_m: np.ndarray, title: str, loads: Sequence[tuple[float, Sequence[float]]] = (),
+                    error_m: np.ndarray, title: str, loads: Sequence[tuple[float, ArrayLike]] = (),
                     tolerance_m: float | None = None) -> Figure:
     """Tip position against the held target per axis (mm), and the distance between them
     on a log scale (settled errors are sub-millimetre, the steps hundreds of mm). Times in s,
@@ -121,7 +122,7 @@ def tracking_figure(tip_t: np.ndarray, tip_xyz: np.ndarray, target_t: np.ndarray
 
 def plot_tracking(tip_t: np.ndarray, tip_xyz: np.ndarray, target_t: np.ndarray, target_xyz: np.ndarray,
                   error_m: np.ndarray, out_path: Path, title: str,
-                  loads: Sequence[tuple[float, Sequence[float]]] = (), tolerance_m: float | None = None,
+                  loads: Sequence[tuple[float, ArrayLike]] = (), tolerance_m: float | None = None,
                   source: str = "") -> Path:
     """tracking_figure written to `out_path` (PNG)."""
     return save_figure(tracking_figure(tip_t, tip_xyz, target_t, target_xyz, error_m, title, loads, tolerance_m),

@@ -11,7 +11,7 @@ import threading
 from collections.abc import Sequence
 
 import foxglove
-from foxglove.websocket import ChannelView, Client, WebSocketServer
+from foxglove.websocket import ChannelView, Client, ServerListener, WebSocketServer
 
 from bha_ros.errors import BhaError
 from bha_ros.viewer.topics import ChannelSpec
@@ -22,7 +22,7 @@ DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 
 
-class _LatchedResend:
+class _LatchedResend(ServerListener):
     """ServerListener: on a subscription to a latched channel, send its last message again."""
 
     def __init__(self, bridge: FoxgloveBridge) -> None:
