@@ -37,7 +37,7 @@ def workspace_figure(tips_m: np.ndarray, title: str) -> Figure:
     for axis, name in ((ax3.xaxis, "x"), (ax3.yaxis, "y"), (ax3.zaxis, "z")):
         axis.set_major_locator(MaxNLocator(_TICKS_3D))
         axis.set_label_text(f"{name} (mm)")
-        axis.labelpad = 8
+        axis.labelpad = 6
     ax3.tick_params(labelsize="small", pad=1)
     ax3.set_box_aspect((float(np.ptp(tips[:, 0])) or 1.0, float(np.ptp(tips[:, 1])) or 1.0,
                         float(np.ptp(tips[:, 2])) or 1.0))
@@ -48,5 +48,6 @@ def workspace_figure(tips_m: np.ndarray, title: str) -> Figure:
 
 def plot_workspace(tips_m: np.ndarray, path: Path, title: str) -> Path:
     """workspace_figure written to the PNG `path`."""
-    workspace_figure(tips_m, title).savefig(path, dpi=120)
+    # tight: tight_layout does not make room for a 3-D axis' z label, the bounding box does
+    workspace_figure(tips_m, title).savefig(path, dpi=120, bbox_inches="tight", pad_inches=0.15)
     return path
