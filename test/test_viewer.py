@@ -3,6 +3,7 @@ topics, checked with a client of the Foxglove WebSocket protocol (bha_ros.viewer
 written from the specification) that subscribes and decodes with the advertised schemas."""
 from __future__ import annotations
 
+import json
 import re
 import time
 from pathlib import Path
@@ -34,6 +35,34 @@ def test_the_layout_reads_only_served_topics():
     assert named, "the layout names no /bha topic"
     served = {s.topic for s in channel_specs("bha")}
     assert named <= served, named - served
+
+
+def _schema_fields(text: str) -> dict[str, dict[str, str]]:
+    """A ros2msg schema as {type: {field: field type}}; "" is the channel's own type."""
+    types: dict[str, dict[str, str]] = {}
+    for n, section in enumerate(re.split(r"^=+\n", text, flags=re.MULTILINE)):
+        lines = [ln.split("#")[0].strip() for ln in section.splitlines()]
+        name = "" if n == 0 else lines.pop(0).removeprefix("MSG: ")
+        types[name] = {ln.split()[1]: ln.split()[0] for ln in lines if ln and "=" not in ln}
+    return types
+
+
+def test_every_field_the_layout_plots_is_in_the_served_schema():
+    """The layout's message paths (topic.field.field[index]) resolve in the schema the live
+    channel advertises, as they do in a bag."""
+    layout = json.loads((REPO / "foxglove" / "bha.json").read_text())
+    paths = [p["value"] for panel in layout["configById"].values() for p in panel.get("paths", [])]
+    assert paths, "the layout plots nothing"
+    specs = {s.topic: s for s in channel_specs("bha")}
+    for path in paths:
+        topic, _, fields = path.partition(".")
+        types = _schema_fields(specs[topic].schema_text)
+        current = ""
+        for field in fields.split("."):
+            name = re.sub(r"\[\d+\]$", "", field)
+            assert name in types[current], f"{path}: no field {name!r} in {current or specs[topic].schema_name}"
+            kind = re.sub(r"\[.*\]$", "", types[current][name])
+            current = kind  # a message type names its section; a primitive ends the path
 
 
 def test_channel_schema_is_the_bags_ros2msg_definition():
