@@ -133,6 +133,7 @@ def rviz_if_asked(context) -> list:
         get_package_share_directory("rviz2")
     except PackageNotFoundError:
         return [LogInfo(msg="rviz:=true, but rviz2 is not installed here (install ros-<distro>-rviz2); "
-                            "the suite runs without it")]
+                            "the suite runs without it (view:=true, or `bha view`, serves it live to the "
+                            "Foxglove app instead)")]
     view = f"{get_package_share_directory('bha_ros')}/rviz/bha.rviz"
     return [Node(package="rviz2", executable="rviz2", arguments=["-d", view], output="screen")]
