@@ -1,0 +1,122 @@
+"""Arm-steps per second of the learning vector environment against the number of arms; JSON.
+
+bha_ros.learn.vector_env.ArmVectorEnv on the Reach task (full model with gravity, 10 ms
+steps, gateway check, slew limiter, valves, pots and pressure read-back, the estimator),
+random actions, for each N of --arms; per N: arm-steps per second of wall time, and where the
+time went (the plant's `step` calls, the sensors and estimator, the rest: gateway check,
+slew limiter, valves, observation, reward, Python, and the resets of arms whose episode
+ended). `floor` is the model alone: one compiled `FullArmModel.run` of 500 steps (no
+Python per step), the least a step costs without a compiled entry point that steps many
+arms at once. With --processes P, P processes each step their
+own N arms at the same time and the rates are summed (the machine's cores).
+
+Usage: python bench/learn_throughput.py [--arms 1 4 16 64 256] [--arm-steps 2048]
+       [--processes 1] [--estimator-correction]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bha_ros.learn.sensed_arm import ArmChain  # noqa: E402
+from bha_ros.learn.vector_env import ArmVectorEnv  # noqa: E402
+
+GOAL_ARM_STEPS_PER_S = 20_000
+FILES = {"arm_config": ROOT / "config/arm.yaml", "pot_calibration": ROOT / "config/string_pots.yaml"}
+
+
+def _timed(obj, name: str, totals: dict, key: str) -> None:
+    """Wrap obj.name so that its wall time adds to totals[key]."""
+    inner = getattr(obj, name)
+
+    def wrapper(*args, **kwargs):
+        t = time.perf_counter()
+        try:
+            return inner(*args, **kwargs)
+        finally:
+            totals[key] += time.perf_counter() - t
+
+    setattr(obj, name, wrapper)
+
+
+def measure(arms: int, arm_steps: int, correction: bool, seed: int) -> dict:
+    """One vector environment of `arms` arms stepped for about `arm_steps` arm-steps."""
+    envs = ArmVectorEnv(arms, "reach", chain=ArmChain(estimator_correction=correction), **FILES)
+    envs.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    steps = max(10, arm_steps // arms)
+    actions = rng.uniform(-1.0, 1.0, (steps + 2, arms, 6)).astype(np.float32)
+    envs.step(actions[0])  # the first compiled call of each arm (kernel arguments built)
+    totals = {"plant_s": 0.0, "sensors_estimator_s": 0.0}
+    for episode in envs.episodes:
+        _timed(episode.arm.plant, "step", totals, "plant_s")
+        _timed(episode.arm, "_sense", totals, "sensors_estimator_s")
+    cpu, wall = time.process_time(), time.perf_counter()
+    for k in range(steps):
+        envs.step(actions[k + 1])
+    wall = time.perf_counter() - wall
+    cpu = time.process_time() - cpu
+    # the model alone, compiled over a whole sequence: valve-like smooth pressures
+    plant = envs.episodes[0].arm.plant
+    sequence = np.clip(3.0e4 + np.cumsum(rng.normal(0.0, 1.0e3, (500, 6)), axis=0), 0.0, 1.4e5)
+    plant.reset()
+    t = time.perf_counter()
+    plant.run(sequence)
+    floor_us = (time.perf_counter() - t) / len(sequence) * 1e6
+    done = steps * arms
+    plant_s, sense_s = totals["plant_s"], totals["sensors_estimator_s"]
+    return {"arms": arms, "vector_steps": steps, "arm_steps": done, "wall_s": round(wall, 3),
+            "cpu_s": round(cpu, 3), "arm_steps_per_s": round(done / wall, 1),
+            "per_arm_step_us": {"total": round(wall / done * 1e6, 1), "plant_step": round(plant_s / done * 1e6, 1),
+                                "sensors_estimator": round(sense_s / done * 1e6, 1),
+                                "rest": round((wall - plant_s - sense_s) / done * 1e6, 1)},
+            "floor_model_run_us_per_step": round(floor_us, 1)}
+
+
+def _measure_args(args: tuple) -> dict:
+    return measure(*args)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--arms", type=int, nargs="+", default=[1, 4, 16, 64, 256])
+    ap.add_argument("--arm-steps", type=int, default=2048, help="arm-steps measured per N (default 2048)")
+    ap.add_argument("--processes", type=int, default=1, help="processes stepping N arms each at once")
+    ap.add_argument("--estimator-correction", action="store_true",
+                    help="with the estimator's model correction (the node's default; a static solve per read-back)")
+    a = ap.parse_args()
+    if a.processes < 1 or min(a.arms) < 1 or a.arm_steps < 1:
+        ap.error("--arms, --arm-steps and --processes must be >= 1")
+    load_before = os.getloadavg()
+    rows = []
+    with multiprocessing.get_context("spawn").Pool(a.processes) as pool:
+        for n in a.arms:
+            parts = pool.map(_measure_args, [(n, a.arm_steps, a.estimator_correction, 2026 + i)
+                                             for i in range(a.processes)])
+            row = dict(parts[0])
+            row["processes"] = a.processes
+            row["arm_steps_per_s"] = round(sum(p["arm_steps_per_s"] for p in parts), 1)
+            rows.append(row)
+            print(f"# N={n}: {row['arm_steps_per_s']} arm-steps/s", file=sys.stderr)
+    best = max(r["arm_steps_per_s"] for r in rows)
+    print(json.dumps({
+        "what": "ArmVectorEnv (Reach, full model, 10 ms steps), random actions",
+        "estimator_correction": a.estimator_correction, "cores": os.cpu_count(),
+        "load_1min_before": load_before[0], "load_1min_after": os.getloadavg()[0],
+        "goal_arm_steps_per_s": GOAL_ARM_STEPS_PER_S, "best_arm_steps_per_s": best,
+        "goal_met": best >= GOAL_ARM_STEPS_PER_S, "results": rows}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,174 @@
+"""One simulated arm as a learning environment sees it: gateway, valves, plant, sensors, estimator.
+
+The same chain as bha_ros.control.sampled_loop (and, over DDS, the simulator, the
+pressure_command gateway and the estimator), from the same modules, without the controller:
+
+    set-point (Pa) -> the gateway's check (command/validate.py: a refused set-point leaves
+    the last valid one in force, as the gateway does) -> slew limiter (command/slew.py, one
+    update per model step: the gateway's 100 Hz at the model's 10 ms)
+    -> valves (model/valves.py) -> plant (the full model, one step per dt_s)
+    -> pots (sensors/string_pots.py) and pressure read-back (sensors/pressure_readback.py)
+    -> estimator (estimation/: pressure-aided length filter, optionally the model correction
+    at the read-back, constant curvature).
+
+Every sensor reports once at reset (time 0), so an observation exists from the first step.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S, SlewLimiter
+from bha_ros.command.validate import Rejection, check_max_pressure, validate_setpoint
+from bha_ros.estimation.estimator import EstimatorConfig, PressureAidedFilter, estimate
+from bha_ros.estimation.model_correction import ModelCorrection, PlateCorrection
+from bha_ros.model.full.model import FullArmModel
+from bha_ros.model.valves import ValveModel
+from bha_ros.names import BELLOWS_NAMES
+from bha_ros.sensors.pressure_readback import PressureReadback, PressureReadbackSpec
+from bha_ros.sensors.string_pots import PotCalibration, PotSensorSpec, StringPots
+
+
+@dataclass(frozen=True)
+class ArmChain:
+    """Figures of the chain; defaults are the nodes' (config/pressure_command.yaml,
+    bha_ros.control.sampled_loop.LoopTiming) and the sensors'.
+
+    estimator_correction: the estimator node's model correction at each read-back (a static
+    solve of the full model whenever the read-back moved by more than
+    `correction_tolerance_pa`; the node's default, and by far the dearest part of a step);
+    False estimates by constant curvature from the filtered pot lengths alone.
+    """
+
+    max_pressure_pa: float = 150_000.0
+    slew_rate_pa_per_s: float = DEFAULT_SLEW_RATE_PA_PER_S
+    valve_time_constant_s: float = 0.05
+    valve_rate_limit_pa_per_s: float = 1.5e6
+    pots: PotSensorSpec = field(default_factory=lambda: PotSensorSpec(rate_hz=20.0))
+    readback: PressureReadbackSpec = field(default_factory=PressureReadbackSpec)
+    length_filter_s: float = 0.1
+    residual_filter_s: float = 0.5
+    correction_tolerance_pa: float = 100.0
+    estimator_correction: bool = True
+
+
+@dataclass(frozen=True)
+class ArmReading:
+    """What one arm shows after a step, sensed and true.
+
+    Sensed (what the hardware and the estimator give): pot_lengths_m (6,) calibrated lengths
+    of the latest pot reading; readback_pa (6,) the latest pressure read-back; estimated_tip_m
+    (3,) the estimator's latest tip. True (the simulator's): lengths_m, pressures_pa (the
+    valves' output), tip_m. command_pa (6,): the slew-limited command the gateway forwards;
+    setpoint_pa (6,): the set-point in force (the last one the check accepted).
+    """
+
+    pot_lengths_m: np.ndarray
+    readback_pa: np.ndarray
+    estimated_tip_m: np.ndarray
+    lengths_m: np.ndarray
+    pressures_pa: np.ndarray
+    tip_m: np.ndarray
+    command_pa: np.ndarray
+    setpoint_pa: np.ndarray
+
+
+class SensedArm:
+    """The chain of the module docstring for one arm.
+
+    Args:
+        plant: the arm (full model; gravity as built). Replace it between episodes with
+            `reset(plant=...)` (domain randomisation).
+        estimator_model: the estimator's own full model (the nominal config: the estimator
+            does not know a randomised plant); used only with `chain.estimator_correction`.
+        calibration: the pots' calibration (the simulator's and the estimator's).
+        chain: rates, limits and delays.
+    """
+
+    def __init__(self, plant: FullArmModel, estimator_model: FullArmModel, calibration: PotCalibration,
+                 chain: ArmChain | None = None) -> None:
+        self.chain = c = chain or ArmChain()
+        self.max_pressure_pa = check_max_pressure(c.max_pressure_pa)
+        self.plant = plant
+        self.dt_s = float(plant.dt_s)
+        self.channels = BELLOWS_NAMES
+        self.calibration = calibration
+        offsets = (float(estimator_model.params.bellows_offset_m[0]), float(estimator_model.params.bellows_offset_m[1]))
+        self.correction_model = ModelCorrection(estimator_model, offsets) if c.estimator_correction else None
+        self.estimator_config = EstimatorConfig(offsets, np.zeros(6), 0.0, 0.0)
+        self.estimator_max_pa = float(estimator_model.params.max_pressure_pa)
+        self.valves = ValveModel(6, c.valve_time_constant_s, c.valve_rate_limit_pa_per_s)
+        self.slew = SlewLimiter(c.slew_rate_pa_per_s, channels=6)
+        self.filter = PressureAidedFilter(c.length_filter_s, c.residual_filter_s)
+        self.pots = StringPots(calibration, c.pots, seed=0)
+        self.readback = PressureReadback(c.readback, seed=0)
+        self.time_s = 0.0
+        self.last_rejection: Rejection | None = None
+        self._setpoint = np.zeros(6)
+
+    def reset(self, rng: np.random.Generator, plant: FullArmModel | None = None) -> ArmReading:
+        """Vented and at rest at t = 0, sensor noise drawn from `rng`; `plant` replaces the
+        plant (same time step)."""
+        if plant is not None:
+            if plant.dt_s != self.dt_s:
+                raise ValueError(f"plant time step {plant.dt_s} s: this arm steps {self.dt_s} s")
+            self.plant = plant
+        self.snap = self.plant.reset()
+        self.time_s = 0.0
+        self._setpoint = np.zeros(6)
+        self.last_rejection = None
+        self.valves.reset()
+        self.slew.reset(np.zeros(6), 0.0)
+        self.filter.reset()
+        self.correction: PlateCorrection | None = None
+        self.pots.rng, self.readback.rng = (np.random.default_rng(s) for s in rng.integers(0, 2**63, 2))
+        self.pots.reset()
+        self.readback.reset()
+        self._sense(np.zeros(6))
+        return self.reading()
+
+    def command(self, setpoint_pa: np.ndarray) -> Rejection | None:
+        """Offer a set-point (Pa, channel order) to the gateway's check; None if accepted,
+        else why not (the previous set-point stays in force, as on the gateway)."""
+        values = np.asarray(setpoint_pa, dtype=float).tolist()
+        result = validate_setpoint((), values, self.channels, self.max_pressure_pa)
+        if isinstance(result, Rejection):
+            self.last_rejection = result
+            return result
+        self._setpoint = result
+        return None
+
+    def step(self) -> None:
+        """One model step (dt_s) of the chain.
+
+        Raises:
+            ConvergenceError, NumericalFault: the plant failed (it keeps its previous state).
+        """
+        command = self.slew.update(self._setpoint, self.time_s)
+        pressures = self.valves.step(command, self.dt_s)
+        self.snap = self.plant.step(pressures)
+        self.time_s += self.dt_s
+        self._sense(pressures)
+
+    def _sense(self, pressures_pa: np.ndarray) -> None:
+        reading = self.readback.offer(self.time_s, pressures_pa)
+        if reading is not None:
+            self.readback_pa = reading
+            if self.correction_model is not None:
+                p = np.clip(reading, 0.0, self.estimator_max_pa)  # the estimator node's clip
+                last = self.correction
+                if last is None or np.max(np.abs(p - last.pressures_pa)) > self.chain.correction_tolerance_pa:
+                    self.correction = self.correction_model.at(p)
+        counts = self.pots.offer(self.time_s, self.snap.bellows_lengths_m)
+        if counts is not None:
+            self.pot_lengths_m = self.calibration.lengths_m(counts)
+            c = self.correction
+            filtered = self.filter.update(self.time_s, self.pot_lengths_m, None if c is None else c.lengths_m)
+            self.estimated_tip_m = estimate(filtered, self.estimator_config, c).plate_poses[-1, :3]
+
+    def reading(self) -> ArmReading:
+        """The arm now (copies)."""
+        return ArmReading(self.pot_lengths_m.copy(), self.readback_pa.copy(), self.estimated_tip_m.copy(),
+                          self.snap.bellows_lengths_m.copy(), self.valves.pressure_pa.copy(),
+                          self.snap.tip_position_m.copy(), self.slew.output, self._setpoint.copy())

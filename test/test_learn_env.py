@@ -1,0 +1,141 @@
+"""The learning environments (bha_ros.learn): gymnasium's checker, the chain, seeds, options."""
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import bha_ros.learn  # noqa: F401  (registers the ids)
+from bha_ros.errors import BhaError
+from bha_ros.learn import observation
+from bha_ros.learn.env import ArmEnv
+from bha_ros.learn.episode import FAULT_REWARD
+
+ARM = "config/arm.yaml"
+POTS = "config/string_pots.yaml"
+FILES = {"arm_config": ARM, "pot_calibration": POTS}
+
+
+def _field(obs: np.ndarray, name: str) -> np.ndarray:
+    start = 0
+    for field, n in observation.FIELDS:
+        if field == name:
+            return obs[start:start + n]
+        start += n
+    raise KeyError(name)
+
+
+@pytest.mark.parametrize("env_id", ["bha_ros/Reach-v0", "bha_ros/Track-v0"])
+def test_gymnasium_checker_passes(env_id):
+    # correction off: the checker's dozens of random steps would each pay its static solves
+    from bha_ros.learn.sensed_arm import ArmChain
+    env = gymnasium.make(env_id, chain=ArmChain(estimator_correction=False), **FILES)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_same_seed_same_episode_other_seed_another():
+    env = ArmEnv("reach", observation="sensors", **FILES)
+    rng = np.random.default_rng(3)
+    actions = rng.uniform(-1, 1, (15, 6)).astype(np.float32)
+
+    def run(seed):
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        for a in actions:
+            out.append(env.step(a)[0])
+        return np.array(out)
+
+    first, again, other = run(7), run(7), run(8)
+    np.testing.assert_array_equal(first, again)
+    assert not np.array_equal(_field(first[0], "target_m"), _field(other[0], "target_m"))
+
+
+def test_the_action_passes_the_gateway_slew_limit_and_valves():
+    env = ArmEnv("reach", observation="truth", **FILES)
+    env.reset(seed=0)
+    arm = env.episode.arm
+    full = np.ones(6, dtype=np.float32)  # 1.5 bar everywhere
+    env.step(full)
+    # one 10 ms step: the slew limiter lets 1e6 Pa/s * 0.01 s through, the valves lag behind it
+    np.testing.assert_allclose(arm.reading().command_pa, 1.0e4)
+    assert np.all(arm.reading().pressures_pa < 1.0e4)
+    np.testing.assert_allclose(arm.reading().setpoint_pa, 1.5e5)
+
+
+def test_a_refused_setpoint_leaves_the_last_one_and_says_why():
+    env = ArmEnv("reach", action_unit="pa", **FILES)
+    env.reset(seed=0)
+    env.step(np.full(6, 5.0e4, dtype=np.float32))
+    bad = np.full(6, 5.0e4, dtype=np.float32)
+    bad[2] = 2.0e5
+    _, _, terminated, _, info = env.step(bad)
+    assert "s1_b3" in info["rejected"] and "above max_pressure" in info["rejected"]
+    np.testing.assert_array_equal(env.episode.arm.reading().setpoint_pa, np.full(6, 5.0e4))
+    assert not terminated
+
+
+def test_reward_is_the_true_tip_error_and_truth_observation_is_the_plant():
+    env = ArmEnv("reach", observation="truth", **FILES)
+    obs, _ = env.reset(seed=1)
+    obs, reward, *_, info = env.step(np.zeros(6, dtype=np.float32))
+    reading = env.episode.arm.reading()
+    np.testing.assert_allclose(_field(obs, "tip_m"), reading.tip_m, atol=1e-6)
+    error = np.linalg.norm(reading.tip_m - _field(obs, "target_m"))
+    assert info["tip_error_m"] == pytest.approx(error, abs=1e-6)
+    rate = 0.5  # the set-point went from 0 to half the range on every channel
+    assert reward == pytest.approx(-error / 0.01 - 6 * rate**2, rel=1e-5)
+
+
+def test_sensed_tip_follows_the_true_tip_within_the_estimators_error():
+    env = ArmEnv("reach", observation="sensors", **FILES)
+    env.reset(seed=2)
+    action = np.array([0.3, -1, -1, -1, 0.0, -1], dtype=np.float32)
+    for _ in range(150):  # 1.5 s: slewed, settled, the filters caught up
+        obs, *_ = env.step(action)
+    true_tip = env.episode.arm.reading().tip_m
+    assert np.linalg.norm(_field(obs, "tip_m") - true_tip) < 6e-3  # docs/validation.md: a few mm
+    assert np.linalg.norm(true_tip - [0.0, 0.0, 0.2018]) > 0.03  # and the arm did bend
+
+
+def test_an_episode_ends_by_truncation_after_its_time():
+    env = ArmEnv("track", observation="truth", **FILES)
+    env.episode.steps_per_episode = 5
+    env.reset(seed=0)
+    ends = [env.step(np.zeros(6, dtype=np.float32))[3] for _ in range(5)]
+    assert ends == [False] * 4 + [True]
+
+
+def test_a_plant_fault_terminates_with_the_fault_reward(monkeypatch):
+    from bha_ros.model.health import NumericalFault
+    env = ArmEnv("reach", **FILES)
+    env.reset(seed=0)
+
+    def broken(_pressures):
+        raise NumericalFault("time step at t = 0.01 s: strain out of bounds")
+
+    monkeypatch.setattr(env.episode.arm.plant, "step", broken)
+    _, reward, terminated, truncated, info = env.step(np.zeros(6, dtype=np.float32))
+    assert (reward, terminated, truncated) == (FAULT_REWARD, True, False)
+    assert "strain" in info["fault"]
+
+
+def test_randomisation_draws_plants_within_the_spread():
+    env = ArmEnv("reach", randomise_spread=0.1, **FILES)
+    factors = [env.reset(seed=s)[1]["parameter_factors"] for s in range(3)]
+    values = np.array([list(f.values()) for f in factors])
+    assert np.all(np.abs(values - 1.0) <= 0.1) and values.std() > 0.01
+    assert env.episode.arm.plant.params.axial_stiffness_n_m == pytest.approx(
+        env.episode.nominal_params.axial_stiffness_n_m * factors[-1]["bellows.axial_stiffness"])
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"observation": "camera"}, "observation source 'camera'"),
+    ({"action_unit": "bar"}, "action_unit 'bar'"),
+    ({"steps_per_action": 0}, "steps_per_action"),
+    ({"randomise_spread": 1.5}, "spread"),
+    ({"colour": "red"}, "unknown environment option 'colour'"),
+])
+def test_bad_options_are_one_line_errors(kwargs, match):
+    with pytest.raises(BhaError, match=match):
+        ArmEnv("reach", **FILES, **kwargs).reset(seed=0)

@@ -1,0 +1,147 @@
+"""Policy files and PolicyLaw (bha_ros.learn.policy), with a policy fitted here on the model."""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from bha_ros.learn import observation
+from bha_ros.learn.env import ArmEnv
+from bha_ros.learn.policy import FORMAT, MlpPolicy, PolicyFileError, PolicyLaw, load_policy, save_policy
+from bha_ros.learn.sensed_arm import ArmChain
+from bha_ros.model.build import build_model
+
+ARM = "config/arm.yaml"
+FILES = {"arm_config": ARM, "pot_calibration": "config/string_pots.yaml"}
+MAX_PA = 1.5e5
+TARGET = slice(15, 18)  # target_m in observation.FIELDS
+assert [name for name, _ in observation.FIELDS][3] == "target_m"
+
+
+def _random_policy(rng, hidden=8, source="truth", output="tanh") -> MlpPolicy:
+    n = observation.SIZE
+    return MlpPolicy((rng.normal(size=(hidden, n)), rng.normal(size=(6, hidden))),
+                     (rng.normal(size=hidden), rng.normal(size=6)), "tanh", output,
+                     rng.normal(size=n), rng.uniform(0.5, 2.0, n), source, "normalised", MAX_PA)
+
+
+def test_a_saved_policy_loads_and_acts_the_same(tmp_path):
+    rng = np.random.default_rng(0)
+    policy = _random_policy(rng)
+    path = tmp_path / "policy.npz"
+    save_policy(path, policy)
+    loaded = load_policy(path)
+    obs = rng.normal(size=(5, observation.SIZE))
+    law, again = PolicyLaw(policy, "truth"), PolicyLaw(loaded, "truth")
+    for o in obs:
+        np.testing.assert_array_equal(law(o), again(o))
+        assert np.all((law(o) >= 0) & (law(o) <= MAX_PA))  # tanh output: within the range
+    assert not np.allclose(law(obs[0]), law(obs[1]))
+
+
+def _arrays(policy: MlpPolicy) -> dict:
+    out = {"format": np.array(FORMAT), "observation_layout": np.array(policy.observation_layout),
+           "observation_source": np.array(policy.observation_source), "action_unit": np.array(policy.action_unit),
+           "activation": np.array(policy.activation), "output_activation": np.array(policy.output_activation),
+           "max_pressure_pa": np.array(policy.max_pressure_pa), "obs_mean": policy.obs_mean, "obs_std": policy.obs_std}
+    for k, (w, b) in enumerate(zip(policy.weights, policy.biases)):
+        out[f"W{k}"], out[f"b{k}"] = w, b
+    return out
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"W1": None}, "missing array 'W1'|array 'b1' after the last layer"),
+    ({"b0": None}, "missing array 'b0'"),
+    ({"obs_std": None}, "missing array 'obs_std'"),
+    ({"W0": np.zeros((8, observation.SIZE - 1))}, r"W0 has shape \(8, 26\); need \(units, 27\)"),
+    ({"W1": np.zeros((5, 8))}, r"W1 has shape \(5, 8\); need \(6, 8\)"),
+    ({"b1": np.zeros(5)}, r"b1 has shape \(5,\); need \(6,\)"),
+    ({"obs_std": np.zeros(observation.SIZE)}, "obs_std must be > 0"),
+    ({"format": np.array("something/else")}, "format 'something/else'"),
+    ({"activation": np.array("sigmoid")}, "activation 'sigmoid'; allowed"),
+    ({"observation_layout": np.array("tip_m:3")}, "observation layout 'tip_m:3'"),
+    ({"action_unit": np.array(3.0)}, "action_unit must be a string"),
+])
+def test_a_wrong_policy_file_is_a_one_line_error(tmp_path, change, match):
+    arrays = _arrays(_random_policy(np.random.default_rng(1)))
+    for name, value in change.items():
+        if value is None:
+            del arrays[name]
+        else:
+            arrays[name] = value
+    path = tmp_path / "bad.npz"
+    np.savez(path, **arrays)
+    with pytest.raises(PolicyFileError, match=match) as info:
+        load_policy(path)
+    assert str(path) in str(info.value) and "\n" not in str(info.value)
+
+
+def test_not_a_policy_file_and_the_wrong_observation_are_refused(tmp_path):
+    (tmp_path / "text.npz").write_text("not a zip")
+    with pytest.raises(PolicyFileError, match="not an .npz policy file"):
+        load_policy(tmp_path / "text.npz")
+    with pytest.raises(PolicyFileError, match="no such file"):
+        load_policy(tmp_path / "missing.npz")
+    with pytest.raises(PolicyFileError, match="trained on observation 'truth', this loop gives 'sensors'"):
+        PolicyLaw(_random_policy(np.random.default_rng(2), source="truth"), "sensors")
+    law = PolicyLaw(_random_policy(np.random.default_rng(2), source="sensors"))
+    with pytest.raises(Exception, match="observation must be 27 finite values"):
+        law(np.zeros(26))
+
+
+def _fitted_reach_policy(samples: int, seed: int) -> MlpPolicy:
+    """An MLP from target to set-point: random tanh features of the target, the output layer
+    by least squares on the model's static tips at random pressures (0..1 bar), fitted in
+    the output tanh's argument (so the set-point stays inside 0..max)."""
+    model = build_model(ARM)
+    rng = np.random.default_rng(seed)
+    pressures = rng.uniform(0.0, 1.0e5, (samples, 6))
+    tips = np.array([model.static(p).tip_position_m for p in pressures])
+    mean = np.zeros(observation.SIZE)
+    std = np.ones(observation.SIZE)
+    mean[TARGET], std[TARGET] = tips.mean(axis=0), tips.std(axis=0)
+    hidden = 40
+    w0 = np.zeros((hidden, observation.SIZE))
+    w0[:, TARGET] = rng.normal(0.0, 0.7, (hidden, 3))
+    b0 = rng.normal(0.0, 0.5, hidden)
+    features = np.tanh(((tips - mean[TARGET]) / std[TARGET]) @ w0[:, TARGET].T + b0)
+    design = np.hstack([features, np.ones((samples, 1))])
+    actions = np.arctanh(np.clip(pressures / MAX_PA * 2.0 - 1.0, -0.97, 0.97))
+    solution, *_ = np.linalg.lstsq(design, actions, rcond=None)
+    return MlpPolicy((w0, solution[:-1].T.copy()), (b0, solution[-1].copy()), "tanh", "tanh",
+                     mean, std, "truth", "normalised", MAX_PA)
+
+
+def test_a_policy_fitted_on_the_model_reaches_targets_through_the_chain(tmp_path):
+    path = tmp_path / "reach.npz"
+    save_policy(path, _fitted_reach_policy(120, seed=0))
+    law = PolicyLaw(load_policy(path), "truth")
+    env = ArmEnv("reach", observation="truth", action_unit="pa", chain=ArmChain(estimator_correction=False), **FILES)
+    reached, vented = [], []
+    for seed in range(3):
+        obs, _ = env.reset(seed=100 + seed)
+        vented.append(np.linalg.norm(obs[TARGET] - env.episode.arm.reading().tip_m))
+        for _ in range(150):  # 1.5 s: slew, valves and the swing settled
+            obs, _, terminated, _, info = env.step(law(obs).astype(np.float32))
+            assert not terminated and "rejected" not in info
+        reached.append(info["tip_error_m"])
+    # the fit's own error is a few mm (the inverse is not unique: 6 pressures, 3 coordinates)
+    assert max(reached) < 0.012, reached
+    assert max(reached) < 0.3 * min(vented), (reached, vented)
+
+
+def test_the_fitted_policy_beats_a_policy_that_ignores_the_target():
+    fitted = _fitted_reach_policy(120, seed=0)
+    blind = replace(fitted, weights=(fitted.weights[0] * 0.0, fitted.weights[1]))
+    model = build_model(ARM)
+    rng = np.random.default_rng(5)
+    errors = {"fitted": [], "blind": []}
+    for _ in range(5):
+        target = model.static(rng.uniform(0.0, 1.0e5, 6)).tip_position_m
+        obs = np.zeros(observation.SIZE)
+        obs[TARGET] = target
+        for name, policy in (("fitted", fitted), ("blind", blind)):
+            p = PolicyLaw(policy, "truth")(obs)
+            errors[name].append(np.linalg.norm(model.static(p).tip_position_m - target))
+    assert np.mean(errors["fitted"]) < 0.25 * np.mean(errors["blind"]), errors
