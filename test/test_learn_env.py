@@ -57,9 +57,12 @@ def test_the_action_passes_the_gateway_slew_limit_and_valves():
     arm = env.episode.arm
     full = np.ones(6, dtype=np.float32)  # 1.5 bar everywhere
     env.step(full)
-    # one 10 ms step: the slew limiter lets 1e6 Pa/s * 0.01 s through, the valves lag behind it
+    # the gateway's slew update at the start of the step had no time to move (as sampled_loop)
+    np.testing.assert_array_equal(arm.reading().command_pa, 0.0)
+    env.step(full)
+    # then 1e6 Pa/s * 0.01 s per step; the valves lag behind the command
     np.testing.assert_allclose(arm.reading().command_pa, 1.0e4)
-    assert np.all(arm.reading().pressures_pa < 1.0e4)
+    assert np.all((arm.reading().pressures_pa > 0) & (arm.reading().pressures_pa < 1.0e4))
     np.testing.assert_allclose(arm.reading().setpoint_pa, 1.5e5)
 
 
@@ -89,13 +92,19 @@ def test_reward_is_the_true_tip_error_and_truth_observation_is_the_plant():
 
 def test_sensed_tip_follows_the_true_tip_within_the_estimators_error():
     env = ArmEnv("reach", observation="sensors", **FILES)
+    env.episode.steps_per_episode = 1000
     env.reset(seed=2)
     action = np.array([0.3, -1, -1, -1, 0.0, -1], dtype=np.float32)
-    for _ in range(150):  # 1.5 s: slewed, settled, the filters caught up
+    sensed, true = [], []
+    for _ in range(300):  # a step to about point B of docs/sensitivity.md; the arm swings for seconds
         obs, *_ = env.step(action)
-    true_tip = env.episode.arm.reading().tip_m
-    assert np.linalg.norm(_field(obs, "tip_m") - true_tip) < 6e-3  # docs/validation.md: a few mm
-    assert np.linalg.norm(true_tip - [0.0, 0.0, 0.2018]) > 0.03  # and the arm did bend
+        sensed.append(_field(obs, "tip_m"))
+        true.append(env.episode.arm.reading().tip_m)
+    # the estimator's filters average the swing: compare means over the last second
+    mean_sensed, mean_true = np.mean(sensed[-100:], axis=0), np.mean(true[-100:], axis=0)
+    assert np.linalg.norm(mean_sensed - mean_true) < 4e-3  # docs/validation.md: up to 3 mm
+    assert np.linalg.norm(mean_true - [0.0, 0.0, 0.2018]) > 0.1  # and the arm did bend
+    assert np.ptp(np.array(true)[-100:, 0]) > 3 * np.ptp(np.array(sensed)[-100:, 0])  # filtered
 
 
 def test_an_episode_ends_by_truncation_after_its_time():

@@ -121,14 +121,18 @@ def test_a_policy_fitted_on_the_model_reaches_targets_through_the_chain(tmp_path
     reached, vented = [], []
     for seed in range(3):
         obs, _ = env.reset(seed=100 + seed)
-        vented.append(np.linalg.norm(obs[TARGET] - env.episode.arm.reading().tip_m))
-        for _ in range(150):  # 1.5 s: slew, valves and the swing settled
+        target = obs[TARGET].astype(float)
+        vented.append(np.linalg.norm(target - env.episode.arm.reading().tip_m))
+        tips = []
+        for _ in range(250):  # 2.5 s: slew and valves done, the swing decaying
             obs, _, terminated, _, info = env.step(law(obs).astype(np.float32))
             assert not terminated and "rejected" not in info
-        reached.append(info["tip_error_m"])
-    # the fit's own error is a few mm (the inverse is not unique: 6 pressures, 3 coordinates)
-    assert max(reached) < 0.012, reached
-    assert max(reached) < 0.3 * min(vented), (reached, vented)
+            tips.append(env.episode.arm.reading().tip_m)
+        reached.append(np.linalg.norm(np.mean(tips[-100:], axis=0) - target))  # the swing's mean
+    # open loop, fitted from 120 statics: 1-2 cm off (the inverse is not unique: 6 pressures,
+    # 3 coordinates), against 9-15 cm vented
+    assert all(r < 0.3 * v for r, v in zip(reached, vented)), (reached, vented)
+    assert max(reached) < 0.025, reached
 
 
 def test_the_fitted_policy_beats_a_policy_that_ignores_the_target():

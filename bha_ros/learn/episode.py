@@ -6,6 +6,7 @@ documented in docs/learning.md; the constants here are the ones it names.
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -73,6 +74,10 @@ class ArmEpisode:
         self.task = task
         self.options = options
         self.nominal_params = arm.plant.params
+        # Every episode starts from a copy of the plant as built: its static solves start
+        # from its last solution, so a reused plant would make an episode depend (by the
+        # solver's tolerance) on the ones before it, and a seed would not repeat it exactly.
+        self._pristine_plant = copy.deepcopy(arm.plant)
         self.gravity = bool(np.any(arm.plant.gravity_base))
         self.max_pressure_pa = arm.max_pressure_pa
         self.steps_per_episode = max(1, int(round(task.episode_s / (arm.dt_s * options.steps_per_action))))
@@ -80,12 +85,13 @@ class ArmEpisode:
 
     def reset(self, rng: np.random.Generator) -> tuple[np.ndarray, dict]:
         info: dict = {}
-        plant = None
         if self.options.randomise_spread is not None:
             params, factors = randomised(self.nominal_params, rng, self.options.randomise_spread)
             plant = FullArmModel(params, gravity=self.gravity)
             info["parameter_factors"] = factors
-        self.task.reset(rng, plant or self.arm.plant)
+        else:
+            plant = copy.deepcopy(self._pristine_plant)
+        self.task.reset(rng, plant)
         reading = self.arm.reset(rng, plant)
         self._steps = 0
         self._last_setpoint = reading.setpoint_pa

@@ -5,7 +5,8 @@ pressure_command gateway and the estimator), from the same modules, without the 
 
     set-point (Pa) -> the gateway's check (command/validate.py: a refused set-point leaves
     the last valid one in force, as the gateway does) -> slew limiter (command/slew.py, one
-    update per model step: the gateway's 100 Hz at the model's 10 ms)
+    update at the start of each model step: the gateway's 100 Hz at the model's 10 ms, so a
+    new set-point starts to move the command one step later, as in sampled_loop)
     -> valves (model/valves.py) -> plant (the full model, one step per dt_s)
     -> pots (sensors/string_pots.py) and pressure read-back (sensors/pressure_readback.py)
     -> estimator (estimation/: pressure-aided length filter, optionally the model correction
@@ -15,6 +16,7 @@ Every sensor reports once at reset (time 0), so an observation exists from the f
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -96,6 +98,7 @@ class SensedArm:
         self.calibration = calibration
         offsets = (float(estimator_model.params.bellows_offset_m[0]), float(estimator_model.params.bellows_offset_m[1]))
         self.correction_model = ModelCorrection(estimator_model, offsets) if c.estimator_correction else None
+        self._pristine_estimator = copy.deepcopy(estimator_model)  # each episode's, see reset
         self.estimator_config = EstimatorConfig(offsets, np.zeros(6), 0.0, 0.0)
         self.estimator_max_pa = float(estimator_model.params.max_pressure_pa)
         self.valves = ValveModel(6, c.valve_time_constant_s, c.valve_rate_limit_pa_per_s)
@@ -122,6 +125,10 @@ class SensedArm:
         self.slew.reset(np.zeros(6), 0.0)
         self.filter.reset()
         self.correction: PlateCorrection | None = None
+        if self.correction_model is not None:
+            # its static solves start from its last solution: a fresh copy makes the episode
+            # independent of the ones before it (the same seed repeats it exactly)
+            self.correction_model.model = copy.deepcopy(self._pristine_estimator)
         self.pots.rng, self.readback.rng = (np.random.default_rng(s) for s in rng.integers(0, 2**63, 2))
         self.pots.reset()
         self.readback.reset()
