@@ -148,3 +148,18 @@ def test_randomisation_draws_plants_within_the_spread():
 def test_bad_options_are_one_line_errors(kwargs, match):
     with pytest.raises(BhaError, match=match):
         ArmEnv("reach", **FILES, **kwargs).reset(seed=0)
+
+
+@pytest.mark.parametrize("corrected", [False, True])
+def test_the_arms_tip_is_the_estimators(corrected):
+    from bha_ros.estimation.estimator import EstimatorConfig, estimate
+    env = ArmEnv("reach", **FILES)
+    env.reset(seed=4)
+    for _ in range(30):
+        env.step(np.array([0.2, -1, -0.5, -1, 0.4, -1], dtype=np.float32))
+    arm = env.episode.arm
+    correction = arm.correction if corrected else None
+    assert correction is not None or not corrected
+    lengths = arm.pot_lengths_m
+    expected = estimate(lengths, EstimatorConfig(arm.offsets_m, np.zeros(6), 0.0, 0.0), correction).plate_poses[-1, :3]
+    np.testing.assert_allclose(arm.tip_from_lengths(lengths, correction), expected, atol=1e-12)

@@ -23,7 +23,8 @@ import numpy as np
 
 from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S, SlewLimiter
 from bha_ros.command.validate import Rejection, check_max_pressure, validate_setpoint
-from bha_ros.estimation.estimator import EstimatorConfig, PressureAidedFilter, estimate
+from bha_ros.estimation.constant_curvature import plate_frames, section_arcs
+from bha_ros.estimation.estimator import PressureAidedFilter
 from bha_ros.estimation.model_correction import ModelCorrection, PlateCorrection
 from bha_ros.model.full.model import FullArmModel
 from bha_ros.model.valves import ValveModel
@@ -99,7 +100,7 @@ class SensedArm:
         offsets = (float(estimator_model.params.bellows_offset_m[0]), float(estimator_model.params.bellows_offset_m[1]))
         self.correction_model = ModelCorrection(estimator_model, offsets) if c.estimator_correction else None
         self._pristine_estimator = copy.deepcopy(estimator_model)  # each episode's, see reset
-        self.estimator_config = EstimatorConfig(offsets, np.zeros(6), 0.0, 0.0)
+        self.offsets_m = offsets
         self.estimator_max_pa = float(estimator_model.params.max_pressure_pa)
         self.valves = ValveModel(6, c.valve_time_constant_s, c.valve_rate_limit_pa_per_s)
         self.slew = SlewLimiter(c.slew_rate_pa_per_s, channels=6)
@@ -172,7 +173,14 @@ class SensedArm:
             self.pot_lengths_m = self.calibration.lengths_m(counts)
             c = self.correction
             filtered = self.filter.update(self.time_s, self.pot_lengths_m, None if c is None else c.lengths_m)
-            self.estimated_tip_m = estimate(filtered, self.estimator_config, c).plate_poses[-1, :3]
+            self.estimated_tip_m = self.tip_from_lengths(filtered, c)
+
+    def tip_from_lengths(self, lengths_m: np.ndarray, correction: PlateCorrection | None) -> np.ndarray:
+        """The tip (m) of bha_ros.estimation.estimator.estimate for these filtered lengths,
+        without its covariance (twelve more evaluations of the kinematics: most of a step's
+        cost, and an observation has no use for it)."""
+        tip = plate_frames(section_arcs(lengths_m, self.offsets_m))[-1][0]
+        return tip if correction is None else tip + correction.offsets_m[-1]
 
     def reading(self) -> ArmReading:
         """The arm now (copies)."""
