@@ -2,13 +2,14 @@
 
 bha_ros.learn.vector_env.ArmVectorEnv on the Reach task (full model with gravity, 10 ms
 steps, gateway check, slew limiter, valves, pots and pressure read-back, the estimator),
-random actions, for each N of --arms; per N: arm-steps per second of wall time, and where the
-time went (the plant's `step` calls, the sensors and estimator, the rest: gateway check,
-slew limiter, valves, observation, reward, Python, and the resets of arms whose episode
-ended). `floor` is the model alone: one compiled `FullArmModel.run` of 500 steps (no
-Python per step), the least a step costs without a compiled entry point that steps many
-arms at once. With --processes P, P processes each step their
-own N arms at the same time and the rates are summed (the machine's cores).
+random actions, for each N of --arms; per N: arm-steps per second of wall time and per
+second of this process's CPU time (what a core of its own would give: on a loaded machine
+the two differ), and where the CPU time went (the plant's `step` calls, the sensors and
+estimator, the rest: gateway check, slew limiter, valves, observation, reward, Python, and
+the resets of arms whose episode ended). `floor` is the model alone: one compiled
+`FullArmModel.run` of 500 steps (no Python per step), the least a step costs without a
+compiled entry point that steps many arms at once. With --processes P, P processes each step
+their own N arms at the same time and the rates are summed (the machine's cores).
 
 Usage: python bench/learn_throughput.py [--arms 1 4 16 64 256] [--arm-steps 2048]
        [--processes 1] [--estimator-correction]
@@ -36,15 +37,15 @@ FILES = {"arm_config": ROOT / "config/arm.yaml", "pot_calibration": ROOT / "conf
 
 
 def _timed(obj, name: str, totals: dict, key: str) -> None:
-    """Wrap obj.name so that its wall time adds to totals[key]."""
+    """Wrap obj.name so that its CPU time (this process's) adds to totals[key]."""
     inner = getattr(obj, name)
 
     def wrapper(*args, **kwargs):
-        t = time.perf_counter()
+        t = time.process_time()
         try:
             return inner(*args, **kwargs)
         finally:
-            totals[key] += time.perf_counter() - t
+            totals[key] += time.process_time() - t
 
     setattr(obj, name, wrapper)
 
@@ -70,17 +71,18 @@ def measure(arms: int, arm_steps: int, correction: bool, seed: int) -> dict:
     plant = envs.episodes[0].arm.plant
     sequence = np.clip(3.0e4 + np.cumsum(rng.normal(0.0, 1.0e3, (500, 6)), axis=0), 0.0, 1.4e5)
     plant.reset()
-    t = time.perf_counter()
+    t = time.process_time()
     plant.run(sequence)
-    floor_us = (time.perf_counter() - t) / len(sequence) * 1e6
+    floor_us = (time.process_time() - t) / len(sequence) * 1e6
     done = steps * arms
     plant_s, sense_s = totals["plant_s"], totals["sensors_estimator_s"]
     return {"arms": arms, "vector_steps": steps, "arm_steps": done, "wall_s": round(wall, 3),
             "cpu_s": round(cpu, 3), "arm_steps_per_s": round(done / wall, 1),
-            "per_arm_step_us": {"total": round(wall / done * 1e6, 1), "plant_step": round(plant_s / done * 1e6, 1),
-                                "sensors_estimator": round(sense_s / done * 1e6, 1),
-                                "rest": round((wall - plant_s - sense_s) / done * 1e6, 1)},
-            "floor_model_run_us_per_step": round(floor_us, 1)}
+            "arm_steps_per_cpu_s": round(done / cpu, 1),
+            "cpu_per_arm_step_us": {"total": round(cpu / done * 1e6, 1), "plant_step": round(plant_s / done * 1e6, 1),
+                                    "sensors_estimator": round(sense_s / done * 1e6, 1),
+                                    "rest": round((cpu - plant_s - sense_s) / done * 1e6, 1)},
+            "floor_model_run_cpu_us_per_step": round(floor_us, 1)}
 
 
 def _measure_args(args: tuple) -> dict:
@@ -105,7 +107,8 @@ def main() -> int:
                                              for i in range(a.processes)])
             row = dict(parts[0])
             row["processes"] = a.processes
-            row["arm_steps_per_s"] = round(sum(p["arm_steps_per_s"] for p in parts), 1)
+            for key in ("arm_steps_per_s", "arm_steps_per_cpu_s"):
+                row[key] = round(sum(p[key] for p in parts), 1)
             rows.append(row)
             print(f"# N={n}: {row['arm_steps_per_s']} arm-steps/s", file=sys.stderr)
     best = max(r["arm_steps_per_s"] for r in rows)
