@@ -26,11 +26,14 @@ def _field(obs: np.ndarray, name: str) -> np.ndarray:
     raise KeyError(name)
 
 
-@pytest.mark.parametrize("env_id", ["bha_ros/Reach-v0", "bha_ros/Track-v0"])
-def test_gymnasium_checker_passes(env_id):
+@pytest.mark.filterwarnings("ignore:.*symmetric and normalized space")  # the "pa" action space, on purpose
+@pytest.mark.parametrize("env_id, options", [
+    ("bha_ros/Reach-v0", {}), ("bha_ros/Track-v0", {}),
+    ("bha_ros/Reach-v0", {"action_unit": "pa", "observation": "truth", "randomise_spread": 0.1})])
+def test_gymnasium_checker_passes(env_id, options):
     # correction off: the checker's dozens of random steps would each pay its static solves
     from bha_ros.learn.sensed_arm import ArmChain
-    env = gymnasium.make(env_id, chain=ArmChain(estimator_correction=False), **FILES)
+    env = gymnasium.make(env_id, chain=ArmChain(estimator_correction=False), **FILES, **options)
     check_env(env.unwrapped, skip_render_check=True)
 
 
@@ -163,3 +166,18 @@ def test_the_arms_tip_is_the_estimators(corrected):
     lengths = arm.pot_lengths_m
     expected = estimate(lengths, EstimatorConfig(arm.offsets_m, np.zeros(6), 0.0, 0.0), correction).plate_poses[-1, :3]
     np.testing.assert_allclose(arm.tip_from_lengths(lengths, correction), expected, atol=1e-12)
+
+
+def test_track_targets_are_reachable_on_the_model():
+    from scipy.optimize import least_squares
+
+    from bha_ros.learn.tasks import TrackTask
+    from bha_ros.model.build import build_model
+    model = build_model(ARM)
+    task = TrackTask(radius_m=(0.04, 0.04))  # the largest radius drawn
+    task.reset(np.random.default_rng(0), model)
+    for time_s in (0.0, 1.0, 2.0):
+        target = task.target_m(time_s)
+        fit = least_squares(lambda x, t=target: (model.static(x * 1.5e5).tip_position_m - t) * 1e3,
+                            np.full(6, 0.4), bounds=(0.0, 1.0), max_nfev=40, diff_step=1e-3)
+        assert np.max(np.abs(fit.fun)) < 0.5, (time_s, fit.fun)  # mm
