@@ -36,10 +36,11 @@ def register(subparsers) -> None:
 
 
 def _check(args) -> None:
-    from bha_ros.control.move_tip import check_goal
+    from bha_ros.control.move_tip import MIN_DURATION_S, check_goal
     from bha_ros.frames import check_frame_name
 
-    check_goal([args.x, args.y, args.z], args.tolerance, args.duration, default_duration_s=0.0)
+    # --duration 0 takes the controller's transition, which only the controller checks.
+    check_goal([args.x, args.y, args.z], args.tolerance, args.duration, default_duration_s=MIN_DURATION_S)
     check_frame_name("--frame", args.frame)
     if not math.isfinite(args.wait) or args.wait <= 0:
         raise BhaError(f"--wait: {args.wait} not allowed: must be a number of seconds > 0")

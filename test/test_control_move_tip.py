@@ -6,17 +6,20 @@ import numpy as np
 import pytest
 from test_control_tip import TOY_GAINS, LaggedPlant, LinearArm
 
+from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S
 from bha_ros.control.move_tip import (
     ABORTED,
     CANCELED,
+    MIN_DURATION_S,
     PHASE_MOVING,
     PHASE_SETTLING,
     SUCCEEDED,
+    GoalAdmission,
     MoveTipProgress,
     MoveTipSlot,
     check_goal,
 )
-from bha_ros.control.tip_controller import ControllerGains, TipController
+from bha_ros.control.tip_controller import ControllerGains, TipController, _min_jerk
 from bha_ros.errors import BhaError
 
 DT = 0.02
@@ -29,7 +32,8 @@ def _goal(duration=1.0, tolerance=1e-3):
 @pytest.mark.parametrize("field,args", [
     ("target", ([0.0, math.nan, 0.4], 1e-3, 0.0)), ("target", ([0.0, 0.4], 1e-3, 0.0)),
     ("tolerance", ([0, 0, 0.4], 0.0, 0.0)), ("tolerance", ([0, 0, 0.4], math.inf, 0.0)),
-    ("duration", ([0, 0, 0.4], 1e-3, -1.0)), ("duration", ([0, 0, 0.4], 1e-3, 1e6))])
+    ("duration", ([0, 0, 0.4], 1e-3, -1.0)), ("duration", ([0, 0, 0.4], 1e-3, 1e6)),
+    ("duration", ([0, 0, 0.4], 1e-3, 1e-9)), ("duration", ([0, 0, 0.4], 1e-3, 0.29))])
 def test_bad_goal_fields_are_named(field, args):
     with pytest.raises(BhaError, match=f"^{field}: "):
         check_goal(np.array(args[0]), args[1], args[2], default_duration_s=1.5)
@@ -38,6 +42,44 @@ def test_bad_goal_fields_are_named(field, args):
 def test_zero_duration_takes_the_controllers_transition():
     assert check_goal(np.zeros(3), 1e-3, 0.0, default_duration_s=1.5).duration_s == 1.5
     assert check_goal(np.zeros(3), 1e-3, 4.0, default_duration_s=1.5).duration_s == 4.0
+
+
+def test_too_short_a_move_is_refused_in_one_line_with_the_limit():
+    with pytest.raises(BhaError, match=r"^duration: 1e-09 not allowed: .* within 0\.3\.\.600 s") as err:
+        check_goal(np.zeros(3), 1e-3, 1e-9, default_duration_s=1.5)
+    assert "\n" not in str(err.value)
+    assert check_goal(np.zeros(3), 1e-3, MIN_DURATION_S, default_duration_s=1.5).duration_s == MIN_DURATION_S
+    # duration 0 with the controller's transition set below the limit: the reason names it.
+    with pytest.raises(BhaError, match=r"^duration: 0 takes the controller's transition time, 0\.1 s"):
+        check_goal(np.zeros(3), 1e-3, 0.0, default_duration_s=0.1)
+
+
+def _steepest_blend_pa_per_s(change_pa: float, duration_s: float) -> float:
+    """Largest slope of the controller's minimum-jerk blend of `change_pa` over `duration_s`, sampled finely."""
+    t = np.linspace(0.0, duration_s, 3001)
+    p = np.array([_min_jerk(s) for s in t / duration_s]) * change_pa
+    return float(np.max(np.diff(p) / np.diff(t)))
+
+
+def test_shortest_move_keeps_the_largest_change_within_the_gateways_slew_limit():
+    # A full-range change (1.5 bar) over the shortest move passes the gateway unaltered; the
+    # limit is not loose: 10 % shorter would be cut.
+    assert _steepest_blend_pa_per_s(1.5e5, MIN_DURATION_S) <= DEFAULT_SLEW_RATE_PA_PER_S
+    assert _steepest_blend_pa_per_s(1.5e5, 0.9 * MIN_DURATION_S) > DEFAULT_SLEW_RATE_PA_PER_S
+
+
+def test_admission_takes_one_pending_goal_and_rejects_the_rest_until_it_runs():
+    admission = GoalAdmission(max_pending=1)
+    assert admission.admit()
+    assert not admission.admit() and not admission.admit()
+    admission.release()                      # the pending goal started (or ended)
+    assert admission.admit()
+    assert (admission.accepted, admission.rejected, admission.pending) == (2, 2, 1)
+    admission.release()
+    with pytest.raises(RuntimeError):
+        admission.release()
+    with pytest.raises(BhaError, match="^max_pending: 0 not allowed"):
+        GoalAdmission(max_pending=0)
 
 
 def test_phases_and_settling_need_an_unbroken_stay_within_tolerance():

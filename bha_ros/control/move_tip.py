@@ -6,6 +6,11 @@ the tolerance for `settle_time_s` without a break. It succeeds then, and is abor
 happened `settle_timeout_s` after the move. A cancel ends it at once (the node holds the
 shape); a newer goal, or a streamed target on tip_target, preempts it (aborted, "preempted").
 The node feeds `step` with the controller's period and the measured tip error.
+
+`GoalAdmission` bounds the work goals can make: one goal pending (accepted, its inverse
+statics not yet solved and started) besides the one running; a goal that arrives while one
+is pending is rejected. Every accepted goal ends with an outcome: succeeded, aborted
+(refused, preempted, not settled) or canceled.
 """
 from __future__ import annotations
 
@@ -15,7 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S
 from bha_ros.errors import BhaError
+from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 PHASE_MOVING = "moving"
 PHASE_SETTLING = "settling"
@@ -26,6 +33,14 @@ CANCELED = "canceled"
 
 # Longest move a goal may ask for, s: beyond it a typo (ms for s) is more likely than intent.
 MAX_DURATION_S = 600.0
+# A minimum-jerk blend over T changes a pressure by dp at a peak rate of 1.875 dp / T.
+_MIN_JERK_PEAK_SLOPE = 1.875
+# Shortest move a goal may ask for, s: the blend of the largest pressure change (the 1.5 bar
+# hardware limit) must stay within the gateway's default slew limit (10 bar/s), or the gateway
+# cuts it into a ramp with a kink at each end: a pressure step for the trunk, which swings
+# by many centimetres (a 1e-9 s goal overshot by 68 mm where a normal move overshoots 14 mm).
+# 1.875 * 1.5 bar / 10 bar/s = 0.28 s, rounded up to 0.3 s (15 periods of a 50 Hz controller).
+MIN_DURATION_S = math.ceil(10 * _MIN_JERK_PEAK_SLOPE * HARDWARE_MAX_PRESSURE_PA / DEFAULT_SLEW_RATE_PA_PER_S) / 10
 # Slack on sums of control periods, s (fifty 0.02 s periods add up to 0.9999999999999999).
 _TIME_EPS_S = 1e-9
 
@@ -51,20 +66,25 @@ class Outcome:
 
 def check_goal(target_m: np.ndarray | Sequence[float], tolerance_m: float, duration_s: float,
                default_duration_s: float) -> MoveTipGoal:
-    """A MoveTipGoal, with duration 0 replaced by `default_duration_s`.
+    """A MoveTipGoal, with duration 0 replaced by `default_duration_s` (the `transition`).
 
     Raises:
-        BhaError: a field is not finite or out of range; the message names it.
+        BhaError: a field is not finite or out of range, or the move would be shorter than
+            MIN_DURATION_S; the message names the field (or the default) and the limit.
     """
     target = np.asarray(target_m, float)
     if target.shape != (3,) or not np.all(np.isfinite(target)):
         raise BhaError(f"target: {np.asarray(target_m).tolist()} not allowed: give 3 finite coordinates, m")
     if not math.isfinite(tolerance_m) or tolerance_m <= 0:
         raise BhaError(f"tolerance: {tolerance_m} not allowed: must be a finite distance > 0 m")
-    if not math.isfinite(duration_s) or not 0 <= duration_s <= MAX_DURATION_S:
-        raise BhaError(f"duration: {duration_s} not allowed: must be within 0..{MAX_DURATION_S:g} s "
-                       f"(0 = the controller's transition time)")
+    allowed = (f"must be 0 (the controller's transition time) or within {MIN_DURATION_S:g}..{MAX_DURATION_S:g} s "
+               f"(a shorter move steps the pressures)")
+    if not math.isfinite(duration_s) or not (duration_s == 0 or MIN_DURATION_S <= duration_s <= MAX_DURATION_S):
+        raise BhaError(f"duration: {duration_s} not allowed: {allowed}")
     duration = duration_s if duration_s > 0 else default_duration_s
+    if duration < MIN_DURATION_S:
+        raise BhaError(f"duration: 0 takes the controller's transition time, {duration:g} s, which is below "
+                       f"the shortest move, {MIN_DURATION_S:g} s (set a duration or the transition parameter)")
     return MoveTipGoal(target.copy(), float(tolerance_m), float(duration))
 
 
@@ -134,3 +154,34 @@ class MoveTipSlot:
         outcome = self.current.end(status, why)
         self.current = None
         return outcome
+
+
+class GoalAdmission:
+    """Which goals are taken: at most `max_pending` accepted goals not yet running.
+
+    A goal is pending from its acceptance until it runs or ends (refused, cancelled before
+    it started); the caller reports that with `release`. Not thread-safe: the caller locks.
+    """
+
+    def __init__(self, max_pending: int = 1) -> None:
+        if max_pending < 1:
+            raise BhaError(f"max_pending: {max_pending} not allowed: must be >= 1")
+        self.max_pending = max_pending
+        self.pending = 0
+        self.accepted = 0
+        self.rejected = 0
+
+    def admit(self) -> bool:
+        """True (and counted pending) if a new goal may be accepted now."""
+        if self.pending >= self.max_pending:
+            self.rejected += 1
+            return False
+        self.pending += 1
+        self.accepted += 1
+        return True
+
+    def release(self) -> None:
+        """A pending goal has started running or has ended."""
+        if self.pending <= 0:
+            raise RuntimeError("GoalAdmission.release without a pending goal")
+        self.pending -= 1

@@ -135,12 +135,14 @@ class TipController:
         return Feedforward(u, target.copy() if reachable else tip, tip, reachable, dist)
 
     def set_target(self, target_m: np.ndarray, transition_s: float | None = None,
-                   feedforward: Feedforward | None = None) -> Feedforward:
+                   feedforward: Feedforward | None = None, jacobian: np.ndarray | None = None) -> Feedforward:
         """New target: recompute the feedforward and the Jacobian there; keep the integral
         (it holds the learnt model error, which changes little between nearby targets).
 
         transition_s: length of this move's blend, s (None = the gains' transition_s).
         feedforward: `inverse_statics` of this target already solved by the caller.
+        jacobian: (3, n) `model.tip_jacobian` at feedforward's pressures, m/Pa, already
+            computed by the caller (with `feedforward`; a solve off the control thread).
         """
         previous = self.ff
         start = previous.pressures_pa if previous is not None else None
@@ -159,7 +161,7 @@ class TipController:
         self._transition_s = self.gains.transition_s if transition_s is None else float(transition_s)
         self._from_offset_m = None
         self.ff = ff
-        self.jacobian = self.model.tip_jacobian(ff.pressures_pa)
+        self.jacobian = self.model.tip_jacobian(ff.pressures_pa) if jacobian is None else np.asarray(jacobian, float)
         return ff
 
     def _profile(self) -> tuple[np.ndarray, np.ndarray]:

@@ -29,7 +29,7 @@ from visualization_msgs.msg import MarkerArray
 from bha_msgs.msg import BellowsPressures
 from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.control.move_tip import MoveTipGoal
-from bha_ros.control.tip_controller import ESTIMATE_FILTER_S, ControllerGains, TipController
+from bha_ros.control.tip_controller import ESTIMATE_FILTER_S, ControllerGains, Feedforward, TipController
 from bha_ros.errors import BhaError
 from bha_ros.frames import ArmFrames
 from bha_ros.log_throttle import LogThrottle
@@ -104,6 +104,11 @@ class ControllerNode(Node):
                                 reach_tolerance_m=self.p["reach_tolerance"], transition_s=self.p["transition"],
                                 filter_s=self.p[self._filter_parameter()])
         self.law = TipController(ArmTipModel(model), len(self.names), gains)
+        # MoveTip goals are solved off the control thread, on a model of their own (a model
+        # keeps warm-start state: one instance per thread); the gains are shared, read-only there.
+        self.goal_law = TipController(ArmTipModel(build_model(model_config_path(self.p["model"],
+                                                                                 self.p["model_config"]))),
+                                      len(self.names), gains)
         self.enabled = bool(self.p["start_enabled"])
         self.tip: np.ndarray | None = None
         self.tip_time: Time | None = None
@@ -146,7 +151,8 @@ class ControllerNode(Node):
         self.create_subscription(PointStamped, "tip_target", self._on_target_msg,
                                  TIP_TARGET_QOS,
                                  event_callbacks=SubscriptionEventCallbacks(incompatible_qos=lambda _: None))
-        self.move_tip = MoveTipServer(self, self.frames.to_base, self._begin_move, self.law.hold,
+        self.move_tip = MoveTipServer(self, self.frames.to_base, self._ready_for_goal, self._solve_goal,
+                                      self._begin_move, self.law.hold,
                                       lambda: (self.p["transition"], self.p["settle_time"], self.p["settle_timeout"]))
 
     def _start_tracking_markers(self) -> None:
@@ -176,15 +182,25 @@ class ControllerNode(Node):
         self.target_m = target
         self._on_target(target)
 
-    def _begin_move(self, goal: MoveTipGoal) -> None:
+    def _ready_for_goal(self) -> None:
+        """Server thread: refuse a goal the controller cannot run now."""
         if not self.enabled:
             raise BhaError("the controller is disabled (call its enable service)")
-        start = self.law.ff.pressures_pa if self.law.ff is not None else None
-        ff = self.law.inverse_statics(goal.target_m, start)
+
+    def _solve_goal(self, goal: MoveTipGoal) -> tuple[Feedforward, np.ndarray]:
+        """Solver thread: the goal's feedforward and the Jacobian there, on goal_law's model."""
+        current = self.law.ff  # read once: the control thread replaces it, never changes it
+        ff = self.goal_law.inverse_statics(goal.target_m, None if current is None else current.pressures_pa)
         if not ff.reachable:
             raise BhaError(f"target {np.round(goal.target_m, 4).tolist()} m is unreachable: "
                            f"{ff.distance_m * 1e3:.1f} mm beyond the model's reach")
-        self.law.set_target(goal.target_m, transition_s=goal.duration_s, feedforward=ff)
+        return ff, self.goal_law.model.tip_jacobian(ff.pressures_pa)
+
+    def _begin_move(self, goal: MoveTipGoal, plan: tuple[Feedforward, np.ndarray]) -> None:
+        """Control thread: start the move with the solved plan."""
+        self._ready_for_goal()  # disabled while the goal was solved
+        ff, jacobian = plan
+        self.law.set_target(goal.target_m, transition_s=goal.duration_s, feedforward=ff, jacobian=jacobian)
         self.target_m = goal.target_m
         self._last_target = None  # the same streamed target sent again must take over again
         self.status = (DiagnosticStatus.OK, f"move_tip to {np.round(goal.target_m, 4).tolist()} m")
