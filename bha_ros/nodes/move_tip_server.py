@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import queue
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -53,8 +54,8 @@ _SPIN_POLL_S = 0.1
 # Feedback of the running goal, Hz: a client prints a few lines a second; the control rate
 # (50 Hz) would only load the machine.
 FEEDBACK_HZ = 10.0
-# On close, how long the server thread may still spin to send the last results, s.
-_CLOSE_FLUSH_S = 0.5
+# On close, how long the server's executor may still spin to send the last results, s.
+_CLOSE_FLUSH_S = 0.3
 
 
 @dataclass
@@ -90,6 +91,7 @@ class MoveTipServer:
         self.admission = GoalAdmission(max_pending=1)
         self._admission_lock = threading.Lock()
         self._running: dict[int, _Job] = {}  # by id of the goal's MoveTipProgress
+        self._executing = 0  # execute callbacks not yet returned (server thread only)
         self._to_solve: queue.SimpleQueue[_Job] = queue.SimpleQueue()
         self._solved: queue.SimpleQueue[tuple[_Job, Any]] = queue.SimpleQueue()
         self._log = node.get_logger()
@@ -124,6 +126,13 @@ class MoveTipServer:
         return GoalResponse.REJECT
 
     async def _execute(self, handle) -> MoveTip.Result:
+        self._executing += 1
+        try:
+            return await self._run(handle)
+        finally:
+            self._executing -= 1
+
+    async def _run(self, handle) -> MoveTip.Result:
         done: Future[Outcome] = Future(executor=self._executor)
         request = handle.request
         try:
@@ -179,10 +188,10 @@ class MoveTipServer:
                     break
                 job = item[0] if isinstance(item, tuple) else item
                 self._refuse(job.done, "the controller is stopping")
-        self._threads[0].join(_CLOSE_FLUSH_S)
-        if not self._threads[0].is_alive():  # send the results just set before the node goes
-            for _ in range(int(_CLOSE_FLUSH_S / 0.05)):
-                self._executor.spin_once(timeout_sec=0.05)
+        self._threads[0].join(2 * _SPIN_POLL_S)
+        deadline = time.monotonic() + _CLOSE_FLUSH_S
+        while not self._threads[0].is_alive() and self._executing and time.monotonic() < deadline:
+            self._executor.spin_once(timeout_sec=0.02)  # send the results just set before the node goes
         self._server.destroy()
         self._executor.shutdown()
         self._node.destroy_node()

@@ -1,6 +1,8 @@
 """`main()` plumbing shared by every node: init, spin, clean stop, one-line errors."""
 from __future__ import annotations
 
+import atexit
+import os
 import signal
 import sys
 import threading
@@ -23,6 +25,9 @@ N = TypeVar("N", bound=Node)
 
 # How often the spin loop looks at the stop flag, s.
 _STOP_POLL_S = 0.1
+# A callback still running this long after SIGINT/SIGTERM is cut off, s: with the poll, the
+# longest close (the recorder's drain, 1 s) and the exit, a stop stays within 2 s.
+CALLBACK_GRACE_S = 0.5
 
 
 def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = None,
@@ -31,10 +36,15 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
 
     rclpy's events executor serves the callbacks: it costs a fraction of the default
     executor's time per message, which is most of a node's command-to-state latency. Its
-    spin() does not end on a signal, so SIGINT/SIGTERM only set a flag (no callback is cut
-    off halfway) and the loop ends at the next poll; `on_stop(executor, node)` may then
-    still spin (the recorder writes what has already arrived). A node may define `close()`
-    for what must happen on every stop (venting the arm, closing a bag).
+    spin() does not end on a signal, so SIGINT/SIGTERM set a flag and the loop ends at the
+    next poll; `on_stop(executor, node)` may then still spin (the recorder writes what has
+    already arrived). A node may define `close()` for what must happen on every stop
+    (venting the arm, closing a bag). Every stop is bounded (docs/ros.md, "Stopping"): a
+    signal while the node is still being built ends the build at once (there is nothing
+    to close yet); a callback still running `CALLBACK_GRACE_S` after the signal is cut
+    off; and run as an executable (`args` None) the process ends right after the clean
+    stop, without the interpreter's own teardown (finalising numba's, scipy's and rclpy's
+    objects module by module), which took 0.5 s idle and over 2 s on a loaded machine.
     A mistake in the ROS arguments (a params file that is missing, broken or not one, a
     malformed `-p`, an unknown parameter) or a BhaError while building the node (bad
     parameter or config) prints one line and returns 2: a user mistake is not a crash.
@@ -48,9 +58,7 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
         use_sources(parse_ros_args(argv))
     except BhaError as exc:
         return _refuse(name, str(exc))
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    stop = _Stop(name)
     # rcl logs its own line before raising on arguments it cannot parse; the RCLError
     # says the same, so rcl's logger is silenced during init and only our line is shown.
     rclpy.logging.set_logger_level("rcl", rclpy.logging.LoggingSeverity.FATAL)
@@ -59,25 +67,34 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
     except _rclpy.RCLError as exc:
         # What the check above does not foresee; rcl's text ends in source locations.
         return _refuse(name, "bad ROS arguments: " + str(exc).split(", at ")[0])
+    except _StopRequested:
+        return _exit(0, args)
     finally:
         rclpy.logging.set_logger_level("rcl", rclpy.logging.LoggingSeverity.UNSET)
+    code = 0
     with init:
         try:
-            node = factory()
+            node = stop.building(factory)
         except BhaError as exc:
             return _refuse(name, str(exc))
+        except _StopRequested:
+            return _exit(0, args)
         executor = EventsExecutor()
         executor.add_node(node)
-        code = 0
         try:
-            while not stop.is_set() and getattr(node, "failure", None) is None:
-                executor.spin_once(timeout_sec=_STOP_POLL_S)
+            try:
+                while not stop.requested and getattr(node, "failure", None) is None:
+                    executor.spin_once(timeout_sec=_STOP_POLL_S)
+            except _StopRequested:
+                pass  # a callback overran the grace after the signal: cut off
+            stop.stopping()  # on_stop and close run to their end
             failure = getattr(node, "failure", None)
             if failure is not None:
                 code = _refuse(name, failure, status=1)
             elif on_stop is not None:
                 on_stop(executor, node)
         finally:
+            stop.stopping()
             close = getattr(node, "close", None)
             try:
                 if close is not None:
@@ -86,6 +103,84 @@ def run_node(name: str, factory: Callable[[], N], args: Sequence[str] | None = N
                 code = _refuse(name, str(exc), status=1)
             executor.shutdown()
             node.destroy_node()
+    return _exit(code, args)
+
+
+class _StopRequested(BaseException):
+    """Raised in the main thread to end a node build, or a callback, that a stop is waiting for."""
+
+
+class _Stop:
+    """The SIGINT/SIGTERM handler and where the main thread is: building, spinning, stopping.
+
+    Python runs the handler in the main thread between two bytecodes, also inside a callback
+    the executor runs. Building: the handler raises _StopRequested at once. Spinning: it only
+    sets `requested` (the loop ends at its next poll, no callback is cut halfway); a timer
+    re-raises the signal after CALLBACK_GRACE_S, and if the loop is still spinning then, the
+    handler raises _StopRequested in the callback that holds it up. Stopping (on_stop,
+    close): never interrupted, those must run to their end.
+    """
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.requested = False
+        self._phase = "building"
+        self._overdue = False
+        self._timer: threading.Timer | None = None
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, self._on_signal)
+
+    def building(self, factory: Callable[[], N]) -> N:
+        """The node from `factory`; spinning from its return on (the caller's loop looks at
+        `requested` before its first spin)."""
+        if self.requested:
+            raise _StopRequested
+        node = factory()
+        self._phase = "spinning"
+        if self.requested:
+            self._arm()
+        return node
+
+    def stopping(self) -> None:
+        self._phase = "stopping"
+        if self._timer is not None:
+            self._timer.cancel()
+
+    def _on_signal(self, signum: int, _frame) -> None:
+        first = not self.requested
+        self.requested = True
+        if self._phase == "building":
+            raise _StopRequested
+        if self._phase == "spinning" and self._overdue:
+            # The executor logs the cut-off callback's traceback; this line says why.
+            print(f"[{self.name}] a callback was still running {CALLBACK_GRACE_S:g} s after the stop signal: cut off",
+                  file=sys.stderr, flush=True)
+            raise _StopRequested
+        if first and self._phase == "spinning":
+            self._arm()
+
+    def _arm(self) -> None:
+        def overdue() -> None:
+            self._overdue = True
+            if self._phase == "spinning":
+                signal.raise_signal(signal.SIGINT)  # its handler runs in the main thread
+
+        self._timer = threading.Timer(CALLBACK_GRACE_S, overdue)
+        self._timer.daemon = True
+        self._timer.start()
+
+
+def _exit(code: int, args: Sequence[str] | None) -> int:
+    """`code`; as an executable (args None) end the process now, past the interpreter's
+    teardown (the ROS context is destroyed and the atexit handlers run: rclpy's, logging's)."""
+    if args is None:
+        # The DDS participant goes now (what the garbage collector would do): the others see
+        # this node leave at once, not when its lease runs out.
+        rclpy.get_default_context().destroy()
+        atexit._run_exitfuncs()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
     return code
 
 
