@@ -36,6 +36,7 @@ from rclpy.action import ActionClient  # noqa: E402
 from bha_msgs.action import MoveTip  # noqa: E402
 from bha_msgs.msg import BellowsPressures  # noqa: E402
 from bha_ros.model.build import build_model  # noqa: E402
+from bha_ros.nodes.move_tip_server import GOAL_REQUEST_QOS  # noqa: E402
 from ros_harness import NodeProcesses, Probe, wait_until  # noqa: E402
 
 CONTROLLER_RATE_HZ = 50.0  # the controller's default rate
@@ -63,7 +64,8 @@ class Flood:
     shared between threads) and keeps every goal's response and result."""
 
     def __init__(self, probe: Probe, targets: list[np.ndarray], rate_hz: float, duration_s: float) -> None:
-        self.client = ActionClient(probe.node, MoveTip, "/bha/move_tip")
+        # As deep as the server's: the responses to a flood must not be dropped here either.
+        self.client = ActionClient(probe.node, MoveTip, "/bha/move_tip", goal_service_qos_profile=GOAL_REQUEST_QOS)
         self.targets, self.duration_s = targets, duration_s
         self.lock = threading.Lock()
         self.sent = self.accepted = self.rejected = 0
@@ -159,7 +161,8 @@ def main() -> int:
             wait_until(lambda: flood.accepted + flood.rejected == flood.sent and len(flood.results) == flood.accepted,
                        _RESULTS_WAIT_S, "a response to every goal and a result to every accepted one")
         except AssertionError as exc:
-            failure = str(exc)
+            failure = (f"{exc} (sent {flood.sent}, accepted {flood.accepted}, rejected {flood.rejected}, "
+                       f"results {len(flood.results)})")
         finally:
             with probe.lock:
                 arrivals = list(probe.received["/bha/pressure_setpoint"])

@@ -32,6 +32,7 @@ import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from rclpy.task import Future
 
 from bha_msgs.action import MoveTip
@@ -54,6 +55,10 @@ _SPIN_POLL_S = 0.1
 # Feedback of the running goal, Hz: a client prints a few lines a second; the control rate
 # (50 Hz) would only load the machine.
 FEEDBACK_HZ = 10.0
+# Goal requests the server's reader keeps while its thread is busy: rclpy's default (10) drops
+# the rest under a flood, and a dropped request is never answered (the client waits forever);
+# kept, each is answered (rejected at once if one is pending). 1000 = 5 s of a 200 goals/s flood.
+GOAL_REQUEST_QOS = QoSProfile(depth=1000)
 # On close, how long the server's executor may still spin to send the last results, s.
 _CLOSE_FLUSH_S = 0.3
 
@@ -103,7 +108,8 @@ class MoveTipServer:
         self._executor = SingleThreadedExecutor(context=node.context)
         self._executor.add_node(self._node)
         self._server = ActionServer(self._node, MoveTip, "move_tip", self._execute, goal_callback=self._on_goal,
-                                    cancel_callback=lambda _: CancelResponse.ACCEPT)
+                                    cancel_callback=lambda _: CancelResponse.ACCEPT,
+                                    goal_service_qos_profile=GOAL_REQUEST_QOS)
         self._node.create_timer(1.0 / FEEDBACK_HZ, self._publish_feedback)
         self._node.create_timer(1.0, lambda: self._warn(None, ""))
         self._stop = threading.Event()
