@@ -13,7 +13,8 @@ Threads, so that no goal work runs on the control thread:
   server lives on a node of its own (`<controller>_move_tip`) spun by a default executor in
   this thread; it admits and checks goals, publishes feedback (`FEEDBACK_HZ`) and results;
 - the solver thread: the goal's inverse statics and Jacobian, on a model of its own (a
-  solve takes tens of milliseconds to seconds with the full model);
+  solve takes tens of milliseconds to seconds with the full model), then a rest as long as
+  the solve (it holds the GIL: the control thread keeps at least half of the interpreter);
 - the control thread: `poll` starts a solved goal (a few array assignments), `step` advances
   the running one. The control law is only ever touched by this thread.
 """
@@ -55,6 +56,8 @@ _SPIN_POLL_S = 0.1
 # Feedback of the running goal, Hz: a client prints a few lines a second; the control rate
 # (50 Hz) would only load the machine.
 FEEDBACK_HZ = 10.0
+# The solver thread rests this long per second of solving.
+_SOLVER_REST_PER_SOLVE = 1.0
 # Goal requests the server's reader keeps while its thread is busy: rclpy's default (10) drops
 # the rest under a flood, and a dropped request is never answered (the client waits forever);
 # kept, each is answered (rejected at once if one is pending). 1000 = 5 s of a 200 goals/s flood.
@@ -172,11 +175,17 @@ class MoveTipServer:
             if job.handle.is_cancel_requested:
                 self._refuse(job.done, "cancelled before it started", CANCELED)
                 continue
+            started = time.monotonic()
             try:
                 plan = self.solve(job.goal)
             except BhaError as exc:
                 self._refuse(job.done, str(exc))
                 continue
+            finally:
+                # A solve holds Python's GIL nearly all the time (scipy, numba kernels that
+                # keep it): rest as long as it took, so that the control thread gets at least
+                # half of the interpreter whatever the goal rate.
+                self._stop.wait(_SOLVER_REST_PER_SOLVE * (time.monotonic() - started))
             self._solved.put((job, plan))
 
     # --- control thread ---------------------------------------------------------------------
