@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import statistics
@@ -70,7 +71,8 @@ def stop_time_s(process: subprocess.Popen, sig: int) -> float:
 
 
 def cycle_node(label: str, cycles: int, domain: int, probe: Probe, rng: np.random.Generator,
-               up_window_s: float) -> dict:
+               up_window_s: float, deadline: float) -> dict:
+    """Up to `cycles` cycles of node `label`, no new one after `deadline` (time.monotonic())."""
     executable, args = NODES[label]
     times: list[float] = []
     codes: dict[str, int] = {}
@@ -78,6 +80,8 @@ def cycle_node(label: str, cycles: int, domain: int, probe: Probe, rng: np.rando
     slow: list[dict] = []
     with tempfile.TemporaryDirectory(prefix="bha_stop_cycles_") as tmp:
         for k in range(cycles):
+            if time.monotonic() > deadline:
+                break
             sig = signal.SIGINT if k % 2 == 0 else signal.SIGTERM
             nodes = NodeProcesses(domain, Path(tmp) / str(k))
             t0 = time.monotonic()
@@ -102,7 +106,9 @@ def cycle_node(label: str, cycles: int, domain: int, probe: Probe, rng: np.rando
             if took > LIMIT_S:
                 slow.append({"cycle": k, "signal": signal.Signals(sig).name, "after_start_s": round(delay, 2),
                              "stop_s": round(took, 3), "log_tail": log[-600:]})
-    return {"cycles": cycles, "min_s": round(min(times), 3), "median_s": round(statistics.median(times), 3),
+    if not times:
+        return {"cycles": 0}
+    return {"cycles": len(times), "min_s": round(min(times), 3), "median_s": round(statistics.median(times), 3),
             "max_s": round(max(times), 3), f"over_{LIMIT_S:g}_s": sum(t > LIMIT_S for t in times),
             "exit_codes": codes, "before_main": before_main, "slow": slow}
 
@@ -115,6 +121,8 @@ def main() -> int:
                     help=f"stop at a random time up to this long after the start, s (default {UP_WINDOW_S:g})")
     ap.add_argument("--parallel", type=int, default=1,
                     help="nodes cycled at the same time, each in a thread of its own (default 1)")
+    ap.add_argument("--time-limit", type=float, default=math.inf, metavar="S",
+                    help="start no new cycle after this long, s (default: none); `cycles` says how many ran")
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args()
     labels = [n for n in args.nodes.split(",") if n]
@@ -127,8 +135,9 @@ def main() -> int:
     probe = Probe(domain, name="stop_cycles")
     try:
         with ThreadPoolExecutor(max_workers=args.parallel) as pool:
+            deadline = time.monotonic() + args.time_limit
             runs = {label: pool.submit(cycle_node, label, args.cycles, domain, probe,
-                                       np.random.default_rng([args.seed, i]), args.up_window)
+                                       np.random.default_rng([args.seed, i]), args.up_window, deadline)
                     for i, label in enumerate(labels)}
             results = {label: run.result() for label, run in runs.items()}
     finally:
