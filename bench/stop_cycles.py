@@ -86,7 +86,7 @@ def cycle_node(label: str, cycles: int, domain: int, probe: Probe, rng: np.rando
             nodes = NodeProcesses(domain, Path(tmp) / str(k))
             t0 = time.monotonic()
             # A name of its own per cycle: the graph may still list the one stopped just before.
-            node_name = f"{executable}_{k}"
+            node_name = f"{label}_{k}"
             process = nodes.run(executable, *[a.format(tmp=f"{tmp}/{k}") for a in args], "-r", f"__node:={node_name}")
             if k % 4 < 2:
                 wait_until(lambda n=node_name: (n, "/bha") in probe.node.get_node_names_and_namespaces(), 120,
@@ -132,6 +132,9 @@ def main() -> int:
               file=sys.stderr)
         return 2
     domain = int(os.environ.get("ROS_DOMAIN_ID") or 150 + os.getpid() % 50)
+    # A child inherits an ignored SIGINT (this bench run in the background of a shell):
+    # a handler of ours makes the children start with the default, as under ros2 launch or pytest.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     probe = Probe(domain, name="stop_cycles")
     try:
         with ThreadPoolExecutor(max_workers=args.parallel) as pool:
