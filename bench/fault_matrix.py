@@ -17,7 +17,10 @@ the terminal's set-point in the 2 s after it resumed, mbar); watchdog SIGKILL; s
 (bringup) SIGKILL; supervisor SIGHUP (its terminal closed); the set-point source gone;
 use_sim_time switched on the running gateway (refused; the source then stops, the gateway's
 watchdog on the steady clock vents); the bus silent for 3 s (the terminal cannot be reached:
-how long after the link returns it is vented, with the source gone meanwhile).
+how long after the link returns it is vented, with the source gone meanwhile); a second
+set-point source beside the owner (refused: the terminal never gets its values); a second
+`bha bringup` for the same arm (refused: it exits non-zero naming the first gateway). For
+the refused faults `inflated_s` is the vent after the owner's source then stops.
 
 Usage: python bench/fault_matrix.py [--only NAME ...] [--limit 15]
 """
@@ -27,6 +30,7 @@ import argparse
 import json
 import os
 import signal
+import subprocess
 import sys
 import tempfile
 import time
@@ -34,10 +38,12 @@ from collections.abc import Callable
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
-from can_rig import Rig, left_running  # noqa: E402
+from can_rig import HOLD_BAR, Rig, left_running  # noqa: E402
 from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
 from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
+
+from bha_msgs.msg import BellowsPressures  # noqa: E402
 
 
 # --- the faults: each injects at t0 and returns what it measured ------------------------------
@@ -101,6 +107,36 @@ def bus_silent(rig: Rig, limit_s: float) -> dict:
             "vented_after_link_back_s": vented}
 
 
+def second_writer(rig: Rig, limit_s: float) -> dict:
+    """A second source (not taking over) sends 1.0 bar for 2 s beside the owner's 0.5 bar."""
+    pub = rig.probe.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 10)
+    highest, end = 0, time.monotonic() + 2.0
+    while time.monotonic() < end:
+        pub.publish(BellowsPressures(pressures=[1.0e5] * 6, source="second_writer"))
+        highest = max(highest, *rig.emulator.setpoints_mbar)
+        time.sleep(0.02)
+    t0 = time.monotonic()
+    rig.stop_source()
+    return {"refused": highest == HOLD_BAR * 1000, "terminal_highest_setpoint_mbar": highest,
+            "inflated_s": rig.vented_after(t0, limit_s)}
+
+
+def second_suite(rig: Rig, limit_s: float) -> dict:
+    """A second `bha bringup` for the same arm (namespace, domain, bus)."""
+    err = rig.work / "second_bringup.err"
+    with open(err, "w") as out:
+        second = subprocess.run([sys.executable, "-m", "bha_ros", "bringup", "--backend", "can", "--interface",
+                                 "remote", "--channel", rig.url, "--no-controller"], env=rig.env, stdout=out,
+                                stderr=subprocess.STDOUT, timeout=120)
+    said = [line for line in err.read_text().splitlines() if "already driven" in line][:1]
+    highest = max(rig.emulator.setpoints_mbar)
+    t0 = time.monotonic()
+    rig.stop_source()
+    return {"refused": second.returncode != 0 and bool(said), "second_bringup_status": second.returncode,
+            "second_bringup_said": said, "terminal_highest_setpoint_mbar": highest,
+            "inflated_s": rig.vented_after(t0, limit_s)}
+
+
 FAULTS: dict[str, Callable[[Rig, float], dict]] = {
     "gateway_killed": kill("pressure_command"),
     "gateway_frozen_5s": freeze,
@@ -110,6 +146,8 @@ FAULTS: dict[str, Callable[[Rig, float], dict]] = {
     "setpoint_source_gone": source_gone,
     "clock_switched": clock_switched,
     "bus_silent_3s": bus_silent,
+    "second_writer": second_writer,
+    "second_suite": second_suite,
 }
 
 
@@ -137,7 +175,8 @@ def main() -> None:
             if results[name]["inflated_s"] is None:  # what the processes said, to see why
                 results[name]["logs"] = {f.name: f.read_text().splitlines()[-8:] for f in sorted(logs.glob("*.log"))}
                 results[name]["logs"]["bringup"] = (Path(tmp) / "bringup.err").read_text().splitlines()[-8:]
-    inflated = [r["inflated_s"] for r in results.values()]
+    # The silent bus cannot be vented while silent: its figure is counted from the bus's return.
+    inflated = [r.get("vented_after_link_back_s", r["inflated_s"]) for r in results.values()]
     print(json.dumps({
         "benchmark": "fault_matrix",
         "goal_s": 1.5,

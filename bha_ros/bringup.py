@@ -69,6 +69,10 @@ def _bringup(args) -> int:
         return _run_suite(options, args.log_dir)
 
 
+# The exit status of a node that refused to start (bha_ros.nodes.runner): it never ran.
+REFUSED_AT_START = 2
+
+
 def _say(text: str) -> None:
     print(f"bha bringup: {text}", file=sys.stderr)
 
@@ -90,7 +94,9 @@ def _run_suite(options: SuiteOptions, log_dir: Path | None) -> int:
                 if dead:
                     name, code = dead[0]
                     status = 1
-                    if options.backend == "can" and name == "pressure_command":
+                    # Status 2: refused at its start (a mistake, or a second gateway of this arm):
+                    # it never drove the arm, and a vent from here could hit another suite's.
+                    if options.backend == "can" and name == "pressure_command" and code != REFUSED_AT_START:
                         # The vent comes first: every other node (the virtual arm too) waits for it.
                         print(f"bha bringup: pressure_command exited with status {code}; the terminal is "
                               "vented before anything else stops", file=sys.stderr)

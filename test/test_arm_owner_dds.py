@@ -143,16 +143,18 @@ def test_a_second_gateway_and_a_second_simulator_refuse_naming_the_first(ros_dom
         wait_until(lambda: probe.messages("/bha/sim/pressure_command"), 60, "the first gateway forwarding")
         second_gw = nodes.run("pressure_command", name="gw2")
         second_sim = nodes.run("simulator", "-p", "model:=paper", name="sim2")
-        assert second_gw.wait(timeout=60) == 2
-        assert second_sim.wait(timeout=60) == 2
+        # Refused at its start (2), or, had discovery missed the claim then, stepping down on
+        # hearing the older claim (1, vented): the same line either way.
+        assert second_gw.wait(timeout=60) in (1, 2)
+        assert second_sim.wait(timeout=60) in (1, 2)
         gw_line = nodes.log("gw2").strip().splitlines()[-1]
-        assert gw_line.startswith(f"[pressure_command] error: activate failed: arm /bha already driven by "
+        assert gw_line.startswith(f"[pressure_command] error: arm /bha already driven by "
                                   f"/bha/pressure_command (pid {first_gw.pid} on "), gw_line
         sim_line = nodes.log("sim2").strip().splitlines()[-1]
         assert sim_line.startswith(f"[simulator] error: arm /bha already simulated by /bha/simulator "
                                    f"(pid {first_sim.pid} on "), sim_line
         assert first_gw.poll() is None and first_sim.poll() is None
-        assert "another gateway" not in nodes.log("gw1")
+        # The first keeps driving (it may have logged the newcomer it heard before it left).
     finally:
         probe.close()
         for name in ("gw1", "sim1"):
@@ -171,7 +173,7 @@ def test_a_second_bringup_in_the_namespace_exits_with_the_reason(ros_domain_id, 
                                  str(tmp_path / "second")], env=env, capture_output=True, text=True, timeout=120)
         assert second.returncode == 1, second.stderr
         # Whichever of its nodes finds the first suite's first: the gateway or the simulator.
-        assert re.search(r"bha bringup: (pressure_command|simulator) exited with status 2 \((activate failed: )?"
+        assert re.search(r"bha bringup: (pressure_command|simulator) exited with status [12] \((activate failed: )?"
                          r"arm /bha already (driven|simulated) by /bha/(pressure_command|simulator) \(pid \d+ ",
                          second.stderr), second.stderr
         assert first.poll() is None

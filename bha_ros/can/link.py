@@ -33,8 +33,11 @@ from bha_ros.errors import BhaError
 
 DEFAULT_STATUS_PERIOD_S = 0.5
 DEFAULT_FIRST_BACKOFF_S = 0.1
-DEFAULT_MAX_BACKOFF_S = 2.0
-DEFAULT_MAX_ATTEMPTS = 8  # 0.1 + 0.2 + ... capped at 2 s: about 9 s of trying
+# Probes of a silent terminal at most 0.5 s apart: once it answers again, the command in
+# force (a vent by then, if the set-points stopped) reaches it within half a second; a probe
+# is one status request, so a long outage costs the bus 2 frames a second.
+DEFAULT_MAX_BACKOFF_S = 0.5
+DEFAULT_MAX_ATTEMPTS = 20  # 0.1 + 0.2 + 0.4 + 17 x 0.5 s: about 9 s of trying
 _IDLE_WAIT_S = 0.05  # longest sleep of the worker between checks
 
 

@@ -12,7 +12,9 @@ topic while it drives (`watch`) and reports another claim on its diagnostics and
 from __future__ import annotations
 
 import os
+import re
 import socket
+import time
 from collections.abc import Callable
 
 from rclpy.node import Node
@@ -25,15 +27,26 @@ from bha_ros.errors import BhaError
 from bha_ros.nodes.parameters import ParamSpec
 
 DEFAULT_DRIVER_WAIT_S = 1.0
-DRIVER_CHECK = ParamSpec("driver_check", DEFAULT_DRIVER_WAIT_S, "Before driving the arm (gateway: on activation; "
-                         "simulator: at start) look this long for another node driving this namespace's arm and "
+DRIVER_CHECK = ParamSpec("driver_check", DEFAULT_DRIVER_WAIT_S, "Before driving the arm (gateway and simulator: "
+                         "at start) look this long for another node driving this namespace's arm and "
                          "refuse if one answers, s; 0 = no check", minimum=0.0, maximum=30.0, read_only=True)
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
 
+_STARTED_S = time.time()  # when this process started, s since the epoch: the older claim stands
+
+
 def claim_text(node: Node) -> str:
-    """Who this node is, one line: its full name, process id and host."""
-    return f"{node.get_fully_qualified_name()} (pid {os.getpid()} on {socket.gethostname()})"
+    """Who this node is, one line: its full name, process id, host and start time."""
+    return (f"{node.get_fully_qualified_name()} (pid {os.getpid()} on {socket.gethostname()}, "
+            f"started {_STARTED_S:.3f})")
+
+
+def is_newer(own: str, other: str) -> bool:
+    """True if claim `own` started after claim `other` (it should give way); False if it did
+    not or a time is missing."""
+    mine, theirs = (re.search(r"started (\d+\.\d+)\)", text) for text in (own, other))
+    return mine is not None and theirs is not None and float(mine.group(1)) > float(theirs.group(1))
 
 
 def arm_name(node: Node) -> str:
@@ -76,3 +89,17 @@ def watch(node: Node, topic: str, on_other: Callable[[str], None]) -> None:
             on_other(msg.data)
 
     node.create_subscription(String, topic, heard, LATCHED)
+
+
+def step_down_if_newer(node: Node, topic: str, what: str = "driven") -> None:
+    """Watch ``topic`` and, when another claim is older than this node's (discovery missed it
+    at the start), set the node's ``failure`` (bha_ros.nodes.runner stops it with that line)."""
+    own = claim_text(node)
+
+    def other(claim: str) -> None:
+        if is_newer(own, claim) and getattr(node, "failure", None) is None:
+            node.failure = (f"arm {arm_name(node)} already {what} by {claim}: stop that one first "  # type: ignore[attr-defined]
+                            f"(one {node.get_name()} per arm and namespace)")
+
+    watch(node, topic, other)
+

@@ -8,8 +8,8 @@ watchdog, slew limit, when to forward); where its commands go is a backend chose
 `PressureCommandNode`). Rejections, watchdog trips, lifecycle and backend state are on
 `/diagnostics`; the verdict on set-points on `setpoint_status` (bha_msgs/SetpointStatus,
 thinned: `bha_ros.command.verdicts`), the arm's owner among the set-point sources
-(`bha_ros.command.ownership`) there and on /diagnostics. While active it claims the arm on the
-latched `arm_driver` topic; a second gateway in the namespace refuses to activate
+(`bha_ros.command.ownership`) there and on /diagnostics. From its start to its stop it claims
+the arm on the latched `arm_driver` topic; a second gateway in the namespace does not start
 (`bha_ros.nodes.arm_driver`).
 Private services (one node, one name: /bha/pressure_command/enable is this gateway's switch,
 never the controller's): `~/enable` (std_srvs/SetBool: disabled = vented, set-points
@@ -141,8 +141,10 @@ class PressureCommandNode(LifecycleNode):
         on_change(self, PARAMS, self.p, self._apply_parameters)
         self._transition_error = ""
         self.finished = False  # after a lifecycle shutdown: bha_ros.nodes.runner ends the process
-        self._driver_claim: Publisher | None = None  # our arm_driver publisher while active
-        self._other_driver = ""  # another gateway's claim heard while we drive
+        # One gateway per arm, claimed from the start (in every lifecycle state) to the stop: a
+        # second one, a second suite's, does not start at all (its one line names this one).
+        self._driver_claim: Publisher | None = arm_driver.claim(self, DRIVER_TOPIC, self.p["driver_check"])
+        self._other_driver = ""  # another gateway's claim heard while we run
         self.verdicts = VerdictThrottle()
         self.pub_status = self.create_publisher(SetpointStatus, "setpoint_status", QoSProfile(depth=20))
         arm_driver.watch(self, DRIVER_TOPIC, self._on_other_driver)
@@ -193,13 +195,9 @@ class PressureCommandNode(LifecycleNode):
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._transition_error = ""
         try:
-            # Nothing reaches the arm before we know no other gateway drives it.
-            self._driver_claim = arm_driver.claim(self, DRIVER_TOPIC, self.p["driver_check"])
-            self._other_driver = ""
             self._await_watchdog()
             self.backend.activate()
         except BhaError as exc:
-            self._release_claim()
             return self._failed("activate", exc)
         self.gateway.activate(self._now())
         self._advance()
@@ -255,9 +253,7 @@ class PressureCommandNode(LifecycleNode):
         self.gateway.deactivate(self._now())
         self.backend.deactivate()
         self._log_notices()
-        vented = self._log_backend_errors()
-        self._release_claim()
-        return vented
+        return self._log_backend_errors()
 
     def _release_claim(self) -> None:
         if self._driver_claim is not None:
@@ -265,9 +261,15 @@ class PressureCommandNode(LifecycleNode):
             self._driver_claim = None
 
     def _on_other_driver(self, claim: str) -> None:
-        if self._driver_claim is not None and claim != self._other_driver:
-            self._other_driver = claim
-            self.get_logger().error(f"another gateway drives arm {self.get_namespace()} too: {claim}; stop one")
+        if self._driver_claim is None or claim == self._other_driver:
+            return
+        self._other_driver = claim
+        if not self.gateway.active or arm_driver.is_newer(arm_driver.claim_text(self), claim):
+            # Discovery missed it at our start: we are the newcomer; we step down (vented).
+            self.failure = (f"arm {self.get_namespace()} already driven by {claim}: stop that one first "
+                            f"(one {self.get_name()} per arm and namespace)")
+            return
+        self.get_logger().error(f"another gateway drives arm {self.get_namespace()} too: {claim}; stop one")
 
     def _log_backend_errors(self) -> bool:
         """Log what the backend reported; True if nothing."""

@@ -99,6 +99,7 @@ class SimulatorNode(Node):
         # One simulated arm per namespace: a second simulator would publish a second arm's state
         # on the same topics (latched sim/arm_driver; bha_ros.nodes.arm_driver).
         self._driver_claim = arm_driver.claim(self, "sim/arm_driver", self.p["driver_check"], what="simulated")
+        arm_driver.step_down_if_newer(self, "sim/arm_driver", what="simulated")
         config = model_config_path(self.p["model"], self.p["model_config"])
         overrides = {"dt_s": self.p["dt"]} if self.p["dt"] > 0 else {}
         self.model = build_model(config, **overrides)

@@ -9,7 +9,7 @@ from collections.abc import Callable
 from bha_ros.can.bus_options import bus_settings
 from bha_ros.can.settings import CanSettings
 from bha_ros.suite import SuiteOptions
-from bha_ros.supervision.deadman import DEFAULT_TIMEOUT_S, EXIT_VENTED
+from bha_ros.supervision.deadman import DEFAULT_TIMEOUT_S, EXIT_CLEAN, EXIT_VENTED
 
 # How long the supervisor waits for the watchdog's report, s: its time-out, then the vent
 # (pressures down, at most 2 s on the terminal), with room for a loaded machine.
@@ -26,11 +26,17 @@ def terminal_settings(options: SuiteOptions) -> CanSettings:
 
 def vent_first(options: SuiteOptions, wait_watchdog: Callable[[float], int | None],
                say: Callable[[str], None]) -> bool:
-    """The gateway died: wait for its watchdog's report (`wait_watchdog(timeout_s)` -> its exit
-    status, None if still running), else vent from here. True if the terminal was vented."""
+    """The gateway ended: wait for its watchdog's report (`wait_watchdog(timeout_s)` -> its exit
+    status, None if still running); vent from here unless it vented or the gateway stopped
+    cleanly. True if nothing is left inflated by this suite."""
     code = wait_watchdog(WATCHDOG_REPORT_S)
     if code == EXIT_VENTED:
         say("the gateway's watchdog vented the terminal")
+        return True
+    if code == EXIT_CLEAN:
+        # The gateway said goodbye: it stopped cleanly (vented), or it never drove the arm
+        # (e.g. it found another gateway of this arm): a vent from here could hit another suite's.
+        say("the gateway stopped cleanly (its watchdog heard its goodbye): nothing to vent")
         return True
     say(f"the gateway's watchdog did not report a complete vent "
         f"({'still running' if code is None else f'status {code}'}): venting from here")
