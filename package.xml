@@ -48,6 +48,7 @@
   <!-- the live viewer (bha view): Foxglove WebSocket server; its protocol client decodes with mcap_ros2 -->
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
   <exec_depend>python3-websockets-pip</exec_depend>
+  <exec_depend>python3-gymnasium-pip</exec_depend>
   <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

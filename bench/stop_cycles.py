@@ -85,11 +85,15 @@ def cycle_node(label: str, cycles: int, domain: int, probe: Probe, rng: np.rando
             sig = signal.SIGINT if k % 2 == 0 else signal.SIGTERM
             nodes = NodeProcesses(domain, Path(tmp) / str(k))
             t0 = time.monotonic()
-            # A name of its own per cycle: the graph may still list the one stopped just before.
-            node_name = f"{label}_{k}"
-            process = nodes.run(executable, *[a.format(tmp=f"{tmp}/{k}") for a in args], "-r", f"__node:={node_name}")
+            # A name of its own per cycle: the graph may still list the one stopped just before;
+            # a namespace of its own per label: nodes cycled in parallel are separate arms (a
+            # second simulator or gateway of one arm refuses to start).
+            node_name, namespace = f"{label}_{k}", f"stop_{label}"
+            process = nodes.run(executable, *[a.format(tmp=f"{tmp}/{k}") for a in args], "-r", f"__node:={node_name}",
+                                namespace=namespace)
             if k % 4 < 2:
-                wait_until(lambda n=node_name: (n, "/bha") in probe.node.get_node_names_and_namespaces(), 120,
+                up = (node_name, f"/{namespace}")
+                wait_until(lambda up=up: up in probe.node.get_node_names_and_namespaces(), 120,
                            f"{label} on the ROS graph")
                 time.sleep(float(rng.uniform(0.5, 2.0)))
             else:

@@ -43,3 +43,10 @@ python3-websockets-pip:
   ubuntu:
     pip:
       packages: [websockets]
+python3-gymnasium-pip:
+  debian:
+    pip:
+      packages: [gymnasium]
+  ubuntu:
+    pip:
+      packages: [gymnasium]

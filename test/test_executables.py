@@ -76,7 +76,8 @@ def test_default_namespace_is_bha_and_remappable(remap, expected, ros_domain_id,
 
 # --- the launch file -----------------------------------------------------------------------
 LAUNCH_DEFAULTS = {"backend": "sim", "model": "full", "namespace": "bha", "controller": "true", "record": "out/bag",
-                   "feedback": "estimate", "can_config": "", "interface": "", "channel": "", "rviz": "false"}
+                   "feedback": "estimate", "can_config": "", "interface": "", "channel": "", "rviz": "false",
+                   "view": "true"}
 
 
 def test_launch_file_names_installed_executables_and_params(monkeypatch):

@@ -16,6 +16,7 @@ PYTHON_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "numba": "pyt
                "mcap": "python3-mcap-pip", "mcap_ros2": "python3-mcap-ros2-support-pip",
                "lz4": "python3-lz4-pip", "zstandard": "python3-zstandard-pip",
                "foxglove": "python3-foxglove-sdk-pip", "websockets": "python3-websockets-pip",
+               "gymnasium": "python3-gymnasium-pip",
                "pytest": "python3-pytest", "hypothesis": "python3-hypothesis"}
 ROS_MODULES = {"rclpy", "launch", "launch_ros", "ament_index_python", "tf2_ros", "bha_msgs", "tf2_msgs",
                "std_msgs", "geometry_msgs", "sensor_msgs", "visualization_msgs", "diagnostic_msgs", "std_srvs",
