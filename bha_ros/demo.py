@@ -252,6 +252,10 @@ def scenario_full(out: Path, backend: str = "sim", real_time_factor: float = 1.0
     summary = _plot(bag, out)
     summary["backend"] = backend
     summary["settled_errors_mm"] = errors
+    summary["settled_errors_note"] = (
+        "live: the newest arm_state the demo had received when each hold ended; the figures of "
+        "'targets' and 'tip_loads' are the bag's, at its last arm_state before the next phase began "
+        "(stamped by the demo a moment later): they differ by how far the tip moved in between")
     return summary
 
 
@@ -269,13 +273,13 @@ def _drive_full(out: Path, options: SuiteOptions, targets: list[np.ndarray]) -> 
             driver.send_target(target)
             errors["targets"].append(round(error_after(target, _HOLD_S) * 1e3, 2))
             _say(f"(b) target {i}/{len(targets)} {np.round(target * 1e3).astype(int).tolist()} mm: "
-                 f"error after {_HOLD_S:g} s = {errors['targets'][-1]:.2f} mm")
+                 f"error after {_HOLD_S:g} s = {errors['targets'][-1]:.2f} mm (live)")
         driver.send_wrench(_PUSH_N)
         errors["push"].append(round(error_after(target, _HOLD_S) * 1e3, 2))
-        _say(f"(b) 1 N push on the tip: error after {_HOLD_S:g} s = {errors['push'][-1]:.2f} mm")
+        _say(f"(b) 1 N push on the tip: error after {_HOLD_S:g} s = {errors['push'][-1]:.2f} mm (live)")
         driver.send_wrench((0.0, 0.0, 0.0))
         errors["released"].append(round(error_after(target, _HOLD_S) * 1e3, 2))
-        _say(f"(b) push released: error after {_HOLD_S:g} s = {errors['released'][-1]:.2f} mm")
+        _say(f"(b) push released: error after {_HOLD_S:g} s = {errors['released'][-1]:.2f} mm (live)")
     return errors
 
 
