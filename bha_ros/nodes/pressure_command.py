@@ -56,6 +56,9 @@ from bha_ros.supervision.heartbeat import LOOPBACK, GatewayHeartbeat
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 SETPOINT_QUEUE_DEPTH = 100  # set-points the reader holds for a stalled node (1 s at 100 Hz)
+# With use_sim_time: a simulated clock that has not ticked for this long (steady s) has
+# stalled, and the steady timer drives the output again.
+SIMULATED_CLOCK_STALL_S = 0.05
 DRIVER_TOPIC = "arm_driver"  # latched claim of the gateway that drives this namespace's arm
 
 # Declared after `backend`, whose value decides the default (the table shows the sim one).
@@ -171,6 +174,13 @@ class PressureCommandNode(LifecycleNode):
         self.heartbeat = GatewayHeartbeat(self.p["watchdog_port"]) if self.p["watchdog_port"] else None
         self.failure: str | None = None  # set: the runner stops the node (vented) with this line
         self.create_timer(1.0 / self.p["output_rate"], self._tick, clock=steady)
+        # With use_sim_time the output follows the simulated clock while it runs, so that each
+        # command is stamped at the tick it belongs to (identification reads those stamps); the
+        # steady timer above takes the output over as soon as that clock stalls. The watchdog,
+        # slew and vent judge time by the steady clock either way.
+        self._ros_tick_at = -float("inf")  # steady time of the last tick of the simulated clock
+        if self.get_parameter("use_sim_time").value:
+            self.create_timer(1.0 / self.p["output_rate"], self._tick_simulated)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.get_logger().info(f"backend {self.p['backend']}: {self.backend.describe()}; max "
                                f"{self.p['max_pressure']:g} Pa, slew {self.p['slew_rate']:g} Pa/s, watchdog "
@@ -329,13 +339,19 @@ class PressureCommandNode(LifecycleNode):
                                                    reason=v.reason, message=v.message, owner=v.owner))
 
     def _tick(self) -> None:
-        """The output timer: heartbeat, then the gateway's step."""
+        """The steady output timer: heartbeat, then the gateway's step (unless a running
+        simulated clock drives the step: `_tick_simulated`)."""
         if self.heartbeat is not None and self.failure is None:
             self.heartbeat.beat(self.gateway.active)
             if self.heartbeat.watchdog_lost():
                 self.failure = (f"the independent watchdog on {LOOPBACK}:{self.heartbeat.port} stopped answering "
                                 f"for {self.heartbeat.ack_timeout_s:g} s: venting and exiting")
                 return
+        if self._now() - self._ros_tick_at > SIMULATED_CLOCK_STALL_S:
+            self._advance()
+
+    def _tick_simulated(self) -> None:
+        self._ros_tick_at = self._now()
         self._advance()
 
     def _advance(self) -> None:
