@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bha_ros import progress
 from bha_ros.errors import BhaError
 from bha_ros.processes import Suite, suite_nodes
 from bha_ros.share import share_file
@@ -75,12 +76,17 @@ class _Driver:
     def _on_pressure(self, msg) -> None:
         self.pressure = np.array(msg.pressures)
 
-    def spin_until(self, condition, timeout_s: float, what: str) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not condition():
-            if time.monotonic() > deadline:
-                raise BhaError(f"demo: timed out after {timeout_s:g} s waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.01)
+    def spin_until(self, condition, timeout_s: float, what: str, shown: bool = False) -> None:
+        """Spin until `condition()`; `shown`: a bar of the seconds waited out of `timeout_s`
+        on a terminal (waits that take seconds: the nodes' start-up)."""
+        start = time.monotonic()
+        with progress.bar(timeout_s, f"[demo] waiting for {what}", "s", quiet=not shown) as waited:
+            while not condition():
+                now = time.monotonic()
+                if now - start > timeout_s:
+                    raise BhaError(f"demo: timed out after {timeout_s:g} s waiting for {what}")
+                progress.advance_to(waited, now - start)
+                self.executor.spin_once(timeout_sec=0.01)
 
     def check_alive(self) -> None:
         dead = self.suite.failed()
@@ -90,8 +96,14 @@ class _Driver:
     def hold(self, seconds: float) -> None:
         """Spin for `seconds` of simulated time (the simulator's stamps)."""
         start = self.sim_time()
-        self.spin_until(lambda: self.sim_time() >= start + seconds, 30 * seconds + 30,
-                        f"{seconds:g} s of simulated time")
+        deadline = time.monotonic() + 30 * seconds + 30
+        with progress.bar(seconds, "[demo] holding (simulated time)", "s") as held:
+            while self.sim_time() < start + seconds:
+                if time.monotonic() > deadline:
+                    raise BhaError(f"demo: timed out after {30 * seconds + 30:g} s waiting for "
+                                   f"{seconds:g} s of simulated time")
+                progress.advance_to(held, self.sim_time() - start)
+                self.executor.spin_once(timeout_sec=0.01)
         self.check_alive()
 
     def spin_for(self, seconds: float) -> None:
@@ -158,7 +170,8 @@ def _running(out: Path, options: SuiteOptions, ready_topics: list[str], inputs: 
             _say(f"waiting for {', '.join(n.name for n in nodes)}")
             publisher = getattr(driver, inputs)
             driver.spin_until(lambda: publisher.get_subscription_count() >= 2 and driver.state is not None
-                              and driver.recorder_ready(ready_topics), 90, "the nodes to come up")
+                              and driver.recorder_ready(ready_topics), 90, "the nodes to come up",
+                              shown=True)
             yield driver
             # What is still in flight reaches the recorder; its stop drains what has arrived.
             driver.spin_for(0.2)
