@@ -44,6 +44,7 @@ from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
 
 from bha_msgs.msg import BellowsPressures  # noqa: E402
+from bha_ros import progress  # noqa: E402
 
 
 # --- the faults: each injects at t0 and returns what it measured ------------------------------
@@ -158,9 +159,10 @@ def main() -> None:
     args = parser.parse_args()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     results = {}
-    for i, name in enumerate(args.only or FAULTS):
+    names = list(args.only or FAULTS)
+    for i, name in enumerate(progress.track(names, len(names), "fault matrix", "fault")):
         with tempfile.TemporaryDirectory(prefix=f"bha-fault-{name}-") as tmp:
-            print(f"# fault {name}", file=sys.stderr, flush=True)
+            progress.say(f"# fault {name}")
             rig = Rig(Path(tmp), domain=150 + i)
             try:
                 results[name] = FAULTS[name](rig, args.limit)

@@ -39,6 +39,7 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped, PoseStamped  # noqa: E402
 
 from bha_msgs.msg import ArmState, BellowsPressures  # noqa: E402
+from bha_ros import progress  # noqa: E402
 from bha_ros.bag import BagReader  # noqa: E402
 from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA  # noqa: E402
 from bha_ros.model.build import build_model  # noqa: E402
@@ -211,7 +212,9 @@ def main() -> int:
             rss0: dict[str, int] = {}
             holds: list[tuple[float, float, np.ndarray]] = []
             k = 0
+            soaked = progress.bar(args.duration, "soak", "s")
             while time.monotonic() - t0 < args.duration:
+                progress.advance_to(soaked, time.monotonic() - t0)
                 target = targets[k % len(targets)]
                 k += 1
                 msg = PointStamped()
@@ -230,6 +233,7 @@ def main() -> int:
                 dead = [n for n, p in procs.items() if p.poll() is not None]
                 if dead:
                     raise SystemExit(f"{dead} exited during the soak: {nodes.log(dead[0])}")
+            soaked.close()
             rss1 = {n: rss_kib(p.pid) for n, p in procs.items()}
             t_rss1 = time.monotonic()
             codes["controller"] = nodes.stop_node("controller")  # no more set-points: the counts settle
