@@ -17,6 +17,7 @@ from bha_ros.model.build import build_model
 from bha_ros.robot_model import rest_geometry, urdf
 from bha_ros.share import share_file
 from bha_ros.tip_path import TipPath
+from bha_ros.viewer.topics import channel_specs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -89,10 +90,14 @@ def test_foxglove_layout_loads_and_every_panel_is_placed():
     layout = json.loads((ROOT / "foxglove" / "bha.json").read_text())
     assert sorted(_leaves(layout["layout"])) == sorted(layout["configById"])
     kinds = {panel_id.split("!")[0] for panel_id in layout["configById"]}
-    assert kinds == {"3D", "Plot"}
+    assert kinds == {"3D", "Plot", "DiagnosticSummary"}
     for panel_id, config in layout["configById"].items():
         if panel_id.startswith("Plot!"):
             assert config["paths"] and all(p["value"].startswith("/bha/") for p in config["paths"])
+        if panel_id.startswith("DiagnosticSummary!"):  # every node's /diagnostics, worst first
+            assert config["topicToRender"] == "/diagnostics" and config["sortByLevel"] is True
+    served = {spec.topic for spec in channel_specs("bha")}
+    assert "/diagnostics" in served
 
 
 def test_launch_rviz_true_starts_rviz2_only_where_installed(monkeypatch):
