@@ -48,9 +48,9 @@ def test_excite_records_through_the_gateway_and_identify_finds_the_arm(ros_domai
     assert est["bellows_offset"]["factor"] == pytest.approx(1.15, rel=0.02)
     assert est["effective_area"]["factor"] == pytest.approx(1.2, rel=0.02)
     # The simulator's valve lag (config/simulator.yaml: 0.05 s), DDS's dead time apart. The
-    # fit searches the dead time in whole 10 ms samples, so the sub-sample part of the delay
-    # between a command's stamp and its effect in the simulator (DDS, the executors, load on
-    # a shared 2-core machine) goes into the time constant: 0.044-0.055 s were measured in
-    # full-suite and loaded runs (0.05 s +- 12 %), hence 15 %; alone and idle it is within 5 %.
-    assert est["valve_time_constant"]["value"] == pytest.approx(0.05, rel=0.15)
+    # dead time is searched in eighths of a 10 ms sample (test_identify's fractional-delay
+    # case): a whole-sample search had put the sub-sample part into the time constant
+    # (0.044-0.055 s in loaded runs); with it, 0.0498 s at load 8.7. 8 %: the executors' jitter
+    # on a shared 2-core machine, which no delay model removes.
+    assert est["valve_time_constant"]["value"] == pytest.approx(0.05, rel=0.08)
     assert 0.0 <= report["data"]["dead_time_s"] <= 0.03

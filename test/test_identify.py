@@ -326,3 +326,38 @@ def test_valve_responses_of_many_valves_at_once_are_the_valve_model_per_valve():
         model = ValveModel(6, *valve)
         model.reset(start)
         assert np.array_equal(prediction.valve_pressures(), np.array([model.step(c, 0.01) for c in commands]))
+
+
+def test_dead_time_search_finds_a_fractional_delay_and_leaves_the_time_constant_alone():
+    """A valve (tau 50 ms) behind a transport delay of 2.4 samples of 10 ms, simulated exactly
+    on a 1 ms grid: the search finds the delay to its resolution, and the time constant fitted
+    with that delay stays within 2 % (a whole-sample search put the 0.4 sample into tau)."""
+    from bha_ros.identify.segments import DEAD_TIME_RESOLUTION_STEPS, dead_time_steps, delayed
+
+    rng = np.random.default_rng(4)
+    dt, fine, delay_s, tau = 0.01, 10, 0.024, 0.05
+    held = np.repeat(rng.uniform(0.0, 1.0e5, (60, 6)), 25, axis=0)  # 0.25 s holds, (1500, 6)
+    u_fine = np.repeat(held, fine, axis=0)
+    shift = int(round(delay_s / dt * fine))
+    u_fine = np.vstack([np.repeat(u_fine[:1], shift, axis=0), u_fine[:-shift]])
+    p, out = np.zeros(6), []
+    for k, u in enumerate(u_fine):
+        p = p + (u - p) * (1.0 - np.exp(-dt / fine / tau))
+        if k % fine == fine - 1:
+            out.append(p.copy())
+    measured = np.array(out)[1:]
+    commands = held[1:]
+    steps = dead_time_steps(commands, measured, np.zeros(6), dt, (tau, 0.0))
+    assert abs(steps - delay_s / dt) <= DEAD_TIME_RESOLUTION_STEPS
+    taus = tau * np.linspace(0.9, 1.1, 41)
+    model = ValveModel(6, tau, 0.0)
+
+    def error(t: float, d: float) -> float:
+        model.time_constant_s = t
+        model.reset(np.zeros(6))
+        return float(sum(np.sum((model.step(c, dt) - m) ** 2) for c, m in zip(delayed(commands, d), measured)))
+
+    assert min(taus, key=lambda t: error(t, steps)) == pytest.approx(tau, rel=0.02)
+    assert delayed(commands, 1.5) == pytest.approx(0.5 * delayed(commands, 1) + 0.5 * delayed(commands, 2))
+    with pytest.raises(ValueError, match="must be >= 0"):
+        delayed(commands, -1)

@@ -101,14 +101,14 @@ def identify(rec: Recording, start: FullParams, start_valve: tuple[float, float]
                            f"measurement spread below {options.settle_tol_m * 1e3:g} mm); record a staircase "
                            "with `bha excite`")
 
-    delay_steps = 0
+    delay_steps = 0.0
     if by_stage["valve"] or by_stage["dynamic"]:
         commands, measured, p0, dt = valve_data(rec, options.slew_rate_pa_s)
         delay_steps = dead_time_steps(commands, measured, p0, dt, start_valve)
         commands = delayed(commands, delay_steps)
         result.dead_time_s = delay_steps * dt
         result.valve_samples = len(measured)
-        progress(f"data: measured pressures lag the commands by a dead time of {delay_steps} samples "
+        progress(f"data: measured pressures lag the commands by a dead time of {delay_steps:g} samples "
                  f"({result.dead_time_s * 1e3:.0f} ms) beyond the valve model")
     if by_stage["valve"]:
         names = by_stage["valve"]

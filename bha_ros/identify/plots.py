@@ -100,7 +100,7 @@ def _dynamic(measure: str, start: FullParams, result: Result, path: Path) -> Pat
 def _valve(rec: Recording, start_valve, fitted_valve, path: Path, slew_rate_pa_s: float,
            dead_time_s: float) -> Path:
     commands, measured, p0, dt = valve_data(rec, slew_rate_pa_s)
-    commands = delayed(commands, int(round(dead_time_s / dt)))
+    commands = delayed(commands, dead_time_s / dt)
     channel = int(np.argmax(np.ptp(measured, axis=0)))
     before = valve_response(start_valve, commands, dt, p0).valve_pressures()[:, channel]
     after = valve_response(fitted_valve, commands, dt, p0).valve_pressures()[:, channel]

@@ -133,42 +133,78 @@ def valve_data(rec: Recording, slew_rate_pa_s: float) -> tuple[np.ndarray, np.nd
     return commands[1:], rec.pressure.values[1:], rec.pressure.values[0], dt
 
 
-def delayed(commands: np.ndarray, steps: int) -> np.ndarray:
-    """`commands` shifted later by `steps` samples (the first one repeated at the start)."""
-    if steps == 0:
-        return commands
-    return np.vstack([np.repeat(commands[:1], steps, axis=0), commands[:-steps]])
+def delayed(commands: np.ndarray, steps: float) -> np.ndarray:
+    """`commands` shifted later by `steps` samples (the first one repeated at the start).
+
+    A fractional part f mixes the two neighbouring whole shifts, (1 - f) and f: a held command
+    delayed by part of a sample acts for that part of the interval with the previous value,
+    which a first-order valve over one step sees as that weighted mean.
+    """
+    if steps < 0:
+        raise ValueError(f"delay of {steps:g} samples: must be >= 0")
+    whole = int(np.floor(steps))
+    fraction = float(steps - whole)
+
+    def shifted(n: int) -> np.ndarray:
+        if n == 0:
+            return commands
+        n = min(n, len(commands))
+        return np.vstack([np.repeat(commands[:1], n, axis=0), commands[:len(commands) - n]])
+
+    if fraction < 1e-9:
+        return shifted(whole)
+    return (1.0 - fraction) * shifted(whole) + fraction * shifted(whole + 1)
+
+
+# Resolution of the dead-time search, samples: the transport delay (DDS or CAN, the loop phases)
+# is rarely a whole number of samples, and what a whole-sample search leaves over goes into the
+# fitted time constant instead (0.2 of a 10 ms sample moved it by about 10 %).
+DEAD_TIME_RESOLUTION_STEPS = 0.125
+
+
+def _valve_fit_cost(commands: np.ndarray, measured: np.ndarray, p0: np.ndarray, dt: float,
+                    valve: tuple[float, float], taus: np.ndarray, steps: float) -> tuple[float, float]:
+    """(least squared error, its time constant) of the valve model over the grid of time
+    constants `taus`, with the commands delayed by `steps` samples."""
+    u = delayed(commands, steps)
+    p = np.repeat(p0[None], len(taus), axis=0)
+    decay = np.exp(-dt / taus)[:, None]
+    cap = valve[1] * dt
+    cost = np.zeros(len(taus))
+    for k in range(len(u)):
+        delta = (u[k] - p) * (1.0 - decay)
+        if cap > 0:
+            delta = np.clip(delta, -cap, cap)
+        p = p + delta
+        cost += np.sum((p - measured[k]) ** 2, axis=1)
+    best = int(np.argmin(cost))
+    return float(cost[best]), float(taus[best])
 
 
 def dead_time_steps(commands: np.ndarray, measured: np.ndarray, p0: np.ndarray, dt: float,
-                    valve: tuple[float, float], max_steps: int = 6) -> int:
-    """The whole number of samples by which the measured pressures lag the commands beyond
-    the valve model's own lag (transport: DDS or CAN, and the loop phases).
+                    valve: tuple[float, float], max_steps: int = 6) -> float:
+    """The number of samples (a multiple of DEAD_TIME_RESOLUTION_STEPS) by which the measured
+    pressures lag the commands beyond the valve model's own lag (transport: DDS or CAN, and the
+    loop phases).
 
-    Dead time and lag trade off against each other, so both are searched together: every
-    dead time with a grid of time constants around `valve`'s (1/5 to 5 times), the valve
-    model run for the whole grid at once; the dead time of the best pair is returned.
+    Dead time and lag trade off against each other, so both are searched together, the valve
+    model run for a whole grid of time constants at once: whole samples with time constants
+    from 1/5 to 5 times `valve`'s (8 % apart), then fractions of a sample around the best one
+    with time constants within 10 % of its (0.5 % apart: on the coarse grid a fraction of a
+    sample would only make up for the grid's spacing). The dead time of the best pair is returned.
     """
-    taus = valve[0] * np.geomspace(0.2, 5.0, 41) if valve[0] > 0 else np.geomspace(1e-3, 0.5, 41)
-    best = (np.inf, 0)
-    for d in range(max_steps + 1):
-        u = delayed(commands, d)
-        p = np.repeat(p0[None], len(taus), axis=0)
-        decay = np.exp(-dt / taus)[:, None]
-        cap = valve[1] * dt
-        cost = np.zeros(len(taus))
-        for k in range(len(u)):
-            delta = (u[k] - p) * (1.0 - decay)
-            if cap > 0:
-                delta = np.clip(delta, -cap, cap)
-            p = p + delta
-            cost += np.sum((p - measured[k]) ** 2, axis=1)
-        best = min(best, (float(cost.min()), d))
-    return best[1]
+    coarse = valve[0] * np.geomspace(0.2, 5.0, 41) if valve[0] > 0 else np.geomspace(1e-3, 0.5, 41)
+    fits = {d: _valve_fit_cost(commands, measured, p0, dt, valve, coarse, d) for d in range(max_steps + 1)}
+    whole = min(fits, key=lambda d: fits[d][0])
+    fine_taus = fits[whole][1] * np.geomspace(1 / 1.1, 1.1, 41)
+    fractions = np.arange(max(0.0, whole - 1.0), min(float(max_steps), whole + 1.0) + 1e-9,
+                          DEAD_TIME_RESOLUTION_STEPS)
+    return float(min((float(f) for f in fractions),
+                     key=lambda f: _valve_fit_cost(commands, measured, p0, dt, valve, fine_taus, f)[0]))
 
 
 def estimated_pressures(rec: Recording, valve: tuple[float, float], slew_rate_pa_s: float,
-                        delay_steps: int = 0, cutoff_hz: float = 1.0) -> Series:
+                        delay_steps: float = 0.0, cutoff_hz: float = 1.0) -> Series:
     """The bellows pressures as input for time responses: the valve model driven by the
     commands, plus the slow part (zero-phase low-pass at `cutoff_hz`) of what the
     measurement says beyond that model.
