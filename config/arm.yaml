@@ -28,10 +28,29 @@ plates:
   mass: {value: [0.06, 0.06], unit: kg, source: "estimate: printed polyamide ring about 0.15 m across"}
   radius: {value: 0.075, unit: m, source: "estimate: must carry bellows of radius 0.034 m at offset 0.04 m"}
 
-end_body:
-  mass: {value: 0.25, unit: kg, source: "estimate: rotation section and gripper, lumped on the last plate"}
-  com_offset: {value: 0.05, unit: m, source: "estimate: beyond the last plate, along its normal"}
-  gyration_radius: {value: 0.04, unit: m, source: "estimate"}
+# The rotation section and the gripper on the last plate (bha_ros/model/end_effector.py,
+# docs/model.md "The end effector"): channel 7 (`rotation`) turns a revolute joint about the
+# last plate's normal through its centre; channel 8 (`gripper`) opens and closes the fingers.
+# Offsets are in the joint frame (the plate frame turned by the joint angle about its z axis).
+# No value here is published: every one is an estimate, to be identified on the hardware.
+end_effector:
+  rotation:
+    angle_at_zero_pressure: {value: 0.0, unit: rad, source: "estimate: the arc tubes' rest shape is the joint's zero"}
+    angle_at_max_pressure: {value: 1.5708, unit: rad, source: "estimate: a quarter turn at 1.5 bar; linear in pressure as the bellows' elongation law"}
+    time_constant: {value: 0.5, unit: s, source: "estimate: first-order lag of the arc tubes behind their pressure (no published figure)"}
+    mass: {value: 0.15, unit: kg, source: "estimate: the rotating part of the rotation section (the old lumped end body 0.25 kg minus the gripper)"}
+    com: {value: [0.01, 0.0, 0.03], unit: m, source: "estimate: 3 cm beyond the plate and 1 cm off the joint axis (the arc tubes sit on one side), so turning moves it"}
+    gyration_radius: {value: 0.03, unit: m, source: "estimate: a body about 0.1 m across"}
+  gripper:
+    # pressure closes: open when vented, fingertips touching at 1.5 bar
+    opening_at_zero_pressure: {value: 0.08, unit: m, source: "estimate: fingertips 8 cm apart when vented"}
+    opening_at_max_pressure: {value: 0.0, unit: m, source: "estimate: fingertips touching at 1.5 bar; linear in pressure"}
+    close_time_constant: {value: 1.33, unit: s, source: "estimate: a public driver says about 4 s to close, taken as 3 time constants (95 %)"}
+    open_time_constant: {value: 0.67, unit: s, source: "estimate: the same driver says about 2 s to release, 3 time constants"}
+    centre: {value: [0.0, 0.0, 0.11], unit: m, source: "estimate: the tool centre between the fingertips, on the joint axis; a payload's centre of mass sits there"}
+    mass: {value: 0.10, unit: kg, source: "estimate: fingers and their actuator (the old lumped end body 0.25 kg minus the rotation section)"}
+    com: {value: [0.0, 0.0, 0.07], unit: m, source: "estimate: between the rotation section and the fingertips, on the joint axis (the gripper turns about its own axis)"}
+    gyration_radius: {value: 0.025, unit: m, source: "estimate"}
 
 base:
   rotation_vector: {value: [0.0, 0.0, 0.0], unit: rad, source: "choice: base frame equal to the world frame, arm pointing up (gravity along -z of the base)"}

@@ -32,6 +32,15 @@ def _field(name: str) -> Callable[[FullParams, float], FullParams]:
     return lambda p, f: replace(p, **{name: _times(getattr(p, name), f)})
 
 
+def _body(body: str, name: str) -> Callable[[FullParams, float], FullParams]:
+    """Raise one attribute of one end-effector body (a vector: every component)."""
+    def change(p: FullParams, f: float) -> FullParams:
+        old = getattr(p.end_effector, body)
+        new = replace(old, **{name: _times(getattr(old, name), f)})
+        return replace(p, end_effector=replace(p.end_effector, **{body: new}))
+    return change
+
+
 def _poisson(nu: float) -> Callable[[FullParams, float], FullParams]:
     # GJ = E I / (1 + nu): raising nu by the factor f scales GJ by (1 + nu) / (1 + f nu).
     return lambda p, f: replace(p, torsional_stiffness_nm2=p.torsional_stiffness_nm2 * (1 + nu) / (1 + f * nu))
@@ -47,9 +56,12 @@ def _rows(nu: float) -> list[tuple[str, Callable[[FullParams, float], FullParams
         ("bellows.effective_area", _field("effective_area_m2")),
         ("plates.mass", _field("plate_mass_kg")),
         ("plates.radius", _field("plate_radius_m")),
-        ("end_body.mass", _field("end_body_mass_kg")),
-        ("end_body.com_offset", _field("end_body_com_offset_m")),
-        ("end_body.gyration_radius", _field("end_body_gyration_radius_m")),
+        ("end_effector.rotation.mass", _body("rotation_body", "mass_kg")),
+        ("end_effector.rotation.com", _body("rotation_body", "com_m")),
+        ("end_effector.rotation.gyration_radius", _body("rotation_body", "gyration_radius_m")),
+        ("end_effector.gripper.mass", _body("gripper_body", "mass_kg")),
+        ("end_effector.gripper.com", _body("gripper_body", "com_m")),
+        ("end_effector.gripper.gyration_radius", _body("gripper_body", "gyration_radius_m")),
     ]
 
 
@@ -113,7 +125,7 @@ Not in the table:
 - Parameters from the seed's Table 1 (E, mean radius, wall, mass per length, length) are
   published values, not estimates.
 
-The parameters that move the tip or f1 most (offset, axial stiffness, effective area, end-body
+The parameters that move the tip or f1 most (offset, axial stiffness, effective area, end-effector
 mass) are the first to identify from recorded hardware data.
 """
 

@@ -157,7 +157,7 @@ def test_banded_consistent_mass_correction_is_the_numpy_one_at_large_rotations()
     assert np.array_equal(st.from_band(st.to_band(ref)), ref)  # nothing outside the band
 
 
-def test_tangent_is_the_derivative_of_the_residual_with_gravity_and_end_body():
+def test_tangent_is_the_derivative_of_the_residual_with_gravity_and_end_effector():
     model = build_model("config/arm.yaml")
     x, q = _arm_state(model)
     wrench = np.array([0.4, -0.2, 0.3, 0.0, 0.0, 0.0])

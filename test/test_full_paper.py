@@ -37,10 +37,23 @@ bellows:
 plates:
   mass: {value: [0.0, 0.0], unit: kg, source: "paper: none"}
   radius: {value: 0.0, unit: m, source: "paper: none"}
-end_body:
-  mass: {value: 0.0, unit: kg, source: "paper: none"}
-  com_offset: {value: 0.0, unit: m, source: "paper: none"}
-  gyration_radius: {value: 0.0, unit: m, source: "paper: none"}
+end_effector:
+  rotation:
+    angle_at_zero_pressure: {value: 0.0, unit: rad, source: "paper: none"}
+    angle_at_max_pressure: {value: 1.0, unit: rad, source: "paper: none"}
+    time_constant: {value: 1.0, unit: s, source: "paper: none"}
+    mass: {value: 0.0, unit: kg, source: "paper: none"}
+    com: {value: [0.0, 0.0, 0.0], unit: m, source: "paper: none"}
+    gyration_radius: {value: 0.0, unit: m, source: "paper: none"}
+  gripper:
+    opening_at_zero_pressure: {value: 0.08, unit: m, source: "paper: none"}
+    opening_at_max_pressure: {value: 0.0, unit: m, source: "paper: none"}
+    close_time_constant: {value: 1.0, unit: s, source: "paper: none"}
+    open_time_constant: {value: 1.0, unit: s, source: "paper: none"}
+    centre: {value: [0.0, 0.0, 0.0], unit: m, source: "paper: none"}
+    mass: {value: 0.0, unit: kg, source: "paper: none"}
+    com: {value: [0.0, 0.0, 0.0], unit: m, source: "paper: none"}
+    gyration_radius: {value: 0.0, unit: m, source: "paper: none"}
 base:
   rotation_vector: {value: [0.0, 0.0, 0.0], unit: rad, source: test}
 gravity: {value: 9.81, unit: m/s^2, source: "switched off in the test"}

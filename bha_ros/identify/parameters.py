@@ -15,7 +15,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
 from bha_ros.errors import BhaError
-from bha_ros.model.full.params import FullParams
+from bha_ros.model.end_effector import EndEffectorParams
+from bha_ros.model.full.params import FullParams, scale_value
 
 STAGES = ("static", "dynamic", "valve")
 
@@ -56,8 +57,8 @@ FITTABLE: dict[str, Fittable] = {f.name: f for f in (
              "mass of one bellows per length"),
     Fittable("plate_mass", "static", ("plates.mass",), "kg", ("plate_mass_kg",),
              "mass of each section's end plate (one factor for both)"),
-    Fittable("end_body_mass", "static", ("end_body.mass",), "kg", ("end_body_mass_kg",),
-             "mass of the rotation section and gripper"),
+    Fittable("end_effector_mass", "static", ("end_effector.rotation.mass", "end_effector.gripper.mass"), "kg",
+             ("end_effector",), "masses of the rotation section and the gripper (one factor for both)"),
     Fittable("damping_mass", "dynamic", ("damping.mass_coefficient",), "1/s", ("damping_mass_1_s",),
              "Rayleigh damping: mass-proportional coefficient"),
     Fittable("damping_stiffness", "dynamic", ("damping.stiffness_coefficient",), "s", ("damping_stiffness_s",),
@@ -94,11 +95,19 @@ def check_names(names: Sequence[str]) -> list[Fittable]:
     return out
 
 
+def field_value(params: FullParams, field: str):
+    """A fitted FullParams field as numbers: the value, or the end effector's two body
+    masses (kg, rotation section then gripper)."""
+    value = getattr(params, field)
+    if isinstance(value, EndEffectorParams):
+        return (value.rotation_body.mass_kg, value.gripper_body.mass_kg)
+    return value
+
+
 def with_factors(params: FullParams, factors: Mapping[str, float]) -> FullParams:
     """`params` with the fields of each named (non-valve) parameter multiplied by its factor."""
     changes: dict = {}
     for name, factor in factors.items():
         for field in FITTABLE[name].fields:
-            value = getattr(params, field)
-            changes[field] = tuple(v * factor for v in value) if isinstance(value, tuple) else value * factor
+            changes[field] = scale_value(getattr(params, field), factor)
     return replace(params, **changes)

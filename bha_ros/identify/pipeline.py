@@ -15,7 +15,7 @@ import numpy as np
 
 from bha_ros.errors import BhaError
 from bha_ros.identify.fit import StageFit, fit_stage
-from bha_ros.identify.parameters import Fittable, with_factors
+from bha_ros.identify.parameters import Fittable, field_value, with_factors
 from bha_ros.identify.recording import Recording
 from bha_ros.identify.segments import (
     DynamicSegment,
@@ -176,7 +176,7 @@ def identify(rec: Recording, start: FullParams, start_valve: tuple[float, float]
 def _start_value(f: Fittable, params: FullParams, valve: tuple[float, float]):
     if f.stage == "valve":
         return valve[0] if f.name == "valve_time_constant" else valve[1]
-    return [getattr(params, field) for field in f.fields]
+    return [field_value(params, field) for field in f.fields]
 
 
 def _with(params: FullParams, names: Sequence[str], x: np.ndarray) -> FullParams:

@@ -4,7 +4,7 @@ Which parameters and how far: those of docs/sensitivity.md that move the tip or 
 natural frequency (config/arm.yaml marks them "estimate"), each multiplied by a factor drawn
 uniformly from 1 - spread .. 1 + spread, spread 10 % by default (the change that table
 measures: up to 18 mm of tip shift and 10 % of f1 each). The ones the table shows to do
-nothing (poisson_ratio, plates.radius, end_body.gyration_radius) are left alone.
+nothing (poisson_ratio, plates.radius, the end effector's gyration radii) are left alone.
 """
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from dataclasses import replace
 import numpy as np
 
 from bha_ros.errors import BhaError
-from bha_ros.model.full.params import FullParams
+from bha_ros.model.full.params import FullParams, scale_value
 
 # config key (docs/sensitivity.md) -> FullParams attribute(s) it sets
 RANDOMISED = {
@@ -22,8 +22,7 @@ RANDOMISED = {
     "bellows.axial_stiffness": "axial_stiffness_n_m",
     "bellows.effective_area": "effective_area_m2",
     "plates.mass": "plate_mass_kg",
-    "end_body.mass": "end_body_mass_kg",
-    "end_body.com_offset": "end_body_com_offset_m",
+    "end_effector.mass": "end_effector",  # both bodies' masses, one factor
 }
 DEFAULT_SPREAD = 0.10
 
@@ -46,5 +45,5 @@ def randomised(params: FullParams, rng: np.random.Generator,
     for key, attr in RANDOMISED.items():
         value = getattr(params, attr)
         f = factors[key]
-        changes[attr] = tuple(v * f for v in value) if isinstance(value, tuple) else value * f
+        changes[attr] = scale_value(value, f)
     return replace(params, **changes), factors

@@ -158,9 +158,11 @@ def _installed_simulator_config() -> Path:
 
 
 def _start_values(f, start, start_valve):
+    from bha_ros.identify.parameters import field_value
+
     if f.stage == "valve":
         return start_valve[0] if f.name == "valve_time_constant" else start_valve[1]
-    values = [getattr(start, field) for field in f.fields]
+    values = [field_value(start, field) for field in f.fields]
     values = [list(v) if isinstance(v, tuple) else v for v in values]
     return values[0] if len(values) == 1 else values
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 
 from bha_ros.config_file import Section
+from bha_ros.model.end_effector import end_effector_from_config
 from bha_ros.model.full.params import MASS_MATRICES, FullParams
 
 
@@ -41,12 +42,6 @@ def params_from_config(root: Section) -> FullParams:
     plate_radius = plates.quantity("radius", "m", minimum=0.0)
     plates.finish()
 
-    end = root.section("end_body")
-    end_mass = end.quantity("mass", "kg", minimum=0.0)
-    end_com = end.quantity("com_offset", "m")
-    end_k = end.quantity("gyration_radius", "m", minimum=0.0)
-    end.finish()
-
     base = root.section("base")
     base_rot = base.quantity("rotation_vector", "rad", length=3)
     base.finish()
@@ -64,6 +59,7 @@ def params_from_config(root: Section) -> FullParams:
     alpha = num.quantity("hht_alpha", "1", minimum=-1.0 / 3.0, maximum=0.0)
     num.finish()
     p_max = root.quantity("pressure_max", "Pa", minimum=0.0, exclusive_minimum=True)
+    end_effector = end_effector_from_config(root, p_max)
     root.finish()
 
     return FullParams(
@@ -82,9 +78,7 @@ def params_from_config(root: Section) -> FullParams:
         flow_velocity_m_s=tuple(float(v) for v in flow),
         plate_mass_kg=(float(plate_mass[0]), float(plate_mass[1])),
         plate_radius_m=plate_radius,
-        end_body_mass_kg=end_mass,
-        end_body_com_offset_m=end_com,
-        end_body_gyration_radius_m=end_k,
+        end_effector=end_effector,
         base_rotation_vector_rad=(float(base_rot[0]), float(base_rot[1]), float(base_rot[2])),
         gravity_m_s2=gravity,
         damping_mass_1_s=d_mass,

@@ -3,8 +3,8 @@ step can fit them and a controller test can build a deliberately wrong model wit
 
 Geometry: two bending sections in series, each of three bellows at radius
 `bellows_offset_m[s]` from the section axis, bellows i (i = 0, 1, 2) at angle i * 120 deg
-around the base z axis, bellows 0 on +x. A rigid plate closes each section; the end body
-(rotation section and gripper) is a rigid mass on the last plate.
+around the base z axis, bellows 0 on +x. A rigid plate closes each section; the end
+effector (rotation section and gripper, bha_ros.model.end_effector) sits on the last plate.
 """
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, replace
 
 from bha_ros.errors import BhaError
+from bha_ros.model.end_effector import EndEffectorParams
 
 MASS_MATRICES = ("lumped", "consistent")
 
@@ -21,7 +22,7 @@ SCALABLE = {
     "effective_area": ("effective_area_m2",),
     "bending_stiffness": ("bending_stiffness_nm2",),
     "torsional_stiffness": ("torsional_stiffness_nm2",),
-    "mass": ("mass_per_length_kg_m", "plate_mass_kg", "end_body_mass_kg"),
+    "mass": ("mass_per_length_kg_m", "plate_mass_kg", "end_effector"),
     "damping": ("damping_mass_1_s", "damping_stiffness_s"),
 }
 
@@ -47,9 +48,7 @@ class FullParams:
     # rigid bodies
     plate_mass_kg: tuple[float, float]         # end plate of each section
     plate_radius_m: float                      # plates as thin discs, for their inertia
-    end_body_mass_kg: float                    # rotation section + gripper, on plate 2
-    end_body_com_offset_m: float               # its centre of mass along the plate normal
-    end_body_gyration_radius_m: float          # its inertia = m k^2 (isotropic)
+    end_effector: EndEffectorParams            # rotation section + gripper, on plate 2
     # loads, base, damping
     base_rotation_vector_rad: tuple[float, float, float]  # base frame in the world frame
     gravity_m_s2: float                        # world gravity is (0, 0, -g)
@@ -87,6 +86,13 @@ class FullParams:
             if not (isinstance(factor, (int, float)) and math.isfinite(factor) and factor > 0):
                 raise BhaError(f"scale factor for {name!r} must be a positive number, got {factor!r}")
             for attr in SCALABLE[name]:
-                value = changes.get(attr, getattr(self, attr))
-                changes[attr] = tuple(v * factor for v in value) if isinstance(value, tuple) else value * factor
+                changes[attr] = scale_value(changes.get(attr, getattr(self, attr)), factor)
         return replace(self, **changes)
+
+
+def scale_value(value, factor: float):
+    """A FullParams field's value multiplied by factor: each entry of a tuple, the masses of
+    the end effector, else the number."""
+    if isinstance(value, EndEffectorParams):
+        return value.scaled_mass(factor)
+    return tuple(v * factor for v in value) if isinstance(value, tuple) else value * factor

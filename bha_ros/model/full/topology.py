@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bha_ros.model.end_effector import tip_load
 from bha_ros.model.full.params import FullParams
 from bha_ros.model.full.structure import Structure
 
@@ -96,12 +97,12 @@ def arm_structure(params: FullParams) -> tuple[Structure, ArmLayout]:
         for i in range(3):
             for plate in (plates[s], plates[s + 1]):
                 _add_point_mass(mass, first, inertia, plate, mpl * l_el / 2.0, offsets[3 * s + i], l_el)
-    me, c, gyration = params.end_body_mass_kg, params.end_body_com_offset_m, params.end_body_gyration_radius_m
+    # the end effector at rest (0 Pa on its channels); FullArmModel moves it with the joint
     tip = plates[2]
-    com = np.array([0.0, 0.0, c])
-    mass[tip] += me
-    first[tip] = first[tip] + me * com
-    inertia[tip] = inertia[tip] + me * (gyration**2 * np.eye(3) + (com @ com) * np.eye(3) - np.outer(com, com))
+    body = tip_load(params.end_effector, params.end_effector.rotation_angle_rad(0.0))
+    mass[tip] += body.mass_kg
+    first[tip] = first[tip] + body.first_moment_kg_m
+    inertia[tip] = inertia[tip] + body.inertia_kg_m2
     fixed = np.zeros(len(x0), dtype=bool)
     fixed[0] = True
     first_moment = np.array(first)
