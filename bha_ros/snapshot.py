@@ -2,7 +2,8 @@
 (nodes, bags, CLIs, the controller).
 
 The bottom of the package beside bha_ros.names: imports nothing of bha_ros. SI units, base
-frame with z along the undeformed arm; pressures in the order of bha_ros.names.BELLOWS_NAMES.
+frame with z along the undeformed arm; pressures in the order of bha_ros.names.BELLOWS_NAMES
+(the end effector's two channels, where a model has them, in a field of their own).
 """
 from __future__ import annotations
 
@@ -26,6 +27,14 @@ class ArmSnapshot:
         tip_velocity: (6,) linear (m/s) then angular (rad/s) velocity of the tip plate.
         extra: model-specific results, JSON-serialisable (e.g. the `full` model's fitted
             arc parameters per section); the CLI adds them to its JSON output.
+        end_effector_state: (4,) the rotation joint's angle (rad) and rate (rad/s), the
+            gripper's opening between the fingertips (m) and its rate (m/s); empty for a
+            model without end effector (the paper model).
+        end_effector_pressures_pa: (2,) the rotation and gripper channels' pressures, Pa
+            (order bha_ros.names.END_EFFECTOR_NAMES); empty without end effector.
+        gripper_pose: (7,) the gripper frame (tool centre between the fingertips): x, y, z
+            (m), then qx, qy, qz, qw, base frame; empty without end effector.
+        payload_kg: the mass held at the gripper's centre (0 without end effector).
     """
 
     time_s: float
@@ -35,6 +44,10 @@ class ArmSnapshot:
     plate_poses: np.ndarray
     tip_velocity: np.ndarray = field(default_factory=lambda: np.zeros(6))
     extra: dict = field(default_factory=dict)
+    end_effector_state: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    end_effector_pressures_pa: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gripper_pose: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    payload_kg: float = 0.0
 
     @property
     def tip_position_m(self) -> np.ndarray:

@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from bha_ros.errors import BhaError
-from bha_ros.names import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES, END_EFFECTOR_NAMES
 
 TIP_FORCE_LIMIT_N = 100.0
 TIP_MOMENT_LIMIT_NM = 10.0
@@ -87,6 +87,61 @@ def check_pressure_block(pressures_pa, high_pa: float = math.inf) -> np.ndarray:
         for row in p:
             check_pressures(row, high_pa)  # raises, naming the values
     return p
+
+
+def check_channels(pressures_pa, high_pa: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pressures of the six bellows or of all eight channels (order CHANNEL_NAMES), Pa gauge:
+    the (6,) bellows pressures (as check_pressures gives them) and a new (2,) array of the
+    rotation and gripper channels (zeros if six were given).
+
+    Raises:
+        BhaError: not 6 or 8 numbers, or a value not finite, below 0 or above high_pa (the
+            message names the channel, its value and the range).
+    """
+    try:
+        p = np.asarray(pressures_pa, dtype=float)
+    except (TypeError, ValueError):
+        raise BhaError(f"pressures must be 6 or 8 numbers in Pa, got {pressures_pa!r}") from None
+    if p.size == len(BELLOWS_NAMES):
+        return check_pressures(p, high_pa), np.zeros(len(END_EFFECTOR_NAMES))
+    if p.size != len(CHANNEL_NAMES):
+        raise BhaError(f"pressures must be {len(BELLOWS_NAMES)} values (the bellows) or {len(CHANNEL_NAMES)} "
+                       f"(order {', '.join(CHANNEL_NAMES)}), got {p.size}")
+    p = p.reshape(-1)
+    return check_pressures(p[:len(BELLOWS_NAMES)], high_pa), _check_end_effector(p[len(BELLOWS_NAMES):], high_pa)
+
+
+def check_channel_block(pressures_pa, high_pa: float) -> tuple[np.ndarray, np.ndarray]:
+    """(steps, 6) or (steps, 8) pressures (order CHANNEL_NAMES) as new arrays: the (steps, 6)
+    bellows block (check_pressure_block) and the (steps, 2) rotation and gripper block (zeros
+    for six columns).
+
+    Raises:
+        BhaError: not a non-empty (steps, 6) or (steps, 8) array of allowed pressures.
+    """
+    try:
+        p = np.array(pressures_pa, dtype=float)
+    except (TypeError, ValueError):
+        raise BhaError(f"pressures must be (steps, 6 or 8) numbers in Pa, got {pressures_pa!r}") from None
+    n_b = len(BELLOWS_NAMES)
+    if p.ndim == 2 and p.shape[1] == len(CHANNEL_NAMES) and len(p) > 0:
+        ends = np.ascontiguousarray(p[:, n_b:])
+        for row in ends:
+            _check_end_effector(row, high_pa)
+        return check_pressure_block(p[:, :n_b], high_pa), ends
+    if p.ndim == 2 and p.shape[1] != n_b:
+        raise BhaError(f"pressures must be (steps, {n_b}) or (steps, {len(CHANNEL_NAMES)}) values in Pa "
+                       f"(order {', '.join(CHANNEL_NAMES)}), got shape {p.shape}")
+    bellows = check_pressure_block(p, high_pa)
+    return bellows, np.zeros((len(bellows), len(END_EFFECTOR_NAMES)))
+
+
+def _check_end_effector(values: np.ndarray, high_pa: float) -> np.ndarray:
+    """The rotation and gripper pressures as a new (2,) array, each finite and in 0..high_pa."""
+    for name, value in zip(END_EFFECTOR_NAMES, values.tolist()):
+        if not (math.isfinite(value) and 0.0 <= value <= high_pa):
+            raise BhaError(f"pressure of {name} is {value:g} Pa; allowed: 0 to {high_pa:g} Pa gauge")
+    return np.array(values, dtype=float)
 
 
 def check_tip_wrench(tip_wrench) -> np.ndarray:

@@ -7,7 +7,7 @@ bha_ros.snapshot.ArmSnapshot.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -28,6 +28,8 @@ class Trajectory:
         tip_rotation: (steps, 3, 3) rotation matrix of the tip plate (columns: its axes in
             the base frame; the third is the approach direction).
         bellows_lengths_m: (steps, 6) arc length of each bellows backbone, m.
+        end_effector_state: (steps, 4) the end effector's state after each step (as
+            ArmSnapshot.end_effector_state); (0, 4) for a model without end effector.
     """
 
     time_s: np.ndarray
@@ -35,6 +37,7 @@ class Trajectory:
     tip_position_m: np.ndarray
     tip_rotation: np.ndarray
     bellows_lengths_m: np.ndarray
+    end_effector_state: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
 
 
 @runtime_checkable

@@ -36,7 +36,7 @@ from bha_ros.model.interface import Trajectory
 from bha_ros.model.modal import eigenvalues_rad2_s2, frequencies_hz
 from bha_ros.model.newmark import HHTCoefficients, HHTIntegrator, ModalRunner
 from bha_ros.model.planar import BeamSpec, PlanarStructure
-from bha_ros.names import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES, END_EFFECTOR_NAMES
 from bha_ros.snapshot import ArmSnapshot
 
 # Joints of the arm: the clamped base and the two section plates.
@@ -234,7 +234,10 @@ class PaperModel:
     def _pressures(self, pressures_pa: np.ndarray | None) -> np.ndarray:
         """The given pressures checked, as a new array (the model keeps it as its state), or
         the configured ones if None."""
-        return self.params.pressures_pa if pressures_pa is None else health.check_pressures(pressures_pa, copy=True)
+        if pressures_pa is None:
+            return self.params.pressures_pa
+        _refuse_end_effector(np.shape(pressures_pa)[-1:])
+        return health.check_pressures(pressures_pa, copy=True)
 
     def _state_for(self, pressures_pa: np.ndarray) -> _PressureState:
         key = pressures_pa.tobytes()
@@ -362,6 +365,7 @@ class PaperModel:
             BhaError: bad input (nothing is integrated). NumericalFault: a step's state is
                 outside the model's bounds (the model keeps the state before that step).
         """
+        _refuse_end_effector(np.shape(pressures_pa)[-1:])
         p = health.check_pressure_block(pressures_pa)
         f = self.load(tip_wrench)
         if self.compiled:
@@ -374,6 +378,7 @@ class PaperModel:
     def run(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> Trajectory:
         """As `advance`, recording the tip after every step (the bellows lengths are
         constant: this model is inextensible)."""
+        _refuse_end_effector(np.shape(pressures_pa)[-1:])
         p = health.check_pressure_block(pressures_pa)
         f = self.load(tip_wrench)
         steps = len(p)
@@ -532,3 +537,12 @@ def __getattr__(name: str):
         from bha_ros.model.paper_config import from_config
         return from_config
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _refuse_end_effector(last_axis: tuple[int, ...]) -> None:
+    """The paper model keeps the seed's two bending sections: eight channel pressures (with
+    the rotation and the gripper) are refused, naming why."""
+    if last_axis == (len(CHANNEL_NAMES),):
+        raise BhaError(f"the paper model has only its two bending sections: give the {len(BELLOWS_NAMES)} bellows "
+                       f"pressures ({', '.join(BELLOWS_NAMES)}); the {' and '.join(END_EFFECTOR_NAMES)} channels "
+                       "are the full model's (config/arm.yaml)")

@@ -13,6 +13,14 @@ instant full step about 1.5); every element's end tangents turning by at most 2 
 each other (115 deg: beyond that the mesh no longer resolves the shape; an instant full
 step reaches about 0.9 rad at 6 elements per bellows); node speeds up to 50 m/s (that
 step peaks near 7 m/s).
+
+The end effector (bha_ros.model.end_effector): pressures are the six bellows' or all eight
+channels' (bha_ros.names.CHANNEL_NAMES; with six, rotation and gripper hold 0 Pa). Its lag
+laws step with the bellows; the last plate carries its bodies and payload at the current
+joint angle (mass, first moment, inertia), updated whenever the angle has moved by
+BODY_ANGLE_STEP_RAD since the last update (so that a settled joint keeps the compiled run
+going). The joint's motion relative to the plate is prescribed: its reaction (the inertia
+torque and the centripetal force of the turning centre of mass) is neglected.
 """
 from __future__ import annotations
 
@@ -25,6 +33,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from bha_ros.errors import BhaError
+from bha_ros.model import end_effector as ee
 from bha_ros.model import health
 from bha_ros.model.full import kernel
 from bha_ros.model.full.corotational import ElementMaterial, element_backbone
@@ -46,7 +55,7 @@ from bha_ros.model.full.params import FullParams
 from bha_ros.model.full.rotations import exp_so3, matrix_to_quaternion, quaternion_to_rotvec
 from bha_ros.model.full.topology import arm_structure
 from bha_ros.model.interface import Trajectory
-from bha_ros.names import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES
 from bha_ros.snapshot import ArmSnapshot
 
 _MIN_LOAD_STEP = 1.0 / 256.0
@@ -56,6 +65,9 @@ _BACKBONE_SAMPLES = 4  # points per element for the arc fit
 STRAIN_RANGE = (-0.8, 3.0)
 MAX_ELEMENT_TURN_RAD = 2.0
 MAX_NODE_SPEED_M_S = 50.0
+# The last plate's mass distribution follows the joint angle in steps of at most this: the
+# centre of mass then lags by at most 1e-4 of its distance from the axis (1 um at 1 cm).
+BODY_ANGLE_STEP_RAD = 1e-4
 # kernel.within_bounds' Python original, for extremes a kernel returned to Python (the same
 # check the kernels run compiled, without a call into numba per step)
 _within_bounds = getattr(kernel.within_bounds, "py_func", kernel.within_bounds)
@@ -73,6 +85,7 @@ class _Equilibrium:
     tangent: Tangent
     fresh: bool          # the tangent is exact at (x, q), not carried over from a nearby solve
     iterations: int      # Newton iterations it took
+    body: tuple[float, float]  # the end effector's joint angle (rad) and payload (kg) it carries
 
 
 @dataclass
@@ -103,12 +116,19 @@ class _CompiledArgs:
 class FullArmModel:
     """The arm as FE model; implements bha_ros.model.interface.ArmModel.
 
-    Beyond the protocol: `tip_jacobian(pressures)` (d tip / d pressure, m/Pa) and
+    Beyond the protocol: `tip_jacobian(pressures)` (d tip / d pressure, m/Pa),
     `params` (the FullParams it was built from; build a variant with
-    `FullArmModel(params.scaled(...))`).
+    `FullArmModel(params.scaled(...))`), the end effector (`end_effector`: its
+    EndEffectorParams; `end_effector_state`; `set_payload`).
+
+    Pressures: every method takes the six bellows pressures or all eight channels (order
+    bha_ros.names.CHANNEL_NAMES: bellows, rotation, gripper; with six, the rotation and the
+    gripper channels hold 0 Pa). Statics put the end effector at its laws' steady state,
+    dynamics step its lags.
     """
 
     bellows_names: tuple[str, ...] = BELLOWS_NAMES
+    channel_names: tuple[str, ...] = CHANNEL_NAMES  # the pressures it takes: the bellows' or all these
 
     def __init__(self, params: FullParams, gravity: bool = True) -> None:
         self.params = params
@@ -134,6 +154,19 @@ class FullArmModel:
             element_bellows=np.asarray(self.layout.element_bellows))
         self._bounds = (*STRAIN_RANGE, MAX_ELEMENT_TURN_RAD, MAX_NODE_SPEED_M_S)  # as kernel.within_bounds takes them
         self._tip = int(self.layout.plate_masters[-1])
+        self.end_effector = params.end_effector
+        rest = ee.at_rest(self.end_effector)
+        load = ee.tip_load(self.end_effector, rest.angle_rad)
+        st = self.structure
+        # the last plate without the end effector (arm_structure adds it at rest)
+        self._bare_tip = (float(st.mass[self._tip]) - load.mass_kg, st.first_moment[self._tip] - load.first_moment_kg_m,
+                          st.inertia[self._tip] - load.inertia_kg_m2)
+        self._body = (rest.angle_rad, 0.0)  # (joint angle rad, payload kg) the structure carries now
+        self._payload_kg = 0.0
+        self._stall_width_m: float | None = None
+        self._ee = rest                        # the dynamic state's end effector
+        self._dyn_pe = np.zeros(2)             # its channels' pressures, Pa
+        self._dyn_body_angle = rest.angle_rad  # the joint angle of the dynamic state's mass distribution
         self._plates = self.layout.plate_masters[1:]  # the end plates a snapshot shows
         self._tip_dof = 6 * int(self.structure.dof_of_master[self._tip])
         weight = float(self.structure.mass.sum()) * params.gravity_m_s2
@@ -147,7 +180,8 @@ class FullArmModel:
         zero = np.zeros(self.structure.ndof)
         k = self._evaluate(np.zeros(6), np.zeros(6), 0.0)(x, q, True)[2]
         # last static equilibrium: loads (p, w, gravity factor g), and the tangent used last
-        self._eq = _Equilibrium(x, q, np.zeros(6), np.zeros(6), 0.0, Tangent(k), fresh=True, iterations=0)
+        self._eq = _Equilibrium(x, q, np.zeros(6), np.zeros(6), 0.0, Tangent(k), fresh=True, iterations=0,
+                                body=self._body)
         self._time = 0.0
         self._dyn = DynamicState(x, q, zero.copy(), zero.copy(), zero.copy(), self.structure.to_band(k))
         self._k_before = NO_TANGENT  # the tangent of the state one step before _dyn (kernel.hht_step)
@@ -185,21 +219,82 @@ class FullArmModel:
 
     # ---- statics -------------------------------------------------------------------
     def static(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
-        """Equilibrium at these pressures (Pa, (6,)) plus gravity and an optional tip wrench
-        (6,: force N, moment N m, base frame, applied at the last plate's centre).
-        Warm-started from the previous equilibrium.
+        """Equilibrium at these pressures (Pa, (6,) bellows or (8,) channels, see the class)
+        plus gravity, the end effector at its laws' steady state with the payload, and an
+        optional tip wrench (6,: force N, moment N m, base frame, applied at the last
+        plate's centre). Warm-started from the previous equilibrium.
 
         Raises:
             BhaError: a pressure or wrench value is not allowed.
             ConvergenceError: no equilibrium found (names the pressures).
             NumericalFault: the equilibrium lies outside the model's bounds.
         """
-        p = health.check_pressures(pressures_pa, self.params.max_pressure_pa)
+        p, pe = health.check_channels(pressures_pa, self.params.max_pressure_pa)
         w = self._check_wrench(tip_wrench)
-        self._equilibrium(p, w)
+        state = self._settled(pe)
+        self._equilibrium(p, w, (state.angle_rad, self._payload_kg))
         eq = self._eq
         return self._snapshot(eq.x, eq.q, p, np.zeros(self.structure.ndof), 0.0,
-                              {"newton_iterations": eq.iterations, "stable": self._eq_stable()})
+                              {"newton_iterations": eq.iterations, "stable": self._eq_stable()},
+                              end=(state, pe))
+
+    # ---- end effector --------------------------------------------------------------
+    @property
+    def end_effector_state(self) -> ee.EndEffectorState:
+        """The dynamic state's end effector (joint angle and rate, gripper opening and rate)."""
+        return self._ee
+
+    @property
+    def payload_kg(self) -> float:
+        """The mass held at the gripper's centre, kg."""
+        return self._payload_kg
+
+    @property
+    def stall_width_m(self) -> float | None:
+        """The width of the object between the fingers (a closing gripper stops there), m."""
+        return self._stall_width_m
+
+    def set_payload(self, mass_kg: float, stall_width_m: float | None = None) -> None:
+        """Hold `mass_kg` (kg, >= 0) at the gripper's centre and stop a closing gripper at
+        `stall_width_m` (m; None: nothing between the fingers), from the next solve or step.
+        The simulator's pick-and-place sets the object's width once it is between the
+        fingers and its mass once they rest on it; set_payload(0.0) lets go.
+
+        Raises:
+            BhaError: a mass not finite or below 0; a stall width outside the gripper's
+                range or wider than its present opening (the fingers cannot be around it).
+        """
+        m = float(mass_kg)
+        if not (math.isfinite(m) and m >= 0.0):
+            raise BhaError(f"payload mass {m:g} kg not allowed: must be a finite number >= 0")
+        width = None
+        if stall_width_m is not None:
+            width = ee.check_stall_width(self.end_effector, stall_width_m)
+            opening = self._ee.gripper_position_m
+            if width > opening + 1e-12:
+                raise BhaError(f"stall width {width:g} m not allowed: wider than the gripper's present opening "
+                               f"{opening:g} m (the fingers cannot be around the object)")
+        self._payload_kg, self._stall_width_m = m, width
+
+    def _settled(self, pe: np.ndarray) -> ee.EndEffectorState:
+        """The end effector settled at its channels' pressures pe ((2,), Pa)."""
+        return ee.at_rest(self.end_effector, float(pe[0]), float(pe[1]), self._stall_width_m)
+
+    def _use_body(self, body: tuple[float, float]) -> None:
+        """Put the end effector at joint angle body[0] (rad) with payload body[1] (kg) on
+        the last plate of the structure (every solve and step uses the structure's)."""
+        if body == self._body:
+            return
+        load = ee.tip_load(self.end_effector, body[0], body[1])
+        mass, first, inertia = self._bare_tip
+        self.structure.set_master_body(self._tip, mass + load.mass_kg, first + load.first_moment_kg_m,
+                                       inertia + load.inertia_kg_m2)
+        self._body = body
+
+    def _body_angle(self, previous_rad: float, angle_rad: float) -> float:
+        """The joint angle of the mass distribution after a step that ends at angle_rad,
+        from previous_rad before it (see BODY_ANGLE_STEP_RAD)."""
+        return previous_rad if abs(angle_rad - previous_rad) < BODY_ANGLE_STEP_RAD else angle_rad
 
     def _eq_stable(self) -> bool:
         """Whether the last equilibrium is a local energy minimum (the symmetric part of
@@ -212,15 +307,21 @@ class FullArmModel:
             return False
         return True
 
-    def _equilibrium(self, p: np.ndarray, w: np.ndarray) -> None:
+    def _equilibrium(self, p: np.ndarray, w: np.ndarray, body: tuple[float, float]) -> None:
+        """Make self._eq the equilibrium at bellows pressures p, tip wrench w and end
+        effector body (joint angle rad, payload kg), by load steps from the last one; the
+        structure then carries that body."""
         eq = self._eq
-        if np.array_equal(p, eq.p) and np.array_equal(w, eq.w) and eq.g == 1.0:
+        if np.array_equal(p, eq.p) and np.array_equal(w, eq.w) and eq.g == 1.0 and body == eq.body:
+            self._use_body(body)
             return
         p0, w0, g0 = eq.p, eq.w, eq.g
+        (a0, m0), (a1, m1) = eq.body, body
         x, q, tangent, fresh = eq.x, eq.q, eq.tangent, eq.fresh
         lam, step, iterations = 0.0, 1.0, 0
         while lam < 1.0:
             trial = min(1.0, lam + step)
+            self._use_body(body if trial == 1.0 else (a0 + trial * (a1 - a0), m0 + trial * (m1 - m0)))
             evaluate = self._evaluate(p0 + trial * (p - p0), w0 + trial * (w - w0), g0 + trial * (1.0 - g0))
             try:
                 res = solve((x, q), self._update, on_pair(evaluate),
@@ -238,7 +339,7 @@ class FullArmModel:
             lam = trial
             step = min(2.0 * step, 1.0)
         self._check_state(lambda: self._describe("static solve", p), x, q, None)
-        self._eq = _Equilibrium(x, q, p.copy(), w.copy(), 1.0, tangent, fresh, iterations)
+        self._eq = _Equilibrium(x, q, p.copy(), w.copy(), 1.0, tangent, fresh, iterations, body)
 
     def _eq_stiffness(self) -> np.ndarray:
         """The tangent stiffness exactly at the last equilibrium (recomputed if stale)."""
@@ -252,14 +353,15 @@ class FullArmModel:
         return self.structure.update(z[0], z[1], delta)
 
     def tip_jacobian(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> np.ndarray:
-        """d tip position / d pressure at the equilibrium, (3, 6), m/Pa.
+        """d tip position / d bellows pressure at the equilibrium, (3, 6), m/Pa (pressures
+        (6,) or (8,), see the class; the end effector held at its steady state).
 
         Implicit differentiation of the equilibrium r(q, p) = 0: dq/dp = -K^-1 dr/dp, with
         dr/dp by central differences of the residual (no extra Newton solves).
         """
-        p = health.check_pressures(pressures_pa, self.params.max_pressure_pa)
+        p, pe = health.check_channels(pressures_pa, self.params.max_pressure_pa)
         w = self._check_wrench(tip_wrench)
-        self._equilibrium(p, w)
+        self._equilibrium(p, w, (self._settled(pe).angle_rad, self._payload_kg))
         x, q, k = self._eq.x, self._eq.q, self._eq_stiffness()
         h = 50.0  # Pa; the residual is near-linear in p, so this is far below its scale
         dr = np.empty((self.structure.ndof, 6))
@@ -277,9 +379,9 @@ class FullArmModel:
         (zero if None), from the symmetric part of the tangent and the mass matrix."""
         if not isinstance(count, int) or not 1 <= count <= self.structure.ndof:
             raise BhaError(f"mode count {count!r} not allowed: must be 1..{self.structure.ndof}")
-        p = health.check_pressures(np.zeros(6) if pressures_pa is None else pressures_pa,
-                                   self.params.max_pressure_pa)
-        self._equilibrium(p, np.zeros(6))
+        p, pe = health.check_channels(np.zeros(6) if pressures_pa is None else pressures_pa,
+                                      self.params.max_pressure_pa)
+        self._equilibrium(p, np.zeros(6), (self._settled(pe).angle_rad, self._payload_kg))
         k = self._eq_stiffness()
         m = self.structure.mass_matrix(self._eq.x, self._eq.q)
         lam = sla.eigh(0.5 * (k + k.T), m, eigvals_only=True, subset_by_index=[0, count - 1])
@@ -287,11 +389,12 @@ class FullArmModel:
 
     # ---- dynamics ------------------------------------------------------------------
     def reset(self, pressures_pa: np.ndarray | None = None) -> ArmSnapshot:
-        """Return to rest at t = 0: the static equilibrium (with gravity) at these pressures,
-        zero pressures if None."""
-        p = health.check_pressures(np.zeros(6) if pressures_pa is None else pressures_pa,
-                                   self.params.max_pressure_pa)
-        self._equilibrium(p, np.zeros(6))
+        """Return to rest at t = 0: the static equilibrium (with gravity) at these pressures
+        ((6,) or (8,), see the class), zero pressures if None; the end effector settled."""
+        p, pe = health.check_channels(np.zeros(6) if pressures_pa is None else pressures_pa,
+                                      self.params.max_pressure_pa)
+        state = self._settled(pe)
+        self._equilibrium(p, np.zeros(6), (state.angle_rad, self._payload_kg))
         eq = self._eq
         r0 = self._evaluate(p, np.zeros(6), 1.0)(eq.x, eq.q, False)[1]
         zero = np.zeros(self.structure.ndof)
@@ -299,21 +402,32 @@ class FullArmModel:
         self._dyn = DynamicState(eq.x, eq.q, zero.copy(), zero.copy(), r0,
                                  self.structure.to_band(self._eq_stiffness()))
         self._dyn_p, self._dyn_w = p.copy(), np.zeros(6)
+        self._ee, self._dyn_pe, self._dyn_body_angle = state, pe, state.angle_rad
         self._time = 0.0
         return self.snapshot()
 
     def step(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
-        """Advance by dt_s; pressures and wrench ramp linearly over the step from their
-        previous values. A step whose Newton fails is split into up to 8 substeps.
+        """Advance by dt_s ((6,) or (8,) pressures, see the class); the bellows pressures
+        and the wrench ramp linearly over the step from their previous values, the end
+        effector's lags step with the channels' pressures held. A step whose Newton fails
+        is split into up to 8 substeps.
 
         Raises:
             ConvergenceError: even the substeps failed (names the time and pressures).
             NumericalFault: the new state is outside the model's bounds (the model keeps
-                the previous state).
+                the previous state, the end effector's too).
         """
-        p = health.check_pressures(pressures_pa, self.params.max_pressure_pa)
+        p, pe = health.check_channels(pressures_pa, self.params.max_pressure_pa)
         w = self._check_wrench(tip_wrench)
-        return self._step(p, w, self._compiled_tries())
+        before = (self._ee, self._dyn_pe, self._dyn_body_angle)
+        self._ee = ee.step(self.end_effector, self._ee, float(pe[0]), float(pe[1]), self.dt_s, self._stall_width_m)
+        self._dyn_pe, self._dyn_body_angle = pe, self._body_angle(self._dyn_body_angle, self._ee.angle_rad)
+        self._use_body((self._dyn_body_angle, self._payload_kg))
+        try:
+            return self._step(p, w, self._compiled_tries())
+        except Exception:
+            self._ee, self._dyn_pe, self._dyn_body_angle = before
+            raise
 
     def _compiled_tries(self) -> tuple[np.ndarray, ...]:
         """The k_before (see kernel.hht_step) of each compiled try of the next step: the
@@ -439,22 +553,59 @@ class FullArmModel:
         not converge is taken by _step (the compiled retry with the state's own tangent,
         then the safeguarded way) and the run goes on compiled. Without numba every step
         is a _step call."""
-        p = health.check_pressure_block(pressures_pa, self.params.max_pressure_pa)
+        p, pe = health.check_channel_block(pressures_pa, self.params.max_pressure_pa)
         w = self._check_wrench(tip_wrench)
         steps = len(p)
+        states, angles = self._end_effector_run(pe)
         out = Trajectory(time_s=self._time + self.dt_s * np.arange(1, steps + 1), pressures_pa=p,
                          tip_position_m=np.empty((steps, 3)), tip_rotation=np.empty((steps, 3, 3)),
-                         bellows_lengths_m=np.empty((steps, 6)))
+                         bellows_lengths_m=np.empty((steps, 6)),
+                         end_effector_state=np.array([s.as_array() for s in states]).reshape(steps, 4))
+        before, time0 = (self._ee, self._dyn_pe, self._dyn_body_angle), self._time
+        first = 0
+        try:
+            while first < steps:  # segments of one mass distribution
+                end = first + 1
+                while end < steps and angles[end] == angles[first]:
+                    end += 1
+                self._use_body((angles[first], self._payload_kg))
+                self._run_segment(p, w, first, end, out)
+                self._ee, self._dyn_pe, self._dyn_body_angle = states[end - 1], pe[end - 1], angles[end - 1]
+                first = end
+        except Exception:
+            done = int(round((self._time - time0) / self.dt_s))  # steps made before the failing one
+            self._ee, self._dyn_pe, self._dyn_body_angle = ((states[done - 1], pe[done - 1], angles[done - 1])
+                                                            if done > 0 else before)
+            raise
+        return out
+
+    def _end_effector_run(self, pe: np.ndarray) -> tuple[list[ee.EndEffectorState], list[float]]:
+        """The end effector after each step of a run at channel pressures pe ((steps, 2),
+        Pa), and the joint angle of the mass distribution each step integrates with (as
+        `step` takes them)."""
+        states, angles = [], []
+        state, angle = self._ee, self._dyn_body_angle
+        for rot, grip in pe.tolist():
+            state = ee.step(self.end_effector, state, rot, grip, self.dt_s, self._stall_width_m)
+            angle = self._body_angle(angle, state.angle_rad)
+            states.append(state)
+            angles.append(angle)
+        return states, angles
+
+    def _run_segment(self, p: np.ndarray, w: np.ndarray, first: int, end: int, out: Trajectory) -> None:
+        """Steps first .. end - 1 of a run at pressures p ((steps, 6), Pa) and wrench w with
+        the structure's present mass distribution, recorded into out."""
         record = (self._tip, self.layout.bellows_elements, out.tip_position_m, out.tip_rotation, out.bellows_lengths_m)
         st = self.structure
-        first = 0
+        p_segment = p[:end]  # run_steps stops at its end
+        steps = end
         while first < steps:
             done, tries = first, self._compiled_tries()
             if st.compiled:
                 arm = (st.kernel_inertia, st.kernel_mesh, self.step_loads(p[first], w), self._settings(self.dt_s),
                        self._law, self._bounds)
-                done, why, state, k_before, rejected = kernel.run_steps(self._dyn, self._k_before, arm, p, first,
-                                                                        record)
+                done, why, state, k_before, rejected = kernel.run_steps(self._dyn, self._k_before, arm, p_segment,
+                                                                        first, record)
                 if done > first:
                     self._dyn, self._k_before = DynamicState(*state), k_before
                     self._dyn_p, self._dyn_w = p[done - 1].copy(), w.copy()
@@ -467,7 +618,6 @@ class FullArmModel:
             out.tip_rotation[done] = self._dyn.q[self._tip]
             out.bellows_lengths_m[done] = snap.bellows_lengths_m
             first = done + 1
-        return out
 
     def _step_name(self, p: np.ndarray) -> str:
         """The current step for messages (built only when one is needed)."""
@@ -550,9 +700,11 @@ class FullArmModel:
         self._check_state(name, x, q, v, extremes)
         return arrays
 
-    def _snapshot(self, x, q, p, v, time_s, extra, arcs: bool = True, arrays=None, tip_rotvec=None) -> ArmSnapshot:
+    def _snapshot(self, x, q, p, v, time_s, extra, arcs: bool = True, arrays=None, tip_rotvec=None,
+                  end: tuple[ee.EndEffectorState, np.ndarray] | None = None) -> ArmSnapshot:
         """The snapshot of a state; arrays: its _snapshot_arrays, tip_rotvec: the tip's
-        rotation vector, if already computed."""
+        rotation vector, if already computed; end: the end effector's state and channel
+        pressures (default: the dynamic state's)."""
         nodes, lengths, poses = self._snapshot_arrays(x, q) if arrays is None else arrays
         tip_q = q[self._tip]
         info: dict = {
@@ -567,9 +719,14 @@ class FullArmModel:
             info["sections"] = [a.as_dict() for a in self._arcs(x, q)]
         info.update(extra)
         dof = self._tip_dof
+        state, pe = (self._ee, self._dyn_pe) if end is None else end
+        offset, turn = ee.gripper_frame(self.end_effector, state.angle_rad)
+        gripper = np.concatenate([poses[-1, :3] + tip_q @ offset, matrix_to_quaternion(tip_q @ turn)])
         return ArmSnapshot(
             time_s=time_s, pressures_pa=np.array(p, dtype=float), node_positions_m=list(nodes),
-            bellows_lengths_m=lengths, plate_poses=poses, tip_velocity=np.array(v[dof:dof + 6]), extra=info)
+            bellows_lengths_m=lengths, plate_poses=poses, tip_velocity=np.array(v[dof:dof + 6]), extra=info,
+            end_effector_state=state.as_array(), end_effector_pressures_pa=np.array(pe, dtype=float),
+            gripper_pose=gripper, payload_kg=self._payload_kg)
 
     @staticmethod
     def section_arcs(snapshot: ArmSnapshot) -> list[Arc]:

@@ -72,6 +72,9 @@ class Structure:
             True: each element's lumped share is replaced by its consistent mass (Hermite
             cubic transversely, linear axially, in the element's current chord frame), so
             that frequencies converge as h^4 instead of h^2.
+        variable_masters: free masters whose mass, first moment and inertia may change
+            after construction (`set_master_body`; the full model's last plate, whose end
+            effector turns).
     """
 
     x0: np.ndarray
@@ -83,8 +86,12 @@ class Structure:
     inertia: np.ndarray
     element_mass: np.ndarray | None = None
     consistent_mass: bool = False
+    variable_masters: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
+        self.mass = np.array(self.mass, dtype=float)  # own arrays: set_master_body writes into them
+        self.first_moment = np.array(self.first_moment, dtype=float)
+        self.inertia = np.array(self.inertia, dtype=float)
         free = np.flatnonzero(~self.fixed)
         self.free = free
         self.dof_of_master = np.full(len(self.x0), -1)
@@ -102,9 +109,13 @@ class Structure:
         self._steps = np.where(np.arange(12) % 6 < 3, _H_X, _H_R)
         # masters whose mass blocks depend on their rotation (offset or anisotropic mass)
         iso = np.array([np.allclose(j, j[0, 0] * np.eye(3)) for j in self.inertia])
-        self._rotating = np.flatnonzero(np.any(self.first_moment != 0, axis=1) | ~iso)
+        variable = np.zeros(len(self.x0), dtype=bool)
+        variable[list(self.variable_masters)] = True
+        if np.any(variable & self.fixed):
+            raise ValueError("a variable master must be free")
+        self._rotating = np.flatnonzero(np.any(self.first_moment != 0, axis=1) | ~iso | variable)
         self._rotating = np.intersect1d(self._rotating, free)
-        self._offset_masses = np.flatnonzero(np.any(self.first_moment[free] != 0, axis=1))
+        self._offset_masses = np.flatnonzero(np.any(self.first_moment[free] != 0, axis=1) | variable[free])
         base_mass = np.zeros((self.ndof, self.ndof))
         for j, m in enumerate(free):
             base_mass[6 * j:6 * j + 3, 6 * j:6 * j + 3] = self.mass[m] * np.eye(3)
@@ -127,6 +138,31 @@ class Structure:
             offset_masses=self._offset_masses,
             offset_moments=np.ascontiguousarray(self.first_moment[free[self._offset_masses]],
                                                 dtype=float).reshape(-1, 3))
+
+    def set_master_body(self, master: int, mass_kg: float, first_moment_kg_m: np.ndarray,
+                        inertia_kg_m2: np.ndarray) -> None:
+        """Replace a variable master's mass (kg), first moment ((3,), kg m) and inertia about
+        the master point ((3, 3), kg m^2), master frame, in place: every later solve and step
+        (compiled or not) uses them.
+
+        Raises:
+            ValueError: the master is not one of variable_masters.
+        """
+        if master not in self.variable_masters:
+            raise ValueError(f"master {master} is not variable; variable: {self.variable_masters}")
+        j = int(self.dof_of_master[master])
+        self.mass[master] = mass_kg
+        self.first_moment[master] = first_moment_kg_m
+        self.inertia[master] = inertia_kg_m2
+        ki = self.kernel_inertia
+        for array, name in ((ki.mass, "mass"), (ki.first_moment, "first_moment"), (ki.inertia, "inertia")):
+            if array is not getattr(self, name):  # the kernel's copy, should asarray have made one
+                array[master] = getattr(self, name)[master]
+        self._base_mass[6 * j:6 * j + 3, 6 * j:6 * j + 3] = mass_kg * np.eye(3)
+        self._base_mass[6 * j + 3:6 * j + 6, 6 * j + 3:6 * j + 6] = inertia_kg_m2
+        ki.base_mass[:] = self.to_band(self._base_mass)
+        ki.offset_moments[int(np.flatnonzero(self._offset_masses == j)[0])] = first_moment_kg_m
+        self._gravity_cache = (None, None)
 
     # ---- banded storage ------------------------------------------------------------
     def to_band(self, dense: np.ndarray) -> np.ndarray:

@@ -113,7 +113,7 @@ def arm_structure(params: FullParams) -> tuple[Structure, ArmLayout]:
         x0=np.array(x0), fixed=fixed, end_master=np.array(ends_m), end_offset=np.array(ends_d),
         mass=np.array(mass), first_moment=first_moment, inertia=np.array(inertia),
         element_mass=mpl * np.array(params.section_lengths_m)[section_of] / n_e,
-        consistent_mass=params.mass_matrix == "consistent")
+        consistent_mass=params.mass_matrix == "consistent", variable_masters=(tip,))
     layout = ArmLayout(
         plate_masters=np.array(plates),
         bellows_elements=np.arange(6 * n_e).reshape(6, n_e),
