@@ -2,7 +2,7 @@
 
 These work with any `ArmModel` (bha_ros.model.interface): they use only the protocol and merge
 `ArmSnapshot.extra` into their JSON. Options a model cannot take (e.g. `--flow-velocity`
-for a model without flow) are an error naming the option.
+for a model without flow, `--rotation-bar` for the paper model) are an error naming the option.
 """
 from __future__ import annotations
 
@@ -22,6 +22,7 @@ from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.model.interface import ArmModel
+from bha_ros.names import CHANNEL_NAMES
 from bha_ros.paths import make_output_dir
 from bha_ros.snapshot import ArmSnapshot
 
@@ -32,6 +33,11 @@ _MAX_FRAMES = 5000
 _BACKBONE_INSTANTS = 6
 # Runs of at least this many steps report progress on stderr every 10 %.
 _PROGRESS_MIN_STEPS = 20_000
+_END_EFFECTOR_NOTE = (
+    "The full model (config/arm.yaml) has the rotation section and the gripper after the bellows\n"
+    "(--rotation-bar, --gripper-bar: their channels' pressures, default 0; pressure closes the\n"
+    "gripper) and reports the joint angle and the gripper opening. The paper model keeps the seed's\n"
+    "two bending sections only: it refuses --rotation-bar and --gripper-bar.")
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the modes, static and simulate subcommands."""
@@ -68,7 +74,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         epilog="examples:\n"
                "  bha static --config config/paper.yaml\n"
                "  bha static --config config/paper.yaml --tip-force 0.5 0 0 --json\n"
-               "  bha static --config config/arm.yaml --pressures-bar 1 0 0 0 0 0 --no-gravity")
+               "  bha static --config config/arm.yaml --pressures-bar 1 0 0 0 0 0 --no-gravity\n"
+               "  bha static --config config/arm.yaml --rotation-bar 0.75 --gripper-bar 1.5\n"
+               "\n" + _END_EFFECTOR_NOTE)
     add_config(static)
     _add_load_options(static)
     add_json(static)
@@ -78,13 +86,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "simulate", formatter_class=fmt, help="time response; writes a CSV and two plots",
         description="Integrate the arm in time from rest (undeformed), the loads switched on at t = 0,\n"
                     "and write to DIR:\n"
-                    "  tip_response.csv  time_s, tip_x_m, tip_y_m, tip_z_m at every step\n"
+                    "  tip_response.csv  time_s, tip_x_m, tip_y_m, tip_z_m at every step (the full model adds\n"
+                    "                    rotation_angle_rad, gripper_position_m)\n"
                     "  tip_response.png  tip transverse displacement against time (the seed's Fig. 4)\n"
                     "  backbone.png      the bellows' nodes at several instants of one period (Fig. 5)\n"
                     "and report the dominant period of the tip motion.",
         epilog="examples:\n"
                "  bha simulate --config config/paper.yaml --duration 1\n"
-               "  bha simulate --config config/paper.yaml --duration 3 --dt 0.0005 --out /tmp/run --json")
+               "  bha simulate --config config/paper.yaml --duration 3 --dt 0.0005 --out /tmp/run --json\n"
+               "  bha simulate --config config/arm.yaml --duration 4 --rotation-bar 1.5 --gripper-bar 1.5\n"
+               "\n" + _END_EFFECTOR_NOTE)
     add_config(simulate)
     simulate.add_argument("--duration", type=float, required=True, metavar="T", help="simulated time, s")
     simulate.add_argument("--dt", type=float, metavar="DT",
@@ -105,6 +116,10 @@ def _add_pressures_option(parser: argparse.ArgumentParser) -> None:
 
 def _add_load_options(parser: argparse.ArgumentParser) -> None:
     _add_pressures_option(parser)
+    parser.add_argument("--rotation-bar", type=float, metavar="P",
+                        help="gauge pressure of the rotation section's channel, bar (full model; default 0)")
+    parser.add_argument("--gripper-bar", type=float, metavar="P",
+                        help="gauge pressure of the gripper's channel, bar (full model; default 0: open)")
     parser.add_argument("--tip-force", type=float, nargs=3, metavar=("FX", "FY", "FZ"),
                         help="extra force on the tip plate, N, base frame (the paper model is planar: "
                              "FY and FZ must be 0)")
@@ -138,16 +153,17 @@ def run_modes(args: argparse.Namespace) -> int:
 
 def run_static(args: argparse.Namespace) -> int:
     model, kind = _build(args.config, _gravity_override(args))
-    pressures = _pressures_pa(args, model.reset())
+    pressures = _with_end_effector(args, model, kind, _pressures_pa(args, model.reset()))
     snap = model.static(pressures, _tip_wrench(args))
     if args.json:
         _print_json({"model": kind, "config": str(args.config), **_snapshot_json(model, snap)})
     else:
-        print(f"{kind} model, {args.config}: pressures {_pressure_text(snap.pressures_pa)}")
+        print(f"{kind} model, {args.config}: pressures {_pressure_text(pressures)}")
         print("  tip position (m): " + _vector_text(snap.tip_position_m))
         print("  tip quaternion (qx qy qz qw): " + _vector_text(snap.tip_quaternion))
         for i, pose in enumerate(snap.plate_poses, 1):
             print(f"  plate {i} position (m): " + _vector_text(pose[:3]))
+        _print_end_effector(snap)
     return 0
 
 
@@ -173,7 +189,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     out_dir = make_output_dir(args.out)
 
     rest = model.reset()
-    pressures = _pressures_pa(args, rest)
+    pressures = _with_end_effector(args, model, kind, _pressures_pa(args, rest))
     wrench = _tip_wrench(args)
     history = _run(model, rest, pressures, wrench, steps)
 
@@ -186,7 +202,7 @@ def run_simulate(args: argparse.Namespace) -> int:
 
     label = _pressure_text(pressures)
     csv_path = out_dir / "tip_response.csv"
-    _write_csv(csv_path, history.time, history.tip)
+    _write_csv(csv_path, history.time, history.tip, history.end_effector)
     tip_png = plot_tip_response(history.time, history.tip, out_dir / "tip_response.png",
                                 f"Tip response, {kind} model", label, source=f"config {args.config}")
     span = period if period is not None else history.time[-1]
@@ -202,7 +218,7 @@ def run_simulate(args: argparse.Namespace) -> int:
                "tip_final": final.tip_position_m.tolist(),
                "tip_x_range_m": [float(history.tip[:, 0].min()), float(history.tip[:, 0].max())],
                "files": {"csv": str(csv_path), "tip_response": str(tip_png), "backbone": str(backbone_png)},
-               **final.extra}
+               **_end_effector_json(final), **final.extra}
     if period_note:
         summary["dominant_period_note"] = period_note
     if args.json:
@@ -211,6 +227,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         print(f"{kind} model, {args.config}: {steps} steps of {dt} s, pressures {label}")
         print("  dominant period of the tip: " + (f"{period:.4f} s" if period is not None else period_note))
         print("  final tip position (m): " + _vector_text(final.tip_position_m))
+        _print_end_effector(final, "final ")
         print(f"  wrote {csv_path}, {tip_png}, {backbone_png}")
     return 0
 
@@ -222,6 +239,8 @@ class _History:
     def __init__(self, steps: int, first: ArmSnapshot) -> None:
         self.time = np.empty(steps + 1)
         self.tip = np.empty((steps + 1, 3))
+        # joint angle (rad) and gripper opening (m) at every step; None without end effector
+        self.end_effector = np.empty((steps + 1, 2)) if first.end_effector_state.size else None
         self.every = max(1, math.ceil((steps + 1) / _MAX_FRAMES))
         self.frames: list[tuple[float, list[np.ndarray]]] = []
         self.last = first
@@ -230,6 +249,8 @@ class _History:
     def record(self, k: int, snap: ArmSnapshot) -> None:
         self.time[k] = snap.time_s
         self.tip[k] = snap.tip_position_m
+        if self.end_effector is not None:
+            self.end_effector[k] = snap.end_effector_state[[0, 2]]
         if k % self.every == 0:
             self.frames.append((snap.time_s, [n.copy() for n in snap.node_positions_m]))
         self.last = snap
@@ -282,6 +303,45 @@ def _pressures_pa(args: argparse.Namespace, rest: ArmSnapshot) -> np.ndarray:
     return bars * PA_PER_BAR
 
 
+def _with_end_effector(args: argparse.Namespace, model: ArmModel, kind: str, bellows_pa: np.ndarray) -> np.ndarray:
+    """The bellows pressures, followed by the rotation and gripper channels' (Pa) if the
+    model has them (then always eight, 0 Pa where not given)."""
+    given = {"--rotation-bar": args.rotation_bar, "--gripper-bar": args.gripper_bar}
+    if len(getattr(model, "channel_names", ())) != len(CHANNEL_NAMES):
+        for option, value in given.items():
+            if value is not None:
+                raise BhaError(f"{option} is not available for the {kind} model: it has only its two bending "
+                               "sections (the rotation section and the gripper are the full model's, config/arm.yaml)")
+        return bellows_pa
+    high_bar = model.pressure_range_pa[1] / PA_PER_BAR
+    for option, value in given.items():
+        if value is not None and not (math.isfinite(value) and 0.0 <= value <= high_bar):
+            raise BhaError(f"{option} {value:g} not allowed: must be 0 to {high_bar:g} bar gauge")
+    extra = [0.0 if v is None else v * PA_PER_BAR for v in given.values()]
+    return np.concatenate([np.asarray(bellows_pa, dtype=float), extra])
+
+
+def _end_effector_json(snap: ArmSnapshot) -> dict:
+    """The snapshot's end effector for the JSON output ({} without one)."""
+    if not snap.end_effector_state.size:
+        return {}
+    angle, rate, opening, opening_rate = snap.end_effector_state.tolist()
+    return {"end_effector": {"rotation_angle_rad": angle, "rotation_rate_rad_s": rate, "gripper_position_m": opening,
+                             "gripper_rate_m_s": opening_rate,
+                             "pressures_pa": dict(zip(CHANNEL_NAMES[-2:], snap.end_effector_pressures_pa.tolist())),
+                             "gripper_pose": snap.gripper_pose.tolist(), "payload_kg": snap.payload_kg}}
+
+
+def _print_end_effector(snap: ArmSnapshot, prefix: str = "") -> None:
+    if not snap.end_effector_state.size:
+        return
+    angle, _, opening, _ = snap.end_effector_state
+    rot_pa, grip_pa = snap.end_effector_pressures_pa
+    print(f"  {prefix}rotation joint: {angle:.6f} rad ({math.degrees(angle):.2f} deg) at {rot_pa:g} Pa")
+    print(f"  {prefix}gripper opening: {opening:.6f} m at {grip_pa:g} Pa")
+    print(f"  {prefix}gripper centre (m): " + _vector_text(snap.gripper_pose[:3]))
+
+
 def _tip_wrench(args: argparse.Namespace) -> np.ndarray | None:
     if args.tip_force is None:
         return None
@@ -296,21 +356,26 @@ def _snapshot_json(model: ArmModel, snap: ArmSnapshot) -> dict:
             "tip_quaternion": snap.tip_quaternion.tolist(),
             "plate_poses": snap.plate_poses.tolist(),
             "bellows": {name: nodes.tolist() for name, nodes in zip(model.bellows_names, snap.node_positions_m)},
-            "bellows_lengths_m": snap.bellows_lengths_m.tolist(), **snap.extra}
+            "bellows_lengths_m": snap.bellows_lengths_m.tolist(), **_end_effector_json(snap), **snap.extra}
 
 
-def _write_csv(path: Path, time_s: np.ndarray, tip: np.ndarray) -> None:
+def _write_csv(path: Path, time_s: np.ndarray, tip: np.ndarray, end_effector: np.ndarray | None) -> None:
+    """time and tip per step; the joint angle and gripper opening too if there are any."""
     with path.open("w", newline="") as fh:
         writer = csv.writer(fh)
-        writer.writerow(["time_s", "tip_x_m", "tip_y_m", "tip_z_m"])
-        for t, (x, y, z) in zip(time_s, tip):
-            writer.writerow([f"{t:.6f}", f"{x:.9e}", f"{y:.9e}", f"{z:.9e}"])
+        extra = ["rotation_angle_rad", "gripper_position_m"] if end_effector is not None else []
+        writer.writerow(["time_s", "tip_x_m", "tip_y_m", "tip_z_m", *extra])
+        for k, (t, (x, y, z)) in enumerate(zip(time_s, tip)):
+            tail = [] if end_effector is None else [f"{v:.9e}" for v in end_effector[k]]
+            writer.writerow([f"{t:.6f}", f"{x:.9e}", f"{y:.9e}", f"{z:.9e}", *tail])
 
 
 def _pressure_text(pressures_pa: np.ndarray) -> str:
     p = np.asarray(pressures_pa, dtype=float)
-    return (f"s1 {'/'.join(f'{v:g}' for v in p[:3])} Pa, "
-            f"s2 {'/'.join(f'{v:g}' for v in p[3:])} Pa")
+    text = f"s1 {'/'.join(f'{v:g}' for v in p[:3])} Pa, s2 {'/'.join(f'{v:g}' for v in p[3:6])} Pa"
+    if len(p) == len(CHANNEL_NAMES):
+        text += f", rotation {p[6]:g} Pa, gripper {p[7]:g} Pa"
+    return text
 
 
 def _vector_text(values: np.ndarray) -> str:
