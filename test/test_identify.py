@@ -185,8 +185,12 @@ def test_too_little_excitation_reports_unidentifiable_parameters(stretch_bag, tm
                           capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-2000:]
     lines = {line.split()[0]: line for line in proc.stdout.splitlines()[1:] if line.startswith("    ")}
-    # without bending the offset changes nothing ...
-    assert "NOT IDENTIFIABLE: the measurements do not change with it" in lines["bellows_offset"]
+    # without bending the offset changes next to nothing (the end effector's centre of mass,
+    # 6 mm off the axis, bends the arm by a fraction of a millimetre: it leaves the offset
+    # determined only to tens of per cent, or not at all) ...
+    offset = lines["bellows_offset"]
+    assert "NOT IDENTIFIABLE: the measurements do not change with it" in offset or (
+        "NOT IDENTIFIABLE: determined only to" in offset), offset
     # ... and area and stiffness act through their ratio only: one of the two is refused
     refused = [n for n in ("effective_area", "axial_stiffness") if "NOT IDENTIFIABLE" in lines[n]]
     assert len(refused) == 1, proc.stdout
