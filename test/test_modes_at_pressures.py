@@ -3,6 +3,7 @@ bellows pressures, for the full model (which has no configured pressures) and th
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -16,10 +17,17 @@ def _modes(capsys, config: str, *extra: str) -> dict:
     return json.loads(capsys.readouterr().out)
 
 
-def test_full_model_modes_move_with_pressure_and_keep_the_symmetry(capsys):
-    rest = _modes(capsys, ARM)["frequencies_hz"]
-    uniform = _modes(capsys, ARM, "--pressures-bar", "1", "1", "1", "1", "1", "1")
-    one = _modes(capsys, ARM, "--pressures-bar", "1", "0", "0", "0", "0", "0")
+def test_full_model_modes_move_with_pressure_and_keep_the_symmetry(capsys, tmp_path):
+    # the arm with its end effector's centre of mass on the axis (config/arm.yaml puts the
+    # rotation section's 1 cm off it, which splits the pair by about 1e-4)
+    text = Path(ARM).read_text()
+    off_axis = "com: {value: [0.01, 0.0, 0.03]"
+    assert off_axis in text
+    arm = tmp_path / "arm.yaml"
+    arm.write_text(text.replace(off_axis, "com: {value: [0.0, 0.0, 0.03]"))
+    rest = _modes(capsys, str(arm))["frequencies_hz"]
+    uniform = _modes(capsys, str(arm), "--pressures-bar", "1", "1", "1", "1", "1", "1")
+    one = _modes(capsys, str(arm), "--pressures-bar", "1", "0", "0", "0", "0", "0")
     assert uniform["pressures_pa"] == [1e5] * 6
     f_uniform, f_one = uniform["frequencies_hz"], one["frequencies_hz"]
     # Equal pressures keep the arm straight and axisymmetric: the two bending modes stay a pair.
