@@ -535,9 +535,9 @@ class FullArmModel:
         return self._compiled_args
 
     def advance(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
-        """len(pressures_pa) steps, step k at pressures_pa[k] ((steps, 6), Pa) with the same
-        wrench: the steps `step` takes, in one compiled call (see `run`); the snapshot after
-        the last step.
+        """len(pressures_pa) steps, step k at pressures_pa[k] ((steps, 6) or (steps, 8), Pa)
+        with the same wrench: the steps `step` takes, in one compiled call (see `run`); the
+        snapshot after the last step.
 
         Raises:
             BhaError: bad input (nothing is integrated). ConvergenceError, NumericalFault:
@@ -547,12 +547,15 @@ class FullArmModel:
         return self.snapshot()
 
     def run(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> Trajectory:
-        """As `advance`, recording the tip and the bellows lengths after every step.
+        """As `advance`, recording the tip, the bellows lengths and the end effector after
+        every step.
 
-        The steps run in one call of kernel.run_steps (no Python per step); a step it does
-        not converge is taken by _step (the compiled retry with the state's own tangent,
-        then the safeguarded way) and the run goes on compiled. Without numba every step
-        is a _step call."""
+        The end effector's lags are stepped first (they do not depend on the arm); the run
+        then goes in segments of one mass distribution of the last plate (one segment while
+        the joint is settled, one step each while it turns), each in one call of
+        kernel.run_steps (no Python per step); a step it does not converge is taken by _step
+        (the compiled retry with the state's own tangent, then the safeguarded way) and the
+        run goes on compiled. Without numba every step is a _step call."""
         p, pe = health.check_channel_block(pressures_pa, self.params.max_pressure_pa)
         w = self._check_wrench(tip_wrench)
         steps = len(p)
@@ -598,8 +601,7 @@ class FullArmModel:
         record = (self._tip, self.layout.bellows_elements, out.tip_position_m, out.tip_rotation, out.bellows_lengths_m)
         st = self.structure
         p_segment = p[:end]  # run_steps stops at its end
-        steps = end
-        while first < steps:
+        while first < end:
             done, tries = first, self._compiled_tries()
             if st.compiled:
                 arm = (st.kernel_inertia, st.kernel_mesh, self.step_loads(p[first], w), self._settings(self.dt_s),
@@ -610,7 +612,7 @@ class FullArmModel:
                     self._dyn, self._k_before = DynamicState(*state), k_before
                     self._dyn_p, self._dyn_w = p[done - 1].copy(), w.copy()
                     self._time = float(out.time_s[done - 1])
-                if self._settle(Outcome(why), p[min(done, steps - 1)], rejected):  # done = steps: DONE
+                if self._settle(Outcome(why), p[min(done, end - 1)], rejected):  # done = end: DONE
                     break
                 tries = self._compiled_tries()[1:]  # the first is the try that just failed
             snap = self._step(p[done], w, tries)
