@@ -7,9 +7,16 @@ under one prefix, so two arms on one /tf stay apart:
     <prefix>section1_plate  end plate of section 1
     <prefix>section2_plate  end plate of section 2
     <prefix>tip             the tip (centre of the last plate, as ArmState.tip_pose)
+    <prefix>rotation_body   the rotation section, turned about the tip's z by the rotation angle
+    <prefix>gripper         the gripper's tool centre (between the fingertips), fixed on the rotation body
+    <prefix>gripper_left_finger, <prefix>gripper_right_finger
+                            the fingers, each half the opening off the tool centre along +-x
+    <prefix>object          the scene object the gripper can pick up (only when one is set)
 
 The chain is base -> section1_plate -> section2_plate -> tip: each transform is the child's
-pose in its parent, computed from the poses in the base frame that the model reports.
+pose in its parent, computed from the poses in the base frame that the model reports. The
+end effector hangs from the tip: tip -> rotation_body (revolute about z) -> gripper (fixed)
+-> each finger (prismatic along x), from the rotation angle and the gripper opening.
 The base itself hangs from a mount frame (e.g. `world`, or the Robotino's `base_link`)
 through a fixed transform.
 """
@@ -73,6 +80,66 @@ class ArmFrames:
         """Every frame from the base to the tip, parents first."""
         return (self.base, *(self.plate(i + 1) for i in range(self.sections)), self.tip)
 
+    @property
+    def rotation_body(self) -> str:
+        return f"{self.prefix}rotation_body"
+
+    @property
+    def gripper(self) -> str:
+        return f"{self.prefix}gripper"
+
+    def finger(self, side: str) -> str:
+        """Frame of the `left` (+x) or `right` (-x) finger."""
+        return f"{self.prefix}gripper_{side}_finger"
+
+    @property
+    def scene_object(self) -> str:
+        return f"{self.prefix}object"
+
+
+# The fingers: name, and which way along the gripper's x each moves as the gripper opens.
+FINGER_SIDES: tuple[tuple[str, float], ...] = (("left", 1.0), ("right", -1.0))
+
+
+@dataclass(frozen=True)
+class EndEffectorGeometry:
+    """Where the end effector's frames sit (the full model's, bha_ros.model.end_effector).
+
+    Attributes:
+        gripper_centre_m: (3,) the gripper frame (the tool centre between the fingertips,
+            where a held object sits) in the rotation body's frame, m.
+        finger_length_m: drawn finger length, centred on the tool centre along z, m.
+    """
+
+    gripper_centre_m: tuple[float, float, float] = (0.0, 0.0, 0.08)
+    finger_length_m: float = 0.04
+
+
+def _turn_z(angle_rad: float) -> np.ndarray:
+    """Quaternion (qx, qy, qz, qw) of a turn by angle_rad about z."""
+    return np.array([0.0, 0.0, np.sin(0.5 * angle_rad), np.cos(0.5 * angle_rad)])
+
+
+def end_effector_transforms(frames: ArmFrames, geometry: EndEffectorGeometry, rotation_rad: float,
+                            opening_m: float) -> list[Transform]:
+    """tip -> rotation_body -> gripper -> each finger, at this rotation angle (rad, about the
+    tip's z) and gripper opening (m, between the fingertips; each finger moves half of it)."""
+    identity = np.array([0.0, 0.0, 0.0, 1.0])
+    out = [Transform(frames.tip, frames.rotation_body, np.zeros(3), _turn_z(rotation_rad)),
+           Transform(frames.rotation_body, frames.gripper, np.asarray(geometry.gripper_centre_m, float), identity)]
+    for side, sign in FINGER_SIDES:
+        out.append(Transform(frames.gripper, frames.finger(side), np.array([sign * opening_m / 2, 0.0, 0.0]),
+                             identity))
+    return out
+
+
+def grasp_pose(tip_pose7: np.ndarray, geometry: EndEffectorGeometry, rotation_rad: float) -> np.ndarray:
+    """Pose of the gripper frame (the tool centre; x, y, z m, qx, qy, qz, qw) in the frame
+    `tip_pose7` is given in."""
+    turn = _turn_z(rotation_rad)
+    centre = quaternion_to_matrix(turn) @ np.asarray(geometry.gripper_centre_m, float)
+    return compose_poses(tip_pose7, centre, turn)
+
 
 def relative_pose(parent_pose7: np.ndarray, child_pose7: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pose of the child in the parent, both given in one common frame as x, y, z, qx, qy, qz, qw.
@@ -84,6 +151,15 @@ def relative_pose(parent_pose7: np.ndarray, child_pose7: np.ndarray) -> tuple[np
     r_child = quaternion_to_matrix(child[3:])
     translation = r_parent.T @ (child[:3] - parent[:3])
     return translation, matrix_to_quaternion(r_parent.T @ r_child)
+
+
+def compose_poses(parent_pose7: np.ndarray, translation_m: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
+    """The pose (x, y, z, qx, qy, qz, qw) of a child given in its parent (translation m,
+    quaternion), expressed in the frame the parent's pose is given in: `relative_pose` undone."""
+    parent = np.asarray(parent_pose7, float)
+    r_parent = quaternion_to_matrix(parent[3:])
+    position = parent[:3] + r_parent @ np.asarray(translation_m, float)
+    return np.concatenate([position, matrix_to_quaternion(r_parent @ quaternion_to_matrix(quaternion))])
 
 
 def chain_transforms(frames: ArmFrames, plate_poses: np.ndarray, tip_pose7: np.ndarray) -> list[Transform]:

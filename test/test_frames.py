@@ -56,3 +56,24 @@ def test_mount_from_roll_pitch_yaw_and_point_transform():
         mount_transform(f, "world", [0.0, 0.0], [0, 0, 0])
     with pytest.raises(BhaError, match="mount_frame"):
         mount_transform(f, "bha_base", [0, 0, 0], [0, 0, 0])
+
+
+def test_end_effector_frames_turn_with_the_rotation_and_open_with_the_gripper():
+    from bha_ros.frames import EndEffectorGeometry, end_effector_transforms, grasp_pose
+    frames = ArmFrames("bha_")
+    geometry = EndEffectorGeometry(gripper_centre_m=(0.01, 0.0, 0.07), finger_length_m=0.04)
+    chain = end_effector_transforms(frames, geometry, np.pi / 2, 0.03)
+    assert [(t.parent, t.child) for t in chain] == [
+        ("bha_tip", "bha_rotation_body"), ("bha_rotation_body", "bha_gripper"),
+        ("bha_gripper", "bha_gripper_left_finger"), ("bha_gripper", "bha_gripper_right_finger")]
+    # Tip turned 90 deg about x at (0, 0, 0.3): the end effector points along the base's -y.
+    tip = _pose([0.0, 0.0, 0.3], [np.pi / 2, 0.0, 0.0])
+    left_in_tip = compose(chain[:3])
+    # rotated 90 deg about the tip's z, the centre's 1 cm and the left finger's 1.5 cm along
+    # the rotation body's x lie along the tip's y
+    assert np.allclose(left_in_tip[0], [0.0, 0.025, 0.07], atol=1e-12)
+    centre = grasp_pose(tip, geometry, np.pi / 2)
+    # the tip's y is the base's z, its z the base's -y
+    assert np.allclose(centre[:3], [0.0, -0.07, 0.31], atol=1e-12)
+    expected = quaternion_to_matrix(tip[3:]) @ exp_so3(np.array([0.0, 0.0, np.pi / 2]))
+    assert np.allclose(quaternion_to_matrix(centre[3:]), expected, atol=1e-12)

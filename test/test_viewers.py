@@ -58,6 +58,31 @@ def test_urdf_links_and_joints_are_the_tf_chain():
     assert all(0.08 < length < 0.12 for length in geometry.section_lengths_m)
 
 
+def test_urdf_with_the_end_effector_has_its_joints_and_the_tf_tree():
+    from bha_ros.frames import EndEffectorGeometry, end_effector_transforms
+    from bha_ros.robot_model import EndEffectorDrawing
+    rest = build_model("config/arm.yaml").reset()
+    frames = ArmFrames("bha_")
+    geometry = EndEffectorGeometry(gripper_centre_m=(0.0, 0.0, 0.09), finger_length_m=0.04)
+    drawing = EndEffectorDrawing(geometry, rotation_limits_rad=(-1.5, 1.5), opening_limits_m=(0.0, 0.07))
+    text = urdf(frames, rest_geometry(0.075, rest.plate_poses), end_effector=drawing)
+    links, parent_of = urdf_tree(text)
+    tf = [*chain_transforms(frames, rest.plate_poses, rest.plate_poses[-1]),
+          *end_effector_transforms(frames, geometry, 0.3, 0.02)]
+    assert parent_of == {t.child: t.parent for t in tf}
+    joints = {j.get("name"): j for j in ET.fromstring(text).findall("joint")}
+    rotation = joints["rotation"]
+    assert rotation.get("type") == "revolute" and rotation.find("axis").get("xyz") == "0 0 1"
+    assert (rotation.find("limit").get("lower"), rotation.find("limit").get("upper")) == ("-1.5", "1.5")
+    for side, axis in (("left", "1 0 0"), ("right", "-1 0 0")):
+        finger = joints[f"gripper_{side}_finger"]
+        assert finger.get("type") == "prismatic" and finger.find("axis").get("xyz") == axis
+        assert float(finger.find("limit").get("upper")) == pytest.approx(0.035)   # half the opening
+        assert finger.find("child").get("link") == f"bha_gripper_{side}_finger"
+    fixed = joints["bha_gripper_joint"]
+    assert fixed.get("type") == "fixed" and fixed.find("origin").get("xyz") == "0 0 0.09"
+
+
 def test_tip_path_keeps_a_thinned_window():
     path = TipPath(duration_s=2.0, min_step_m=1e-3)
     for i in range(100):                       # 0.1 s apart, 0.4 mm apart: every third kept

@@ -1,5 +1,6 @@
 """The string-pot calibration file: read by the simulator's pot model and the estimator,
-written by `bha calibrate-pots`. Format (every value with unit and source)::
+written by `bha calibrate-pots`; and the foil pot's (`load_foil_pot_calibration`). Format
+(every value with unit and source)::
 
     adc:
       full_scale: {value: 5.0, unit: V, source: ...}
@@ -20,6 +21,7 @@ import yaml
 
 from bha_ros.config_file import Section
 from bha_ros.names import BELLOWS_NAMES
+from bha_ros.sensors.foil_pot import FoilPotCalibration
 from bha_ros.sensors.string_pots import PotCalibration
 
 
@@ -45,6 +47,30 @@ def load_pot_calibration(path: str | Path) -> PotCalibration:
     pots.finish()
     root.finish()
     return PotCalibration(BELLOWS_NAMES, np.array(rest), np.array(volts), np.array(gain), full_scale, max_counts)
+
+
+def load_foil_pot_calibration(path: str | Path) -> FoilPotCalibration:
+    """Read a foil-pot calibration file (config/foil_pot.yaml: `adc` as above, `foil_pot` with
+    closed_volts V, open_volts V, open_opening m).
+
+    Raises:
+        ConfigError: missing file, missing or unknown key, or a value out of range (names it).
+    """
+    root = Section.from_file(path)
+    adc = root.section("adc")
+    full_scale = adc.quantity("full_scale", "V", minimum=0.0, exclusive_minimum=True)
+    max_counts = adc.integer("max_counts", minimum=1)
+    adc.finish()
+    pot = root.section("foil_pot")
+    closed = pot.quantity("closed_volts", "V", minimum=0.0, maximum=full_scale)
+    opened = pot.quantity("open_volts", "V", minimum=0.0, maximum=full_scale)
+    opening = pot.quantity("open_opening", "m", minimum=0.0, exclusive_minimum=True)
+    pot.finish()
+    root.finish()
+    try:
+        return FoilPotCalibration(closed, opened, opening, full_scale, max_counts)
+    except ValueError as exc:
+        raise pot.error(None, str(exc)) from None
 
 
 def write_pot_calibration(path: str | Path, calibration: PotCalibration, sources: dict[str, str],

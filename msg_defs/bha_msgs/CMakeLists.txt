@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BellowsPressures.msg"
   "msg/ArmState.msg"
   "msg/StringPotReadings.msg"
+  "msg/BoardSensors.msg"
   "msg/SetpointStatus.msg"
   "action/MoveTip.action"
   DEPENDENCIES std_msgs geometry_msgs action_msgs

@@ -27,3 +27,17 @@ geometry_msgs/Pose tip_pose
 
 # Velocity of the tip: linear m/s, angular rad/s.
 geometry_msgs/Twist tip_velocity
+
+# The end effector's joints (empty for a model without one, e.g. paper), in the order of
+# the arrays below: ["rotation", "gripper"] (bha_ros.names.END_EFFECTOR_NAMES).
+string[] joint_names
+
+# Gauge pressure of each joint's channel, Pa.
+float64[] joint_pressures
+
+# Position of each joint: rotation angle about the tip's z, rad; gripper opening between the
+# fingertips, m.
+float64[] joint_positions
+
+# Velocity of each joint: rad/s, m/s.
+float64[] joint_velocities
