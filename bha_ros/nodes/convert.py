@@ -11,7 +11,10 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros import snapshot_msgs
+from bha_ros.frames import FINGER_SIDES
+from bha_ros.robot_model import ROTATION_JOINT, finger_joint
 from bha_ros.snapshot import ArmSnapshot
+from bha_ros.snapshot_msgs import NO_JOINTS, JointValues
 
 # rclpy's classes of the types the snapshot mapping builds.
 _TYPES = dict(zip(snapshot_msgs.ARM_STATE_TYPES, (ArmState, Point, Pose, Quaternion, Twist, Vector3)))
@@ -19,6 +22,7 @@ _TYPES = dict(zip(snapshot_msgs.ARM_STATE_TYPES, (ArmState, Point, Pose, Quatern
 # One colour per section so the two are told apart in RViz / Foxglove.
 _SECTION_COLOURS = (ColorRGBA(r=0.1, g=0.45, b=0.85, a=1.0), ColorRGBA(r=0.9, g=0.45, b=0.1, a=1.0))
 _PLATE_COLOUR = ColorRGBA(r=0.6, g=0.6, b=0.6, a=0.8)
+_OBJECT_COLOURS = {False: ColorRGBA(r=0.85, g=0.75, b=0.1, a=1.0), True: ColorRGBA(r=0.2, g=0.8, b=0.3, a=1.0)}
 
 
 def pose_from_array(pose7: np.ndarray) -> Pose:
@@ -34,18 +38,35 @@ def pressures_msg(header: Header, names: tuple[str, ...], pressures_pa: np.ndarr
     return msg
 
 
-def arm_state_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot) -> ArmState:
-    return snapshot_msgs.arm_state(_TYPES, header, names, snap)
+def arm_state_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot,
+                  joints: JointValues = NO_JOINTS) -> ArmState:
+    return snapshot_msgs.arm_state(_TYPES, header, names, snap, joints)
 
 
 def tip_pose_msg(header: Header, snap: ArmSnapshot) -> PoseStamped:
     return PoseStamped(header=header, pose=pose_from_array(snap.plate_poses[-1]))
 
 
-def joint_state_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot) -> JointState:
-    """Bellows lengths as prismatic joint positions (m), so generic tools can plot them."""
-    return JointState(header=header, name=[f"{n}_length" for n in names],
-                      position=[float(v) for v in snap.bellows_lengths_m])
+def joint_state_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot,
+                    rotation_opening: tuple[float, float] | None = None) -> JointState:
+    """Bellows lengths as prismatic joint positions (m), so generic tools can plot them; with an
+    end effector, the URDF's `rotation` (rad) and each finger's joint (half the opening, m)."""
+    msg = JointState(header=header, name=[f"{n}_length" for n in names],
+                     position=[float(v) for v in snap.bellows_lengths_m])
+    if rotation_opening is not None:
+        rotation, opening = rotation_opening
+        msg.name += [ROTATION_JOINT, *(finger_joint(side) for side, _ in FINGER_SIDES)]
+        msg.position += [float(rotation), *(0.5 * float(opening) for _ in FINGER_SIDES)]
+    return msg
+
+
+def object_marker(header: Header, pose7: np.ndarray, width_m: float, held: bool) -> Marker:
+    """The scene object as a cube of its width (yellow; green while held)."""
+    m = Marker(header=header, ns="object", id=0, type=Marker.CUBE, action=Marker.ADD)
+    m.pose = pose_from_array(pose7)
+    m.scale.x = m.scale.y = m.scale.z = float(width_m)
+    m.color = _OBJECT_COLOURS[held]
+    return m
 
 
 def markers_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot,
