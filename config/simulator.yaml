@@ -17,6 +17,15 @@
     mount_xyz: [0.0, 0.0, 0.0] # m
     mount_rpy: [0.0, 0.0, 0.0] # rad
     start_paused: false
+    compressors_enabled: true  # at start; service set_compressors_enabled switches them
+    # One object the gripper can pick up (full model only; none by default): caught when the
+    # gripper closes with its tool centre within capture_distance of the object's centre.
+    object:
+      enabled: false
+      position: [0.0, 0.0, 0.3]  # m, in bha_base, at start
+      mass: 0.1                # kg, the payload while held
+      width: 0.03              # m across the fingers: the gripper stalls there
+      capture_distance: 0.01   # m
     # The arm's own sensors as the hardware reports them (ground truth stays on arm_state,
     # tip_pose and pressure). Defaults marked "hardware" come from the hardware description
     # (docs/hardware.md, "Sensors"); the others are estimates.
@@ -35,6 +44,10 @@
         delay: 0.0             # s, estimate
         saturate: true         # clip at the 10-bit ADC's ends, 0 and 1023 counts
         calibration: ""        # "" = share/bha_ros/config/string_pots.yaml
+      board:                   # -> board_sensors (BoardSensors: foil pot, supply switch), at pots.rate
+        enabled: true
+        foil_pot_noise: 0.5    # ADC counts standard deviation, estimate
+        foil_pot_calibration: ""  # "" = share/bha_ros/config/foil_pot.yaml (assumed calibration)
     # Virtual arm: be the valve terminal on this CAN bus (interface:channel) instead of taking
     # sim/pressure_command; `bha bringup --backend can --virtual-arm` sets it.
     can_terminal: ""
