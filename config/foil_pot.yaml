@@ -11,4 +11,4 @@ adc:
 foil_pot:
   closed_volts: {value: 1.2, unit: V, source: "assumed: no public calibration (mid-low of the ADC range)"}
   open_volts: {value: 3.2, unit: V, source: "assumed: no public calibration (2 V span, mid-high of the range)"}
-  open_opening: {value: 0.06, unit: m, source: "assumed: about the drawn gripper's full opening"}
+  open_opening: {value: 0.08, unit: m, source: "assumed: the full model's vented gripper, fingertips 8 cm apart (config/arm.yaml)"}

@@ -61,6 +61,7 @@ VIEW_TOPICS: tuple[ViewTopic, ...] = (
     ViewTopic("pressure_setpoint", "bha_msgs/msg/BellowsPressures"),
     ViewTopic("pressure_readback", "bha_msgs/msg/BellowsPressures"),
     ViewTopic("string_pots", "bha_msgs/msg/StringPotReadings"),
+    ViewTopic("board_sensors", "bha_msgs/msg/BoardSensors"),
     ViewTopic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
 )
 
