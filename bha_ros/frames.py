@@ -133,14 +133,6 @@ def end_effector_transforms(frames: ArmFrames, geometry: EndEffectorGeometry, ro
     return out
 
 
-def grasp_pose(tip_pose7: np.ndarray, geometry: EndEffectorGeometry, rotation_rad: float) -> np.ndarray:
-    """Pose of the gripper frame (the tool centre; x, y, z m, qx, qy, qz, qw) in the frame
-    `tip_pose7` is given in."""
-    turn = _turn_z(rotation_rad)
-    centre = quaternion_to_matrix(turn) @ np.asarray(geometry.gripper_centre_m, float)
-    return compose_poses(tip_pose7, centre, turn)
-
-
 def relative_pose(parent_pose7: np.ndarray, child_pose7: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pose of the child in the parent, both given in one common frame as x, y, z, qx, qy, qz, qw.
 

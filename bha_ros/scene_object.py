@@ -1,8 +1,8 @@
 """One object in the simulated scene that the gripper can pick up (pure code, no rclpy).
 
 The rules (no contact mechanics, no gravity on the object):
-- Capture: while the object's centre is within `capture_distance_m` of the gripper's grasp
-  centre and the fingers are open wider than the object, the object is between the fingers:
+- Capture: while the object's centre is within `capture_distance_m` of the gripper's tool
+  centre and the fingers are open at least as wide as the object, it is between the fingers:
   the gripper stalls at the object's width (`stall_width_m`), so closing stops there. When the
   opening has come down to the width (within `WIDTH_TOLERANCE_M`), the object is held: its
   mass is the model's payload and it moves rigidly with the gripper from then on.
@@ -76,7 +76,7 @@ class Grasp:
         self._in_gripper: tuple[np.ndarray, np.ndarray] | None = None  # object in the grasp frame
 
     def update(self, grasp_pose7: np.ndarray, opening_m: float) -> GraspOutput:
-        """The grasp centre's pose (base frame) and the fingers' opening (m) after a step."""
+        """The gripper's tool centre pose (base frame) and the fingers' opening (m) after a step."""
         width = self.obj.width_m
         if self.held:
             assert self._in_gripper is not None
@@ -88,7 +88,8 @@ class Grasp:
                 return GraspOutput(True, self.obj.mass_kg, width)
         near = float(np.linalg.norm(self.pose7[:3] - np.asarray(grasp_pose7[:3], float))) \
             <= self.obj.capture_distance_m
-        between_fingers = near and opening_m > width - WIDTH_TOLERANCE_M
+        # the stall width may not exceed the opening (the fingers must be around the object)
+        between_fingers = near and opening_m >= width
         if between_fingers and opening_m <= width + WIDTH_TOLERANCE_M:
             self.held = True
             self._in_gripper = relative_pose(grasp_pose7, self.pose7)

@@ -59,21 +59,26 @@ def test_mount_from_roll_pitch_yaw_and_point_transform():
 
 
 def test_end_effector_frames_turn_with_the_rotation_and_open_with_the_gripper():
-    from bha_ros.frames import EndEffectorGeometry, end_effector_transforms, grasp_pose
+    from bha_ros.frames import EndEffectorGeometry, end_effector_transforms
     frames = ArmFrames("bha_")
     geometry = EndEffectorGeometry(gripper_centre_m=(0.01, 0.0, 0.07), finger_length_m=0.04)
     chain = end_effector_transforms(frames, geometry, np.pi / 2, 0.03)
     assert [(t.parent, t.child) for t in chain] == [
         ("bha_tip", "bha_rotation_body"), ("bha_rotation_body", "bha_gripper"),
         ("bha_gripper", "bha_gripper_left_finger"), ("bha_gripper", "bha_gripper_right_finger")]
-    # Tip turned 90 deg about x at (0, 0, 0.3): the end effector points along the base's -y.
-    tip = _pose([0.0, 0.0, 0.3], [np.pi / 2, 0.0, 0.0])
-    left_in_tip = compose(chain[:3])
-    # rotated 90 deg about the tip's z, the centre's 1 cm and the left finger's 1.5 cm along
-    # the rotation body's x lie along the tip's y
-    assert np.allclose(left_in_tip[0], [0.0, 0.025, 0.07], atol=1e-12)
-    centre = grasp_pose(tip, geometry, np.pi / 2)
-    # the tip's y is the base's z, its z the base's -y
-    assert np.allclose(centre[:3], [0.0, -0.07, 0.31], atol=1e-12)
-    expected = quaternion_to_matrix(tip[3:]) @ exp_so3(np.array([0.0, 0.0, np.pi / 2]))
-    assert np.allclose(quaternion_to_matrix(centre[3:]), expected, atol=1e-12)
+    # Turned 90 deg about the tip's z: the centre's 1 cm and the left finger's 1.5 cm along
+    # the rotation body's x lie along the tip's y; the right finger 1.5 cm the other way.
+    assert np.allclose(compose(chain[:3])[0], [0.0, 0.025, 0.07], atol=1e-12)
+    assert np.allclose(compose([*chain[:2], chain[3]])[0], [0.0, -0.005, 0.07], atol=1e-12)
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.7, 1.5])
+def test_gripper_frame_is_the_models(angle):
+    from bha_ros.frames import EndEffectorGeometry, end_effector_transforms
+    from bha_ros.model.end_effector import gripper_frame, load_end_effector
+    params = load_end_effector("config/arm.yaml")
+    chain = end_effector_transforms(ArmFrames("bha_"), EndEffectorGeometry(params.gripper_centre_m), angle, 0.05)
+    position, quaternion = compose(chain[:2])
+    model_position, model_rotation = gripper_frame(params, angle)
+    assert np.allclose(position, model_position, atol=1e-12)
+    assert np.allclose(quaternion_to_matrix(quaternion), model_rotation, atol=1e-12)

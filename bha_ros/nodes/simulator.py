@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -41,10 +40,12 @@ from visualization_msgs.msg import MarkerArray
 from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros.command.validate import Rejection
 from bha_ros.errors import BhaError
-from bha_ros.frames import ArmFrames, EndEffectorGeometry, grasp_pose, mount_transform
+from bha_ros.frames import ArmFrames, EndEffectorGeometry, mount_transform
 from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.air_supply import AirSupply
 from bha_ros.model.build import MODEL_KINDS, build_model
+from bha_ros.model.end_effector import EndEffectorParams
+from bha_ros.model.interface import ArmModel
 from bha_ros.model.valves import ValveModel
 from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES, DEFAULT_NAMESPACE, END_EFFECTOR_NAMES
 from bha_ros.nodes import arm_driver, convert
@@ -114,14 +115,10 @@ _DRAWN_PLATE_RADIUS_M = 0.075
 _FROZEN_REPEAT_S = 1.0
 
 
-def end_effector_of(model: Any) -> Any:
-    """The model's end effector parameters (rotation section and gripper), None without one."""
+def end_effector_of(model: ArmModel) -> EndEffectorParams | None:
+    """The model's end effector (the full model's rotation section and gripper; it then takes
+    all eight channels and has `set_payload`), None without one (the paper model)."""
     return getattr(model, "end_effector", None)
-
-
-def set_payload(model: Any, payload_kg: float, stall_width_m: float | None) -> None:
-    """The held object's mass (kg) on the model and the opening its gripper stalls at (m)."""
-    model.set_payload(payload_kg, stall_width_m)
 
 
 class SimulatorNode(Node):
@@ -286,10 +283,9 @@ class SimulatorNode(Node):
     def _update_grasp(self) -> None:
         """After a model call: catch, carry or let go of the object, and tell the model."""
         state = self._end_effector_state()
-        if self.grasp is None or state is None or self.ee_geometry is None:
+        if self.grasp is None or state is None:
             return
-        tool = grasp_pose(self.snap.plate_poses[-1], self.ee_geometry, state[0])
-        out = self.grasp.update(tool, state[2])
+        out = self.grasp.update(self.snap.gripper_pose, state[2])
         if out != self._grasp_out:
             if out.held and not self._grasp_out.held:
                 self.counts["grasps"] += 1
@@ -300,7 +296,8 @@ class SimulatorNode(Node):
             self._apply_grasp(out)
 
     def _apply_grasp(self, out: GraspOutput) -> None:
-        set_payload(self.model, out.payload_kg, out.stall_width_m)
+        """The held object's mass (kg) on the model, and the width (m) its gripper stalls at."""
+        self.model.set_payload(out.payload_kg, out.stall_width_m)  # type: ignore[attr-defined]
 
     # --- inputs ------------------------------------------------------------------------
     def _on_command(self, msg: BellowsPressures) -> None:
