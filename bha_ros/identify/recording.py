@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from bha_ros.bag import BagReader
+from bha_ros.channels import bellows_values
 from bha_ros.command.validate import Rejection, validate_setpoint
 from bha_ros.errors import BhaError
 from bha_ros.names import BELLOWS_NAMES
@@ -70,16 +71,12 @@ def _series(times: list[float], values: list, what: str, bag: Path) -> Series:
 
 
 def _in_channel_order(names: list[str], values: list[float], topic: str) -> list[float]:
-    """Measured pressures in BELLOWS_NAMES order (a sensor may read slightly below 0)."""
-    if not names:
-        if len(values) != len(BELLOWS_NAMES):
-            raise BhaError(f"{topic}: a message has {len(values)} pressures without names; expected "
-                           f"{len(BELLOWS_NAMES)} in the order {' '.join(BELLOWS_NAMES)}")
-        return values
-    if sorted(names) != sorted(BELLOWS_NAMES):
-        raise BhaError(f"{topic}: a message names channels {names}; expected each of {' '.join(BELLOWS_NAMES)} once")
-    by_name = dict(zip(names, values))
-    return [by_name[n] for n in BELLOWS_NAMES]
+    """Measured pressures in BELLOWS_NAMES order (a sensor may read slightly below 0); the
+    rotation and gripper channels, where a message has them, are left out."""
+    try:
+        return [float(v) for v in bellows_values(names, values)]
+    except ValueError as exc:
+        raise BhaError(f"{topic}: a message has {exc}") from None
 
 
 def read_recording(bag: str | Path, *, namespace: str = "bha", measure: str = "tip",

@@ -26,6 +26,7 @@ from rclpy.time import Time
 from std_msgs.msg import Header
 
 from bha_msgs.msg import BellowsPressures, StringPotReadings
+from bha_ros.channels import bellows_values
 from bha_ros.errors import BhaError
 from bha_ros.estimation.estimator import EstimatorConfig, PressureAidedFilter, ShapeEstimate, estimate
 from bha_ros.estimation.model_correction import ModelCorrection, PlateCorrection
@@ -123,13 +124,11 @@ class EstimatorNode(Node):
         self.warnings.warn(reason, what)
 
     def _on_pressures(self, msg: BellowsPressures) -> None:
-        names = list(msg.names) or list(self.names)
-        if sorted(names) != sorted(self.names) or len(msg.pressures) != len(names):
-            return self._reject("pressure names",
-                                f"{self.p['pressure_topic']}: need one pressure per bellows {self.names}, got "
-                                f"names {names} with {len(msg.pressures)} values")
-        by_name = dict(zip(names, msg.pressures))
-        p = np.array([by_name[n] for n in self.names], float)
+        # The bellows' pressures; rotation and gripper, where the message has them, are not used.
+        try:
+            p = bellows_values(list(msg.names), list(msg.pressures))
+        except ValueError as exc:
+            return self._reject("pressure names", f"{self.p['pressure_topic']}: {exc}")
         if not np.all(np.isfinite(p)):
             return self._reject("pressure not finite",
                                 f"{self.p['pressure_topic']}: non-finite pressure {p.tolist()}")
