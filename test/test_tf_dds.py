@@ -8,12 +8,17 @@ from tf2_msgs.msg import TFMessage
 
 from bha_msgs.msg import ArmState, BellowsPressures
 from bha_ros.frames import Transform, compose
+from bha_ros.model.end_effector import gripper_frame, load_end_effector
+from bha_ros.model.full.rotations import quaternion_to_matrix
 from ros_harness import NodeProcesses, Probe
 from waiting import wait_until
 
 pytestmark = pytest.mark.ros
 
 CHAIN = ["arm7_base", "arm7_section1_plate", "arm7_section2_plate", "arm7_tip"]
+# The full model's end effector below the tip (parent, child).
+END_EFFECTOR = [("arm7_tip", "arm7_rotation_body"), ("arm7_rotation_body", "arm7_gripper"),
+                ("arm7_gripper", "arm7_gripper_left_finger"), ("arm7_gripper", "arm7_gripper_right_finger")]
 
 
 def _as_transform(ts) -> Transform:
@@ -65,15 +70,24 @@ def test_tf_chain_matches_arm_state_at_the_same_stamps(ros_domain_id, tmp_path):
                     if _stamp(m.transforms[0].header) in states]
         wait_until(lambda: len(pairs()) >= 20, 60, "20 /tf messages with an arm_state of the same stamp")
         checked = 0
+        params = load_end_effector("config/arm.yaml")
         for msg, state in pairs():
             chain = [_as_transform(t) for t in msg.transforms]
-            assert [t.parent for t in chain] == CHAIN[:-1] and [t.child for t in chain] == CHAIN[1:]
+            arm, end_effector = chain[:len(CHAIN) - 1], chain[len(CHAIN) - 1:]
+            assert [t.parent for t in arm] == CHAIN[:-1] and [t.child for t in arm] == CHAIN[1:]
+            assert [(t.parent, t.child) for t in end_effector] == END_EFFECTOR
             assert {_stamp(t.header) for t in msg.transforms} == {_stamp(state.header)}
             poses = [_pose7(p) for p in state.plate_poses] + [_pose7(state.tip_pose)]
             for k, pose in enumerate(poses):
                 pos, q = compose(chain[:k + 1])
                 assert np.allclose(pos, pose[:3], atol=1e-9)
                 assert abs(abs(np.dot(q, pose[3:])) - 1.0) < 1e-9   # same rotation (q or -q)
+            # the gripper frame on /tf is the model's at the published joint angle
+            centre, turn = gripper_frame(params, state.joint_positions[0])
+            tip_rotation = quaternion_to_matrix(poses[-1][3:])
+            pos, q = compose(chain[:len(CHAIN) + 1])
+            assert np.allclose(pos, poses[-1][:3] + tip_rotation @ centre, atol=1e-9)
+            assert np.allclose(quaternion_to_matrix(q), tip_rotation @ turn, atol=1e-9)
             checked += 1
         assert checked >= 20
         assert state.header.frame_id == "arm7_base"

@@ -51,13 +51,13 @@ def joint_state_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot,
                     rotation_opening: tuple[float, float] | None = None) -> JointState:
     """Bellows lengths as prismatic joint positions (m), so generic tools can plot them; with an
     end effector, the URDF's `rotation` (rad) and each finger's joint (half the opening, m)."""
-    msg = JointState(header=header, name=[f"{n}_length" for n in names],
-                     position=[float(v) for v in snap.bellows_lengths_m])
+    names_out = [f"{n}_length" for n in names]
+    positions = [float(v) for v in snap.bellows_lengths_m]
     if rotation_opening is not None:
         rotation, opening = rotation_opening
-        msg.name += [ROTATION_JOINT, *(finger_joint(side) for side, _ in FINGER_SIDES)]
-        msg.position += [float(rotation), *(0.5 * float(opening) for _ in FINGER_SIDES)]
-    return msg
+        names_out += [ROTATION_JOINT, *(finger_joint(side) for side, _ in FINGER_SIDES)]
+        positions += [float(rotation), *(0.5 * float(opening) for _ in FINGER_SIDES)]
+    return JointState(header=header, name=names_out, position=positions)
 
 
 def object_marker(header: Header, pose7: np.ndarray, width_m: float, held: bool) -> Marker:
