@@ -8,7 +8,7 @@ from bha_ros.command.gateway import Gateway, GatewayConfig, NoticeLevel
 from bha_ros.command.validate import Rejection, RejectReason
 from bha_ros.command.watchdog import WatchdogAction
 from bha_ros.errors import BhaError
-from bha_ros.names import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES
 
 FAST = 1e9  # Pa/s: the slew limit out of the way where a test is not about it
 T0 = 1000.0
@@ -238,3 +238,107 @@ def test_deactivate_vents_at_once_and_refuses():
     assert gw.tick(T0 + 2.0) is None
     assert isinstance(gw.on_setpoint([], full(1.0), 0.0, T0 + 2.0), Rejection)
     assert gw.counters(T0 + 2.0)["active"] == 0
+
+
+# --- the eight channels (bellows, rotation, gripper) ------------------------------------------
+def make8(**kw):
+    kw.setdefault("slew_rate_pa_per_s", FAST)
+    return Gateway(GatewayConfig(channel_names=CHANNEL_NAMES, **kw), T0)
+
+
+def test_a_bellows_setpoint_does_not_zero_the_gripper():
+    gw = make8()
+    gw.tick(T0)
+    gw.on_setpoint(["gripper"], [40_000.0], 0.0, T0 + 0.01, source="bha_send")
+    gw.on_setpoint(list(BELLOWS_NAMES), full(10_000), 0.0, T0 + 0.02, source="bha_send")
+    gw.on_setpoint([], full(20_000), 0.0, T0 + 0.03, source="bha_send")  # six unnamed: the bellows
+    np.testing.assert_array_equal(gw.tick(T0 + 0.04), full(20_000) + [0.0, 40_000.0])
+
+
+def test_eight_unnamed_values_set_every_channel():
+    gw = make8()
+    values = [1_000.0 * (i + 1) for i in range(8)]
+    np.testing.assert_array_equal(gw.on_setpoint([], values, 0.0, T0), values)
+    np.testing.assert_array_equal(gw.tick(T0 + 0.01), values)
+
+
+def test_partial_bellows_are_refused_and_change_nothing():
+    gw = make8()
+    gw.on_setpoint([], [5_000.0] * 8, 0.0, T0)
+    result = gw.on_setpoint(["s1_b1", "rotation"], [1.0, 1.0], 0.0, T0 + 0.01)
+    assert isinstance(result, Rejection) and result.reason is RejectReason.MISSING_NAME
+    assert "s1_b2, s1_b3, s2_b1, s2_b2, s2_b3 missing" in result.message
+    np.testing.assert_array_equal(gw.tick(T0 + 0.02), [5_000.0] * 8)
+
+
+def test_the_end_effector_channels_are_slew_limited_like_the_bellows():
+    dt = 1 / 64  # s, exact in binary: the ramp's steps land on whole pascal
+    gw = make8(slew_rate_pa_per_s=64_000.0)  # 1000 Pa per step
+    gw.tick(T0)
+    gw.on_setpoint(["rotation", "gripper"], [50_000.0, 2_000.0], 0.0, T0)
+    np.testing.assert_array_equal(gw.tick(T0 + dt), [0.0] * 6 + [1_000.0, 1_000.0])
+    np.testing.assert_array_equal(gw.tick(T0 + 2 * dt), [0.0] * 6 + [2_000.0, 2_000.0])  # the gripper's target
+    np.testing.assert_array_equal(gw.tick(T0 + 3 * dt), [0.0] * 6 + [3_000.0, 2_000.0])
+
+
+def test_the_watchdog_vents_all_eight_and_the_next_bellows_setpoint_leaves_the_gripper_vented():
+    gw = make8(watchdog_timeout_s=0.5)
+    gw.on_setpoint([], [30_000.0] * 8, 0.0, T0)
+    gw.tick(T0 + 0.01)
+    np.testing.assert_array_equal(gw.tick(T0 + 0.6), np.zeros(8))
+    gw.on_setpoint(list(BELLOWS_NAMES), full(10_000), 0.0, T0 + 0.7)
+    np.testing.assert_array_equal(gw.tick(T0 + 0.71), full(10_000) + [0.0, 0.0])
+
+
+@pytest.mark.parametrize("action", ["vent", "disable", "deactivate"])
+def test_vent_disable_and_deactivate_zero_all_eight(action):
+    gw = make8()
+    gw.on_setpoint([], [30_000.0] * 8, 0.0, T0)
+    gw.tick(T0 + 0.01)
+    if action == "vent":
+        gw.vent()
+    elif action == "disable":
+        gw.enable(False)
+    else:
+        np.testing.assert_array_equal(gw.deactivate(T0 + 0.02), np.zeros(8))
+    np.testing.assert_array_equal(gw.target_pa, np.zeros(8))
+    np.testing.assert_array_equal(gw.slew.update(gw.target_pa, T0 + 0.03), np.zeros(8))
+
+
+def test_end_effector_setpoints_follow_the_one_owner_rule():
+    gw = make8()
+    gw.on_setpoint(list(BELLOWS_NAMES), full(10_000), 0.0, T0, source="controller")
+    refused = gw.on_setpoint(["gripper"], [40_000.0], 0.0, T0 + 0.01, source="bha_send")
+    assert isinstance(refused, Rejection) and refused.reason is RejectReason.NOT_OWNER
+    taken = gw.on_setpoint(["gripper"], [40_000.0], 0.0, T0 + 0.02, source="bha_send", take_over=True)
+    np.testing.assert_array_equal(taken, full(10_000) + [0.0, 40_000.0])
+
+
+def test_end_effector_limits_are_their_own_and_capped_by_max_pressure():
+    gw = make8(max_pressure_pa=100_000.0, channel_max_pressure_pa={"gripper": 60_000.0, "rotation": 120_000.0})
+    assert gw.config.limits_pa()["gripper"] == 60_000.0
+    assert gw.config.limits_pa()["rotation"] == 100_000.0  # the smaller of the two
+    refused = gw.on_setpoint(["gripper"], [60_001.0], 0.0, T0)
+    assert isinstance(refused, Rejection) and refused.reason is RejectReason.ABOVE_MAX
+    refused = gw.on_setpoint(["rotation"], [100_001.0], 0.0, T0)
+    assert isinstance(refused, Rejection) and refused.reason is RejectReason.ABOVE_MAX
+    assert not isinstance(gw.on_setpoint(["gripper", "rotation"], [60_000.0, 100_000.0], 0.0, T0), Rejection)
+
+
+@pytest.mark.parametrize("limits, match", [
+    ({"wrist": 1e5}, "max_pressure of channel 'wrist': not a channel"),
+    ({"gripper": 2e5}, "gripper: max_pressure = 200000 Pa exceeds the hardware limit"),
+    ({"gripper": float("nan")}, "gripper: max_pressure = nan Pa: must be a finite value > 0"),
+])
+def test_bad_end_effector_limits_are_refused(limits, match):
+    with pytest.raises(BhaError, match=match):
+        GatewayConfig(channel_names=CHANNEL_NAMES, channel_max_pressure_pa=limits)
+
+
+def test_an_unwired_channel_is_refused_above_zero_and_changes_nothing():
+    gw = make8(unwired=("gripper",))
+    gw.on_setpoint(list(BELLOWS_NAMES), full(10_000), 0.0, T0)
+    refused = gw.on_setpoint(["gripper"], [1_000.0], 0.0, T0 + 0.01)
+    assert isinstance(refused, Rejection) and refused.reason is RejectReason.UNWIRED
+    np.testing.assert_array_equal(gw.tick(T0 + 0.02), full(10_000) + [0.0, 0.0])
+    assert gw.counters(T0)["rejected_unwired"] == 1

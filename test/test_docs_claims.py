@@ -12,7 +12,7 @@ import yaml
 from bha_ros import demo
 from bha_ros.cli import COMMANDS, build_parser
 from bha_ros.command.validate import Rejection, RejectReason, validate_setpoint
-from bha_ros.names import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES, END_EFFECTOR_NAMES
 from bha_ros.processes import suite_nodes
 from bha_ros.suite import SuiteOptions
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
@@ -87,13 +87,20 @@ def test_readme_bringup_line_names_the_nodes_bringup_starts():
 
 
 def test_bellows_pressures_comment_says_what_the_gateway_takes():
-    """The message's comment says a named set-point needs all six channels; the gateway's
-    check refuses a subset."""
+    """The message's comment lists the set-point forms the gateway's check takes: all six
+    bellows by name, the end effector alone, 6 or 8 values without names; a subset of the
+    bellows is refused."""
     comment = " ".join((ROOT / "msg_defs/bha_msgs/msg/BellowsPressures.msg").read_text().replace("#", " ").split())
     words = {n: w for w, n in _NUMBERS.items()}
-    assert f"only with all {words[len(BELLOWS_NAMES)]} channels" in comment
-    refused = validate_setpoint(list(BELLOWS_NAMES[:2]), [1e4, 1e4], BELLOWS_NAMES, HARDWARE_MAX_PRESSURE_PA)
+    assert f"`names` lists all {words[len(BELLOWS_NAMES)]} bellows" in comment
+    assert f"holds {len(BELLOWS_NAMES)} values (the bellows, in order) or {len(CHANNEL_NAMES)} (full order)" in comment
+    assert "`names` lists only " + " and/or ".join(END_EFFECTOR_NAMES) in comment
+    assert "Naming some but not all bellows" in comment and "is refused" in comment
+    limit = HARDWARE_MAX_PRESSURE_PA
+    refused = validate_setpoint(list(BELLOWS_NAMES[:2]), [1e4, 1e4], CHANNEL_NAMES, limit)
     assert isinstance(refused, Rejection) and refused.reason == RejectReason.MISSING_NAME
+    for names, count in ((list(BELLOWS_NAMES), 6), (list(END_EFFECTOR_NAMES), 2), ([], 6), ([], 8)):
+        assert not isinstance(validate_setpoint(names, [1e4] * count, CHANNEL_NAMES, limit), Rejection)
 
 
 def test_every_bha_command_the_docs_cite_exists():

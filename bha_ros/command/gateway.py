@@ -9,8 +9,10 @@ What it decides, and nothing else (the node wires topics, services and the backe
   active or not: inactive is the managed node's stopped state, vented at once; and whether
   their source owns the arm, `Ownership`: one owner at a time, lapsing after the watchdog
   time; disable and deactivate free the arm);
-- the target: the last accepted set-point, or 0 Pa after `vent`, `enable(False)` or a watchdog
-  trip with the vent action (with ``hold`` the last command stays);
+- the target: the last accepted set-point merged into the one before (a set-point giving only
+  the six bellows, or only rotation/gripper, leaves the other channels' targets), or 0 Pa on
+  every channel after `vent`, `enable(False)` or a watchdog trip with the vent action (with
+  ``hold`` the last command stays);
 - the command: the target, slew-limited (`SlewLimiter`);
 - when the command is forwarded: whenever it changes, plus an unchanged resend at the
   keep-alive period (sim backend; the CAN link keeps its terminal's set-point itself).
@@ -19,7 +21,7 @@ Events worth a log line are queued as `Notice`s for the node to log (`take_notic
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -29,9 +31,11 @@ from bha_ros.command.ownership import ANONYMOUS, Ownership
 from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S, SlewLimiter
 from bha_ros.command.validate import (
     FUTURE_TOLERANCE_S,
+    LimitError,
     Rejection,
     RejectReason,
     SetpointValidator,
+    check_max_pressure,
     check_stamp,
 )
 from bha_ros.command.watchdog import DEFAULT_WATCHDOG_TIMEOUT_S, Watchdog, WatchdogAction
@@ -47,7 +51,10 @@ class GatewayConfig:
 
     Attributes:
         channel_names: the channels, full channel order.
-        max_pressure_pa: highest accepted set-point (<= the hardware's 1.5 bar).
+        max_pressure_pa: highest accepted set-point on every channel (<= the hardware's 1.5 bar).
+        channel_max_pressure_pa: a lower limit for some channels by name (e.g. rotation,
+            gripper), Pa; a channel's limit is the smaller of this and max_pressure_pa.
+        unwired: channels the backend cannot drive: set-points above 0 Pa on them are refused.
         slew_rate_pa_per_s: largest command change per channel.
         watchdog_timeout_s: no accepted set-point for this long trips the watchdog.
         watchdog_action: vent (0 Pa) or hold the last command on a trip.
@@ -58,6 +65,8 @@ class GatewayConfig:
 
     channel_names: tuple[str, ...]
     max_pressure_pa: float = HARDWARE_MAX_PRESSURE_PA
+    channel_max_pressure_pa: Mapping[str, float] = field(default_factory=dict)
+    unwired: tuple[str, ...] = ()
     slew_rate_pa_per_s: float = DEFAULT_SLEW_RATE_PA_PER_S
     watchdog_timeout_s: float = DEFAULT_WATCHDOG_TIMEOUT_S
     watchdog_action: WatchdogAction = WatchdogAction.VENT
@@ -72,6 +81,20 @@ class GatewayConfig:
             raise BhaError(f"max_setpoint_age = {self.max_setpoint_age_s} s: must be >= 0 (0 = off)")
         if not self.future_tolerance_s >= 0:
             raise BhaError(f"future tolerance = {self.future_tolerance_s} s: must be >= 0")
+        unknown = [n for n in self.channel_max_pressure_pa if n not in self.channel_names]
+        if unknown:
+            raise BhaError(f"max_pressure of channel {unknown[0]!r}: not a channel; channels: "
+                           f"{', '.join(self.channel_names)}")
+        for name, limit in self.channel_max_pressure_pa.items():
+            try:
+                check_max_pressure(limit)
+            except LimitError as exc:
+                raise LimitError(f"{name}: {exc}") from None
+
+    def limits_pa(self) -> dict[str, float]:
+        """Each channel's highest accepted set-point, Pa (checked by the validator)."""
+        return {name: min(self.max_pressure_pa, self.channel_max_pressure_pa.get(name, self.max_pressure_pa))
+                for name in self.channel_names}
 
 
 class NoticeLevel(StrEnum):
@@ -106,7 +129,7 @@ class Gateway:
     def __init__(self, config: GatewayConfig, now_s: float, active: bool = True) -> None:
         self.config = config
         n = len(config.channel_names)
-        self.validator = SetpointValidator(config.channel_names, config.max_pressure_pa)
+        self.validator = SetpointValidator(config.channel_names, config.limits_pa(), config.unwired)
         self.slew = SlewLimiter(config.slew_rate_pa_per_s, channels=n)
         self.slew.reset(np.zeros(n), now_s)
         self.watchdog = Watchdog(config.watchdog_timeout_s, config.watchdog_action)
@@ -121,7 +144,8 @@ class Gateway:
     def on_setpoint(self, names: Sequence[str], pressures_pa: Sequence[float], stamp_s: float,
                     now_s: float, stamp_clock_s: float | None = None, source: str = ANONYMOUS,
                     take_over: bool = False) -> np.ndarray | Rejection:
-        """Take a set-point (names may be empty: full channel order) stamped ``stamp_s``
+        """Take a set-point (names may be empty: bellows or full channel order; channels it
+        does not give keep their target, `validate_setpoint`) stamped ``stamp_s``
         (0 = not stamped) from ``source`` (an `ownership.source_name`; ``take_over``: take
         the arm from its owner); return the new target (Pa, channel order) or why it is
         refused. A refused set-point leaves the last valid command in force.
@@ -139,7 +163,7 @@ class Gateway:
                            self.config.future_tolerance_s)
         if late is not None:
             return self.validator.count(late)
-        result = self.validator.check(names, pressures_pa)
+        result = self.validator.check(names, pressures_pa, self.target_pa)
         if isinstance(result, Rejection):
             return result
         refused = self.ownership.claim(source, take_over, now_s)

@@ -1,13 +1,19 @@
-# Pressures of the arm's bellows channels, gauge, in pascal (1 bar = 100000 Pa).
+# Pressures of the arm's valve channels, gauge, in pascal (1 bar = 100000 Pa). The channels,
+# in full channel order: the six bellows s1_b1 s1_b2 s1_b3 s2_b1 s2_b2 s2_b3 (section 1 at the
+# base), then rotation and gripper (the end effector).
 #
-# Either `names` lists the channel of each value (any order; the pressure_command gateway
-# takes a set-point only with all six channels, each once), or `names` is empty and
-# `pressures` holds every channel in the arm's full channel order:
-# s1_b1 s1_b2 s1_b3 s2_b1 s2_b2 s2_b3 (section 1 at the base).
+# As a set-point (pressure_setpoint), one of:
+# - `names` lists all six bellows (any order, each once), with rotation and/or gripper or not;
+# - `names` lists only rotation and/or gripper;
+# - `names` is empty and `pressures` holds 6 values (the bellows, in order) or 8 (full order).
+# Channels a set-point does not give keep their current set-point. Naming some but not all
+# bellows, an unknown or repeated name, or a count that fits no form is refused.
+# Elsewhere (pressure, pressure_readback, sim/pressure_command) `names` lists the channels the
+# message carries, in full channel order (empty: all six bellows, or all eight).
 
 std_msgs/Header header
 
-# Channel names, e.g. "s1_b2" (section 1, bellows 2). Empty: full channel order.
+# Channel names, e.g. "s1_b2" (section 1, bellows 2), "rotation", "gripper". Empty: see above.
 string[] names
 
 # Gauge pressure of each channel, Pa.
