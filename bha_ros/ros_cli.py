@@ -9,7 +9,7 @@ import time
 from bha_ros import progress
 from bha_ros.cli_args import add_namespace, add_quiet
 from bha_ros.errors import BhaError
-from bha_ros.names import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES
 from bha_ros.units import HARDWARE_MAX_PRESSURE_BAR, bar_to_pa
 
 DEFAULT_RATE_HZ = 10.0
@@ -31,10 +31,15 @@ def register(subparsers) -> None:
                     "drives the arm, --take-over takes it (the controller pauses until enabled again). "
                     "Exits 1 with the gateway's reason when it refuses a set-point or another source "
                     "takes the arm over; says accepted only when the gateway accepted the last one "
-                    "(its setpoint_status). Order without --names: " + " ".join(BELLOWS_NAMES) + ".")
+                    "(its setpoint_status). Without --names: 6 values in bellows order (" + " ".join(BELLOWS_NAMES)
+                    + ") or 8 in full channel order (" + " ".join(CHANNEL_NAMES) + "); with --names: all six "
+                    "bellows (and rotation/gripper if wanted) or only rotation and/or gripper. Channels not given "
+                    "keep their set-point in force.")
     p.add_argument("--bar", type=float, nargs="+", required=True, metavar="P",
                    help=f"gauge pressures in bar, 0 to {HARDWARE_MAX_PRESSURE_BAR:g}")
-    p.add_argument("--names", nargs="+", metavar="NAME", help="channel names of the values (default: full order)")
+    p.add_argument("--names", nargs="+", metavar="NAME",
+                   help="channel names of the values, space- or comma-separated, e.g. rotation,gripper "
+                        "(default: bellows order or full channel order, by the number of values)")
     p.add_argument("--hold", type=float, default=0.0, metavar="S",
                    help="keep publishing for S seconds, inf = until Ctrl-C (default 0: one message)")
     p.add_argument("--rate", type=float, default=DEFAULT_RATE_HZ, metavar="HZ",
@@ -76,17 +81,35 @@ def register(subparsers) -> None:
     v.set_defaults(handler=_view)
 
 
-def _check_bar(values: list[float], names: list[str] | None) -> list[float]:
+def _split_names(names: list[str] | None) -> list[str]:
+    """--names as given: space-separated words, each may hold comma-separated names."""
+    split = [name.strip() for word in names or [] for name in word.split(",")]
+    if any(not name for name in split):
+        raise BhaError(f"--names {' '.join(names or [])!r}: an empty name; give channel names such as "
+                       f"rotation,gripper (known: {', '.join(CHANNEL_NAMES)})")
+    return split
+
+
+def _check_bar(values: list[float], names: list[str]) -> list[float]:
     """The set-point in Pa, checked by the gateway's own validation before anything is sent."""
     from bha_ros.command.validate import Rejection, validate_setpoint
     from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
     pressures = [bar_to_pa(v) for v in values]
-    result = validate_setpoint(names or [], pressures, BELLOWS_NAMES, HARDWARE_MAX_PRESSURE_PA)
+    result = validate_setpoint(names, pressures, CHANNEL_NAMES, HARDWARE_MAX_PRESSURE_PA)
     if isinstance(result, Rejection):
         raise BhaError(f"--bar/--names refused: {result.message} "
                        f"(allowed: 0 to {HARDWARE_MAX_PRESSURE_BAR:g} bar per channel)")
     return pressures
+
+
+def describe_setpoint(names: list[str], values_bar: list[float]) -> str:
+    """Every channel of a checked set-point, in full channel order: its value in bar, or
+    ``kept`` (not given: the gateway keeps its set-point in force)."""
+    if not names:
+        names = list(CHANNEL_NAMES if len(values_bar) == len(CHANNEL_NAMES) else BELLOWS_NAMES)
+    given = dict(zip(names, values_bar))
+    return ", ".join(f"{name} {given[name]:g} bar" if name in given else f"{name} kept" for name in CHANNEL_NAMES)
 
 
 def _check_timing(hold_s: float, rate_hz: float) -> None:
@@ -97,7 +120,8 @@ def _check_timing(hold_s: float, rate_hz: float) -> None:
 
 
 def _send(args) -> int:
-    pressures_pa = _check_bar(args.bar, args.names)
+    names = _split_names(args.names)
+    pressures_pa = _check_bar(args.bar, names)
     _check_timing(args.hold, args.rate)
     source = args.source.strip()
     if not source:
@@ -109,7 +133,7 @@ def _send(args) -> int:
     from bha_ros.command.verdicts import SenderWatch, Verdict
 
     topic = f"/{args.namespace.strip('/')}/pressure_setpoint"
-    bar = " ".join(f"{v:g}" for v in args.bar)
+    bar = describe_setpoint(names, args.bar)
     watch = SenderWatch(source)
     with rclpy.init():
         node = rclpy.create_node("bha_send")
@@ -125,10 +149,10 @@ def _send(args) -> int:
                 raise BhaError(f"no subscriber on {topic} (or no setpoint_status publisher) after {args.wait} s: "
                                f"is pressure_command running (in ROS_DOMAIN_ID {domain})?")
             time.sleep(0.05)
-        msg = BellowsPressures(names=list(args.names or []), pressures=pressures_pa, source=source,
+        msg = BellowsPressures(names=names, pressures=pressures_pa, source=source,
                                take_over=args.take_over)
         if args.hold > 0:
-            print(f"holding {bar} bar on {topic} at {args.rate:g} Hz "
+            print(f"holding {bar} on {topic} at {args.rate:g} Hz "
                   + ("until Ctrl-C" if math.isinf(args.hold) else f"for {args.hold:g} s"), file=sys.stderr)
         start = time.monotonic()
         end = start + args.hold
@@ -177,7 +201,7 @@ def _send(args) -> int:
         print(f"bha: error: {topic}: no verdict from the gateway on setpoint_status within {args.wait:g} s "
               f"(sent {sent}; see the gateway's log)", file=sys.stderr)
         return 1
-    print(f"accepted: {bar} bar on {topic}" + (f" ({sent} messages)" if args.hold > 0 else ""), file=sys.stderr)
+    print(f"accepted: {bar} on {topic}" + (f" ({sent} messages)" if args.hold > 0 else ""), file=sys.stderr)
     return 0
 
 

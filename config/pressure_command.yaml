@@ -2,7 +2,11 @@
 /**:
   ros__parameters:
     backend: sim               # sim | can
-    max_pressure: 150000.0     # Pa; can never exceed the hardware's 1.5 bar
+    max_pressure: 150000.0     # Pa, every channel; can never exceed the hardware's 1.5 bar
+    # Lower limits of the end effector's channels, if their hardware range is lower than the
+    # bellows' (the smaller of each and max_pressure applies).
+    max_pressure_rotation: 150000.0  # Pa
+    max_pressure_gripper: 150000.0   # Pa
     slew_rate: 1000000.0       # Pa/s = 0.5 bar per 50 ms
     output_rate: 100.0         # Hz
     keepalive_rate: 2.0        # Hz (sim backend)

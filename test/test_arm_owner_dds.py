@@ -16,6 +16,7 @@ import pytest
 from geometry_msgs.msg import PointStamped, PoseStamped
 
 from bha_msgs.msg import BellowsPressures, SetpointStatus
+from bha_ros.names import BELLOWS_NAMES
 from ros_harness import NodeProcesses, Probe, node_env
 from waiting import wait_until
 
@@ -89,7 +90,8 @@ def test_manual_sender_refused_while_the_controller_drives_then_takes_over_never
         probe.clear("/bha/sim/pressure_command")
         out = bha(ros_domain_id, "send", "--take-over", "--hold", "1.5", "--bar", *[str(MANUAL_BAR)] * 6)
         assert out.returncode == 0, out.stderr
-        assert "accepted: 0.5 0.5 0.5 0.5 0.5 0.5 bar" in out.stderr, out.stderr
+        assert "accepted: " + ", ".join(f"{n} 0.5 bar" for n in BELLOWS_NAMES) + ", rotation kept, gripper kept" \
+            in out.stderr, out.stderr
         done = time.monotonic()
         with probe.lock:
             timed = [(t, m.pressures[0]) for t, m in probe.received["/bha/sim/pressure_command"]]

@@ -10,6 +10,7 @@ import pytest
 from can_frames import VENT, assert_ends_with_vent_wait_stop
 
 from bha_ros.can.bus_options import bus_settings
+from bha_ros.can.channel_map import DEFAULT_CHANNEL_MAP, ChannelMap
 from bha_ros.can.emulator import ValveTerminalEmulator
 from bha_ros.can.link import Backoff
 from bha_ros.can.settings import CanSettings
@@ -18,7 +19,7 @@ from bha_ros.command.backends import BACKEND_NAMES, backend_class
 from bha_ros.command.backends.can import CanBackend, settings_from_parameters
 from bha_ros.command.backends.sim import SimBackend
 from bha_ros.errors import BhaError
-from bha_ros.names import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES
 from waiting import wait_until
 
 REPLY_ID = 0x581
@@ -110,9 +111,45 @@ def test_can_backend_reports_a_terminal_that_does_not_answer(terminal):
     backend.close()
 
 
-def test_can_backend_needs_every_channel_mapped():
-    with pytest.raises(BhaError, match=r"channel_map: no terminal channel for wrist"):
+def test_can_backend_refuses_a_channel_no_map_can_drive():
+    with pytest.raises(BhaError, match=r"channel 'wrist': no channel map entry can drive it; known: s1_b1"):
         CanBackend(CanSettings(), (*BELLOWS_NAMES, "wrist"), 0.05)
+
+
+def test_can_backend_drives_and_reads_back_all_eight_channels(terminal):
+    emulator, _ = terminal
+    params = {**UNSET_CAN, "interface": "virtual", "channel": emulator.channel, "reply_id": REPLY_ID}
+    backend = CanBackend.from_parameters(params, BackendWiring(CHANNEL_NAMES, settings=CanSettings()))
+    assert backend.unwired_channels == () and backend.readback_names == CHANNEL_NAMES
+    backend.configure()
+    backend.activate()
+    try:
+        command = np.array([1.0, 0.5, 0.2, 0.0, 1.2, 0.8, 0.7, 0.35]) * 1e5
+        backend.forward(command)
+        wait_until(lambda: emulator.setpoints_mbar == [1000, 500, 200, 0, 1200, 800, 700, 350], 5, "eight set-points")
+        wait_until(lambda: (value := backend.take_readback_pa()) is not None and np.allclose(value, command),
+                   5, "all eight read back, in channel order")
+    finally:
+        backend.close()
+
+
+def test_can_backend_without_a_gripper_channel_leaves_it_unwired(terminal):
+    emulator, _ = terminal
+    mapping = {name: ch for name, ch in DEFAULT_CHANNEL_MAP.items() if name != "gripper"}
+    settings = replace(CanSettings(), interface="virtual", channel=emulator.channel, reply_id=REPLY_ID,
+                       channel_map=ChannelMap(mapping))
+    backend = CanBackend(settings, CHANNEL_NAMES, 0.05)
+    assert backend.unwired_channels == ("gripper",)
+    assert backend.readback_names == CHANNEL_NAMES[:7]
+    backend.configure()
+    backend.activate()
+    try:
+        backend.forward(np.array([0.1] * 7 + [0.0]) * 1e5)
+        wait_until(lambda: emulator.setpoints_mbar == [100] * 7 + [0], 5, "seven set-points, channel 8 vented")
+        wait_until(lambda: (value := backend.take_readback_pa()) is not None and value.shape == (7,)
+                   and np.allclose(value, 1e4), 5, "the seven mapped channels read back")
+    finally:
+        backend.close()
 
 
 def test_vent_after_a_failed_link_is_queued_said_and_applied_when_the_terminal_answers(terminal):

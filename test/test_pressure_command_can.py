@@ -17,7 +17,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 from bha_msgs.msg import BellowsPressures
+from bha_ros.can.channel_map import DEFAULT_CHANNEL_MAP, ChannelMap
 from bha_ros.can.emulator import Fault, ValveTerminalEmulator
+from bha_ros.can.settings import CanSettings
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES
 from bha_ros.nodes.pressure_command import PressureCommandNode
 from waiting import wait_until
 
@@ -102,10 +105,31 @@ def test_closed_loop_started_and_exact_frames_on_the_wire(can_graph):
     i = frames.index(FRAME_1_4)
     assert frames[i + 1] == FRAME_5_8
     # Read-back reaches the set-point through the emulated closed loop.
-    expected = np.array(SETPOINT_BAR) * 1e5
+    expected = np.array(SETPOINT_BAR + [0.0, 0.0]) * 1e5
     wait_until(lambda: readback and np.allclose(readback[-1].pressures, expected, atol=150.0), 10,
                "read-back near the set-point")
-    assert list(readback[-1].names) == ["s1_b1", "s1_b2", "s1_b3", "s2_b1", "s2_b2", "s2_b3"]
+    # Every channel the map wires, in full channel order (the default map wires all eight).
+    assert list(readback[-1].names) == list(CHANNEL_NAMES)
+
+
+# Rotation 0.7 bar, gripper 0.35 bar on channels 7 and 8, beside the bellows' 1.2 and 0.8 bar:
+#   1200 = 0x4B0 -> b1 = 0x4B, b2 hi = 0    | 800 = 0x320 -> b2 lo = 0x3, b3 = 0x20
+#   700 = 0x2BC -> b4 = 0x2B, b5 hi = 0xC   | 350 = 0x15E -> b5 lo = 0x1, b6 = 0x5E
+#   sum(3E 4B 03 20 2B C1 5E) = 0x1F6 -> b7 = 0xFF - 0xF6 = 0x09
+FRAME_5_8_END_EFFECTOR = bytes.fromhex("3E4B03202BC15E09")
+
+
+def test_rotation_and_gripper_go_out_on_channels_7_and_8_and_the_bellows_keep_them(can_graph):
+    emulator, gateway, pub, readback, _, _ = can_graph
+    pub.publish(BellowsPressures(pressures=[v * 1e5 for v in SETPOINT_BAR]))
+    wait_until(lambda: emulator.setpoints_mbar == EXPECTED_MBAR, 10, "the bellows on the terminal")
+    pub.publish(BellowsPressures(names=["gripper", "rotation"], pressures=[0.35e5, 0.7e5]))
+    wait_until(lambda: FRAME_5_8_END_EFFECTOR in emulator.requests, 10, "rotation and gripper on the bus")
+    assert emulator.setpoints_mbar == EXPECTED_MBAR[:6] + [700, 350]
+    wait_until(lambda: readback and np.allclose(readback[-1].pressures[6:], [0.7e5, 0.35e5], atol=150.0), 10,
+               "their read-back on pressure")
+    pub.publish(BellowsPressures(names=list(BELLOWS_NAMES), pressures=[0.0] * 6))  # the controller's kind
+    wait_until(lambda: emulator.setpoints_mbar == [0] * 6 + [700, 350], 10, "bellows vented, end effector kept")
 
 
 def test_timeouts_and_error_replies_counted(can_graph):
@@ -196,3 +220,50 @@ def test_vent_on_a_link_that_does_not_answer_says_so_and_goes_out_when_it_does(c
     assert emulator.setpoints_mbar == EXPECTED_MBAR
     emulator.silent = False
     wait_until(lambda: emulator.setpoints_mbar == [0] * 8, 15, "the queued vent on the terminal")
+
+
+def test_an_unmapped_gripper_is_refused_with_its_reason_and_reads_back_seven(ros_domain_id):
+    from dataclasses import replace
+
+    from bha_msgs.msg import SetpointStatus
+
+    channel = f"bha-test-{uuid.uuid4().hex[:8]}"
+    emulator = ValveTerminalEmulator(channel, reply_id=REPLY_ID, time_constant_s=0.0).start()
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain_id)
+    no_gripper = ChannelMap({n: c for n, c in DEFAULT_CHANNEL_MAP.items() if n != "gripper"})
+    overrides = [Parameter("backend", value="can"), Parameter("interface", value="virtual"),
+                 Parameter("channel", value=channel), Parameter("reply_id", value=REPLY_ID),
+                 Parameter("slew_rate", value=1e9), Parameter("watchdog_timeout", value=30.0),
+                 Parameter("autostart", value=True)]
+    gateway = PressureCommandNode(backend_settings=replace(CanSettings(), channel_map=no_gripper), context=context,
+                                  namespace="bha", parameter_overrides=overrides)
+    probe = rclpy.create_node("probe", context=context)
+    readback, verdicts = [], []
+    probe.create_subscription(BellowsPressures, "/bha/pressure", readback.append, 100)
+    probe.create_subscription(SetpointStatus, "/bha/setpoint_status", verdicts.append, 100)
+    pub = probe.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 10)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(gateway)
+    executor.add_node(probe)
+
+    def spin_until(done, what):
+        wait_until(lambda: executor.spin_once(timeout_sec=0.02) or done(), 15, what)
+
+    try:
+        spin_until(lambda: pub.get_subscription_count() > 0, "the gateway subscribed")
+        pub.publish(BellowsPressures(names=["gripper"], pressures=[0.3e5]))
+        spin_until(lambda: verdicts, "the verdict")
+        assert not verdicts[-1].accepted and verdicts[-1].reason == "unwired"
+        assert "gripper = 30000 Pa: channel 'gripper' is not wired" in verdicts[-1].message
+        pub.publish(BellowsPressures(pressures=[0.2e5] * 6 + [0.1e5, 0.0]))  # 0 Pa on it is fine
+        spin_until(lambda: emulator.setpoints_mbar == [200] * 6 + [100, 0], "the accepted set-point on the terminal")
+        spin_until(lambda: readback, "the read-back")
+        assert list(readback[-1].names) == list(CHANNEL_NAMES[:7])
+    finally:
+        gateway.close()
+        executor.shutdown()
+        gateway.destroy_node()
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
+        emulator.stop()

@@ -50,7 +50,7 @@ def _last(probe) -> np.ndarray:
 
 def test_watchdog_vents_while_the_simulated_clock_stands_still(sim_time_gateway):
     probe, pub = sim_time_gateway
-    pub.publish(BellowsPressures(pressures=[50_000.0] * 6))  # stamp 0 = now
+    pub.publish(BellowsPressures(pressures=[50_000.0] * 8))  # all eight channels; stamp 0 = now
     wait_until(lambda: np.allclose(_last(probe), 50_000.0), 15, "the set-point forwarded")
     last_setpoint = time.monotonic()
     wait_until(lambda: np.allclose(_last(probe), 0.0), 15, "the watchdog's vent")
@@ -63,7 +63,7 @@ def test_watchdog_vents_while_the_simulated_clock_stands_still(sim_time_gateway)
 def test_vent_service_ramps_down_without_a_clock(sim_time_gateway):
     probe, pub = sim_time_gateway
     for _ in range(30):  # keep the watchdog fed while the vent is asked for
-        pub.publish(BellowsPressures(pressures=[30_000.0] * 6))
+        pub.publish(BellowsPressures(pressures=[30_000.0] * 8))
         time.sleep(0.02)
         if np.allclose(_last(probe), 30_000.0):
             break

@@ -123,7 +123,7 @@ def test_bha_lifecycle_deactivates_and_activates_the_sim_gateway(ros_domain_id, 
         out = _bha(ros_domain_id, "state", "--wait", "20")
         assert (out.returncode, out.stdout.strip()) == (0, "active"), out.stderr
         wait_until(lambda: pub.get_subscription_count() > 0, 20, "gateway subscribed")
-        pub.publish(BellowsPressures(pressures=[30000.0] * 6))
+        pub.publish(BellowsPressures(pressures=[30000.0] * 8))
         wait_until(lambda: probe.messages("/bha/sim/pressure_command")
                    and np.allclose(probe.last("/bha/sim/pressure_command").pressures, 30000.0), 15, "forwarded")
         out = _bha(ros_domain_id, "deactivate")

@@ -13,8 +13,9 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
 
 from bha_msgs.msg import BellowsPressures  # noqa: E402
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES  # noqa: E402
 
-NAMES = ["s1_b1", "s1_b2", "s1_b3", "s2_b1", "s2_b2", "s2_b3"]
+NAMES = list(BELLOWS_NAMES)
 
 
 @pytest.fixture
@@ -50,9 +51,13 @@ def _stamped(probe, pub, pressures) -> BellowsPressures:
     return msg
 
 
-def _last_command(probe):
+def _last_command(probe, names=NAMES):
+    """The last forwarded command of `names` (default the bellows), Pa; NaN before the first."""
     msg = probe.last("/bha/sim/pressure_command")
-    return np.full(6, np.nan) if msg is None else np.array(msg.pressures)
+    if msg is None:
+        return np.full(len(names), np.nan)
+    by_name = dict(zip(msg.names, msg.pressures))
+    return np.array([by_name[n] for n in names])
 
 
 def _diag_value(probe, key):
@@ -149,8 +154,8 @@ def test_watchdog_vents_its_time_out_after_the_last_setpoint(gateway):
     # Nothing more is sent: the watchdog vents (slew-limited to 0).
     wait_until(lambda: np.allclose(_last_command(probe), 0.0), 15, "watchdog to vent")
     commands = probe.messages("/bha/sim/pressure_command")
-    applied = next(i for i, m in enumerate(commands) if np.allclose(m.pressures, good))
-    vented = next(m for m in commands[applied:] if np.all(np.array(m.pressures) < good))
+    applied = next(i for i, m in enumerate(commands) if np.allclose(m.pressures[:6], good))
+    vented = next(m for m in commands[applied:] if np.all(np.array(m.pressures[:6]) < good))
     trip_s = _stamp_s(vented) - sent_s
     print(f"first vented command {trip_s:.3f} s after the set-point's stamp (watchdog {WATCHDOG_S} s)")
     assert WATCHDOG_S <= trip_s <= WATCHDOG_S + WATCHDOG_MARGIN_S, f"vented {trip_s:.3f} s after the set-point"
@@ -230,3 +235,61 @@ def test_bha_send_refuses_bad_timing_before_sending(extra, message, capsys):
 
     assert bha(["send", "--bar", "1", "0", "0", "0", "0", "0", *extra]) == 2
     assert capsys.readouterr().err.startswith(f"bha: error: {message}")
+
+
+def test_the_command_names_all_eight_and_an_end_effector_setpoint_keeps_the_bellows(gateway):
+    probe, pub, _ = gateway
+    bellows = np.full(6, 20000.0)
+    _send(pub, bellows)
+    wait_until(lambda: np.allclose(_last_command(probe), bellows), 15, "bellows set-point applied")
+    assert list(probe.last("/bha/sim/pressure_command").names) == list(CHANNEL_NAMES)
+    _send(pub, [30000.0, 10000.0], ["gripper", "rotation"])
+    expected = np.concatenate([bellows, [10000.0, 30000.0]])
+    wait_until(lambda: np.allclose(_last_command(probe, CHANNEL_NAMES), expected), 15, "rotation and gripper applied")
+    # The controller's kind of set-point, six bellows by name, leaves the end effector where it is.
+    _send(pub, np.full(6, 5000.0), NAMES)
+    expected[:6] = 5000.0
+    wait_until(lambda: np.allclose(_last_command(probe, CHANNEL_NAMES), expected), 15, "bellows changed alone")
+    before = int(_diag_value(probe, "rejected_missing_name") or 0)
+    _send(pub, [0.0, 0.0], ["s1_b1", "gripper"])  # some bellows: refused, nothing changes
+    wait_until(lambda: int(_diag_value(probe, "rejected_missing_name") or 0) > before, 10, "partial bellows refused")
+    assert np.allclose(_last_command(probe, CHANNEL_NAMES), expected)
+
+
+def test_bha_send_takes_rotation_and_gripper_and_eight_values(gateway, ros_domain_id):
+    import subprocess
+    import sys
+
+    from ros_harness import node_env
+
+    probe = gateway[0]
+
+    def send(*argv):
+        out = subprocess.run([sys.executable, "-m", "bha_ros", "send", *argv], env=node_env(ros_domain_id),
+                             capture_output=True, text=True, timeout=60)
+        assert out.returncode == 0, out.stderr
+        return out.stderr
+
+    eight = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8]
+    err = send("--bar", *map(str, eight))
+    assert "accepted: " + ", ".join(f"{n} {v:g} bar" for n, v in zip(CHANNEL_NAMES, eight)) in err
+    wait_until(lambda: np.allclose(_last_command(probe, CHANNEL_NAMES), np.array(eight) * 1e5), 15, "eight applied")
+    err = send("--bar", "0.3", "0.2", "--names", "rotation,gripper")
+    assert ", ".join(f"{n} kept" for n in NAMES) + ", rotation 0.3 bar, gripper 0.2 bar" in err
+    expected = np.array(eight[:6] + [0.3, 0.2]) * 1e5
+    wait_until(lambda: np.allclose(_last_command(probe, CHANNEL_NAMES), expected), 15, "rotation and gripper sent")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--bar", "0.3", "--names", "wrist"], "unknown channel 'wrist'; known: s1_b1"),
+    (["--bar", "0.3", "0.3", "--names", "s1_b1,gripper"], "s1_b2, s1_b3, s2_b1, s2_b2, s2_b3 missing"),
+    (["--bar", "0.3", "--names", "gripper,"], "--names 'gripper,': an empty name"),
+    (["--bar", *["0.1"] * 7], "7 pressures without names; bellows order needs 6"),
+    (["--bar", "2", "--names", "gripper"], "gripper = 200000 Pa: above max_pressure 150000 Pa"),
+])
+def test_bha_send_refuses_bad_end_effector_setpoints_before_sending(argv, message, capsys):
+    from bha_ros.cli import main as bha
+
+    assert bha(["send", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bha: error: ") and message in err and len(err.strip().splitlines()) == 1, err

@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 
 from bha_msgs.msg import BellowsPressures
+from bha_ros.names import BELLOWS_NAMES, END_EFFECTOR_NAMES
 from ros_harness import Probe, on_disk_counts
 from waiting import wait_until
 
@@ -192,9 +193,22 @@ def _own_node_script() -> tuple[str, str, str]:
     return saved.group(1), saved.group(2), code[0]
 
 
+def _bellows(msg) -> np.ndarray:
+    """The six bellows of a forwarded command (it carries all eight channels by name)."""
+    by_name = dict(zip(msg.names, msg.pressures))
+    return np.array([by_name[n] for n in BELLOWS_NAMES])
+
+
 def _forwarded(probe: Probe) -> np.ndarray:
     msg = probe.last("/bha/sim/pressure_command")
-    return np.full(6, np.nan) if msg is None else np.array(msg.pressures)
+    return np.full(6, np.nan) if msg is None else _bellows(msg)
+
+
+def _accepted(bar: list[float]) -> str:
+    """What `bha send` prints for six values in bellows order (every channel, rotation and
+    gripper kept), as a regex."""
+    channels = [f"{n} {v:g} bar" for n, v in zip(BELLOWS_NAMES, bar)] + [f"{n} kept" for n in END_EFFECTOR_NAMES]
+    return re.escape("accepted: " + ", ".join(channels) + " on /bha/pressure_setpoint")
 
 
 @pytest.mark.ros
@@ -212,10 +226,10 @@ def test_running_the_suite_and_recording(user):
         probe.subscribe(BellowsPressures, "/bha/sim/pressure_command")
 
         send = user(lines.take("bha send --bar 1.0 0 0 0 0.5 0 --hold 3"))
-        count = int(send.finish(r"^accepted: 1 0 0 0 0.5 0 bar on /bha/pressure_setpoint \((\d+) messages\)$").group(1))
+        count = int(send.finish("^" + _accepted([1, 0, 0, 0, 0.5, 0]) + r" \((\d+) messages\)$").group(1))
         assert count >= 10  # 3 s at 10 Hz, less the start-up
-        assert any(np.allclose(m.pressures, held) for m in probe.messages("/bha/sim/pressure_command"))
-        user(lines.take("bha send --bar 0 0 0 0 0 0")).finish(r"^accepted: 0 0 0 0 0 0 bar on /bha/pressure_setpoint$")
+        assert any(np.allclose(_bellows(m), held) for m in probe.messages("/bha/sim/pressure_command"))
+        user(lines.take("bha send --bar 0 0 0 0 0 0")).finish("^" + _accepted([0] * 6) + "$")
         wait_until(lambda: np.allclose(_forwarded(probe), 0.0), 15, "the gateway to vent")
 
         name, command, code = _own_node_script()
@@ -226,7 +240,7 @@ def test_running_the_suite_and_recording(user):
         probe.clear("/bha/sim/pressure_command")
         time.sleep(1.5)  # an observation window longer than the watchdog's 1 s, not a synchronisation
         window = probe.messages("/bha/sim/pressure_command")
-        assert window and all(np.allclose(m.pressures, held) for m in window), "the set-point did not hold"
+        assert window and all(np.allclose(_bellows(m), held) for m in window), "the set-point did not hold"
         own.ctrl_c()
         own.finish(r"\[my_pressures\]: publishing")
         wait_until(lambda: np.allclose(_forwarded(probe), 0.0), 15, "the watchdog to vent after the own node")

@@ -2,7 +2,7 @@
 
 The wiring differs between installations (the vendor's own software permutes channels twice),
 so the map is configuration: it is read from config/can.yaml and checked here. The six bending
-bellows must all be mapped; ``rotation`` and ``gripper`` (the gripper's rotation bellows) are
+bellows must all be mapped; ``rotation`` and ``gripper`` (the end effector's two channels) are
 optional. Terminal channels that no name maps to are always commanded to 0 mbar (vented).
 """
 from __future__ import annotations
@@ -14,11 +14,11 @@ import numpy as np
 from bha_ros.can.codec import TERMINAL_CHANNELS
 from bha_ros.config_file import Section
 from bha_ros.errors import BhaError
-from bha_ros.names import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES, END_EFFECTOR_NAMES
 from bha_ros.units import PA_PER_MBAR
 
-OPTIONAL_NAMES: tuple[str, ...] = ("rotation", "gripper")
-KNOWN_NAMES: tuple[str, ...] = BELLOWS_NAMES + OPTIONAL_NAMES
+OPTIONAL_NAMES: tuple[str, ...] = END_EFFECTOR_NAMES
+KNOWN_NAMES: tuple[str, ...] = CHANNEL_NAMES
 
 # One known installation (installation-specific): section 1 on channels 1-3, section 2 on
 # 4-6, rotation on 7, gripper rotation on 8. Check yours before connecting the arm.

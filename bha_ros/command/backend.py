@@ -110,8 +110,19 @@ class GatewayBackend(ABC):
         """True once after the actuator restarted vented (the command must ramp from 0 Pa)."""
         return False
 
+    @property
+    def unwired_channels(self) -> tuple[str, ...]:
+        """The gateway's channels this backend cannot drive: the gateway refuses set-points
+        above 0 Pa on them (a CAN terminal without a channel for the gripper, say)."""
+        return ()
+
+    @property
+    def readback_names(self) -> tuple[str, ...]:
+        """The channels `take_readback_pa` measures, in full channel order."""
+        return ()
+
     def take_readback_pa(self) -> np.ndarray | None:
-        """The newest measured pressures (Pa, channel order) since the last call, or None."""
+        """The newest measured pressures (Pa, `readback_names` order) since the last call, or None."""
         return None
 
     def rearm(self) -> None:  # noqa: B027 - optional hook: only a backend that can give up

@@ -48,7 +48,7 @@ from bha_ros.command.verdicts import Verdict, VerdictThrottle
 from bha_ros.command.watchdog import WatchdogAction
 from bha_ros.errors import BhaError
 from bha_ros.log_throttle import LogThrottle
-from bha_ros.names import BELLOWS_NAMES, DEFAULT_NAMESPACE
+from bha_ros.names import CHANNEL_NAMES, DEFAULT_NAMESPACE, END_EFFECTOR_NAMES
 from bha_ros.nodes import arm_driver
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
@@ -68,8 +68,11 @@ AUTOSTART = ParamSpec("autostart", True, "Configure and activate at start (manag
 PARAMS = (
     ParamSpec("backend", "sim", "Where commands go: sim (the simulator) or can (the valve terminal)",
               read_only=True, choices=BACKEND_NAMES),
-    ParamSpec("max_pressure", HARDWARE_MAX_PRESSURE_PA, "Highest accepted set-point, Pa (never above 1.5 bar)",
-              minimum=0.0, maximum=HARDWARE_MAX_PRESSURE_PA, read_only=True),
+    ParamSpec("max_pressure", HARDWARE_MAX_PRESSURE_PA, "Highest accepted set-point on every channel, Pa (never "
+              "above 1.5 bar)", minimum=0.0, maximum=HARDWARE_MAX_PRESSURE_PA, read_only=True),
+    *(ParamSpec(f"max_pressure_{name}", HARDWARE_MAX_PRESSURE_PA, f"Highest accepted set-point of the {name} "
+                "channel, Pa, if its hardware range is lower (the smaller of this and max_pressure applies)",
+                minimum=0.0, maximum=HARDWARE_MAX_PRESSURE_PA, read_only=True) for name in END_EFFECTOR_NAMES),
     ParamSpec("slew_rate", DEFAULT_SLEW_RATE_PA_PER_S, "Largest command change per channel, Pa/s "
               "(default 0.5 bar per 50 ms)", minimum=1.0, maximum=1e9, read_only=True),
     ParamSpec("output_rate", 100.0, "Rate at which the slew-limited command is advanced and sent, Hz",
@@ -128,15 +131,18 @@ class PressureCommandNode(LifecycleNode):
         self.p = declare_all(self, tuple(spec for spec in PARAMS if spec is not AUTOSTART), later=(AUTOSTART,))
         kind = backend_class(self.p["backend"])
         self.p.update(declare_all(self, (replace(AUTOSTART, default=kind.autostart_default),)))
-        self.names = BELLOWS_NAMES
+        self.names = CHANNEL_NAMES  # the eight channels; set-points may give the bellows or the end effector alone
         qos = QoSProfile(depth=10)
         wiring = BackendWiring(self.names, settings=backend_settings)
         if kind.command_topic is not None:
             pub_command = self.create_publisher(BellowsPressures, kind.command_topic, qos)
-            wiring = replace(wiring, publish_command=lambda pa: pub_command.publish(self._pressures_msg(pa)))
+            wiring = replace(wiring, publish_command=lambda pa: pub_command.publish(
+                self._pressures_msg(self.names, pa)))
         self.backend: GatewayBackend = kind.from_parameters(self.p, wiring)
         self.gateway = Gateway(GatewayConfig(
             channel_names=self.names, max_pressure_pa=self.p["max_pressure"],
+            channel_max_pressure_pa={name: self.p[f"max_pressure_{name}"] for name in END_EFFECTOR_NAMES},
+            unwired=self.backend.unwired_channels,
             slew_rate_pa_per_s=self.p["slew_rate"], watchdog_timeout_s=self.p["watchdog_timeout"],
             watchdog_action=WatchdogAction.parse(self.p["watchdog_action"]),
             keepalive_period_s=self.backend.keepalive_period_s,
@@ -291,10 +297,10 @@ class PressureCommandNode(LifecycleNode):
     def _publish_readback(self) -> None:
         pressures_pa = self.backend.take_readback_pa()
         if pressures_pa is not None:
-            self.pub_readback.publish(self._pressures_msg(pressures_pa))
+            self.pub_readback.publish(self._pressures_msg(self.backend.readback_names, pressures_pa))
 
-    def _pressures_msg(self, pressures_pa: np.ndarray) -> BellowsPressures:
-        return BellowsPressures(header=Header(stamp=self.get_clock().now().to_msg()), names=list(self.names),
+    def _pressures_msg(self, names: Sequence[str], pressures_pa: np.ndarray) -> BellowsPressures:
+        return BellowsPressures(header=Header(stamp=self.get_clock().now().to_msg()), names=list(names),
                                 pressures=[float(v) for v in pressures_pa])
 
     # --- command path ---------------------------------------------------------------------

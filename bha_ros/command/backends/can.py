@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from bha_ros.can.bus_options import bus_settings
-from bha_ros.can.channel_map import ChannelMap
+from bha_ros.can.channel_map import KNOWN_NAMES, ChannelMap
 from bha_ros.can.link import Backoff, LinkState, TerminalLink
 from bha_ros.can.settings import CanSettings
 from bha_ros.can.transport import TransportError, ValveTerminalClient
@@ -39,8 +39,10 @@ class CanBackend(GatewayBackend):
 
     Args:
         settings: bus, ids, link timing and the channel map.
-        channel_names: the gateway's channels; each must be in the channel map. Mapped
-            terminal channels that the gateway does not drive stay vented.
+        channel_names: the gateway's channels (known channel names). The map must hold every
+            bellows (`ChannelMap`); a channel it leaves out (rotation, gripper) is unwired:
+            the gateway refuses set-points above 0 Pa on it. Mapped terminal channels that
+            the gateway does not drive stay vented.
         poll_period_s: read-back period, s.
         backoff: the link's recovery schedule (default: the link's own; tests shorten it).
     """
@@ -52,9 +54,10 @@ class CanBackend(GatewayBackend):
 
     def __init__(self, settings: CanSettings, channel_names: tuple[str, ...], poll_period_s: float,
                  backoff: Backoff | None = None) -> None:
-        missing = [n for n in channel_names if n not in settings.channel_map.names]
-        if missing:
-            raise BhaError(f"channel_map: no terminal channel for {', '.join(missing)}")
+        unknown = [n for n in channel_names if n not in KNOWN_NAMES]
+        if unknown:
+            raise BhaError(f"channel {unknown[0]!r}: no channel map entry can drive it; known: "
+                           f"{', '.join(KNOWN_NAMES)}")
         self.settings = settings
         self.channel_map: ChannelMap = settings.channel_map
         self.channel_names = channel_names
@@ -64,7 +67,7 @@ class CanBackend(GatewayBackend):
         self.link: TerminalLink | None = None
         self._errors: list[str] = []
         self._last_mbar: list[int] | None = None  # the newest read-back, terminal order
-        # Which entry of the gateway's command feeds each terminal channel (None: vented).
+        # Which entry of the gateway's command feeds each mapped terminal channel (None: vented).
         self._source = [channel_names.index(n) if n in channel_names else None for n in self.channel_map.names]
 
     @classmethod
@@ -75,6 +78,15 @@ class CanBackend(GatewayBackend):
     @property
     def readback_period_s(self) -> float:
         return self.poll_period_s
+
+    @property
+    def unwired_channels(self) -> tuple[str, ...]:
+        return tuple(n for n in self.channel_names if n not in self.channel_map.names)
+
+    @property
+    def readback_names(self) -> tuple[str, ...]:
+        """The gateway's channels that the terminal measures: the mapped ones."""
+        return tuple(n for n in self.channel_names if n in self.channel_map.names)
 
     def describe(self) -> str:
         s = self.settings
@@ -143,7 +155,7 @@ class CanBackend(GatewayBackend):
             return None
         self._last_mbar = list(mbar)
         by_name = dict(zip(self.channel_map.names, self.channel_map.from_terminal_mbar(mbar)))
-        return np.array([by_name[n] for n in self.channel_names], dtype=float)
+        return np.array([by_name[n] for n in self.readback_names], dtype=float)
 
     def rearm(self) -> None:
         if self.link is not None:
