@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bha_ros.channel_values import channel_values
 from bha_ros.errors import BhaError
 from bha_ros.processes import Suite, suite_nodes
 from bha_ros.share import share_file
@@ -34,6 +35,7 @@ NAMESPACE = "demo"
 
 def _say(text: str) -> None:
     print(f"[demo] {text}", file=sys.stderr, flush=True)
+
 
 
 class _Driver:
@@ -58,9 +60,8 @@ class _Driver:
         self.pressure: np.ndarray | None = None
         self.node.create_subscription(ArmState, "arm_state", self._on_state, 10)
         self.node.create_subscription(BellowsPressures, "pressure", self._on_pressure, 10)
-        self.forwarded: np.ndarray | None = None
-        self.node.create_subscription(BellowsPressures, "sim/pressure_command",
-                                      lambda m: setattr(self, "forwarded", np.array(m.pressures)), 10)
+        self.forwarded: np.ndarray | None = None  # the bellows of the gateway's last command, Pa
+        self.node.create_subscription(BellowsPressures, "sim/pressure_command", self._on_command, 10)
         self.setpoint = self.node.create_publisher(BellowsPressures, "pressure_setpoint", 10)
         self.target = self.node.create_publisher(PointStamped, "tip_target", TIP_TARGET_QOS)
         self.wrench = self.node.create_publisher(WrenchStamped, "tip_wrench", 10)
@@ -73,7 +74,10 @@ class _Driver:
         self.state = msg
 
     def _on_pressure(self, msg) -> None:
-        self.pressure = np.array(msg.pressures)
+        self.pressure = np.array(channel_values(msg.names, msg.pressures, "pressure"))
+
+    def _on_command(self, msg) -> None:
+        self.forwarded = np.array(channel_values(msg.names, msg.pressures, "sim/pressure_command"))
 
     def spin_until(self, condition, timeout_s: float, what: str) -> None:
         deadline = time.monotonic() + timeout_s

@@ -15,9 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from bha_ros.bag import BagReader
+from bha_ros.channel_values import channel_values
 from bha_ros.command.validate import Rejection, validate_setpoint
 from bha_ros.errors import BhaError
-from bha_ros.names import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 MEASURES = ("tip", "lengths")
@@ -69,19 +70,6 @@ def _series(times: list[float], values: list, what: str, bag: Path) -> Series:
     return Series(t[keep], v[keep])
 
 
-def _in_channel_order(names: list[str], values: list[float], topic: str) -> list[float]:
-    """Measured pressures in BELLOWS_NAMES order (a sensor may read slightly below 0)."""
-    if not names:
-        if len(values) != len(BELLOWS_NAMES):
-            raise BhaError(f"{topic}: a message has {len(values)} pressures without names; expected "
-                           f"{len(BELLOWS_NAMES)} in the order {' '.join(BELLOWS_NAMES)}")
-        return values
-    if sorted(names) != sorted(BELLOWS_NAMES):
-        raise BhaError(f"{topic}: a message names channels {names}; expected each of {' '.join(BELLOWS_NAMES)} once")
-    by_name = dict(zip(names, values))
-    return [by_name[n] for n in BELLOWS_NAMES]
-
-
 def read_recording(bag: str | Path, *, namespace: str = "bha", measure: str = "tip",
                    pose_topic: str | None = None) -> Recording:
     """Read the identification series from `bag`.
@@ -112,6 +100,7 @@ def read_recording(bag: str | Path, *, namespace: str = "bha", measure: str = "t
             wanted.append(topics["command"])
         data: dict[str, tuple[list, list]] = {k: ([], []) for k in topics}
         by_topic = {topics[k]: k for k in topics}
+        current: dict[str, np.ndarray] = {}  # the last set-point and command in force, all channels
         for message, msg in reader.decoded(wanted):
             key = by_topic[message.topic]
             t = _stamp_s(msg, message.log_time_ns)
@@ -122,13 +111,15 @@ def read_recording(bag: str | Path, *, namespace: str = "bha", measure: str = "t
                 else:
                     value = list(msg.bellows_lengths)
             elif key == "pressure":
-                value = _in_channel_order(list(msg.names), list(msg.pressures), message.topic)
+                value = channel_values(list(msg.names), list(msg.pressures), message.topic)
             else:
-                checked = validate_setpoint(list(msg.names), list(msg.pressures), BELLOWS_NAMES,
-                                            HARDWARE_MAX_PRESSURE_PA)
+                # As the gateway takes them: channels a set-point does not give keep their value.
+                checked = validate_setpoint(list(msg.names), list(msg.pressures), CHANNEL_NAMES,
+                                            HARDWARE_MAX_PRESSURE_PA, current.get(key))
                 if isinstance(checked, Rejection):
                     continue  # the gateway refused it as well
-                value = checked
+                current[key] = checked
+                value = checked[:len(BELLOWS_NAMES)]
             data[key][0].append(t)
             data[key][1].append(value)
     command = _series(*data["command"], "gateway commands", path) if data["command"][0] else None
