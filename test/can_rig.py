@@ -4,7 +4,8 @@ valve-terminal emulator for the arm, on a python-can-remote loopback bus (127.0.
 The emulator runs in the calling process (its pressures are sampled directly); `bha bringup
 --backend can --interface remote --channel ws://... --no-controller` starts the gateway and
 its independent watchdog, `bha lifecycle` activates the gateway, and a set-point source in
-the calling process holds 0.5 bar on every bellows at 20 Hz.
+the calling process holds 0.5 bar on all eight channels (bellows, rotation, gripper) at 20 Hz,
+so that every vent the rig measures has to empty the end effector's channels too.
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ from pathlib import Path
 from bha_msgs.msg import BellowsPressures
 from bha_ros.can.emulator import ValveTerminalEmulator
 from bha_ros.can.virtual_arm import free_loopback_port, loopback_bus_url, running_bus_server
+from bha_ros.names import CHANNEL_NAMES
 from bha_ros.supervision.supervisor import process_alive
 from ros_harness import Probe, node_env
 from waiting import wait_until
@@ -54,12 +56,12 @@ class Rig:
         self.pub = self.probe.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 10)
         self.source = threading.Thread(target=self._send, daemon=True)
         self.source.start()
-        wait_until(lambda: min(self.emulator.pressures_mbar()[:6]) > 0.9 * HOLD_BAR * 1000, 30,
-                   "the terminal at 0.5 bar through the gateway")
+        wait_until(lambda: min(self.emulator.pressures_mbar()) > 0.9 * HOLD_BAR * 1000, 30,
+                   "the terminal at 0.5 bar on all eight channels through the gateway")
 
     def _send(self) -> None:
         while not self._stop_source.wait(1.0 / SOURCE_HZ):
-            self.pub.publish(BellowsPressures(pressures=[HOLD_BAR * 1e5] * 6))
+            self.pub.publish(BellowsPressures(pressures=[HOLD_BAR * 1e5] * len(CHANNEL_NAMES)))
 
     def stop_source(self) -> None:
         self._stop_source.set()

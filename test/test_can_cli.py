@@ -6,6 +6,7 @@ import select
 import signal
 import subprocess
 import sys
+import threading
 import uuid
 from pathlib import Path
 
@@ -13,6 +14,8 @@ import can
 import pytest
 
 from bha_ros import cli
+from bha_ros.can.channel_map import DEFAULT_CHANNEL_MAP, ChannelMap
+from bha_ros.can.codec import ChannelCode, encode_group_get, encode_group_set, encode_reply
 from bha_ros.can.emulator import ValveTerminalEmulator
 from bha_ros.can.traffic import TrafficDecoder, parse_frame, run_monitor
 from bha_ros.can.transport import CanTransport, ValveTerminalClient
@@ -191,3 +194,34 @@ def test_monitor_without_interface_and_channel_listens_where_the_config_says(bha
 def test_monitor_with_a_bad_config_is_one_line_error(bha, tmp_path):
     code, out, err = bha("can", "monitor", "--can-config", str(tmp_path / "missing.yaml"))
     assert code == 2 and err.startswith("bha: error: ") and err.count("\n") == 1 and "missing.yaml" in err
+
+
+def test_monitor_names_channels_five_to_eight_by_the_channel_map():
+    without_gripper = {name: ch for name, ch in DEFAULT_CHANNEL_MAP.items() if name != "gripper"}
+    decoder = TrafficDecoder(reply_id=0x581, channel_map=ChannelMap(without_gripper))
+    request = encode_group_set(ChannelCode.CHANNELS_5_8, [10, 20, 300, 0])
+    assert decoder.describe(0x601, request).endswith(
+        "request: set-pressure channels 5-8 (0x3E): ch5/s2_b2=10 ch6/s2_b3=20 ch7/rotation=300 ch8=0 mbar")
+    decoder.describe(0x601, encode_group_get(ChannelCode.CHANNELS_5_8))
+    reply = encode_reply(0x4E, values_mbar=[11, 21, 290, 0])
+    assert decoder.describe(0x581, reply).endswith(
+        "reply to get-pressure channels 5-8 (0x4E): ch5/s2_b2=11 ch6/s2_b3=21 ch7/rotation=290 ch8=0 mbar")
+
+
+def test_monitor_command_shows_rotation_and_gripper_from_the_installed_map(bha):
+    channel = f"mon-{uuid.uuid4().hex}"
+    result = {}
+    watcher = threading.Thread(target=lambda: result.update(zip(("code", "out", "err"), bha(
+        "can", "monitor", "--interface", "virtual", "--channel", channel, "--count", "1", "--duration", "20"))))
+    watcher.start()
+    sender = can.Bus(interface="virtual", channel=channel)
+    try:
+        frame = encode_group_set(ChannelCode.CHANNELS_5_8, [0, 0, 700, 350])
+        while watcher.is_alive():  # until the monitor listens and has shown the frame
+            sender.send(can.Message(arbitration_id=0x601, data=frame, is_extended_id=False))
+            watcher.join(0.2)
+    finally:
+        sender.shutdown()
+    assert result["code"] == 0
+    assert "ch7/rotation=700 ch8/gripper=350 mbar" in result["out"]
+

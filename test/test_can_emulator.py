@@ -1,5 +1,6 @@
 """The valve-terminal emulator seen from a raw bus: answers like the protocol says, refuses
 what it should, injects faults on demand and stops cleanly."""
+import math
 import threading
 import time
 import uuid
@@ -115,3 +116,26 @@ def test_stop_joins_the_thread():
     emu.stop()
     emu.stop()  # idempotent
     assert not any(t.name == name for t in threading.enumerate())
+
+
+def test_channels_five_to_eight_lag_like_the_others():
+    # Rotation (7) and gripper (8) ride in the 5-8 group frame and follow their set-point with
+    # the same first-order lag as every channel.
+    from bha_ros.can.codec import ChannelCode, encode_group_set, encode_simple
+
+    clock = [0.0]
+    channel = f"emu-{uuid.uuid4().hex}"
+    with ValveTerminalEmulator(channel, time_constant_s=0.1, clock=lambda: clock[0]) as emu:
+        bus = can.Bus(interface="virtual", channel=channel)
+        try:
+            assert ask(bus, encode_simple(Command.START_CLOSED_LOOP, ChannelCode.ALL).hex()) == "1FE0"
+            frame = encode_group_set(ChannelCode.CHANNELS_5_8, [0, 0, 1000, 400])
+            assert ask(bus, frame.hex()) == frame.hex().upper()
+            assert emu.setpoints_mbar == [0, 0, 0, 0, 0, 0, 1000, 400]
+            clock[0] = 0.1  # one time constant: 1 - 1/e of the way
+            pressures = emu.pressures_mbar()
+            assert pressures[6] == pytest.approx(1000 * (1 - math.exp(-1)))
+            assert pressures[7] == pytest.approx(400 * (1 - math.exp(-1)))
+            assert pressures[:6] == [0.0] * 6
+        finally:
+            bus.shutdown()

@@ -15,7 +15,7 @@ Every function here works on bytes; nothing touches a bus.
 from __future__ import annotations
 
 import numbers
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -255,16 +255,19 @@ class Request:
     def byte0(self) -> int:
         return command_byte(self.command, self.channel)
 
-    def describe(self) -> str:
-        """One line: command, channels and values, e.g. ``set-pressure channels 1-4: ...``."""
+    def describe(self, labels: Mapping[int, str] | None = None) -> str:
+        """One line: command, channels and values, e.g. ``set-pressure channels 1-4: ...``;
+        ``labels`` names terminal channels (1..8) in the values (``ch7/rotation=300``)."""
         text = f"{self.command.label} {self.channel.label} (0x{self.byte0:02X})"
         if self.values_mbar is not None and self.command is Command.SET_PRESSURE:
-            text += ": " + _describe_values(self.channel, self.values_mbar)
+            text += ": " + _describe_values(self.channel, self.values_mbar, labels)
         return text
 
 
-def _describe_values(channel: ChannelCode, values: Sequence[int]) -> str:
-    return " ".join(f"ch{c}={v}" for c, v in zip(channel.channels, values)) + " mbar"
+def _describe_values(channel: ChannelCode, values: Sequence[int], labels: Mapping[int, str] | None) -> str:
+    labels = labels or {}
+    return " ".join(f"ch{c}/{labels[c]}={v}" if c in labels else f"ch{c}={v}"
+                    for c, v in zip(channel.channels, values)) + " mbar"
 
 
 def _frame_error(frame: bytes, what: str) -> CodecError:
@@ -319,13 +322,14 @@ class Reply:
     def channel(self) -> ChannelCode:
         return split_command_byte(self.request_byte)[1]
 
-    def describe(self) -> str:
-        """One line, e.g. ``error reply to set-pressure channels 1-4 (0x3D)``."""
+    def describe(self, labels: Mapping[int, str] | None = None) -> str:
+        """One line, e.g. ``error reply to set-pressure channels 1-4 (0x3D)``; ``labels`` as
+        for `Request.describe`."""
         command, channel = split_command_byte(self.request_byte)
         kind = "error reply to" if self.is_error else "reply to"
         text = f"{kind} {command.label} {channel.label} (0x{self.request_byte:02X})"
         if self.values_mbar is not None:
-            text += ": " + _describe_values(channel, self.values_mbar)
+            text += ": " + _describe_values(channel, self.values_mbar, labels)
         elif self.payload:
             text += f", payload {self.payload.hex().upper()}"
         return text

@@ -7,6 +7,7 @@ from typing import TextIO
 
 import can
 
+from bha_ros.can.channel_map import ChannelMap
 from bha_ros.can.codec import CodecError, decode_reply, decode_request
 from bha_ros.can.settings import DEFAULT_REQUEST_ID, MAX_STANDARD_ID
 from bha_ros.errors import BhaError
@@ -78,11 +79,14 @@ class TrafficDecoder:
     Args:
         request_id: id of host requests.
         reply_id: id of terminal replies, or None for any other id.
+        channel_map: names the terminal channels' values (``ch7/rotation=300``); None: numbers only.
     """
 
-    def __init__(self, request_id: int = DEFAULT_REQUEST_ID, reply_id: int | None = None) -> None:
+    def __init__(self, request_id: int = DEFAULT_REQUEST_ID, reply_id: int | None = None,
+                 channel_map: ChannelMap | None = None) -> None:
         self.request_id = request_id
         self.reply_id = reply_id
+        self.labels = {} if channel_map is None else {c: n for n, c in channel_map.as_dict().items()}
         self._last_request: int | None = None
 
     def describe(self, arbitration_id: int, data: bytes) -> str:
@@ -92,12 +96,12 @@ class TrafficDecoder:
             if arbitration_id == self.request_id:
                 request = decode_request(data)
                 self._last_request = request.byte0
-                return f"{head}  request: {request.describe()}"
+                return f"{head}  request: {request.describe(self.labels)}"
             if self.reply_id is not None and arbitration_id != self.reply_id:
                 return f"{head}  (not a valve-terminal id)"
             if self._last_request is not None:
                 try:
-                    return f"{head}  {decode_reply(self._last_request, data).describe()}"
+                    return f"{head}  {decode_reply(self._last_request, data).describe(self.labels)}"
                 except CodecError:
                     pass  # not an answer to the last request: fall back to every reading
             return f"{head}  " + " | or: ".join(describe_reply_candidates(data))

@@ -4,7 +4,8 @@
 (same request decoding, replies, status and error handling), but its pressures are not the
 emulator's own first-order lag: a simulator feeds them in (`report_pa`, the valve model's
 output after the read-back's noise and delay) and takes the accepted set-points out
-(`command_pa`). The simulator node does this when its `can_terminal` parameter is set,
+(`command_pa`), channel by channel name (the model's bellows, and rotation and gripper
+whichever side models them). The simulator node does this when its `can_terminal` parameter is set,
 which makes it the "virtual arm" of `bha bringup --backend can --virtual-arm`.
 
 `loopback_bus_url` and `start_bus_server` run python-can-remote's server on 127.0.0.1
@@ -36,7 +37,7 @@ class PhysicsTerminal(ValveTerminalEmulator):
 
     Args:
         channel, interface: the bus (e.g. remote, ws://127.0.0.1:PORT/).
-        channel_map: which terminal channel feeds which bellows.
+        channel_map: which terminal channel feeds which channel of the arm.
         **kwargs: the emulator's (request_id, reply_id, status_layout, tolerance_mbar).
     """
 
@@ -48,7 +49,7 @@ class PhysicsTerminal(ValveTerminalEmulator):
         """The pressures are the simulator's (set by report_pa), not an internal lag."""
 
     def command_pa(self, names: tuple[str, ...], current_pa: np.ndarray) -> np.ndarray:
-        """The pressures the terminal's loop drives each bellows (`names` order) towards, Pa:
+        """The pressures the terminal's loop drives each channel (`names` order) towards, Pa:
         the accepted set-points in closed loop; with the loop off the valves are closed and
         the pressures stay where they are."""
         with self._lock:
@@ -59,13 +60,12 @@ class PhysicsTerminal(ValveTerminalEmulator):
         return np.array([max(0.0, by_name[n]) for n in names])
 
     def report_pa(self, names: tuple[str, ...], pressures_pa: np.ndarray) -> None:
-        """Set the pressures the terminal measures (Pa, `names` order); channels no bellows
-        maps to read 0."""
-        values = [0.0] * len(self._pressures)
-        for name, pa in zip(names, np.asarray(pressures_pa, float)):
-            values[self.channel_map.channel_of(name) - 1] = pa / PA_PER_MBAR
+        """Set the pressures the terminal measures on the channels of `names` (Pa, `names`
+        order); the other channels keep theirs (those no name maps to read 0)."""
+        channels = [self.channel_map.channel_of(name) - 1 for name in names]
         with self._lock:
-            self._pressures = values
+            for channel, pa in zip(channels, np.asarray(pressures_pa, float)):
+                self._pressures[channel] = pa / PA_PER_MBAR
 
 
 def loopback_bus_url(port: int) -> str:

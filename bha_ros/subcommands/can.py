@@ -2,7 +2,8 @@
 
 Frames are written candump style, ``ID#HEX`` (e.g. ``601#1FE0``); ``encode`` works on
 terminal channels 1..8 directly (no channel map), ``decode`` and ``monitor`` print the
-command and values each frame carries.
+command and values each frame carries; ``monitor`` names each channel's value by the channel
+map of its --can-config (``ch7/rotation=300``: channels 5-8 in the 0x3E/0x4E group frames).
 """
 from __future__ import annotations
 
@@ -106,7 +107,7 @@ def _monitor(args: argparse.Namespace) -> int:
     try:
         print(f"bha can monitor: listening on {settings.interface} {settings.channel} (settings from "
               f"{args.can_config or 'the installed config/can.yaml'}; Ctrl-C stops)", file=sys.stderr, flush=True)
-        run_monitor(bus, TrafficDecoder(settings.request_id, settings.reply_id), sys.stdout,
+        run_monitor(bus, TrafficDecoder(settings.request_id, settings.reply_id, settings.channel_map), sys.stdout,
                     duration_s=args.duration, count=args.count)
     except KeyboardInterrupt:
         pass  # Ctrl-C is the normal way to stop watching
@@ -167,9 +168,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     monitor = actions.add_parser(
         "monitor", help="print decoded traffic on a bus (Ctrl-C stops)",
-        description="Print every frame on the bus, decoded. Bus and ids come from --can-config "
-                    "(default: the installed config/can.yaml, which pressure_command reads too); an "
-                    "option given here replaces its value.")
+        description="Print every frame on the bus, decoded, each pressure value with its terminal channel "
+                    "and the arm channel the channel map wires to it (ch7/rotation=300 mbar). Bus, ids and "
+                    "channel map come from --can-config (default: the installed config/can.yaml, which "
+                    "pressure_command reads too); an option given here replaces its value.")
     add_bus_options(monitor)
     monitor.add_argument("--bitrate", type=int, default=None,
                          help="bit/s (default: from --can-config; socketcan takes it from `ip link`)")
