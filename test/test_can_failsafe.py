@@ -19,15 +19,17 @@ REPLY_ID = 0x581
 @pytest.fixture
 def pressurised():
     """An emulated terminal left as a dead gateway leaves it: loop on, 1.5 bar on channel 1,
-    1.2 bar on 6. A slow valve (0.2 s) so that stopping the loop early would trap the air."""
+    1.2 bar on 6, the end effector's rotation (7) and gripper (8) at 0.9 and 0.7 bar. A slow
+    valve (0.2 s) so that stopping the loop early would trap the air."""
     channel = f"bha-failsafe-{uuid.uuid4().hex[:8]}"
     settings = CanSettings(interface="virtual", channel=channel, reply_id=REPLY_ID)
     with ValveTerminalEmulator(channel, reply_id=REPLY_ID, time_constant_s=0.2) as emulator:
         gateway = ValveTerminalClient.from_settings(settings)
         gateway.start_closed_loop()
-        gateway.set_pressures_mbar([1500, 0, 0, 0, 0, 1200, 0, 0])
+        gateway.set_pressures_mbar([1500, 0, 0, 0, 0, 1200, 900, 700])
         gateway.transport.close()  # dies without its clean stop: no vent, loop stays on
-        wait_until(lambda: emulator.pressures_mbar()[0] > 1400, 10, "channel 1 above 1.4 bar")
+        wait_until(lambda: emulator.pressures_mbar()[0] > 1400 and emulator.pressures_mbar()[7] > 650, 10,
+                   "channel 1 above 1.4 bar, channel 8 above 0.65 bar")
         yield emulator, settings
 
 
