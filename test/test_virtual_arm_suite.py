@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 
 from bha_msgs.msg import BellowsPressures, StringPotReadings
+from bha_ros.channel_values import channel_values
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES, END_EFFECTOR_NAMES
 from bha_ros.processes import find_executable
 from ros_harness import Probe, node_env
 from waiting import wait_until
@@ -32,15 +34,21 @@ def test_bringup_virtual_arm_reads_back_over_can(ros_domain_id, tmp_path):
         wait_until(lambda: pub.get_subscription_count() > 0 and probe.messages("/bha/pressure")
                    and probe.messages("/bha/string_pots"), 90, "the gateway's read-back and the pots")
 
-        def measured():
+        def measured(names=BELLOWS_NAMES):
             pub.publish(BellowsPressures(pressures=list(target)))  # keeps the watchdog fed
             msg = probe.last("/bha/pressure")
-            return np.array(msg.pressures)
+            return np.array(channel_values(msg.names, msg.pressures, "pressure", names))
 
         # The gateway's read-back comes from the simulated valves over CAN: whole mbar, noisy.
         wait_until(lambda: np.allclose(measured(), target, atol=1000.0), 60, "read-back near the set-point")
         values = np.array(probe.last("/bha/pressure").pressures)
         assert np.allclose(values / 100.0, np.round(values / 100.0))
+        assert list(probe.last("/bha/pressure").names) == list(CHANNEL_NAMES)
+        # Rotation and gripper through the gateway and the CAN bus to the virtual arm and back
+        # (the six bellows' set-points that keep the watchdog fed leave them where they are).
+        pub.publish(BellowsPressures(names=list(END_EFFECTOR_NAMES), pressures=[40000.0, 25000.0]))
+        wait_until(lambda: np.allclose(measured(END_EFFECTOR_NAMES), [40000.0, 25000.0], atol=1000.0), 60,
+                   "rotation and gripper read back near their set-points")
         sim_log = (tmp_path / "simulator.log").read_text()
         assert "virtual arm: valve terminal on remote:ws://127.0.0.1:" in sim_log
         proc.send_signal(signal.SIGINT)
