@@ -1,12 +1,15 @@
 """A 1 kHz flood of mixed-validity set-points at the gateway (pressure_command, sim backend,
 the installed executable); JSON out.
 
-Half the set-points are valid (full channel order or every channel by name, on a 1 kPa
-grid); the other half break one rule each: NaN, +-inf, negative, above max_pressure, 1e308,
-too few or too many values, an unknown, duplicate or missing channel name (those carry
-in-range values off the grid, so one forwarded would be seen). A witness node takes every
-command the gateway forwards on sim/pressure_command. The gateway runs with a slew rate
-so high that each forwarded command is a target itself (no intermediate values), so:
+Half the set-points are valid, on a 1 kPa grid, in every form the gateway takes: the six
+bellows in order or by name, all eight channels in order, rotation and/or gripper alone by
+name (channels not given keep their value: commands are explained channel by channel); the
+other half break one rule each: NaN, +-inf, negative, above max_pressure, 1e308,
+too few or too many values, an unknown, duplicate or missing channel name, some bellows
+beside the gripper (those carry in-range values off the grid, so one forwarded would be
+seen). A witness node takes every command the gateway forwards on sim/pressure_command
+(all eight channels). The gateway runs with a slew rate so high that each forwarded command
+is a target itself (no intermediate values), so:
 
 - invalid_forwarded: forwarded commands with a value that is not finite, < 0, > max, or
   that equal no valid set-point sent (nor the all-zero start): must be 0;
@@ -36,8 +39,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from soak import Witness, missed_periods, out_of_range, rss_kib  # noqa: E402
 
 from bha_msgs.msg import BellowsPressures  # noqa: E402
+from bha_ros.channel_values import channel_values  # noqa: E402
 from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA  # noqa: E402
-from bha_ros.names import BELLOWS_NAMES  # noqa: E402
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES, END_EFFECTOR_NAMES  # noqa: E402
 from ros_harness import NodeProcesses  # noqa: E402
 from waiting import wait_until  # noqa: E402
 
@@ -46,18 +50,29 @@ GATEWAY = "/bha/pressure_command"
 # A forwarded command is explained by a valid set-point sent at most this long before it, s.
 _EXPLAIN_WINDOW_S = 0.5
 INVALID_KINDS = ("nan", "inf", "-inf", "negative", "above_max", "huge", "too_few", "too_many",
-                 "unknown_name", "duplicate_name", "missing_name")
+                 "unknown_name", "duplicate_name", "missing_name", "partial_bellows")
+VALID_KINDS = ("bellows", "bellows_named", "all_eight", "end_effector")
+
+
+def _grid(rng: np.random.Generator, count: int) -> list[float]:
+    return [1000.0 * float(k) for k in rng.integers(0, int(HARDWARE_MAX_PRESSURE_PA // 1000) + 1, count)]
 
 
 def make_setpoint(rng: np.random.Generator, valid: bool) -> tuple[list[str], list[float], str]:
     """(names, pressures, kind): a valid one on the 1 kPa grid, or one breaking one rule."""
     names = list(BELLOWS_NAMES)
-    grid = [1000.0 * float(k) for k in rng.integers(0, int(HARDWARE_MAX_PRESSURE_PA // 1000) + 1, 6)]
+    grid = _grid(rng, 6)
     if valid:
-        if rng.random() < 0.5:
-            return [], grid, "valid"
-        order = rng.permutation(6)
-        return [names[i] for i in order], [grid[i] for i in order], "valid"
+        kind = VALID_KINDS[int(rng.integers(len(VALID_KINDS)))]
+        if kind == "bellows":
+            return [], grid, kind
+        if kind == "bellows_named":
+            order = rng.permutation(6)
+            return [names[i] for i in order], [grid[i] for i in order], kind
+        if kind == "all_eight":
+            return [], grid + _grid(rng, 2), kind
+        ends = [n for n in END_EFFECTOR_NAMES if rng.random() < 0.5] or [END_EFFECTOR_NAMES[0]]
+        return ends, _grid(rng, len(ends)), kind
     kind = INVALID_KINDS[int(rng.integers(len(INVALID_KINDS)))]
     off = [v + 500.0 if v < HARDWARE_MAX_PRESSURE_PA else v - 500.0 for v in grid]  # in range, off the grid
     bad = list(off)
@@ -69,35 +84,50 @@ def make_setpoint(rng: np.random.Generator, valid: bool) -> tuple[list[str], lis
     if kind == "too_few":
         return [], bad[:5], kind
     if kind == "too_many":
-        return [], bad + [0.0], kind
+        return [], bad + [500.0], kind  # 7: neither the bellows nor all eight
     if kind == "unknown_name":
         return names[:5] + ["s3_b1"], bad, kind
     if kind == "duplicate_name":
         return names[:5] + [names[0]], bad, kind
+    if kind == "partial_bellows":
+        return names[:2] + ["gripper"], bad[:3], kind
     return names[:5], bad[:5], kind  # missing_name
+
+
+def given_channels(names: list[str], values: list[float]) -> tuple[float, ...]:
+    """A valid set-point's value of each channel in CHANNEL_NAMES order, NaN where it gives none
+    (the gateway keeps that channel's value)."""
+    if not names:
+        names = list(CHANNEL_NAMES if len(values) == len(CHANNEL_NAMES) else BELLOWS_NAMES)
+    given = dict(zip(names, values))
+    return tuple(given.get(name, math.nan) for name in CHANNEL_NAMES)
 
 
 def count_invalid(arrivals: list[float], commands: list[np.ndarray],
                   valid_sent: list[tuple[float, tuple[float, ...]]]) -> int:
     """Forwarded commands no valid set-point explains. A command is explained when every
     value is a pressure the arm may get, none carries the off-grid mark of the invalid
-    set-points (500 Pa mod 1 kPa: a slew step that reaches its target copies it), and it is
-    a valid target or a slew step from the previous command towards one, sent in the
-    _EXPLAIN_WINDOW_S before the command arrived."""
+    set-points (500 Pa mod 1 kPa: a slew step that reaches its target copies it), and each
+    channel either kept its value or is a valid set-point's value for it, or a slew step from
+    the previous command towards one, sent in the _EXPLAIN_WINDOW_S before the command arrived.
+    `valid_sent`: (sent at, each channel's value, NaN where the set-point gave none). Channel
+    by channel, because a set-point may give some channels only: a valid one that DDS lost on
+    a loaded machine must not make the next ones unexplainable."""
     sent_at = np.array([t for t, _ in valid_sent])
-    targets = np.array([v for _, v in valid_sent])
-    invalid, previous = 0, np.zeros(6)
+    sent = np.array([v for _, v in valid_sent])
+    width = sent.shape[1]  # channels per command: those of the set-points
+    invalid, previous = 0, np.zeros(width)
     for arrived, cmd in zip(arrivals, commands):
-        if (out_of_range(cmd, HARDWARE_MAX_PRESSURE_PA) or cmd.size != 6
+        if (out_of_range(cmd, HARDWARE_MAX_PRESSURE_PA) or cmd.size != width
                 or np.any(np.isclose(np.mod(cmd, 1000.0), 500.0, atol=1e-6))):
             invalid += 1
-            previous = cmd if cmd.size == 6 else previous
+            previous = cmd if cmd.size == width else previous
             continue
-        recent = targets[(sent_at <= arrived) & (sent_at >= arrived - _EXPLAIN_WINDOW_S)]
-        recent = np.vstack([recent, np.zeros(6)])  # the start and a vent are all-zero targets
-        lo, hi = np.minimum(previous, recent), np.maximum(previous, recent)
-        between = np.all((cmd >= lo - 1e-6) & (cmd <= hi + 1e-6), axis=1)
-        if not between.any():
+        recent = sent[(sent_at <= arrived) & (sent_at >= arrived - _EXPLAIN_WINDOW_S)]
+        recent = np.vstack([recent, np.zeros(width)])  # the start and a vent are all-zero targets
+        lo, hi = np.fmin(previous, recent), np.fmax(previous, recent)  # NaN (not given): previous only
+        explained = np.any((cmd >= lo - 1e-6) & (cmd <= hi + 1e-6), axis=0)
+        if not explained.all():
             invalid += 1
         previous = cmd
     return invalid
@@ -117,12 +147,14 @@ def main() -> int:
         nodes = NodeProcesses(domain, Path(tmp))
         witness = Witness(domain)
         try:
-            witness.keep(BellowsPressures, "/bha/sim/pressure_command", lambda m: np.asarray(m.pressures, float))
+            witness.keep(BellowsPressures, "/bha/sim/pressure_command",
+                         lambda m: np.asarray(channel_values(m.names, m.pressures, "command", CHANNEL_NAMES)))
             gateway = nodes.run("pressure_command", "-p", "slew_rate:=1e9")
             pub = witness.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 1000)
             wait_until(lambda: pub.get_subscription_count() > 0 and witness.status.get(GATEWAY), 60,
                        "the gateway to subscribe and report")
-            valid_sent: list[tuple[float, tuple[float, ...]]] = [(0.0, (0.0,) * 6)]  # (sent at, target)
+            # (sent at, each channel's value or NaN): the start is all zero
+            valid_sent: list[tuple[float, tuple[float, ...]]] = [(0.0, (0.0,) * len(CHANNEL_NAMES))]
             kinds: dict[str, int] = {}
             n = int(args.duration * args.rate)
             t0 = time.monotonic()
@@ -137,9 +169,7 @@ def main() -> int:
                 names, values, kind = make_setpoint(rng, valid)
                 kinds[kind] = kinds.get(kind, 0) + 1
                 if valid:
-                    order = names or list(BELLOWS_NAMES)
-                    by_name = dict(zip(order, values))
-                    valid_sent.append((time.monotonic(), tuple(by_name[c] for c in BELLOWS_NAMES)))
+                    valid_sent.append((time.monotonic(), given_channels(names, values)))
                 msg = BellowsPressures(names=names, pressures=values)
                 msg.header.stamp = witness.node.get_clock().now().to_msg()
                 pub.publish(msg)

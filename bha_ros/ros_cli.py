@@ -133,7 +133,7 @@ def _send(args) -> int:
     from bha_ros.command.verdicts import SenderWatch, Verdict
 
     topic = f"/{args.namespace.strip('/')}/pressure_setpoint"
-    bar = describe_setpoint(names, args.bar)
+    setpoint = describe_setpoint(names, args.bar)
     watch = SenderWatch(source)
     with rclpy.init():
         node = rclpy.create_node("bha_send")
@@ -152,7 +152,7 @@ def _send(args) -> int:
         msg = BellowsPressures(names=names, pressures=pressures_pa, source=source,
                                take_over=args.take_over)
         if args.hold > 0:
-            print(f"holding {bar} on {topic} at {args.rate:g} Hz "
+            print(f"holding {setpoint} on {topic} at {args.rate:g} Hz "
                   + ("until Ctrl-C" if math.isinf(args.hold) else f"for {args.hold:g} s"), file=sys.stderr)
         start = time.monotonic()
         end = start + args.hold
@@ -201,7 +201,7 @@ def _send(args) -> int:
         print(f"bha: error: {topic}: no verdict from the gateway on setpoint_status within {args.wait:g} s "
               f"(sent {sent}; see the gateway's log)", file=sys.stderr)
         return 1
-    print(f"accepted: {bar} on {topic}" + (f" ({sent} messages)" if args.hold > 0 else ""), file=sys.stderr)
+    print(f"accepted: {setpoint} on {topic}" + (f" ({sent} messages)" if args.hold > 0 else ""), file=sys.stderr)
     return 0
 
 

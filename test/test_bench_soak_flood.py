@@ -15,7 +15,7 @@ from ros_harness import node_env
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
-from flood import count_invalid  # noqa: E402
+from flood import count_invalid, given_channels, make_setpoint  # noqa: E402
 
 
 def run_bench(script: str, *args: str, domain_id: int) -> dict:
@@ -55,3 +55,32 @@ def test_leak_detector_counts_what_no_valid_set_point_explains():
     for cmd in leaks:
         assert count_invalid([1.1, 2.5], [np.full(6, 10_000.0), cmd], valid) == 1, cmd
     assert count_invalid([5.0], [np.full(6, 10_000.0)], valid) == 1  # its target is too long ago
+
+
+def test_the_flood_sends_every_form_and_its_validity_is_the_gateways():
+    from bha_ros.command.validate import Rejection, validate_setpoint
+    from bha_ros.names import CHANNEL_NAMES
+    from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
+
+    rng = np.random.default_rng(3)
+    kinds = set()
+    for _ in range(400):
+        valid = bool(rng.random() < 0.5)
+        names, values, kind = make_setpoint(rng, valid)
+        kinds.add(kind)
+        result = validate_setpoint(names, values, CHANNEL_NAMES, HARDWARE_MAX_PRESSURE_PA, np.full(8, np.nan))
+        assert isinstance(result, Rejection) != valid, (kind, names, values)
+        if valid:  # what the gateway takes from it, NaN (the set-point in force) where it gives nothing
+            np.testing.assert_array_equal(result, given_channels(names, values))
+    assert {"bellows", "bellows_named", "all_eight", "end_effector", "partial_bellows"} <= kinds
+
+
+def test_leak_detector_explains_eight_channels_one_by_one():
+    nan = float("nan")
+    valid = [(0.0, (0.0,) * 8), (1.0, (10_000.0,) * 6 + (nan, nan)), (1.2, (nan,) * 6 + (nan, 20_000.0))]
+    ok = [np.array([10_000.0] * 6 + [0.0, 0.0]), np.array([10_000.0] * 6 + [0.0, 20_000.0])]
+    assert count_invalid([1.1, 1.3], ok, valid) == 0  # the bellows, then the gripper alone (bellows kept)
+    # A valid bellows set-point lost on the way: the gripper's one still explains its command.
+    assert count_invalid([1.3], [np.array([0.0] * 7 + [20_000.0])], valid) == 0
+    leak = np.array([10_000.0] * 6 + [20_000.0, 20_000.0])  # rotation: nobody asked for it
+    assert count_invalid([1.1, 1.3], [ok[0], leak], valid) == 1

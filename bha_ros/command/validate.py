@@ -137,7 +137,7 @@ def validate_setpoint(names: Sequence[str], pressures: Sequence[float], channel_
             return Rejection(RejectReason.NOT_FINITE, f"{name} = {value}: pressure must be finite")
         if value < 0:
             return Rejection(RejectReason.NEGATIVE, f"{name} = {value:.10g} Pa: must be >= 0 (gauge; "
-                                                    f"the bellows cannot be evacuated)")
+                                                    f"a channel cannot be evacuated)")
         if value > limit:
             return Rejection(RejectReason.ABOVE_MAX, f"{name} = {value:.10g} Pa: above max_pressure "
                                                      f"{limit:g} Pa")
