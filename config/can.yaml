@@ -40,7 +40,8 @@ status_bits:
 # rotation section on 7, the gripper's vertical rotation on 8); other arms are wired
 # differently. Verify each channel with the arm lifted and one bellows pressurised at a time
 # (docs/hardware.md) before running a controller. All six s*_b* names are required and each
-# channel may appear once; rotation and gripper are optional, unmapped channels stay at 0 mbar.
+# channel may appear once; rotation and gripper are optional, unmapped channels stay at 0 mbar
+# (the gateway then refuses a set-point above 0 Pa on an unmapped rotation or gripper).
 channel_map:
   s1_b1: 1
   s1_b2: 2

@@ -191,6 +191,9 @@ class PressureCommandNode(LifecycleNode):
         self.get_logger().info(f"backend {self.p['backend']}: {self.backend.describe()}; max "
                                f"{self.p['max_pressure']:g} Pa, slew {self.p['slew_rate']:g} Pa/s, watchdog "
                                f"{self.p['watchdog_timeout']:g} s -> {self.p['watchdog_action']}")
+        if self.backend.unwired_channels:
+            self.get_logger().warning(f"{', '.join(self.backend.unwired_channels)} not wired on this backend "
+                                      "(no channel_map entry): set-points above 0 Pa on it are refused")
         if self.p["autostart"]:
             for trigger in (self.trigger_configure, self.trigger_activate):
                 if trigger() != TransitionCallbackReturn.SUCCESS:
