@@ -39,7 +39,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from soak import Witness, missed_periods, out_of_range, rss_kib  # noqa: E402
 
 from bha_msgs.msg import BellowsPressures  # noqa: E402
-from bha_ros.channel_values import channel_values  # noqa: E402
 from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA  # noqa: E402
 from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES, END_EFFECTOR_NAMES  # noqa: E402
 from ros_harness import NodeProcesses  # noqa: E402
@@ -148,7 +147,7 @@ def main() -> int:
         witness = Witness(domain)
         try:
             witness.keep(BellowsPressures, "/bha/sim/pressure_command",
-                         lambda m: np.asarray(channel_values(m.names, m.pressures, "command", CHANNEL_NAMES)))
+                         lambda m: np.array([dict(zip(m.names, m.pressures))[n] for n in CHANNEL_NAMES]))
             gateway = nodes.run("pressure_command", "-p", "slew_rate:=1e9")
             pub = witness.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 1000)
             wait_until(lambda: pub.get_subscription_count() > 0 and witness.status.get(GATEWAY), 60,

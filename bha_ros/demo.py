@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from bha_ros.channel_values import channel_values
+from bha_ros.channels import bellows_values
 from bha_ros.errors import BhaError
 from bha_ros.processes import Suite, suite_nodes
 from bha_ros.share import share_file
@@ -35,7 +35,6 @@ NAMESPACE = "demo"
 
 def _say(text: str) -> None:
     print(f"[demo] {text}", file=sys.stderr, flush=True)
-
 
 
 class _Driver:
@@ -74,10 +73,10 @@ class _Driver:
         self.state = msg
 
     def _on_pressure(self, msg) -> None:
-        self.pressure = np.array(channel_values(msg.names, msg.pressures, "pressure"))
+        self.pressure = bellows_values(msg.names, msg.pressures)
 
     def _on_command(self, msg) -> None:
-        self.forwarded = np.array(channel_values(msg.names, msg.pressures, "sim/pressure_command"))
+        self.forwarded = bellows_values(msg.names, msg.pressures)
 
     def spin_until(self, condition, timeout_s: float, what: str) -> None:
         deadline = time.monotonic() + timeout_s

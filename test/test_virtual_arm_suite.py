@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from bha_msgs.msg import BellowsPressures, StringPotReadings
-from bha_ros.channel_values import channel_values
 from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES, END_EFFECTOR_NAMES
 from bha_ros.processes import find_executable
 from ros_harness import Probe, node_env
@@ -37,7 +36,8 @@ def test_bringup_virtual_arm_reads_back_over_can(ros_domain_id, tmp_path):
         def measured(names=BELLOWS_NAMES):
             pub.publish(BellowsPressures(pressures=list(target)))  # keeps the watchdog fed
             msg = probe.last("/bha/pressure")
-            return np.array(channel_values(msg.names, msg.pressures, "pressure", names))
+            by_name = dict(zip(msg.names, msg.pressures))
+            return np.array([by_name[n] for n in names])
 
         # The gateway's read-back comes from the simulated valves over CAN: whole mbar, noisy.
         wait_until(lambda: np.allclose(measured(), target, atol=1000.0), 60, "read-back near the set-point")

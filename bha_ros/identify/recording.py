@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from bha_ros.bag import BagReader
-from bha_ros.channel_values import channel_values
+from bha_ros.channels import bellows_values
 from bha_ros.command.validate import Rejection, validate_setpoint
 from bha_ros.errors import BhaError
 from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES
@@ -70,6 +70,15 @@ def _series(times: list[float], values: list, what: str, bag: Path) -> Series:
     return Series(t[keep], v[keep])
 
 
+def _in_channel_order(names: list[str], values: list[float], topic: str) -> list[float]:
+    """Measured pressures in BELLOWS_NAMES order (a sensor may read slightly below 0); the
+    rotation and gripper channels, where a message has them, are left out."""
+    try:
+        return [float(v) for v in bellows_values(names, values)]
+    except ValueError as exc:
+        raise BhaError(f"{topic}: a message has {exc}") from None
+
+
 def read_recording(bag: str | Path, *, namespace: str = "bha", measure: str = "tip",
                    pose_topic: str | None = None) -> Recording:
     """Read the identification series from `bag`.
@@ -111,7 +120,7 @@ def read_recording(bag: str | Path, *, namespace: str = "bha", measure: str = "t
                 else:
                     value = list(msg.bellows_lengths)
             elif key == "pressure":
-                value = channel_values(list(msg.names), list(msg.pressures), message.topic)
+                value = _in_channel_order(list(msg.names), list(msg.pressures), message.topic)
             else:
                 # As the gateway takes them: channels a set-point does not give keep their value.
                 checked = validate_setpoint(list(msg.names), list(msg.pressures), CHANNEL_NAMES,

@@ -26,7 +26,7 @@ from rclpy.time import Time
 from std_msgs.msg import Header
 
 from bha_msgs.msg import BellowsPressures, StringPotReadings
-from bha_ros.channel_values import channel_values
+from bha_ros.channels import bellows_values
 from bha_ros.errors import BhaError
 from bha_ros.estimation.estimator import EstimatorConfig, PressureAidedFilter, ShapeEstimate, estimate
 from bha_ros.estimation.model_correction import ModelCorrection, PlateCorrection
@@ -124,11 +124,11 @@ class EstimatorNode(Node):
         self.warnings.warn(reason, what)
 
     def _on_pressures(self, msg: BellowsPressures) -> None:
-        # The read-back may carry the end effector's channels too: the estimator takes its own.
+        # The bellows' pressures; rotation and gripper, where the message has them, are not used.
         try:
-            p = np.array(channel_values(list(msg.names), list(msg.pressures), self.p["pressure_topic"], self.names))
-        except BhaError as exc:
-            return self._reject("pressure names", str(exc))
+            p = bellows_values(list(msg.names), list(msg.pressures))
+        except ValueError as exc:
+            return self._reject("pressure names", f"{self.p['pressure_topic']}: {exc}")
         if not np.all(np.isfinite(p)):
             return self._reject("pressure not finite",
                                 f"{self.p['pressure_topic']}: non-finite pressure {p.tolist()}")
