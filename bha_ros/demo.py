@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from bha_ros import progress
+from bha_ros.channels import bellows_values
 from bha_ros.errors import BhaError
 from bha_ros.processes import Suite, suite_nodes
 from bha_ros.share import share_file
@@ -59,9 +60,8 @@ class _Driver:
         self.pressure: np.ndarray | None = None
         self.node.create_subscription(ArmState, "arm_state", self._on_state, 10)
         self.node.create_subscription(BellowsPressures, "pressure", self._on_pressure, 10)
-        self.forwarded: np.ndarray | None = None
-        self.node.create_subscription(BellowsPressures, "sim/pressure_command",
-                                      lambda m: setattr(self, "forwarded", np.array(m.pressures)), 10)
+        self.forwarded: np.ndarray | None = None  # the bellows of the gateway's last command, Pa
+        self.node.create_subscription(BellowsPressures, "sim/pressure_command", self._on_command, 10)
         self.setpoint = self.node.create_publisher(BellowsPressures, "pressure_setpoint", 10)
         self.target = self.node.create_publisher(PointStamped, "tip_target", TIP_TARGET_QOS)
         self.wrench = self.node.create_publisher(WrenchStamped, "tip_wrench", 10)
@@ -74,7 +74,10 @@ class _Driver:
         self.state = msg
 
     def _on_pressure(self, msg) -> None:
-        self.pressure = np.array(msg.pressures)
+        self.pressure = bellows_values(msg.names, msg.pressures)
+
+    def _on_command(self, msg) -> None:
+        self.forwarded = bellows_values(msg.names, msg.pressures)
 
     def spin_until(self, condition, timeout_s: float, what: str, shown: bool = False) -> None:
         """Spin until `condition()`; `shown`: a bar of the seconds waited out of `timeout_s`
