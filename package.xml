@@ -26,6 +26,9 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>action_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
+  <!-- the gripper action (control_msgs/action/GripperCommand) and the vendor's interface (robotino_bridge) -->
+  <exec_depend>control_msgs</exec_depend>
+  <exec_depend>robotino_msgs</exec_depend>
   <!-- tf2_ros: targets in frames other than the arm's base (without it they are refused) -->
   <exec_depend>tf2_ros</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

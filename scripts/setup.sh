@@ -88,15 +88,20 @@ fi
 src_hash=$( { find msg_defs -type f | sort | xargs cat; cat package.xml setup.py setup.cfg; ls config launch rviz foxglove rosdep 2>/dev/null; } | sha256sum | cut -c1-16)
 if [ "$(cat install/.source-hash 2>/dev/null)" != "$src_hash" ]; then
   # The repository root is the bha_ros package and colcon does not crawl into a package, so
-  # every package is named by its path. tf2_msgs (only TFMessage, for /tf) is built only
-  # when the prefix we build against has none: no PyPI wheel carries it, a ROS install does.
+  # every package is named by its path. The stand-ins tf2_msgs (only TFMessage, for /tf),
+  # control_msgs (only GripperCommand) and robotino_msgs (the vendor's three Compact BHA
+  # interfaces) are built only when the prefix we build against has none: no PyPI wheel
+  # carries them, a ROS install (or the vendor's workspace) does.
   base_paths=(. msg_defs/bha_msgs)
-  if [ -e "$VENV/share/ament_index/resource_index/packages/tf2_msgs" ]; then
-    built="bha_msgs, bha_ros; tf2_msgs installed"
-  else
-    base_paths+=(msg_defs/tf2_msgs)
-    built="bha_msgs, tf2_msgs (TFMessage only), bha_ros"
-  fi
+  built="bha_msgs, bha_ros"
+  for stand_in in tf2_msgs control_msgs robotino_msgs; do
+    if [ -e "$VENV/share/ament_index/resource_index/packages/$stand_in" ]; then
+      built+="; $stand_in installed"
+    else
+      base_paths+=("msg_defs/$stand_in")
+      built+=", $stand_in (stand-in)"
+    fi
+  done
   say "colcon build ($built)"
   mkdir -p log
   (

@@ -19,6 +19,7 @@ PYTHON_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "numba": "pyt
                "gymnasium": "python3-gymnasium-pip",
                "pytest": "python3-pytest", "hypothesis": "python3-hypothesis"}
 ROS_MODULES = {"rclpy", "launch", "launch_ros", "ament_index_python", "tf2_ros", "bha_msgs", "tf2_msgs",
+               "control_msgs", "robotino_msgs",
                "std_msgs", "geometry_msgs", "sensor_msgs", "visualization_msgs", "diagnostic_msgs", "std_srvs",
                "rosgraph_msgs", "builtin_interfaces", "rcl_interfaces", "action_msgs", "lifecycle_msgs"}
 # The package itself, the test's own reader and the benchmark-only comparison (bench/ is not installed).

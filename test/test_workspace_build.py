@@ -2,7 +2,7 @@
 from ws/ in a clean shell, and a node started from that workspace as `ros2 run` would.
 
 The underlay here is the PyPI set-up's venv (where a ROS install would be /opt/ros/<distro>);
-it has no tf2_msgs, so the recipe's line for that case is the one used.
+it has no tf2_msgs, control_msgs or robotino_msgs, so the recipe's line for that case is the one used.
 """
 from __future__ import annotations
 
@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 VENV = Path(sys.prefix)
 # The README's commands, word for word (its "Workspace build" section).
 BUILD = ("colcon build --base-paths src/bha_ros src/bha_ros/msg_defs/bha_msgs src/bha_ros/msg_defs/tf2_msgs "
+         "src/bha_ros/msg_defs/control_msgs src/bha_ros/msg_defs/robotino_msgs "
          "--cmake-args -DPython3_EXECUTABLE=$VIRTUAL_ENV/bin/python")
 UNDERLAY = (". {venv}/bin/activate && export AMENT_PREFIX_PATH=$VIRTUAL_ENV CMAKE_PREFIX_PATH=$VIRTUAL_ENV")
 
@@ -52,7 +53,10 @@ README = (ROOT / "README.md").read_text()
 
 
 def test_readme_states_the_recipe_this_test_runs():
-    assert BUILD in README and "colcon build --base-paths src/bha_ros src/bha_ros/msg_defs/bha_msgs\n" in README
+    assert BUILD in README
+    ros_install = ("colcon build --base-paths src/bha_ros src/bha_ros/msg_defs/bha_msgs "
+                   "src/bha_ros/msg_defs/robotino_msgs")
+    assert ros_install + "\n" in README
 
 
 def test_workspace_build_finds_both_packages_and_runs_a_node(tmp_path, ros_domain_id):
@@ -62,7 +66,7 @@ def test_workspace_build_finds_both_packages_and_runs_a_node(tmp_path, ros_domai
                          f"> build.log 2>&1", ws)
     assert build.wait(timeout=1200) == 0, (ws / "build.log").read_text()[-3000:]
     built = sorted(p.name for p in (ws / "install").iterdir() if p.is_dir())
-    assert built == ["bha_msgs", "bha_ros", "tf2_msgs"]
+    assert built == ["bha_msgs", "bha_ros", "control_msgs", "robotino_msgs", "tf2_msgs"]
     # `ros2 run bha_ros simulator`: the ament index of the sourced workspace names the prefix.
     run = (f"{UNDERLAY.format(venv=VENV)} && . install/setup.bash && "
            "prefix=$(python -c 'from ament_index_python import get_package_prefix as p; print(p(\"bha_ros\"))') && "

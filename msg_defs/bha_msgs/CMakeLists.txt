@@ -13,6 +13,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/StringPotReadings.msg"
   "msg/SetpointStatus.msg"
   "action/MoveTip.action"
+  "action/Rotate.action"
   DEPENDENCIES std_msgs geometry_msgs action_msgs
 )
 
