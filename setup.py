@@ -13,7 +13,8 @@ VERSION = ElementTree.parse(Path(__file__).resolve().parent / "package.xml").fin
 # ROS executables: `ros2 run bha_ros <name>` finds them in lib/bha_ros (see setup.cfg).
 NODE_EXECUTABLES = [
     f"{name} = {PACKAGE}.nodes.{name}:main"
-    for name in ("simulator", "pressure_command", "controller", "recorder", "estimator", "viewer")
+    for name in ("simulator", "pressure_command", "controller", "recorder", "estimator", "viewer",
+                 "robotino_bridge")
 ] + [f"gateway_watchdog = {PACKAGE}.gateway_watchdog:main"]  # not a ROS node: the dead man's switch
 
 setup(

@@ -43,6 +43,9 @@ def register(subparsers) -> None:
     p.add_argument("--record", metavar="BAG", help="also record every topic under the namespace to BAG")
     p.add_argument("--view", action="store_true",
                    help="also start the viewer: Foxglove WebSocket on ws://127.0.0.1:8765 (see `bha view`)")
+    p.add_argument("--robotino-bridge", action="store_true",
+                   help="also start the robotino_bridge: the vendor's robotino_msgs interface on /bha_readings, "
+                        "/set_bha_pressures and /set_compressor_enabled (docs/ros.md)")
     p.add_argument("--log-dir", type=Path, help="write each node's output to DIR/<node>.log")
     add_bus_options(p)
     p.set_defaults(handler=_bringup)
@@ -59,7 +62,8 @@ def _bringup(args) -> int:
                            controller=not args.no_controller, record=args.record or "",
                            feedback=args.tip_pose or "estimate", can_config=args.can_config or "",
                            interface=args.interface or "", channel=args.channel or "", virtual_arm_bus=bus_url,
-                           watchdog_port=free_udp_port() if args.backend == "can" else 0, view=args.view)
+                           watchdog_port=free_udp_port() if args.backend == "can" else 0, view=args.view,
+                           robotino_bridge=args.robotino_bridge)
     if not bus_url:
         return _run_suite(options, args.log_dir)
     from bha_ros.can.virtual_arm import running_bus_server

@@ -42,6 +42,8 @@ class SuiteOptions:
             time); the recorder keeps the wall clock for its receive times.
         view: also start the viewer (a Foxglove WebSocket server on the suite's topics,
             127.0.0.1:8765 by its params file; `bha view` starts one on its own).
+        robotino_bridge: also start the robotino_bridge, the vendor's interface
+            (robotino_msgs on /bha_readings, /set_bha_pressures, /set_compressor_enabled).
         overrides: per executable, parameters over the table's (a scenario's tuning); they
             may not change what the table decides (backend, model, topics).
     """
@@ -59,6 +61,7 @@ class SuiteOptions:
     watchdog_port: int = 0
     sim_time: bool = False
     view: bool = False
+    robotino_bridge: bool = False
     overrides: Mapping[str, Mapping[str, object]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -131,11 +134,13 @@ class NodeSpec:
         return f"config/{self.executable}.yaml"
 
 
-EXECUTABLES = ("simulator", "gateway_watchdog", "pressure_command", "estimator", "controller", "recorder", "viewer")
+EXECUTABLES = ("simulator", "gateway_watchdog", "pressure_command", "estimator", "controller", "robotino_bridge",
+               "recorder", "viewer")
 # What the table sets from the options: a scenario's overrides may not replace these.
 _DECIDED = {"simulator": ("model", "can_terminal"), "gateway_watchdog": ("port", "interface", "channel", "can_config"),
             "pressure_command": ("backend", "interface", "channel", "can_config", "watchdog_port"),
-            "estimator": ("pressure_topic",), "controller": ("feedback",), "recorder": ("output",), "viewer": ()}
+            "estimator": ("pressure_topic",), "controller": ("feedback",),
+            "robotino_bridge": ("backend", "pressure_topic"), "recorder": ("output",), "viewer": ()}
 
 
 def suite_table(options: SuiteOptions) -> list[NodeSpec]:
@@ -161,12 +166,14 @@ def suite_table(options: SuiteOptions) -> list[NodeSpec]:
         if o.virtual_arm_bus:
             gateway["autostart"] = True  # a simulation: no manual activation step
     nodes.append(NodeSpec("pressure_command", gateway))
+    # The estimator and the bridge read the measured pressures: in simulation the
+    # terminal-like read-back, over CAN the gateway's read-back (as on hardware).
+    pressures = "pressure_readback" if o.backend == "sim" else "pressure"
     if o.runs_controller:
-        # The estimator works from the pots and the measured pressures: in simulation the
-        # terminal-like read-back, over CAN the gateway's read-back (as on hardware).
-        pressures = "pressure_readback" if o.backend == "sim" else "pressure"
         nodes.append(NodeSpec("estimator", {"pressure_topic": pressures, **clock}))
         nodes.append(NodeSpec("controller", {"model": "full", "feedback": o.feedback, **clock}))
+    if o.robotino_bridge:
+        nodes.append(NodeSpec("robotino_bridge", {"backend": o.backend, "pressure_topic": pressures, **clock}))
     if o.record:
         nodes.append(NodeSpec("recorder", {"output": o.record}))
     if o.view:

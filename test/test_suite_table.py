@@ -20,8 +20,10 @@ CASES = [
     SuiteOptions(),
     SuiteOptions(model="paper"),
     SuiteOptions(record="out/bag", feedback="truth", namespace="arm2", view=True),
+    SuiteOptions(robotino_bridge=True),
     SuiteOptions(backend="can", interface="pcan", channel="PCAN_USBBUS1", feedback="/mocap/tip", watchdog_port=5001),
-    SuiteOptions(backend="can", controller=False, can_config="/etc/bha/can.yaml", record="b", watchdog_port=5002),
+    SuiteOptions(backend="can", controller=False, can_config="/etc/bha/can.yaml", record="b", watchdog_port=5002,
+                 robotino_bridge=True),
 ]
 
 
@@ -54,7 +56,7 @@ def _from_launch(action) -> tuple:
 def _launch_arguments(o: SuiteOptions) -> dict[str, str]:
     return {"backend": o.backend, "model": o.model, "namespace": o.namespace, "controller": _text(o.controller),
             "record": o.record, "feedback": o.feedback, "can_config": o.can_config, "interface": o.interface,
-            "channel": o.channel, "view": _text(o.view), "rviz": "false"}
+            "channel": o.channel, "view": _text(o.view), "robotino_bridge": _text(o.robotino_bridge), "rviz": "false"}
 
 
 @pytest.mark.parametrize("options", CASES, ids=lambda o: f"{o.backend}-{o.model}-{o.feedback}")
@@ -106,6 +108,12 @@ def test_the_table_per_backend():
     viewed = suite_table(SuiteOptions(model="paper", view=True))
     assert [s.executable for s in viewed] == ["simulator", "pressure_command", "viewer"]
     assert Path(suite_nodes(SuiteOptions(view=True))[-1].ros_args[3]) == share_file("config/viewer.yaml")
+    # The vendor's interface: after the gateway and the controller, on the measured pressures of its backend.
+    bridged = {s.executable: s.parameters for s in suite_table(SuiteOptions(robotino_bridge=True, sim_time=True))}
+    assert list(bridged)[-1] == "robotino_bridge" and "robotino_bridge" not in sim
+    assert bridged["robotino_bridge"] == {"backend": "sim", "pressure_topic": "pressure_readback", "use_sim_time": True}
+    bridged_can = suite_table(SuiteOptions(backend="can", robotino_bridge=True, watchdog_port=5004))
+    assert bridged_can[-1].parameters == {"backend": "can", "pressure_topic": "pressure"}
 
 
 @pytest.mark.parametrize(("options", "message"), [
@@ -119,6 +127,8 @@ def test_the_table_per_backend():
     (dict(watchdog_port=5000), r"guards the CAN backend's terminal only"),
     (dict(overrides={"rviz": {}}), r"overrides for rviz: not a node of the suite"),
     (dict(overrides={"pressure_command": {"backend": "can"}}), r"pressure_command: backend: set by the suite"),
+    (dict(robotino_bridge=True, overrides={"robotino_bridge": {"backend": "can"}}),
+     r"robotino_bridge: backend: set by the suite"),
     (dict(feedback=""), r"feedback must be estimate, truth or a PoseStamped topic"),
 ])
 def test_options_that_do_not_go_together_are_refused(options, message):

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import importlib
 
-NODES = ("simulator", "pressure_command", "controller", "estimator", "recorder")
+NODES = ("simulator", "pressure_command", "controller", "estimator", "recorder", "robotino_bridge")
 
 
 def _fmt(value) -> str:
