@@ -28,7 +28,7 @@ APPLICATION = frozenset({
     "cli.py", "__main__.py", "subcommands", "cli_args.py",  # `bha`, its subcommands, their options
     "bringup.py", "demo.py", "excite.py",                   # processes, scenarios, excitation
     "gateway_watchdog.py",                                  # the executable of supervision/deadman.py
-    "ros_cli.py", "move_cli.py", "service_cli.py", "lifecycle_cli.py", "service_call.py",
+    "ros_cli.py", "move_cli.py", "end_effector_cli.py", "service_cli.py", "lifecycle_cli.py", "service_call.py",
 })
 LAYERS = ("foundation", "library", "nodes", "application")
 

@@ -9,7 +9,10 @@ the tip's recent path) and `/diagnostics`; private service
 `~/enable` (std_srvs/SetBool); action `move_tip` (bha_msgs/action/MoveTip). Targets are taken in the
 arm's base frame (<frame_prefix>base), in other frames only through tf2_ros where it is
 installed. The law is in bha_ros.control.tip_controller and the action's logic in
-bha_ros.control.move_tip; this node only wires them to topics. It reads the gateway's verdicts
+bha_ros.control.move_tip; this node only wires them to topics. Actions `gripper_cmd`
+(control_msgs/action/GripperCommand) and `rotate` (bha_msgs/action/Rotate): the end effector's
+goals (bha_ros.nodes.end_effector_server), whose held channels it publishes as end-effector-only
+set-points (same source) every period, tip target or not. It reads the gateway's verdicts
 (`setpoint_status`): when another source takes the arm over it pauses (log, /diagnostics) until
 enabled again, then takes the arm back (bha_ros.command.ownership.YieldToOwner).
 """
@@ -30,6 +33,7 @@ from visualization_msgs.msg import MarkerArray
 
 from bha_msgs.msg import BellowsPressures, SetpointStatus
 from bha_ros.command.ownership import CONTROLLER, YieldToOwner
+from bha_ros.control.end_effector_goal import Settling
 from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.control.move_tip import MoveTipGoal
 from bha_ros.control.tip_controller import ESTIMATE_FILTER_S, ControllerGains, Feedforward, TipController
@@ -37,7 +41,9 @@ from bha_ros.errors import BhaError
 from bha_ros.frames import ArmFrames
 from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.build import MODEL_KINDS, build_model
+from bha_ros.model.end_effector import load_end_effector
 from bha_ros.names import DEFAULT_NAMESPACE
+from bha_ros.nodes.end_effector_server import EndEffectorServer, EndEffectorSettings
 from bha_ros.nodes.feedback import feedback_topic, position_of
 from bha_ros.nodes.move_tip_server import MoveTipServer
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
@@ -81,6 +87,12 @@ PARAMS = (
               minimum=0.0, maximum=60.0),
     ParamSpec("settle_timeout", 10.0, "move_tip is aborted if not settled this long after the move, s",
               minimum=0.1, maximum=600.0),
+    ParamSpec("gripper_tolerance", 1e-3, "gripper_cmd succeeds once the opening has stayed this close to the "
+              "command (settle_time), m", minimum=1e-5, maximum=0.05),
+    ParamSpec("rotation_tolerance", 0.0175, "rotate succeeds once the angle has stayed this close to the target "
+              "(settle_time), rad; a goal's own tolerance wins", minimum=1e-4, maximum=0.5),
+    ParamSpec("end_effector_timeout", 15.0, "gripper_cmd and rotate are aborted if neither reached nor (gripper) "
+              "stalled this long after the goal, s", minimum=0.5, maximum=600.0),
     ParamSpec("frame_prefix", "bha_", "Prefix of the arm's frames (as the simulator's): targets are in "
               "<prefix>base; read-only: the frames are fixed at start", read_only=True),
     ParamSpec("feedback", "estimate", "Measured tip: estimate (tip_estimate), truth (tip_pose, simulation) "
@@ -136,6 +148,7 @@ class ControllerNode(Node):
                                      qos)
         self.create_service(SetBool, "~/enable", self._on_enable)
         self._start_targets()
+        self._start_end_effector()
         self._start_tracking_markers()
         on_change(self, PARAMS, self.p, self._apply_parameters)
         self.create_timer(1.0 / self.p["rate"], self._control)
@@ -159,6 +172,37 @@ class ControllerNode(Node):
         self.move_tip = MoveTipServer(self, self.frames.to_base, self._ready_for_goal, self._solve_goal,
                                       self._begin_move, self.law.hold,
                                       lambda: (self.p["transition"], self.p["settle_time"], self.p["settle_timeout"]))
+
+    def _start_end_effector(self) -> None:
+        self.last_ee_update: Time | None = None
+        config = model_config_path(self.p["model"], self.p["model_config"])
+        try:
+            params = load_end_effector(config)
+        except BhaError as exc:
+            self.end_effector: EndEffectorServer | None = None
+            self.get_logger().warning(f"no end effector in {config} ({exc}): gripper_cmd and rotate not served")
+            return
+        self.end_effector = EndEffectorServer(self, params, self._ready_for_goal, lambda: EndEffectorSettings(
+            self.p["gripper_tolerance"], self.p["rotation_tolerance"],
+            Settling(settle_s=self.p["settle_time"], timeout_s=self.p["end_effector_timeout"])))
+
+    def _hold_end_effector(self, now: Time) -> None:
+        """Control thread: advance the end-effector goals and send the held channels."""
+        if self.end_effector is None:
+            return
+        dt = 1.0 / self.p["rate"] if self.last_ee_update is None else (now - self.last_ee_update).nanoseconds * 1e-9
+        self.last_ee_update = now
+        self.end_effector.step(min(dt, _MAX_PERIODS_PER_UPDATE / self.p["rate"]))
+        held = self.end_effector.setpoint()
+        if held:
+            self.pub.publish(BellowsPressures(header=Header(stamp=now.to_msg()), names=list(held),
+                                              pressures=[float(v) for v in held.values()], source=CONTROLLER,
+                                              take_over=self.owner.take_over))
+
+    def _stop_end_effector(self, why: str) -> None:
+        self.last_ee_update = None
+        if self.end_effector is not None:
+            self.end_effector.preempt(why)
 
     def _start_tracking_markers(self) -> None:
         self.target_m: np.ndarray | None = None
@@ -264,6 +308,12 @@ class ControllerNode(Node):
     def _control(self) -> None:
         self.move_tip.poll()
         now = self.get_clock().now()
+        if not self.enabled:
+            self._stop_end_effector("the controller was disabled")
+        elif self.owner.paused_by is not None:
+            self._stop_end_effector(f"paused: {self.owner.paused_by} took the arm over")
+        else:
+            self._hold_end_effector(now)
         if not self.enabled or self.law.ff is None:
             self.move_tip.preempt("the controller was disabled")
             return
@@ -293,6 +343,8 @@ class ControllerNode(Node):
 
     def close(self) -> None:
         self.move_tip.close()
+        if self.end_effector is not None:
+            self.end_effector.close()
 
     def _publish_diagnostics(self) -> None:
         self.warnings.flush()
