@@ -22,7 +22,7 @@ from bha_ros.processes import find_executable
 from ros_harness import NodeProcesses, Probe, node_env, shared_can_bus
 from waiting import wait_until
 
-EXECUTABLES = ("simulator", "pressure_command", "controller", "recorder", "estimator", "viewer")
+EXECUTABLES = ("simulator", "pressure_command", "controller", "recorder", "estimator", "viewer", "robotino_bridge")
 
 
 @pytest.mark.parametrize("name", EXECUTABLES)
@@ -46,6 +46,7 @@ def test_unknown_executable_is_a_clear_error():
     ("estimator", []),
     ("recorder", ["-p", "output:={tmp}/bag"]),
     ("viewer", ["-p", "port:=0"]),
+    ("robotino_bridge", []),
 ])
 def test_started_executable_comes_up_on_the_graph(name, args, ros_domain_id, tmp_path):
     nodes = NodeProcesses(ros_domain_id, tmp_path)
