@@ -51,13 +51,13 @@ def joint_state_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot,
                     rotation_opening: tuple[float, float] | None = None) -> JointState:
     """Bellows lengths as prismatic joint positions (m), so generic tools can plot them; with an
     end effector, the URDF's `rotation` (rad) and each finger's joint (half the opening, m)."""
-    msg = JointState(header=header, name=[f"{n}_length" for n in names],
-                     position=[float(v) for v in snap.bellows_lengths_m])
-    if rotation_opening is not None:
+    joint_names = [f"{n}_length" for n in names]
+    positions = [float(v) for v in snap.bellows_lengths_m]
+    if rotation_opening is not None:  # lists first: the message's position is an array('d'), which takes no list
         rotation, opening = rotation_opening
-        msg.name += [ROTATION_JOINT, *(finger_joint(side) for side, _ in FINGER_SIDES)]
-        msg.position += [float(rotation), *(0.5 * float(opening) for _ in FINGER_SIDES)]
-    return msg
+        joint_names += [ROTATION_JOINT, *(finger_joint(side) for side, _ in FINGER_SIDES)]
+        positions += [float(rotation), *(0.5 * float(opening) for _ in FINGER_SIDES)]
+    return JointState(header=header, name=joint_names, position=positions)
 
 
 def object_marker(header: Header, pose7: np.ndarray, width_m: float, held: bool) -> Marker:
