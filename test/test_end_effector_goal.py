@@ -58,12 +58,12 @@ def _run(goal, settling: Settling, stall_width_m: float | None = None, start_pa:
     state = at_rest(PARAMS, rotation_pa=start_pa if goal.channel == ROTATION else 0.0,
                     gripper_pa=start_pa if goal.channel == GRIPPER else 0.0)
     progress = JointProgress(goal, settling)
-    for _ in range(int(60 / DT)):
+    for reading in range(int(60 / DT)):
         rot = goal.pressure_pa if goal.channel == ROTATION else 0.0
         grip = goal.pressure_pa if goal.channel == GRIPPER else 0.0
         state = step(PARAMS, state, rot, grip, DT, stall_width_m)
         position = state.gripper_position_m if goal.channel == GRIPPER else state.angle_rad
-        outcome = progress.step(DT, position, goal.pressure_pa)
+        outcome = progress.step(DT, position, goal.pressure_pa, reading)
         if outcome is not None:
             return outcome
     raise AssertionError("the goal never ended")
@@ -86,10 +86,26 @@ def test_a_gripper_still_moving_towards_its_pressure_is_not_stalled():
     # The pressure has not reached its command (slewing): a slow opening is not an object.
     goal = gripper_goal(PARAMS, 0.0, 0.0)
     progress = JointProgress(goal, Settling(timeout_s=2.0))
-    outcomes = [progress.step(DT, 0.05, goal.pressure_pa / 2) for _ in range(int(1.9 / DT))]
+    outcomes = [progress.step(DT, 0.05, goal.pressure_pa / 2, i) for i in range(int(1.9 / DT))]
     assert not any(outcomes)
-    final = progress.step(0.2, 0.05, goal.pressure_pa / 2)
+    final = progress.step(0.2, 0.05, goal.pressure_pa / 2, 1000)
     assert final.status == ABORTED and "not reached within 2 s" in final.message and not final.stalled
+
+
+def test_a_slow_approach_is_not_a_stall_however_often_the_controller_looks():
+    # A slowed simulation: the controller steps 10 times per new reading of the opening; the
+    # free gripper's lag still closes by more than the band between 6 readings, so no stall.
+    goal = gripper_goal(PARAMS, 0.03, 0.0)
+    progress = JointProgress(goal, Settling(timeout_s=600.0))
+    state = at_rest(PARAMS)
+    outcome = None
+    for reading in range(2000):
+        state = step(PARAMS, state, 0.0, goal.pressure_pa, 0.05)  # a reading every 50 ms of the arm
+        for _ in range(10):
+            outcome = outcome or progress.step(DT, state.gripper_position_m, goal.pressure_pa, reading)
+        if outcome:
+            break
+    assert outcome is not None and (outcome.reached_goal, outcome.stalled) == (True, False), outcome
 
 
 def test_the_rotation_reaches_its_angle_and_reports_how_long_it_took():
@@ -104,7 +120,7 @@ def test_the_rotation_reaches_its_angle_and_reports_how_long_it_took():
 
 def test_a_goal_without_measurements_is_aborted_at_its_timeout():
     progress = JointProgress(rotation_goal(PARAMS, 0.5), Settling(timeout_s=1.0))
-    outcomes = [progress.step(DT, math.nan, math.nan) for _ in range(60)]
+    outcomes = [progress.step(DT, math.nan, math.nan, 0) for _ in range(60)]
     ended = [o for o in outcomes if o is not None]
     assert ended[0].status == ABORTED and ended[0].message == "no rotation measurement within 1 s"
     assert math.isnan(ended[0].position)

@@ -96,6 +96,7 @@ class EndEffectorServer:
         self._hold: dict[str, float] = {}  # channel -> held pressure, Pa
         self._jobs: dict[str, _Job] = {}  # channel -> its running goal
         self._measured = {"gripper_sensor": math.nan, GRIPPER: math.nan, ROTATION: math.nan}
+        self._readings = dict.fromkeys(self._measured, 0)  # readings of each so far
         self._pressure = {GRIPPER: math.nan, ROTATION: math.nan}
         self._executing = 0
         self._node = rclpy.create_node(f"{node.get_name()}_end_effector", namespace=node.get_namespace(),
@@ -122,21 +123,23 @@ class EndEffectorServer:
     # --- measurements (server thread) ---------------------------------------------------------
     def _on_board(self, msg: BoardSensors) -> None:
         self._measured["gripper_sensor"] = float(msg.gripper_opening)
+        self._readings["gripper_sensor"] += 1
 
     def _on_arm_state(self, msg: ArmState) -> None:
         for name, position in zip(msg.joint_names, msg.joint_positions):
             if name in (GRIPPER, ROTATION):
                 self._measured[name] = float(position)
+                self._readings[name] += 1
 
     def _on_pressure(self, msg: BellowsPressures) -> None:
         for name, value in zip(msg.names, msg.pressures):
             if name in self._pressure:
                 self._pressure[name] = float(value)
 
-    def _position(self, channel: str) -> float:
-        if channel == GRIPPER and math.isfinite(self._measured["gripper_sensor"]):
-            return self._measured["gripper_sensor"]
-        return self._measured[channel]
+    def _position(self, channel: str) -> tuple[float, int]:
+        """The channel's newest measured position and its reading index."""
+        source = "gripper_sensor" if channel == GRIPPER and self._readings["gripper_sensor"] else channel
+        return self._measured[source], self._readings[source]
 
     # --- goals (server thread) ----------------------------------------------------------------
     def _spin(self) -> None:
@@ -176,7 +179,7 @@ class EndEffectorServer:
                 goal = check()
             except BhaError as exc:
                 self._log.warning(f"{channel} goal aborted: {exc}")
-                done.set_result(JointOutcome(ABORTED, self._position(channel), False, False, 0.0, str(exc)))
+                done.set_result(JointOutcome(ABORTED, self._position(channel)[0], False, False, 0.0, str(exc)))
             else:
                 with self._lock:
                     self._end_locked(channel, ABORTED, "preempted by a newer goal")
@@ -218,7 +221,8 @@ class EndEffectorServer:
                         self._hold[channel] = min(max(held, 0.0), self.params.max_pressure_pa)
                     self._end_locked(channel, CANCELED, "cancelled: holding where it is")
                     continue
-                outcome = job.progress.step(dt_s, self._position(channel), self._pressure[channel])
+                position, reading = self._position(channel)
+                outcome = job.progress.step(dt_s, position, self._pressure[channel], reading)
                 if outcome is not None:
                     del self._jobs[channel]
                     job.done.set_result(outcome)
