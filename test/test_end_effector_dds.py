@@ -107,3 +107,43 @@ def test_a_gripper_goal_out_of_range_sent_directly_is_aborted_and_changes_nothin
     r = result.result().result
     assert not r.reached_goal and not r.stalled and math.isnan(r.effort)
     assert r.position == pytest.approx(before, abs=1e-3)
+
+
+@pytest.fixture
+def graph_with_object(tmp_path, ros_domain_id):
+    """The arm at rest (vented) with a 30 mm wide, 100 g object at its gripper's tool centre."""
+    import numpy as np
+
+    from bha_ros.frames import EndEffectorGeometry, grasp_pose
+    from bha_ros.model.build import build_model
+    from bha_ros.model.end_effector import load_end_effector
+
+    model = build_model("config/arm.yaml")
+    plate = model.static(np.zeros(6)).plate_poses[-1]
+    centre = load_end_effector("config/arm.yaml").gripper_centre_m
+    at = grasp_pose(plate, EndEffectorGeometry(gripper_centre_m=centre), 0.0)[:3]
+    nodes = NodeProcesses(ros_domain_id, tmp_path)
+    nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true", "-p", "object.enabled:=true",
+              "-p", f"object.position:=[{at[0]:.6f}, {at[1]:.6f}, {at[2]:.6f}]", "-p", "object.width:=0.03",
+              "-p", "object.mass:=0.1")
+    nodes.run("pressure_command", "-p", "use_sim_time:=true")
+    nodes.run("controller", "-p", "use_sim_time:=true", "-p", "feedback:=truth")
+    probe = Probe(ros_domain_id)
+    probe.subscribe(ArmState, "/bha/arm_state", depth=20)
+    client = ActionClient(probe.node, GripperCommand, "/bha/gripper_cmd")
+    try:
+        wait_until(lambda: client.server_is_ready() and probe.messages("/bha/arm_state"), 120, "the suite up")
+        yield ros_domain_id, nodes, probe
+    finally:
+        probe.close()
+        for name in ("controller", "pressure_command", "simulator"):
+            assert nodes.stop_node(name) == 0, nodes.log(name)
+
+
+def test_closing_on_an_object_ends_stalled_at_its_width_and_holds_it(graph_with_object):
+    domain, nodes, probe = graph_with_object
+    run = _bha(domain, "gripper", "close")
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "succeeded: stalled, opening 3" in run.stdout, run.stdout
+    assert _joint(probe, "gripper") == pytest.approx(0.03, abs=1e-3)
+    wait_until(lambda: "object held (0.1 kg)" in nodes.log("simulator"), 10, "the simulator holding the object")
