@@ -4,6 +4,9 @@
     from rest, recorded and plotted (the seed's Fig. 4 and Fig. 5);
 (b) the `full` model steered by the controller through a short sequence of tip targets,
     with a lateral load step on the tip, recorded and plotted with the tracking error.
+(pick) the `full` model picks an object up and puts it down: above it, open, descend, close
+    (its 100 g become the tip's payload), lift, rotate, carry, place, release; the tip's
+    error per phase (summary.json) and a plot (pick_place.png). Run with `--only pick`.
 Each scenario starts simulator, pressure_command, (controller,) recorder as the installed
 executables, drives them from a small rclpy node here, stops them, then runs `bha plot`
 on the bag. Outputs under --out (default out/demo/). Exit status 1 if any step failed.
@@ -56,6 +59,7 @@ class _Driver:
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.state: Any = None  # the latest ArmState
+        self.samples: list[tuple[float, ...]] | None = None  # (t, tip xyz, gripper, rotation) once started
         self.pressure: np.ndarray | None = None
         self.node.create_subscription(ArmState, "arm_state", self._on_state, 10)
         self.node.create_subscription(BellowsPressures, "pressure", self._on_pressure, 10)
@@ -72,6 +76,11 @@ class _Driver:
 
     def _on_state(self, msg) -> None:
         self.state = msg
+        if self.samples is not None:
+            p = msg.tip_pose.position
+            joints = dict(zip(msg.joint_names, msg.joint_positions))
+            self.samples.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, p.x, p.y, p.z,
+                                 joints.get("gripper", np.nan), joints.get("rotation", np.nan)))
 
     def _on_pressure(self, msg) -> None:
         self.pressure = np.array(msg.pressures)
@@ -143,6 +152,63 @@ class _Driver:
         msg.header.stamp = self.state.header.stamp
         msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(v) for v in force_n)
         self.wrench.publish(msg)
+
+    def move_tip(self, target_m: np.ndarray, tolerance_m: float, timeout_s: float = 120.0) -> dict:
+        """Move the tip with the controller's MoveTip action (its inverse statics off the control
+        thread: a streamed target's solve there can outlast the gateway's watchdog) and wait
+        until it has settled or been aborted."""
+        from action_msgs.msg import GoalStatus
+        from rclpy.action import ActionClient
+
+        from bha_msgs.action import MoveTip
+
+        action: ActionClient[Any, Any, Any] = ActionClient(self.node, MoveTip, "move_tip")
+        goal = MoveTip.Goal(tolerance=float(tolerance_m))
+        goal.target.header.frame_id = "bha_base"
+        goal.target.point.x, goal.target.point.y, goal.target.point.z = (float(v) for v in target_m)
+        r = self._run_goal(action, goal, "move_tip", timeout_s)
+        return {"succeeded": r.status == GoalStatus.STATUS_SUCCEEDED, "error_mm": round(r.result.error * 1e3, 2),
+                "message": r.result.message}
+
+    def _run_goal(self, action, goal, what: str, timeout_s: float) -> Any:
+        self.spin_until(action.server_is_ready, 30.0, f"the controller's {what} action")
+        sent = action.send_goal_async(goal)
+        self.spin_until(sent.done, 30.0, f"the {what} goal's acceptance")
+        handle = sent.result()
+        if handle is None or not handle.accepted:
+            raise BhaError(f"demo: the controller did not accept the {what} goal")
+        result = handle.get_result_async()
+        self.spin_until(result.done, timeout_s, f"the {what} goal's result")
+        r = result.result()
+        action.destroy()
+        if r is None:
+            raise BhaError(f"demo: the {what} goal gave no result")
+        return r
+
+    def end_effector_goal(self, channel: str, value: float, timeout_s: float = 120.0) -> dict:
+        """Send the controller a gripper (opening m) or rotation (rad) goal and wait for its result."""
+        from action_msgs.msg import GoalStatus
+        from control_msgs.action import GripperCommand
+        from rclpy.action import ActionClient
+
+        from bha_msgs.action import Rotate
+
+        goal: Any
+        if channel == "gripper":
+            action: ActionClient[Any, Any, Any] = ActionClient(self.node, GripperCommand, "gripper_cmd")
+            goal = GripperCommand.Goal()
+            goal.command.position = float(value)
+        else:
+            action, goal = ActionClient(self.node, Rotate, "rotate"), Rotate.Goal(angle=float(value))
+        r = self._run_goal(action, goal, channel, timeout_s)
+        out = {"goal": round(float(value), 4), "succeeded": r.status == GoalStatus.STATUS_SUCCEEDED}
+        if channel == "gripper":
+            out.update(position_m=round(r.result.position, 4), stalled=r.result.stalled,
+                       reached_goal=r.result.reached_goal)
+        else:
+            out.update(angle_rad=round(r.result.angle, 4), reached_goal=r.result.reached_goal,
+                       message=r.result.message)
+        return out
 
     def pause(self, paused: bool) -> None:
         client: Client[Any, Any] = self.node.create_client(self.types["SetBool"], "simulator/pause")
@@ -296,6 +362,82 @@ def _drive_full(out: Path, options: SuiteOptions, targets: list[np.ndarray]) -> 
     return errors
 
 
+# Scenario (pick): the pick and place points are the full model's tips at these pressures (bar,
+# s1_b1..s2_b3), approached and left 3 cm above (base z); the object turns by 45 deg on the way.
+_PICK_BAR = (0.5, 0.3, 0.3, 0.5, 0.3, 0.3)
+_PLACE_BAR = (0.3, 0.3, 0.5, 0.3, 0.3, 0.5)
+_LIFT_M = 0.03
+_TURN_RAD = 0.7854
+# The object: 100 g, 3 cm across the fingers, caught within 2 cm of the tool centre (the plate's
+# orientation at the pick point is the solver's: the tool centre, 11 cm beyond, may be off a little).
+_OBJECT = {"object.mass": 0.1, "object.width": 0.03, "object.capture_distance": 0.02}
+_PICK_MOVE_TOLERANCE_M = 2e-3  # each move's MoveTip goal: settled within this
+_PICK_HOLD_S = 2.0  # simulated s each phase is held after its goals ended, and judged against:
+_PICK_TOLERANCE_M = 5e-3
+
+
+def pick_options(bag: Path, object_m: np.ndarray) -> SuiteOptions:
+    """Scenario (pick)'s suite: `bha bringup`'s with the object in the scene, recorded, on
+    simulated time. The controller closes the loop on the true tip: the estimator's model
+    correction does not know the payload, and the figure asked for is the controller's."""
+    return SuiteOptions(namespace=NAMESPACE, record=str(bag), feedback="truth", sim_time=True, overrides={
+        "simulator": {"object.enabled": True, "object.position": [float(v) for v in object_m], **_OBJECT}})
+
+
+def scenario_pick(out: Path) -> dict:
+    """Pick the object up, turn it, put it down; the tip's error per phase with the payload."""
+    from bha_ros.analysis.pick_place import PhaseSpan, phase_figures, plot_pick_place
+    from bha_ros.control.model_adapter import ArmTipModel
+    from bha_ros.control.pick_place import plan_pick_place
+    from bha_ros.control.tip_controller import ControllerGains, TipController
+    from bha_ros.model.build import build_model
+    from bha_ros.model.end_effector import load_end_effector
+
+    config = share_file("config/arm.yaml")
+    model = build_model(config)
+    # The controller's law with its installed gains (config/controller.yaml = ControllerGains' defaults).
+    law = TipController(ArmTipModel(model), len(model.bellows_names), ControllerGains())
+    pick, place = (model.static(np.array(bar) * 1e5).tip_position_m.copy() for bar in (_PICK_BAR, _PLACE_BAR))
+    plan = plan_pick_place(law, model, load_end_effector(config), pick, place, _LIFT_M, _TURN_RAD)
+    _say(f"(pick) object at {np.round(plan.object_m * 1e3).astype(int).tolist()} mm")
+    bag = out / "bag"
+    spans: list[PhaseSpan] = []
+    goals: dict[str, dict] = {}
+    with _running(out, pick_options(bag, plan.object_m), ["arm_state", "tip_pose", "tip_target"], "target") as driver:
+        driver.samples = []
+        sent = None
+        for phase in plan.phases:
+            start = driver.sim_time()
+            if sent is None or not np.array_equal(sent, phase.tip_m):
+                goals[f"{phase.name} move"] = driver.move_tip(phase.tip_m, _PICK_MOVE_TOLERANCE_M)
+                sent = phase.tip_m
+            if phase.gripper_m is not None:
+                goals[phase.name] = driver.end_effector_goal("gripper", phase.gripper_m)
+            if phase.rotation_rad is not None:
+                goals[phase.name] = driver.end_effector_goal("rotation", phase.rotation_rad)
+            driver.hold(_PICK_HOLD_S)
+            spans.append(PhaseSpan(phase.name, start, driver.sim_time(), phase.tip_m))
+            error_mm = np.linalg.norm(np.array(driver.samples[-1][1:4]) - phase.tip_m) * 1e3
+            _say(f"(pick) {phase.name}: error {error_mm:.2f} mm after the hold, "
+                 + ", ".join(f"{k}: {v}" for k, v in goals.items() if k.split()[0] == phase.name))
+        samples = np.array(driver.samples)
+    t, tip, gripper, rotation = samples[:, 0], samples[:, 1:4], samples[:, 4], samples[:, 5]
+    figures = phase_figures(t, tip, spans, _PICK_TOLERANCE_M, _PICK_HOLD_S)
+    for row in figures:
+        for key in (f"{row['phase']} move", row["phase"]):
+            if key in goals:
+                row["move" if key.endswith(" move") else "goal"] = goals[key]
+    plot_pick_place(t, tip, gripper, rotation, spans, _PICK_TOLERANCE_M, out / "pick_place.png")
+    summary = {"object_m": [round(float(v), 4) for v in plan.object_m], "object": _OBJECT,
+               "tolerance_mm": _PICK_TOLERANCE_M * 1e3, "phases": figures,
+               "all_within_tolerance": all(row["within_tolerance"] for row in figures),
+               "note": f"true tip (arm_state), judged over the {_PICK_HOLD_S:g} s each phase is held after its "
+                       "move (MoveTip, settled within 2 mm) and its gripper or rotation goal have ended"}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    _say(f"(pick) bag written: {bag}; pick_place.png and summary.json in {out}")
+    return summary
+
+
 def run(out: Path, scenarios: list[str], backend: str = "sim", real_time_factor: float = 1.0) -> int:
     if out.exists():
         shutil.rmtree(out)
@@ -303,7 +445,8 @@ def run(out: Path, scenarios: list[str], backend: str = "sim", real_time_factor:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     results = {}
     started = time.monotonic()
-    runners = {"paper": scenario_paper, "full": lambda o: scenario_full(o, backend, real_time_factor)}
+    runners = {"paper": scenario_paper, "full": lambda o: scenario_full(o, backend, real_time_factor),
+               "pick": scenario_pick}
     for name in scenarios:
         t0 = time.monotonic()
         results[name] = runners[name](out / name)
@@ -324,6 +467,10 @@ def _mm(values: list[float]) -> str:
 def headline(summary: dict) -> list[str]:
     """The figures of a `bha plot` summary worth reading at the end of a run, one a line,
     to their meaningful digits."""
+    if "phases" in summary:  # scenario pick's own summary
+        return [f"{row['phase']}: error {row['error_end_mm']:.2f} mm at the end, "
+                f"{'within' if row['within_tolerance'] else 'NOT within'} {summary['tolerance_mm']:g} mm"
+                for row in summary["phases"]]
     lines = [f"{summary['duration_s']:.3f} s recorded"]
     if summary.get("dominant_period_s") is not None:
         lines[0] += f", dominant period of the tip {summary['dominant_period_s']:.3f} s (free vibration)"
@@ -347,7 +494,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("demo", help="the main job: both scenarios, bags and plots under out/demo/",
                               description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory (replaced)")
-    p.add_argument("--only", choices=("paper", "full"), help="run one scenario only")
+    p.add_argument("--only", choices=("paper", "full", "pick"),
+                   help="run one scenario only (pick: the pick and place, run only when asked for)")
     p.add_argument("--backend", choices=("sim", "can"), default="sim",
                    help="scenario (b) through the simulator topic (sim) or over a loopback CAN bus to the "
                         "virtual arm (can; scenario (a) is always sim)")
