@@ -46,5 +46,10 @@ numerics:
   mass_matrix: consistent     # consistent: frequencies converge as h^4; lumped: the seed's
   time_step: {value: 0.01, unit: s, source: "choice: 100 Hz simulator; see docs/performance.md"}
   hht_alpha: {value: -0.3, unit: "1", source: "choice: numerical damping of the highest modes (spectral radius 0.54 at infinity); keeps violent transients (instant 1.5 bar steps) stable"}
+  # hht: one HHT-alpha step per time_step (substeps only where Newton fails); adaptive: HHT-alpha
+  # substeps within each time_step, their lengths chosen by a local error estimate
+  # (docs/validation.md, "Error-controlled time stepping"); the simulator publishes on its period either way
+  integrator: hht
+  error_tolerance: {value: 0.0003, unit: m, source: "choice: adaptive's local error per substep; more accurate than the hht step at 10 ms and cheaper, see docs/validation.md"}
 
 pressure_max: {value: 150000.0, unit: Pa, source: "vendor software's max_pressure, 1.5 bar gauge"}

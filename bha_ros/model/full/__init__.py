@@ -21,13 +21,15 @@ __all__ = ["ConvergenceError", "FullArmModel", "FullParams", "from_config", "par
 def from_config(root: Section, *, gravity: bool | None = None, elements_per_bellows: int | None = None,
                 dt_s: float | None = None, mass: str | None = None, pressure_pa: float | None = None,
                 flow_velocity_m_s: float | Sequence[float] | None = None,
-                scale: Mapping[str, float] | None = None) -> FullArmModel:
+                scale: Mapping[str, float] | None = None, integrator: str | None = None,
+                error_tolerance_m: float | None = None) -> FullArmModel:
     """Build the `full` model from a config's root section.
 
     Overrides (None keeps the config's value): gravity (False switches it off),
     elements_per_bellows, dt_s, flow_velocity_m_s (one value for all six bellows or six
     values), scale (factors for FullParams.scaled, e.g. {"axial_stiffness": 1.2}), mass
-    ("lumped" or "consistent"). pressure_pa is refused: this model takes its six pressures
+    ("lumped" or "consistent"), integrator ("hht" or "adaptive") and its error_tolerance_m.
+    pressure_pa is refused: this model takes its six pressures
     with every solve.
 
     Raises:
@@ -44,6 +46,10 @@ def from_config(root: Section, *, gravity: bool | None = None, elements_per_bell
         changes["dt_s"] = float(dt_s)
     if mass is not None:
         changes["mass_matrix"] = mass
+    if integrator is not None:
+        changes["integrator"] = integrator
+    if error_tolerance_m is not None:
+        changes["error_tolerance_m"] = float(error_tolerance_m)
     if flow_velocity_m_s is not None:
         flow = [flow_velocity_m_s] * 6 if isinstance(flow_velocity_m_s, (int, float)) else list(flow_velocity_m_s)
         changes["flow_velocity_m_s"] = tuple(float(v) for v in flow)

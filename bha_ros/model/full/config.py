@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 
 from bha_ros.config_file import Section
-from bha_ros.model.full.params import MASS_MATRICES, FullParams
+from bha_ros.model.full.params import INTEGRATORS, MASS_MATRICES, FullParams
 
 
 def params_from_config(root: Section) -> FullParams:
@@ -62,6 +62,9 @@ def params_from_config(root: Section) -> FullParams:
     mass_matrix = num.string("mass_matrix", allowed=MASS_MATRICES)
     dt = num.quantity("time_step", "s", minimum=0.0, exclusive_minimum=True, maximum=0.1)
     alpha = num.quantity("hht_alpha", "1", minimum=-1.0 / 3.0, maximum=0.0)
+    integrator = num.string("integrator", allowed=INTEGRATORS, default="hht")
+    tolerance = num.quantity("error_tolerance", "m", minimum=0.0, exclusive_minimum=True, maximum=0.01,
+                             default=FullParams.error_tolerance_m)
     num.finish()
     p_max = root.quantity("pressure_max", "Pa", minimum=0.0, exclusive_minimum=True)
     root.finish()
@@ -94,4 +97,6 @@ def params_from_config(root: Section) -> FullParams:
         dt_s=dt,
         hht_alpha=alpha,
         max_pressure_pa=p_max,
+        integrator=integrator,
+        error_tolerance_m=float(tolerance),
     )

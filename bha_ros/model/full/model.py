@@ -2,7 +2,8 @@
 
 Pressure acts on each bellows through an active (rest-length) strain from its elongation
 law and through the seed paper's stiffening tension; statics by safeguarded Newton with
-adaptive load stepping, warm-started from the last equilibrium; dynamics by HHT-alpha.
+adaptive load stepping, warm-started from the last equilibrium; dynamics by HHT-alpha, one step per dt_s or
+error-controlled substeps (params.integrator).
 Frames: base frame with z along the undeformed arm; outputs are in the base frame.
 
 State bounds (a step or static solve beyond them raises health.NumericalFault and keeps the
@@ -26,7 +27,7 @@ import scipy.linalg as sla
 
 from bha_ros.errors import BhaError
 from bha_ros.model import health
-from bha_ros.model.full import kernel
+from bha_ros.model.full import adaptive, kernel
 from bha_ros.model.full.corotational import ElementMaterial, element_backbone
 from bha_ros.model.full.dynamics import (
     NO_TANGENT,
@@ -51,6 +52,10 @@ from bha_ros.snapshot import ArmSnapshot
 
 _MIN_LOAD_STEP = 1.0 / 256.0
 _MAX_SUBSTEPS = 8
+# adaptive integrator: shortest substep (of dt_s; a step needing shorter ones goes the
+# safeguarded way) and the largest growth of a substep over the one before
+_MIN_SUBSTEP = 1.0 / 64.0
+_SUBSTEP_GROWTH = 2.0
 _BACKBONE_SAMPLES = 4  # points per element for the arc fit
 # State bounds (see the module docstring)
 STRAIN_RANGE = (-0.8, 3.0)
@@ -151,6 +156,11 @@ class FullArmModel:
         self._time = 0.0
         self._dyn = DynamicState(x, q, zero.copy(), zero.copy(), zero.copy(), self.structure.to_band(k))
         self._k_before = NO_TANGENT  # the tangent of the state one step before _dyn (kernel.hht_step)
+        self._adaptive = params.integrator == "adaptive"
+        self._control = adaptive.ErrorControl(tolerance=params.error_tolerance_m, min_fraction=_MIN_SUBSTEP,
+                                              growth=_SUBSTEP_GROWTH)
+        self._h_prev = self._h_next = 0.0  # adaptive: the last substep's length (of k_before), the next one's, s
+        self.substeps = 0  # internal (sub)steps taken since the model was built (for benchmarks)
         self._dyn_p, self._dyn_w = np.zeros(6), np.zeros(6)
         self._compiled_args: _CompiledArgs | None = None  # built on the first compiled step
 
@@ -296,6 +306,7 @@ class FullArmModel:
         r0 = self._evaluate(p, np.zeros(6), 1.0)(eq.x, eq.q, False)[1]
         zero = np.zeros(self.structure.ndof)
         self._k_before = NO_TANGENT
+        self._h_prev = self._h_next = 0.0
         self._dyn = DynamicState(eq.x, eq.q, zero.copy(), zero.copy(), r0,
                                  self.structure.to_band(self._eq_stiffness()))
         self._dyn_p, self._dyn_w = p.copy(), np.zeros(6)
@@ -304,7 +315,9 @@ class FullArmModel:
 
     def step(self, pressures_pa: np.ndarray, tip_wrench: np.ndarray | None = None) -> ArmSnapshot:
         """Advance by dt_s; pressures and wrench ramp linearly over the step from their
-        previous values. A step whose Newton fails is split into up to 8 substeps.
+        previous values. The `hht` integrator takes one step (split into up to 8 substeps
+        where its Newton fails); `adaptive` takes the substeps its error control chooses
+        (bha_ros/model/full/adaptive.py; the 8 substeps where even the shortest fails).
 
         Raises:
             ConvergenceError: even the substeps failed (names the time and pressures).
@@ -330,7 +343,11 @@ class FullArmModel:
         Raises:
             ConvergenceError, NumericalFault: as `step` (the state is then unchanged).
         """
-        if self.structure.compiled:
+        if self.structure.compiled and self._adaptive:
+            snap = self._adaptive_step(p, w)
+            if snap is not None:
+                return snap
+        elif self.structure.compiled:
             for k_before in tries:
                 snap = self._compiled_step(p, w, k_before)
                 if snap is not None:
@@ -338,6 +355,8 @@ class FullArmModel:
         state, pieces = self._safeguarded_step(p, w)
         arrays = self._checked_arrays(lambda: self._step_name(p), state.x, state.q, state.v)
         self._commit_step(state, p, w, extrapolate=pieces == 1)
+        self._h_prev, self._h_next = self.dt_s, self.dt_s / pieces
+        self.substeps += pieces
         return self._snapshot(state.x, state.q, p, state.v, self._time, {}, arcs=False, arrays=arrays)
 
     def _compiled_step(self, p: np.ndarray, w: np.ndarray, k_before: np.ndarray) -> ArmSnapshot | None:
@@ -359,6 +378,35 @@ class FullArmModel:
         if not self._settle(outcome, p, (state.x, state.q, state.v), extremes):
             return None
         self._commit_step(state, p, w, extrapolate=True)
+        self.substeps += 1
+        return self._snapshot(state.x, state.q, p, state.v, self._time, {}, arcs=False, arrays=(nodes, lengths, poses),
+                              tip_rotvec=rotvec)
+
+    def _adaptive_step(self, p: np.ndarray, w: np.ndarray) -> ArmSnapshot | None:
+        """The step as one call of adaptive.step_and_snapshot (error-controlled substeps,
+        the loads ramping from the last step's to p, w; state extremes and snapshot arrays);
+        None if it needed a substep shorter than _MIN_SUBSTEP dt_s (the state is then
+        unchanged).
+
+        Raises:
+            NumericalFault: the new state is outside the bounds (the state is unchanged).
+        """
+        args = self._kernel_args()
+        args.external[self._tip_dof:self._tip_dof + 6] = w
+        start = np.zeros(self.structure.ndof)
+        start[self._tip_dof:self._tip_dof + 6] = self._dyn_w
+        ok, *end, k_prev, h_prev, h_next, substeps, _, extremes, nodes, lengths, poses, rotvec = \
+            adaptive.step_and_snapshot(tuple(self._dyn), self._k_before, self._h_prev, self._h_next, args.inertia,
+                                       args.mesh, args.material, args.law, self._dyn_p, p, self.gravity_base, start,
+                                       args.external, args.settings, tuple(self._control), args.shown)
+        state = DynamicState(*end)
+        outcome = (Outcome.NOT_CONVERGED if not ok else
+                   Outcome.DONE if _within_bounds(extremes, self._bounds) else Outcome.OUT_OF_BOUNDS)
+        if not self._settle(outcome, p, (state.x, state.q, state.v), extremes):
+            return None
+        self._commit_step(state, p, w, extrapolate=False)
+        self._k_before, self._h_prev, self._h_next = k_prev, h_prev, h_next
+        self.substeps += substeps
         return self._snapshot(state.x, state.q, p, state.v, self._time, {}, arcs=False, arrays=(nodes, lengths, poses),
                               tip_rotvec=rotvec)
 
@@ -450,12 +498,13 @@ class FullArmModel:
         first = 0
         while first < steps:
             done, tries = first, self._compiled_tries()
-            if st.compiled:
+            if st.compiled and not self._adaptive:  # adaptive: each step by _step, as `step` takes it
                 arm = (st.kernel_inertia, st.kernel_mesh, self.step_loads(p[first], w), self._settings(self.dt_s),
                        self._law, self._bounds)
                 done, why, state, k_before, rejected = kernel.run_steps(self._dyn, self._k_before, arm, p, first,
                                                                         record)
                 if done > first:
+                    self.substeps += done - first
                     self._dyn, self._k_before = DynamicState(*state), k_before
                     self._dyn_p, self._dyn_w = p[done - 1].copy(), w.copy()
                     self._time = float(out.time_s[done - 1])

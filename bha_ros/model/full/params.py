@@ -14,6 +14,9 @@ from dataclasses import dataclass, replace
 from bha_ros.errors import BhaError
 
 MASS_MATRICES = ("lumped", "consistent")
+# "hht": one HHT-alpha step per dt_s; "adaptive": HHT substeps under error control within
+# each dt_s (bha_ros/model/full/adaptive.py)
+INTEGRATORS = ("hht", "adaptive")
 
 # Names accepted by FullParams.scaled and the fields they multiply.
 SCALABLE = {
@@ -61,6 +64,8 @@ class FullParams:
     dt_s: float
     hht_alpha: float                           # HHT-alpha in [-1/3, 0]; 0 = trapezoidal rule
     max_pressure_pa: float
+    integrator: str = "hht"                    # one of INTEGRATORS
+    error_tolerance_m: float = 1e-5            # adaptive: local error per substep, m
 
     def __post_init__(self) -> None:
         if len(self.flow_velocity_m_s) != 6:
@@ -71,6 +76,10 @@ class FullParams:
             raise BhaError(f"mass matrix {self.mass_matrix!r} not allowed; allowed: {', '.join(MASS_MATRICES)}")
         if self.elements_per_bellows < 1:
             raise BhaError(f"elements per bellows {self.elements_per_bellows} not allowed: must be >= 1")
+        if self.integrator not in INTEGRATORS:
+            raise BhaError(f"integrator {self.integrator!r} not allowed; allowed: {', '.join(INTEGRATORS)}")
+        if not self.error_tolerance_m > 0:
+            raise BhaError(f"error tolerance {self.error_tolerance_m:g} m not allowed: must be > 0")
         if not self.dt_s > 0:
             raise BhaError(f"time step {self.dt_s:g} s not allowed: must be > 0")
 

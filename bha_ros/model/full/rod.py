@@ -11,8 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from bha_ros.model.full import adaptive
 from bha_ros.model.full.corotational import ElementMaterial
-from bha_ros.model.full.dynamics import DynamicState, StepLoads, hht_step
+from bha_ros.model.full.dynamics import NO_TANGENT, AxialLaw, DynamicState, StepLoads, hht_step, step_settings
 from bha_ros.model.full.newton import NewtonOptions, on_pair, solve
 from bha_ros.model.full.structure import Structure
 from bha_ros.model.full.topology import rod_structure
@@ -56,6 +57,12 @@ class ClampedRod:
         self.x, self.q = self.structure.reference()
         self._tip_dof = self.structure.ndof - 6
         self.state: DynamicState | None = None
+        self._wrench = np.zeros(6)  # the dead tip wrench of the last step
+        self._control = (NO_TANGENT, 0.0, 0.0)  # run_adaptive's (k_prev, h_prev, h_next), adaptive.adaptive_step
+        # material_at's law for a rod: one "bellows" of axial stiffness EA and no pressure area,
+        # so that adaptive_step's per-substep material is the rod's own
+        self._law = AxialLaw(ea0=np.full(6, ea), effective_area=0.0, stiffening_strain=0.0, stiffening_area=0.0,
+                             flow_tension=np.zeros(6), element_bellows=np.zeros(n, dtype=np.int64))
 
     def _evaluate(self, wrench: np.ndarray):
         st = self.structure
@@ -107,6 +114,8 @@ class ClampedRod:
         _, r, k = self._evaluate(r_zero)(self.x, self.q, True)
         z = np.zeros(self.structure.ndof)
         self.state = DynamicState(self.x, self.q, z.copy(), z.copy(), r, self.structure.to_band(k))
+        self._wrench = np.zeros(6)
+        self._control = (NO_TANGENT, 0.0, 0.0)
 
     def step(self, dt_s: float, tip_wrench: np.ndarray) -> np.ndarray:
         """One HHT-alpha step under a dead tip wrench; returns the tip position, m
@@ -120,4 +129,39 @@ class ClampedRod:
         self.state = hht_step(self.structure, self.state, dt_s, self.hht_alpha, self.rayleigh, loads,
                               self._force_scale(wrench), "rod time step", self.options)
         self.x, self.q = self.state.x, self.state.q
+        self._wrench = wrench
         return self.x[-1].copy()
+
+    def run_adaptive(self, duration_s: float, tip_wrench: np.ndarray, tolerance_m: float,
+                     capacity: int = 100_000) -> tuple[np.ndarray, np.ndarray]:
+        """Error-controlled HHT-alpha substeps (adaptive.adaptive_step, one compiled call)
+        over duration_s, the dead tip wrench ramping linearly from the last step's to
+        tip_wrench; the step length the control asks for is carried over to the next call.
+        Returns the end time of every substep (s, from the start of this call) and the tip
+        position there (m).
+
+        Raises:
+            RuntimeError: before start_dynamics, without the compiled kernels, with more
+                than `capacity` substeps, or if a substep fails even at 1e-6 duration_s
+                (the state is then where it stopped).
+        """
+        if self.state is None or not self.structure.compiled:
+            raise RuntimeError("ClampedRod.run_adaptive needs start_dynamics and the compiled kernels")
+        wrench = np.asarray(tip_wrench, dtype=float)
+        st, ndof = self.structure, self.structure.ndof
+        ext0, ext1 = np.zeros(ndof), np.zeros(ndof)
+        ext0[self._tip_dof:], ext1[self._tip_dof:] = self._wrench, wrench
+        settings = step_settings(duration_s, self.hht_alpha, self.rayleigh, self._force_scale(wrench), self.options)
+        control = adaptive.ErrorControl(tolerance=float(tolerance_m), min_fraction=1e-6, growth=2.0)
+        times, tips, filled = np.empty(capacity), np.empty((capacity, 3)), np.zeros(1, dtype=np.int64)
+        n_m = self.material
+        material = (n_m.l0, n_m.ei, n_m.gj, n_m.ea.copy(), n_m.eps_rest.copy(), n_m.n_stiff.copy())
+        ok, *end, k_prev, h_prev, h_next, _, _ = adaptive.adaptive_step(
+            tuple(self.state), *self._control, st.kernel_inertia, st.kernel_mesh, material, self._law, np.zeros(6),
+            np.zeros(6), self.gravity, ext0, ext1, settings, control, (st.x0.shape[0] - 1, 0.0, times, tips, filled))
+        self.state = DynamicState(*end)
+        self.x, self.q = self.state.x, self.state.q
+        if not ok or filled[0] >= capacity:
+            raise RuntimeError(f"rod adaptive run: {'no convergence' if not ok else 'more than capacity substeps'}")
+        self._wrench, self._control = wrench, (k_prev, h_prev, h_next)
+        return times[:filled[0]].copy(), tips[:filled[0]].copy()
