@@ -21,20 +21,24 @@ def _walk(steps: int, top_pa: float, scale_pa: float) -> np.ndarray:
     return np.clip(np.cumsum(RNG.normal(0.0, scale_pa, size=(steps, 6)), axis=0), 0.0, top_pa)
 
 
-@pytest.mark.parametrize("config, top", [("config/arm.yaml", 1.5e5), ("config/paper.yaml", 2000.0)])
-def test_run_and_advance_take_the_steps_step_takes(config, top):
+@pytest.mark.parametrize("config, top, overrides", [("config/arm.yaml", 1.5e5, {}),
+                                                    ("config/arm.yaml", 1.5e5, {"integrator": "adaptive"}),
+                                                    ("config/paper.yaml", 2000.0, {})])
+def test_run_and_advance_take_the_steps_step_takes(config, top, overrides):
+    """Bit-identical (1e-12 m, equal plate poses) for both integrators of the full model:
+    run takes adaptive steps through the same compiled call as step."""
     pressures = _walk(40, top, top / 20)
-    stepped = build_model(config)
+    stepped = build_model(config, **overrides)
     stepped.reset()
     snaps = [stepped.step(p) for p in pressures]
-    ran = build_model(config)
+    ran = build_model(config, **overrides)
     ran.reset()
     trajectory = ran.run(pressures)
     tips = np.array([s.tip_position_m for s in snaps])
     assert np.abs(trajectory.tip_position_m - tips).max() < 1e-12
     assert np.abs(trajectory.bellows_lengths_m - np.array([s.bellows_lengths_m for s in snaps])).max() < 1e-12
     assert np.allclose(trajectory.time_s, [s.time_s for s in snaps], rtol=0, atol=1e-12)
-    advanced = build_model(config)
+    advanced = build_model(config, **overrides)
     advanced.reset()
     last = advanced.advance(pressures)
     assert np.array_equal(last.plate_poses, snaps[-1].plate_poses)
