@@ -9,7 +9,11 @@ about 45 deg of static tip rotation; 1 s of undamped dynamics.
 2. Cost at equal accuracy: each solver at the coarsest mesh and largest step that keep its
    tip trajectory within 1 % (of the tip deflection amplitude) of its own converged
    reference; wall seconds per simulated second (the fastest of six timings of that
-   candidate), PyElastica's numba compile time apart.
+   candidate), PyElastica's numba compile time apart. The full model twice, in the same
+   run: its fixed step (`hht`, one Python call a step) and its error-controlled integrator
+   (`adaptive`: ClampedRod.run_adaptive, one compiled call for the ramp and one for the
+   rest, candidates by local error tolerance instead of step; its error taken at its own
+   substeps' ends, as every solver's at its own output times).
 
 PyElastica pitfalls handled (docs/validation.md, reference problems): its clamp acts at the middle of the first
 element, so the rod is built with length L 2n / (2n - 1) starting at -dl/2; it has shear
@@ -45,6 +49,7 @@ RADIUS = 0.005                                      # m, thin: Cosserat shear er
 RAMP_S = 1e-3
 DURATION_S = 1.0
 TOLERANCE = 0.01
+ADAPTIVE_ALPHA = -0.05  # a little numerical damping: the unresolved modes then stop driving the error control
 
 
 # ---- the full model's rod ----------------------------------------------------------------
@@ -63,6 +68,21 @@ def full_run(elements: int, dt: float, force: float, duration: float = DURATION_
         ramp = min(1.0, k * dt / RAMP_S)
         tips[k] = rod.step(dt, np.array([ramp * force, 0.0, 0.0, 0.0, 0.0, 0.0]))
     return np.arange(steps + 1) * dt, tips, time.perf_counter() - start
+
+
+def full_adaptive_run(elements: int, tolerance_m: float, force: float, duration: float = DURATION_S):
+    """As full_run, by error-controlled substeps of local error tolerance_m (m): the force
+    ramp as one span, the constant force as the other. Tip positions at t = 0 and every
+    substep's end, those times, and wall seconds."""
+    rod = ClampedRod(RodSpec(LENGTH, EI, MASS, elements=elements, consistent_mass=True), hht_alpha=ADAPTIVE_ALPHA)
+    rod.start_dynamics()
+    start_tip = rod.x[-1].copy()
+    wrench = np.array([force, 0.0, 0.0, 0.0, 0.0, 0.0])
+    start = time.perf_counter()
+    t1, x1 = rod.run_adaptive(RAMP_S, wrench, tolerance_m)
+    t2, x2 = rod.run_adaptive(duration - RAMP_S, wrench, tolerance_m)
+    wall = time.perf_counter() - start
+    return np.concatenate([[0.0], t1, RAMP_S + t2]), np.concatenate([[start_tip], x1, x2]), wall
 
 
 def full_static_tip_rotation(force: float, elements: int = 32) -> float:
@@ -128,10 +148,10 @@ def period_and_mean(times, x) -> tuple[float, float]:
     return period, float(x[whole].mean())
 
 
-def cheapest(run, meshes, steps, force, ref):
-    """For each mesh the largest step within TOLERANCE; the cheapest of those overall, its
-    cost then timed again as the fastest of BEST_REPEATS runs (a full-model candidate takes
-    about 10 ms, so one timing carries the machine's noise)."""
+def cheapest(run, meshes, steps, force, ref, knob="dt_s"):
+    """For each mesh the largest step (or other knob, coarse to fine) within TOLERANCE; the
+    cheapest of those overall, its cost then timed again as the fastest of BEST_REPEATS runs
+    (a full-model candidate takes about 10 ms, so one timing carries the machine's noise)."""
     tried, best = [], None
     candidates = bar(None, "elastica_compare: candidates", "run")
     for n in meshes:
@@ -139,14 +159,15 @@ def cheapest(run, meshes, steps, force, ref):
             times, tips, wall = run(n, dt, force)
             candidates.update(1)
             err = trajectory_error(times, tips, *ref)
-            tried.append({"elements": n, "dt_s": dt, "error": err, "wall_s_per_sim_s": wall / DURATION_S})
+            tried.append({"elements": n, knob: dt, "steps": len(times) - 1, "error": err,
+                          "wall_s_per_sim_s": wall / DURATION_S})
             if err <= TOLERANCE:
                 if best is None or wall < best["wall_s_per_sim_s"] * DURATION_S:
                     best = dict(tried[-1])
                 break
     candidates.close()
     if best is not None:
-        walls = [run(best["elements"], best["dt_s"], force)[2] for _ in range(BEST_REPEATS)]
+        walls = [run(best["elements"], best[knob], force)[2] for _ in range(BEST_REPEATS)]
         best["wall_s_per_sim_s"] = min(walls + [best["wall_s_per_sim_s"] * DURATION_S]) / DURATION_S
         best["timed_runs"] = BEST_REPEATS + 1
     return best, tried
@@ -194,6 +215,11 @@ def main(argv=None) -> dict:
     el_steps = [1e-3, 7e-4, 5e-4, 3.5e-4, 3e-4, 2.5e-4, 2.1e-4, 1.8e-4, 1.5e-4, 1.25e-4, 1.05e-4, 9e-5,
                 6e-5, 4e-5, 3e-5, 2e-5]
     full_best, full_tried = cheapest(full_run, full_meshes, full_steps, force, full_ref[:2])
+    adaptive_meshes = [3, 4, 6] if not args.quick else [3]
+    adaptive_tolerances = [1e-3, 5e-4, 3e-4, 2e-4, 1.5e-4, 1e-4, 7e-5, 5e-5, 3e-5, 2e-5, 1e-5]
+    full_adaptive_run(3, 1e-3, force)  # the compile of run_adaptive's kernels, apart
+    adaptive_best, adaptive_tried = cheapest(full_adaptive_run, adaptive_meshes, adaptive_tolerances, force,
+                                             full_ref[:2], knob="tolerance_m")
     per_radius = {}
     for radius in args.radii:
         def run(n, dt, f, radius=radius):
@@ -206,6 +232,8 @@ def main(argv=None) -> dict:
             "pyelastica": {"best": el_best, "reference_wall_s": el_ref[2], "tried": el_tried},
             "cost_ratio_pyelastica_over_full": (el_best["wall_s_per_sim_s"] / full_best["wall_s_per_sim_s"]
                                                 if full_best and el_best else None),
+            "cost_ratio_pyelastica_over_full_adaptive": (
+                el_best["wall_s_per_sim_s"] / adaptive_best["wall_s_per_sim_s"] if adaptive_best and el_best else None),
         }
     result = {
         "problem": {"EI_nm2": EI, "mass_per_length_kg_m": MASS, "length_m": LENGTH,
@@ -215,6 +243,7 @@ def main(argv=None) -> dict:
         "cost": {
             "force_n": force, "static_tip_rotation_deg": rotation,
             "full": {"best": full_best, "reference_wall_s": full_ref[2], "tried": full_tried},
+            "full_adaptive": {"best": adaptive_best, "hht_alpha": ADAPTIVE_ALPHA, "tried": adaptive_tried},
             "pyelastica_numba_compile_s": compile_s,
             "by_pyelastica_radius_m": per_radius,
         },

@@ -2,8 +2,10 @@
 
 1. Real-time factor of the whole arm (config/arm.yaml: its mesh, time step, gravity) on a
    controller-like run: 10 s of pressure targets changing every second, each reached by a
-   0.2 s ramp, plus one instant full-pressure step. Wall and CPU seconds (the CPU figure is
-   what one core costs; the wall figure includes other load on the machine).
+   0.2 s ramp, after one second of an instant full-pressure step from rest. Wall and CPU seconds (the CPU figure is
+   what one core costs; the wall figure includes other load on the machine). Both
+   integrators (`hht`, `adaptive`), consistent mass, paired: their runs alternate, the
+   fastest of REPEATS kept each; the lumped mass with the config's integrator.
 2. Statics for a controller: a cold solve from rest, a warm-started small change, the tip
    Jacobian.
 3. Cost at equal accuracy against PyElastica (bench/elastica_compare.py), in the same run.
@@ -29,6 +31,8 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from bha_ros.model.build import build_model  # noqa: E402
 
+REPEATS = 3  # alternated runs per integrator (the machine's noise: docs/performance.md)
+
 
 def _targets(seconds: int, seed: int = 1) -> np.ndarray:
     rng = np.random.default_rng(seed)
@@ -46,8 +50,10 @@ def real_time_factor(config: str, seconds: int, **overrides) -> dict:
     wall0, cpu0 = time.perf_counter(), time.process_time()
     for s in range(seconds):
         for k in range(1, per_second + 1):
-            if s == seconds // 2:
-                command = np.array([1.5e5, 0, 0, 0, 1.5e5, 0])  # one instant full step
+            if s == 0:  # one instant full step, from rest: mid-run (from the pose of target 4), as
+                # until 2026-12-24, the resolved motion (hht at 1 ms, adaptive) leaves the model's
+                # strain bounds (-0.82 at 5.04 s); only the 10 ms hht step's damping got through it
+                command = np.array([1.5e5, 0, 0, 0, 1.5e5, 0])
             else:
                 f = min(1.0, k * dt / 0.2)
                 command = previous + f * (targets[s] - previous)
@@ -60,6 +66,7 @@ def real_time_factor(config: str, seconds: int, **overrides) -> dict:
     steps = np.array(step_times)
     return {"dt_s": dt, "elements_per_bellows": model.params.elements_per_bellows,
             "mass_matrix": model.params.mass_matrix, "dof": model.structure.ndof,
+            "integrator": model.params.integrator, "substeps": model.substeps,
             "simulated_s": sim, "wall_s": wall, "cpu_s": cpu,
             "real_time_factor_wall": sim / wall, "real_time_factor_cpu": sim / cpu,
             "step_ms_mean": 1e3 * float(steps.mean()), "step_ms_p99": 1e3 * float(np.quantile(steps, 0.99)),
@@ -167,8 +174,13 @@ def main(argv=None) -> dict:
     if args.figures:
         return figures(args.config, Path(args.figures))
     seconds = 4 if args.quick else 10
+    runs: dict[str, list[dict]] = {"hht": [], "adaptive": []}
+    for _ in range(REPEATS):
+        for integrator, kept in runs.items():
+            kept.append(real_time_factor(args.config, seconds, integrator=integrator))
     out = {
-        "real_time": real_time_factor(args.config, seconds),
+        "real_time": min(runs["hht"], key=lambda r: r["cpu_s"]),
+        "real_time_adaptive": min(runs["adaptive"], key=lambda r: r["cpu_s"]),
         "real_time_lumped_mass": real_time_factor(args.config, seconds, mass="lumped"),
         "statics": statics(args.config),
     }

@@ -30,6 +30,9 @@ from bha_ros.model.full.structure import KernelInertia, KernelMesh
 _SAFETY = 0.9      # of the step length the error estimate asks for
 _SHRINK = 0.2      # smallest factor a rejected substep's length is cut by
 _ENDS = 1e-9       # relative: a remaining time this small is the step's end (rounding)
+# the largest growth of a substep over the one before: 2 rejected one substep in four on the
+# rod of bench/elastica_compare.py, 1.5 one in five at the same substeps
+GROWTH = 1.5
 
 
 class ErrorControl(NamedTuple):

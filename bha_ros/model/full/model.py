@@ -53,9 +53,8 @@ from bha_ros.snapshot import ArmSnapshot
 _MIN_LOAD_STEP = 1.0 / 256.0
 _MAX_SUBSTEPS = 8
 # adaptive integrator: shortest substep (of dt_s; a step needing shorter ones goes the
-# safeguarded way) and the largest growth of a substep over the one before
+# safeguarded way)
 _MIN_SUBSTEP = 1.0 / 64.0
-_SUBSTEP_GROWTH = 2.0
 _BACKBONE_SAMPLES = 4  # points per element for the arc fit
 # State bounds (see the module docstring)
 STRAIN_RANGE = (-0.8, 3.0)
@@ -158,7 +157,7 @@ class FullArmModel:
         self._k_before = NO_TANGENT  # the tangent of the state one step before _dyn (kernel.hht_step)
         self._adaptive = params.integrator == "adaptive"
         self._control = adaptive.ErrorControl(tolerance=params.error_tolerance_m, min_fraction=_MIN_SUBSTEP,
-                                              growth=_SUBSTEP_GROWTH)
+                                              growth=adaptive.GROWTH)
         self._h_prev = self._h_next = 0.0  # adaptive: the last substep's length (of k_before), the next one's, s
         self.substeps = 0  # internal (sub)steps taken since the model was built (for benchmarks)
         self._dyn_p, self._dyn_w = np.zeros(6), np.zeros(6)

@@ -152,7 +152,7 @@ class ClampedRod:
         ext0, ext1 = np.zeros(ndof), np.zeros(ndof)
         ext0[self._tip_dof:], ext1[self._tip_dof:] = self._wrench, wrench
         settings = step_settings(duration_s, self.hht_alpha, self.rayleigh, self._force_scale(wrench), self.options)
-        control = adaptive.ErrorControl(tolerance=float(tolerance_m), min_fraction=1e-6, growth=2.0)
+        control = adaptive.ErrorControl(tolerance=float(tolerance_m), min_fraction=1e-6, growth=adaptive.GROWTH)
         times, tips, filled = np.empty(capacity), np.empty((capacity, 3)), np.zeros(1, dtype=np.int64)
         n_m = self.material
         material = (n_m.l0, n_m.ei, n_m.gj, n_m.ea.copy(), n_m.eps_rest.copy(), n_m.n_stiff.copy())
