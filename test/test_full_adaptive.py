@@ -106,11 +106,13 @@ def _arm_run(model: FullArmModel, commands: np.ndarray, substeps: int = 1) -> np
     command ramped linearly over them (what one step of the coarse model sees)."""
     model.reset()
     prev, tips = np.zeros(6), []
-    for c in commands:
+    for k, c in enumerate(commands, start=1):
         for j in range(1, substeps + 1):
             snap = model.step(prev + j / substeps * (c - prev))
         prev = c
         tips.append(snap.tip_position_m)
+        # whatever its substeps, a step advances the model by its dt (the simulator's period)
+        assert snap.time_s == pytest.approx(k * substeps * model.dt_s, rel=1e-12)
     return np.array(tips)
 
 
