@@ -50,6 +50,6 @@ numerics:
   # substeps within each time_step, their lengths chosen by a local error estimate
   # (docs/validation.md, "Error-controlled time stepping"); the simulator publishes on its period either way
   integrator: hht
-  error_tolerance: {value: 0.0003, unit: m, source: "choice: adaptive's local error per substep; more accurate than the hht step at 10 ms and cheaper, see docs/validation.md"}
+  error_tolerance: {value: 0.001, unit: m, source: "choice: adaptive's local error per substep; on the instant 1.5 bar command about 12 times more accurate than the hht step at 10 ms, see docs/validation.md"}
 
 pressure_max: {value: 150000.0, unit: Pa, source: "vendor software's max_pressure, 1.5 bar gauge"}
