@@ -5,7 +5,7 @@ import math
 
 from bha_ros.config_file import Section
 from bha_ros.model.end_effector import end_effector_from_config
-from bha_ros.model.full.params import MASS_MATRICES, FullParams
+from bha_ros.model.full.params import INTEGRATORS, MASS_MATRICES, FullParams
 
 
 def params_from_config(root: Section) -> FullParams:
@@ -57,6 +57,9 @@ def params_from_config(root: Section) -> FullParams:
     mass_matrix = num.string("mass_matrix", allowed=MASS_MATRICES)
     dt = num.quantity("time_step", "s", minimum=0.0, exclusive_minimum=True, maximum=0.1)
     alpha = num.quantity("hht_alpha", "1", minimum=-1.0 / 3.0, maximum=0.0)
+    integrator = num.string("integrator", allowed=INTEGRATORS, default="hht")
+    tolerance = num.quantity("error_tolerance", "m", minimum=0.0, exclusive_minimum=True, maximum=0.01,
+                             default=FullParams.error_tolerance_m)
     num.finish()
     p_max = root.quantity("pressure_max", "Pa", minimum=0.0, exclusive_minimum=True)
     end_effector = end_effector_from_config(root, p_max)
@@ -88,4 +91,6 @@ def params_from_config(root: Section) -> FullParams:
         dt_s=dt,
         hht_alpha=alpha,
         max_pressure_pa=p_max,
+        integrator=integrator,
+        error_tolerance_m=float(tolerance),
     )
