@@ -29,8 +29,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bha_ros.learn.sensed_arm import ArmChain  # noqa: E402
 from bha_ros.learn.vector_env import ArmVectorEnv  # noqa: E402
+from bha_ros.sensed_arm import ArmChain  # noqa: E402
 
 GOAL_ARM_STEPS_PER_S = 20_000
 FILES = {"arm_config": ROOT / "config/arm.yaml", "pot_calibration": ROOT / "config/string_pots.yaml"}

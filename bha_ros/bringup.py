@@ -43,12 +43,21 @@ def register(subparsers) -> None:
     p.add_argument("--record", metavar="BAG", help="also record every topic under the namespace to BAG")
     p.add_argument("--view", action="store_true",
                    help="also start the viewer: Foxglove WebSocket on ws://127.0.0.1:8765 (see `bha view`)")
+    p.add_argument("--policy", type=Path, metavar="FILE",
+                   help="the controller runs this policy file (.npz, docs/learning.md) as its control law "
+                        "instead of the tip controller: same gateway, same ownership; targets on tip_target")
     p.add_argument("--log-dir", type=Path, help="write each node's output to DIR/<node>.log")
     add_bus_options(p)
     p.set_defaults(handler=_bringup)
 
 
 def _bringup(args) -> int:
+    policy = ""
+    if args.policy is not None:
+        from bha_ros.learn.policy import PolicyLaw, load_policy
+
+        PolicyLaw(load_policy(args.policy), "sensors")  # a wrong file is refused before anything starts
+        policy = str(args.policy.resolve())  # the nodes may run in another directory
     bus_url = ""
     if args.virtual_arm:
         from bha_ros.can.virtual_arm import free_loopback_port, loopback_bus_url
@@ -59,7 +68,8 @@ def _bringup(args) -> int:
                            controller=not args.no_controller, record=args.record or "",
                            feedback=args.tip_pose or "estimate", can_config=args.can_config or "",
                            interface=args.interface or "", channel=args.channel or "", virtual_arm_bus=bus_url,
-                           watchdog_port=free_udp_port() if args.backend == "can" else 0, view=args.view)
+                           watchdog_port=free_udp_port() if args.backend == "can" else 0, view=args.view,
+                           policy=policy)
     if not bus_url:
         return _run_suite(options, args.log_dir)
     from bha_ros.can.virtual_arm import running_bus_server

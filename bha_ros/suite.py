@@ -42,6 +42,8 @@ class SuiteOptions:
             time); the recorder keeps the wall clock for its receive times.
         view: also start the viewer (a Foxglove WebSocket server on the suite's topics,
             127.0.0.1:8765 by its params file; `bha view` starts one on its own).
+        policy: a policy file (bha_ros.learn.policy) the controller runs as its control law
+            instead of the tip controller; empty = the tip controller. Needs the controller.
         overrides: per executable, parameters over the table's (a scenario's tuning); they
             may not change what the table decides (backend, model, topics).
     """
@@ -59,6 +61,7 @@ class SuiteOptions:
     watchdog_port: int = 0
     sim_time: bool = False
     view: bool = False
+    policy: str = ""
     overrides: Mapping[str, Mapping[str, object]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -81,6 +84,9 @@ class SuiteOptions:
                            "watchdog on a UDP port 1..65535 of 127.0.0.1")
         if self.backend == "sim" and self.watchdog_port:
             raise BhaError("watchdog_port: the independent watchdog guards the CAN backend's terminal only")
+        if self.policy and not self.runs_controller:
+            raise BhaError("--policy runs on the controller: it needs the controller (not --no-controller, "
+                           "not --model paper)")
         unknown = sorted(set(self.overrides) - set(EXECUTABLES))
         if unknown:
             raise BhaError(f"overrides for {', '.join(unknown)}: not a node of the suite "
@@ -135,7 +141,8 @@ EXECUTABLES = ("simulator", "gateway_watchdog", "pressure_command", "estimator",
 # What the table sets from the options: a scenario's overrides may not replace these.
 _DECIDED = {"simulator": ("model", "can_terminal"), "gateway_watchdog": ("port", "interface", "channel", "can_config"),
             "pressure_command": ("backend", "interface", "channel", "can_config", "watchdog_port"),
-            "estimator": ("pressure_topic",), "controller": ("feedback",), "recorder": ("output",), "viewer": ()}
+            "estimator": ("pressure_topic",), "controller": ("feedback", "policy", "pressure_topic"),
+            "recorder": ("output",), "viewer": ()}
 
 
 def suite_table(options: SuiteOptions) -> list[NodeSpec]:
@@ -166,7 +173,10 @@ def suite_table(options: SuiteOptions) -> list[NodeSpec]:
         # terminal-like read-back, over CAN the gateway's read-back (as on hardware).
         pressures = "pressure_readback" if o.backend == "sim" else "pressure"
         nodes.append(NodeSpec("estimator", {"pressure_topic": pressures, **clock}))
-        nodes.append(NodeSpec("controller", {"model": "full", "feedback": o.feedback, **clock}))
+        controller: dict[str, object] = {"model": "full", "feedback": o.feedback, **clock}
+        if o.policy:
+            controller.update(policy=o.policy, pressure_topic=pressures)  # its observation's pressures
+        nodes.append(NodeSpec("controller", controller))
     if o.record:
         nodes.append(NodeSpec("recorder", {"output": o.record}))
     if o.view:

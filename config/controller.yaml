@@ -14,4 +14,6 @@
     reach_tolerance: 0.001     # m
     feedback_timeout: 0.5      # s
     feedback: estimate         # estimate (tip_estimate) | truth (tip_pose, simulation) | a PoseStamped topic
+    policy: ""                 # a policy file (.npz, docs/learning.md) as the control law instead; "" = the tip controller
+    pressure_topic: pressure_readback  # with a policy: its observation's pressures (pressure on the CAN backend)
     start_enabled: true

@@ -39,6 +39,8 @@ ARGUMENTS = {
     "channel": ("", "backend can: python-can channel (can0, PCAN_USBBUS1, ...); empty = from can_config"),
     "view": ("false", "also start the viewer: a Foxglove WebSocket server on ws://127.0.0.1:8765 (true | false; "
                       "no RViz needed)"),
+    "policy": ("", "a policy file (.npz, bha_ros.learn.policy) the controller runs as its control law instead of "
+                   "the tip controller; empty = the tip controller"),
     "rviz": ("false", "true: start rviz2 with rviz/bha.rviz, where rviz2 is installed"),
 }
 
@@ -61,7 +63,7 @@ def suite_options(context) -> SuiteOptions:
     arg = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     return SuiteOptions(backend=arg["backend"], model=arg["model"], namespace=arg["namespace"],
                         controller=_true(arg["controller"]), record=_bag(arg["record"]), feedback=arg["feedback"],
-                        view=_true(arg["view"]),
+                        view=_true(arg["view"]), policy=arg["policy"],
                         watchdog_port=free_udp_port() if arg["backend"] == "can" else 0,
                         **{name: arg[name] for name in CAN_ARGS})
 

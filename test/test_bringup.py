@@ -52,6 +52,15 @@ def test_bad_can_settings_file_is_refused_before_anything_starts(tmp_path, capsy
     assert str(bad) in err and "started" not in err
 
 
+def test_a_wrong_policy_file_is_refused_before_anything_starts(tmp_path, capsys):
+    assert bha(["bringup", "--policy", str(tmp_path / "missing.npz")]) == 2
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'missing.npz'}: no such file" in err and "started" not in err
+    (tmp_path / "text.npz").write_text("not a policy")
+    assert bha(["bringup", "--policy", str(tmp_path / "text.npz"), "--no-controller"]) == 2
+    assert "not an .npz policy file" in capsys.readouterr().err
+
+
 def test_virtual_arm_needs_the_can_backend(capsys):
     assert bha(["bringup", "--virtual-arm"]) == 2
     assert "--virtual-arm needs --backend can" in capsys.readouterr().err

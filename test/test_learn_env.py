@@ -32,7 +32,7 @@ def _field(obs: np.ndarray, name: str) -> np.ndarray:
     ("bha_ros/Reach-v0", {"action_unit": "pa", "observation": "truth", "randomise_spread": 0.1})])
 def test_gymnasium_checker_passes(env_id, options):
     # correction off: the checker's dozens of random steps would each pay its static solves
-    from bha_ros.learn.sensed_arm import ArmChain
+    from bha_ros.sensed_arm import ArmChain
     env = gymnasium.make(env_id, chain=ArmChain(estimator_correction=False), **FILES, **options)
     check_env(env.unwrapped, skip_render_check=True)
 

@@ -9,14 +9,14 @@ import pytest
 from bha_ros.learn import observation
 from bha_ros.learn.env import ArmEnv
 from bha_ros.learn.policy import FORMAT, MlpPolicy, PolicyFileError, PolicyLaw, load_policy, save_policy
-from bha_ros.learn.sensed_arm import ArmChain
+from bha_ros.learn.policy_inputs import PolicyInputs
+from bha_ros.learn.statics_fit import TARGET, fit_static_reach_policy
 from bha_ros.model.build import build_model
+from bha_ros.sensed_arm import ArmChain
 
 ARM = "config/arm.yaml"
 FILES = {"arm_config": ARM, "pot_calibration": "config/string_pots.yaml"}
 MAX_PA = 1.5e5
-TARGET = slice(15, 18)  # target_m in observation.FIELDS
-assert [name for name, _ in observation.FIELDS][3] == "target_m"
 
 
 def _random_policy(rng, hidden=8, source="truth", output="tanh") -> MlpPolicy:
@@ -91,26 +91,7 @@ def test_not_a_policy_file_and_the_wrong_observation_are_refused(tmp_path):
 
 
 def _fitted_reach_policy(samples: int, seed: int) -> MlpPolicy:
-    """An MLP from target to set-point: random tanh features of the target, the output layer
-    by least squares on the model's static tips at random pressures (0..1 bar), fitted in
-    the output tanh's argument (so the set-point stays inside 0..max)."""
-    model = build_model(ARM)
-    rng = np.random.default_rng(seed)
-    pressures = rng.uniform(0.0, 1.0e5, (samples, 6))
-    tips = np.array([model.static(p).tip_position_m for p in pressures])
-    mean = np.zeros(observation.SIZE)
-    std = np.ones(observation.SIZE)
-    mean[TARGET], std[TARGET] = tips.mean(axis=0), tips.std(axis=0)
-    hidden = 40
-    w0 = np.zeros((hidden, observation.SIZE))
-    w0[:, TARGET] = rng.normal(0.0, 0.7, (hidden, 3))
-    b0 = rng.normal(0.0, 0.5, hidden)
-    features = np.tanh(((tips - mean[TARGET]) / std[TARGET]) @ w0[:, TARGET].T + b0)
-    design = np.hstack([features, np.ones((samples, 1))])
-    actions = np.arctanh(np.clip(pressures / MAX_PA * 2.0 - 1.0, -0.97, 0.97))
-    solution, *_ = np.linalg.lstsq(design, actions, rcond=None)
-    return MlpPolicy((w0, solution[:-1].T.copy()), (b0, solution[-1].copy()), "tanh", "tanh",
-                     mean, std, "truth", "normalised", MAX_PA)
+    return fit_static_reach_policy(build_model(ARM), samples, seed, source="truth", max_pressure_pa=MAX_PA)
 
 
 def test_a_policy_fitted_on_the_model_reaches_targets_through_the_chain(tmp_path):
@@ -149,3 +130,41 @@ def test_the_fitted_policy_beats_a_policy_that_ignores_the_target():
             p = PolicyLaw(policy, "truth")(obs)
             errors[name].append(np.linalg.norm(model.static(p).tip_position_m - target))
     assert np.mean(errors["fitted"]) < 0.25 * np.mean(errors["blind"]), errors
+
+
+def test_the_control_period_round_trips_and_a_wrong_one_is_refused(tmp_path):
+    policy = replace(_random_policy(np.random.default_rng(3)), control_period_s=0.02)
+    save_policy(tmp_path / "p.npz", policy)
+    assert load_policy(tmp_path / "p.npz").control_period_s == 0.02
+    arrays = _arrays(policy)  # written without the optional array: the environments' 10 ms
+    np.savez(tmp_path / "old.npz", **arrays)
+    assert load_policy(tmp_path / "old.npz").control_period_s == 0.01
+    np.savez(tmp_path / "bad.npz", **arrays, control_period_s=np.array(0.0))
+    with pytest.raises(PolicyFileError, match=r"bad.npz: control_period_s = 0.0: must be finite, > 0 and <= 1 s"):
+        load_policy(tmp_path / "bad.npz")
+
+
+def test_a_nodes_inputs_give_the_environments_observation_and_set_point():
+    """PolicyInputs (what the controller node keeps of its topics) builds the observation the
+    policy was trained on: fed the sensed values of an environment's arm, it gives the
+    set-point the law gives on the environment's own observation, step after step."""
+    law = PolicyLaw(_random_policy(np.random.default_rng(4), source="sensors"), "sensors")
+    inputs = PolicyInputs(law, 6, max_age_s=0.5)
+    assert inputs.missing(0.0) == "no string_pots yet"
+    env = ArmEnv("reach", action_unit="pa", chain=ArmChain(estimator_correction=False), **FILES)
+    obs, _ = env.reset(seed=9)
+    target = obs[TARGET].astype(float)
+    for step in range(20):
+        r = env.episode.arm.reading()
+        now = step * 0.01
+        for name, value in (("string_pots", r.pot_lengths_m), ("pressures", r.readback_pa),
+                            ("tip", r.estimated_tip_m), ("target", target)):
+            inputs.offer(name, now, value)
+        assert inputs.missing(now) is None
+        expected = law(obs)
+        setpoint = inputs.setpoint()
+        np.testing.assert_allclose(setpoint, expected, rtol=1e-5, atol=1e-2)  # float32 observation
+        obs, *_ = env.step(setpoint.astype(np.float32))
+    assert inputs.missing(now + 0.6) == "string_pots 0.60 s old (> 0.5 s)"
+    inputs.reset()
+    np.testing.assert_array_equal(inputs.last_setpoint_pa, np.zeros(6))

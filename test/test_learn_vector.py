@@ -8,8 +8,8 @@ import pytest
 import bha_ros.learn  # noqa: F401  (registers the ids)
 from bha_ros.errors import BhaError
 from bha_ros.learn.env import ArmEnv
-from bha_ros.learn.sensed_arm import ArmChain
 from bha_ros.learn.vector_env import ArmVectorEnv
+from bha_ros.sensed_arm import ArmChain
 
 FILES = {"arm_config": "config/arm.yaml", "pot_calibration": "config/string_pots.yaml"}
 CHAIN = ArmChain(estimator_correction=False)

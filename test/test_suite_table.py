@@ -22,6 +22,8 @@ CASES = [
     SuiteOptions(record="out/bag", feedback="truth", namespace="arm2", view=True),
     SuiteOptions(backend="can", interface="pcan", channel="PCAN_USBBUS1", feedback="/mocap/tip", watchdog_port=5001),
     SuiteOptions(backend="can", controller=False, can_config="/etc/bha/can.yaml", record="b", watchdog_port=5002),
+    SuiteOptions(policy="/policies/reach.npz"),
+    SuiteOptions(backend="can", policy="/policies/reach.npz", watchdog_port=5004),
 ]
 
 
@@ -54,10 +56,11 @@ def _from_launch(action) -> tuple:
 def _launch_arguments(o: SuiteOptions) -> dict[str, str]:
     return {"backend": o.backend, "model": o.model, "namespace": o.namespace, "controller": _text(o.controller),
             "record": o.record, "feedback": o.feedback, "can_config": o.can_config, "interface": o.interface,
-            "channel": o.channel, "view": _text(o.view), "rviz": "false"}
+            "channel": o.channel, "view": _text(o.view), "policy": o.policy, "rviz": "false"}
 
 
-@pytest.mark.parametrize("options", CASES, ids=lambda o: f"{o.backend}-{o.model}-{o.feedback}")
+@pytest.mark.parametrize("options", CASES,
+                         ids=lambda o: f"{o.backend}-{o.model}-{o.feedback}{'-policy' if o.policy else ''}")
 def test_bringup_and_the_launch_file_start_the_same_graph(monkeypatch, options):
     launch = load_launch_file(monkeypatch)
     monkeypatch.setattr(launch, "free_udp_port", lambda: options.watchdog_port)  # bringup's pick, here
@@ -106,6 +109,12 @@ def test_the_table_per_backend():
     viewed = suite_table(SuiteOptions(model="paper", view=True))
     assert [s.executable for s in viewed] == ["simulator", "pressure_command", "viewer"]
     assert Path(suite_nodes(SuiteOptions(view=True))[-1].ros_args[3]) == share_file("config/viewer.yaml")
+    # A policy runs on the controller, its observation's pressures from where the estimator's come.
+    assert "policy" not in sim["controller"]
+    for backend, port, pressures in (("sim", 0, "pressure_readback"), ("can", 5005, "pressure")):
+        table = {s.executable: s.parameters for s in suite_table(SuiteOptions(backend=backend, policy="/p.npz",
+                                                                              watchdog_port=port))}
+        assert table["controller"]["policy"] == "/p.npz" and table["controller"]["pressure_topic"] == pressures
 
 
 @pytest.mark.parametrize(("options", "message"), [
@@ -120,6 +129,9 @@ def test_the_table_per_backend():
     (dict(overrides={"rviz": {}}), r"overrides for rviz: not a node of the suite"),
     (dict(overrides={"pressure_command": {"backend": "can"}}), r"pressure_command: backend: set by the suite"),
     (dict(feedback=""), r"feedback must be estimate, truth or a PoseStamped topic"),
+    (dict(policy="/p.npz", controller=False), r"--policy runs on the controller: it needs the controller"),
+    (dict(policy="/p.npz", model="paper"), r"--policy runs on the controller"),
+    (dict(overrides={"controller": {"policy": "/p.npz"}}), r"controller: policy: set by the suite"),
 ])
 def test_options_that_do_not_go_together_are_refused(options, message):
     with pytest.raises(BhaError, match=message):

@@ -5,12 +5,9 @@ one clock, so the control law can be tested deterministically with every delay t
 has and none that only this machine's load adds:
 
     controller (rate_hz, on the latest estimate, seen `estimate_latency_s` late)
-      -> gateway slew limiter (gateway_rate_hz)
-      -> valves (first-order lag + rate limit, every model step)
-      -> plant (full model, one step per dt)
-      -> pots (pot spec: rate, counts, noise) and pressure read-back (rate, mbar, delay)
-      -> estimator (pressure-aided length filter, model correction at the read-back,
-         constant curvature) -> controller.
+      -> the arm of bha_ros.sensed_arm: the gateway's check and slew limiter, valves, plant,
+         pots and pressure read-back, estimator (pressure-aided length filter, model
+         correction at the read-back, constant curvature) -> controller.
 
 The estimator's correction is solved at once when a read-back arrives (the node solves it
 in a worker thread, normally within one pot period); `estimate_latency_s` adds the computing
@@ -23,34 +20,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S, SlewLimiter
 from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.control.tip_controller import ESTIMATE_FILTER_S, ControllerGains, TipController
-from bha_ros.estimation.estimator import EstimatorConfig, PressureAidedFilter, estimate
-from bha_ros.estimation.model_correction import ModelCorrection, PlateCorrection
 from bha_ros.model.full.model import FullArmModel
 from bha_ros.model.interface import ArmModel
-from bha_ros.model.valves import ValveModel
-from bha_ros.sensors.pressure_readback import PressureReadback, PressureReadbackSpec
-from bha_ros.sensors.string_pots import PotCalibration, PotSensorSpec, StringPots
+from bha_ros.sensed_arm import ArmChain, SensedArm, steps_per_period
+from bha_ros.sensors.string_pots import PotCalibration
 
 
 @dataclass(frozen=True)
 class LoopTiming:
-    """Rates (Hz) and delays (s) in the loop; defaults are the nodes' and the sensors'."""
+    """The controller's rate (Hz), the estimate's extra latency (s), the feedback ("estimate",
+    or "truth": the plant's tip every controller period) and the arm's chain (gateway,
+    valves, sensors, estimator: rates and delays); defaults are the nodes' and the sensors'."""
 
     controller_rate_hz: float = 50.0
-    gateway_rate_hz: float = 100.0
-    slew_rate_pa_per_s: float = DEFAULT_SLEW_RATE_PA_PER_S
-    valve_time_constant_s: float = 0.05
-    valve_rate_limit_pa_per_s: float = 1.5e6
-    pots: PotSensorSpec = field(default_factory=lambda: PotSensorSpec(rate_hz=20.0))
-    readback: PressureReadbackSpec = field(default_factory=PressureReadbackSpec)
     estimate_latency_s: float = 0.0
-    length_filter_s: float = 0.1
-    residual_filter_s: float = 0.5
-    correction_tolerance_pa: float = 100.0
-    feedback: str = "estimate"  # or "truth": the plant's tip every controller period
+    feedback: str = "estimate"
+    chain: ArmChain = field(default_factory=ArmChain)
 
 
 @dataclass
@@ -72,7 +59,8 @@ class LoopTrace:
 
 
 class SampledLoop:
-    """Plant, sensors, estimator and controller stepped together on the plant's time step.
+    """The arm (bha_ros.sensed_arm.SensedArm) and the controller stepped together on the
+    plant's time step.
 
     Args:
         plant: the arm (full model, gravity as configured); reset to rest here.
@@ -88,47 +76,27 @@ class SampledLoop:
                  calibration: PotCalibration, timing: LoopTiming | None = None,
                  gains: ControllerGains | None = None, seed: int = 0) -> None:
         self.timing = t = timing or LoopTiming()
-        self.plant = plant
-        self.dt_s = float(plant.dt_s)
-        self.snap = plant.reset()
+        self.arm = SensedArm(plant, estimator_model, calibration, t.chain)
+        self.dt_s = self.arm.dt_s
+        self.arm.reset(np.random.default_rng(seed))
         channels = len(plant.bellows_names)
-        self.valves = ValveModel(channels, t.valve_time_constant_s, t.valve_rate_limit_pa_per_s)
-        self.slew = SlewLimiter(t.slew_rate_pa_per_s, channels=channels)
-        self.pots = StringPots(calibration, t.pots, seed=seed + 1)
-        self.readback = PressureReadback(t.readback, seed=seed)
-        self.calibration = calibration
-        offsets = (float(estimator_model.params.bellows_offset_m[0]), float(estimator_model.params.bellows_offset_m[1]))
-        self.correction_model = ModelCorrection(estimator_model, offsets)
-        self.correction: PlateCorrection | None = None
-        self.max_pressure_pa = float(estimator_model.params.max_pressure_pa)
-        self.filter = PressureAidedFilter(t.length_filter_s, t.residual_filter_s)
-        self.estimator_config = EstimatorConfig(offsets, np.zeros(channels), 0.0, 0.0)
         if gains is None:
             gains = ControllerGains(filter_s=ESTIMATE_FILTER_S) if t.feedback == "estimate" else ControllerGains()
         self.controller = TipController(ArmTipModel(controller_model), channels, gains)
         self.setpoint_pa = np.zeros(channels)
-        self.gateway_command_pa = np.zeros(channels)
         self._estimates: deque[tuple[float, np.ndarray]] = deque()  # (time it is seen, tip)
+        self._estimate_time_s: float | None = None  # of the newest estimate queued
         self.seen_tip_m: np.ndarray | None = None
         self.trace = LoopTrace()
         self._step = 0
-        self._controller_every = self._steps_per(t.controller_rate_hz)
-        self._gateway_every = self._steps_per(t.gateway_rate_hz)
-        self.slew.update(self.setpoint_pa, 0.0)
-
-    def _steps_per(self, rate_hz: float) -> int:
-        """Plant steps per period of `rate_hz` (must be a whole number)."""
-        steps = int(round(1.0 / (rate_hz * self.dt_s)))
-        if steps < 1 or abs(steps * rate_hz * self.dt_s - 1.0) > 1e-6:
-            raise ValueError(f"rate {rate_hz} Hz is not a whole number of {self.dt_s} s plant steps")
-        return steps
+        self._controller_every = steps_per_period(t.controller_rate_hz, self.dt_s)
 
     @property
     def time_s(self) -> float:
         return self._step * self.dt_s
 
     def true_tip_m(self) -> np.ndarray:
-        return self.snap.tip_position_m.copy()
+        return self.arm.snap.tip_position_m.copy()
 
     def set_target(self, target_m: np.ndarray):
         """New tip target (m, base frame); returns the controller's feedforward."""
@@ -141,38 +109,26 @@ class SampledLoop:
 
     # --- one plant step and whatever is due at its end ------------------------------------
     def _tick(self) -> None:
-        if self.timing.feedback == "truth" and self._step % self._controller_every == 0:
-            self._estimates.append((self.time_s + self.timing.estimate_latency_s, self.true_tip_m()))
-            while self._estimates and self._estimates[0][0] <= self.time_s + 1e-9:
-                self.seen_tip_m = self._estimates.popleft()[1]
-        if self._step % self._controller_every == 0 and self.seen_tip_m is not None and self.controller.ff is not None:
+        latency = self.timing.estimate_latency_s
+        due = self._step % self._controller_every == 0
+        if self.timing.feedback == "truth" and due:
+            self._estimates.append((self.time_s + latency, self.true_tip_m()))
+            self._see(self.time_s)
+        if due and self.seen_tip_m is not None and self.controller.ff is not None:
             self.setpoint_pa = self.controller.update(self.seen_tip_m, self._controller_every * self.dt_s)
+            self.arm.command(self.setpoint_pa)
             self.trace.time_s.append(self.time_s)
             self.trace.true_tip_m.append(self.true_tip_m())
             self.trace.estimated_tip_m.append(self.seen_tip_m.copy())
             self.trace.command_pa.append(self.setpoint_pa.copy())
-        if self._step % self._gateway_every == 0:
-            self.gateway_command_pa = self.slew.update(self.setpoint_pa, self.time_s)
-        pressures = self.valves.step(self.gateway_command_pa, self.dt_s)
-        self.snap = self.plant.advance(pressures[None, :])
+        self.arm.step()
         self._step += 1
-        now = self.time_s
-        reading = self.readback.offer(now, pressures)
-        if reading is not None:
-            self._correct(np.clip(reading, 0.0, self.max_pressure_pa))
-        counts = self.pots.offer(now, self.snap.bellows_lengths_m)
-        if counts is not None and self.timing.feedback == "estimate":
-            self._estimate(now, self.calibration.lengths_m(counts))
-        while self._estimates and self._estimates[0][0] <= now + 1e-9:
+        if self.timing.feedback == "estimate" and self.arm.estimate_time_s != self._estimate_time_s:
+            self._estimate_time_s = self.arm.estimate_time_s
+            self._estimates.append((self.arm.estimate_time_s + latency, self.arm.estimated_tip_m.copy()))
+        self._see(self.time_s)
+
+    def _see(self, now_s: float) -> None:
+        """The controller sees the estimates due by now."""
+        while self._estimates and self._estimates[0][0] <= now_s + 1e-9:
             self.seen_tip_m = self._estimates.popleft()[1]
-
-    def _correct(self, pressures_pa: np.ndarray) -> None:
-        last = self.correction
-        if last is None or np.max(np.abs(pressures_pa - last.pressures_pa)) > self.timing.correction_tolerance_pa:
-            self.correction = self.correction_model.at(pressures_pa)
-
-    def _estimate(self, now_s: float, lengths_m: np.ndarray) -> None:
-        c = self.correction
-        filtered = self.filter.update(now_s, lengths_m, None if c is None else c.lengths_m)
-        tip = estimate(filtered, self.estimator_config, c).plate_poses[-1, :3]
-        self._estimates.append((now_s + self.timing.estimate_latency_s, tip))

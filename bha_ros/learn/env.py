@@ -17,10 +17,10 @@ from gymnasium import spaces
 from bha_ros.errors import BhaError
 from bha_ros.learn import observation
 from bha_ros.learn.episode import ArmEpisode, EpisodeOptions, episode_options
-from bha_ros.learn.sensed_arm import ArmChain, SensedArm
 from bha_ros.learn.tasks import ReachTask, Task, TrackTask
 from bha_ros.model.build import build_model
 from bha_ros.model.full.model import FullArmModel
+from bha_ros.sensed_arm import ArmChain, SensedArm
 from bha_ros.sensors.calibration_file import load_pot_calibration
 from bha_ros.share import share_config
 

@@ -15,11 +15,11 @@ import numpy as np
 from bha_ros.errors import BhaError
 from bha_ros.learn import observation
 from bha_ros.learn.randomise import randomised
-from bha_ros.learn.sensed_arm import SensedArm
 from bha_ros.learn.tasks import Task
 from bha_ros.model.full.model import FullArmModel
 from bha_ros.model.full.newton import ConvergenceError
 from bha_ros.model.health import NumericalFault
+from bha_ros.sensed_arm import SensedArm
 
 ACTION_UNITS = ("normalised", "pa")
 # reward = -|tip - target| / REWARD_LENGTH_M - RATE_WEIGHT * |d setpoint / max|^2 per step

@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from bha_ros.errors import BhaError
-from bha_ros.learn.sensed_arm import ArmReading
+from bha_ros.sensed_arm import ArmReading
 
 SOURCES = ("sensors", "truth")
 FIELDS: tuple[tuple[str, int], ...] = (
@@ -50,10 +50,20 @@ def space() -> spaces.Box:
 def observe(reading: ArmReading, target_m: np.ndarray, source: str, max_pressure_pa: float) -> np.ndarray:
     """The observation (SIZE,) float32 (within `space()`: the plant's own bounds on strain
     stop a step long before a length or the tip could leave it)."""
-    truth = source == "truth"
-    tip = reading.tip_m if truth else reading.estimated_tip_m
-    obs = np.concatenate([
-        reading.lengths_m if truth else reading.pot_lengths_m,
-        (reading.pressures_pa if truth else reading.readback_pa) / max_pressure_pa,
-        tip, target_m, target_m - tip, reading.setpoint_pa / max_pressure_pa])
+    if source == "truth":
+        return assemble(reading.lengths_m, reading.pressures_pa, reading.tip_m, target_m, reading.setpoint_pa,
+                        max_pressure_pa)
+    return assemble(reading.pot_lengths_m, reading.readback_pa, reading.estimated_tip_m, target_m,
+                    reading.setpoint_pa, max_pressure_pa)
+
+
+def assemble(lengths_m: np.ndarray, pressures_pa: np.ndarray, tip_m: np.ndarray, target_m: np.ndarray,
+             setpoint_pa: np.ndarray, max_pressure_pa: float) -> np.ndarray:
+    """The observation (SIZE,) float32 from its parts (FIELDS; lengths m, pressures and the
+    set-point in Pa, positions m in the base frame): what a node that runs a policy builds
+    from its topics."""
+    tip = np.asarray(tip_m, dtype=float)
+    target = np.asarray(target_m, dtype=float)
+    obs = np.concatenate([lengths_m, np.asarray(pressures_pa, dtype=float) / max_pressure_pa, tip, target,
+                          target - tip, np.asarray(setpoint_pa, dtype=float) / max_pressure_pa])
     return obs.astype(np.float32)

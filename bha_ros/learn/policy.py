@@ -12,6 +12,8 @@ File format, version 1 (every array named; `np.load(allow_pickle=False)` reads i
     obs_mean, obs_std    (n_obs,) the input is (obs - obs_mean) / obs_std (std > 0)
     W0, b0, W1, b1, ...  layer k: h = act(W_k @ h + b_k), W_k (out, in), b_k (out,);
                          W0 takes n_obs inputs, the last layer gives 6 outputs
+    control_period_s     float (optional, default 0.01) the period it was trained to act at,
+                         s: the environment's dt_s x steps_per_action; a node runs it at that
 
 The law: observation (n_obs,) -> action (6,) -> set-point (Pa, channel order s1_b1..s2_b3).
 The set-point goes to the gateway like any controller's: its check refuses values outside
@@ -34,6 +36,8 @@ from bha_ros.learn.episode import ACTION_UNITS, setpoint_pa
 FORMAT = "bha_ros.mlp_policy/1"
 ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0), "identity": lambda x: x}
+# The environments' default: one 10 ms model step per action.
+DEFAULT_CONTROL_PERIOD_S = 0.01
 _STRINGS = ("format", "observation_layout", "observation_source", "action_unit", "activation", "output_activation")
 
 
@@ -55,6 +59,7 @@ class MlpPolicy:
     action_unit: str
     max_pressure_pa: float
     observation_layout: str = observation.LAYOUT
+    control_period_s: float = DEFAULT_CONTROL_PERIOD_S
     where: str = field(default="policy", compare=False)  # the file, for error messages
 
     def __post_init__(self) -> None:
@@ -101,6 +106,8 @@ def check_policy(p: MlpPolicy, where: str) -> None:
         inputs = outputs
     if not (np.isfinite(p.max_pressure_pa) and p.max_pressure_pa > 0):
         fail(f"max_pressure_pa = {p.max_pressure_pa}: must be finite and > 0")
+    if not (np.isfinite(p.control_period_s) and 0 < p.control_period_s <= 1.0):
+        fail(f"control_period_s = {p.control_period_s}: must be finite, > 0 and <= 1 s")
     if p.observation_layout != observation.LAYOUT:
         fail(f"observation layout {p.observation_layout!r}; this suite's is {observation.LAYOUT!r}")
 
@@ -111,7 +118,8 @@ def save_policy(path: str | Path, p: MlpPolicy) -> None:
         "format": np.array(FORMAT), "observation_layout": np.array(p.observation_layout),
         "observation_source": np.array(p.observation_source), "action_unit": np.array(p.action_unit),
         "activation": np.array(p.activation), "output_activation": np.array(p.output_activation),
-        "max_pressure_pa": np.array(float(p.max_pressure_pa)), "obs_mean": p.obs_mean, "obs_std": p.obs_std}
+        "max_pressure_pa": np.array(float(p.max_pressure_pa)),
+        "control_period_s": np.array(float(p.control_period_s)), "obs_mean": p.obs_mean, "obs_std": p.obs_std}
     for k, (w, b) in enumerate(zip(p.weights, p.biases)):
         arrays[f"W{k}"], arrays[f"b{k}"] = w, b
     with open(path, "wb") as f:
@@ -146,12 +154,14 @@ def load_policy(path: str | Path) -> MlpPolicy:
     if strings["format"] != FORMAT:
         raise PolicyFileError(f"{where}: format {strings['format']!r}; this suite reads {FORMAT!r}")
     weights, biases = _layers(arrays, where)
-    if arrays["max_pressure_pa"].shape != () or arrays["max_pressure_pa"].dtype.kind not in "fi":
-        raise PolicyFileError(f"{where}: max_pressure_pa must be one number")
+    for name in ("max_pressure_pa", "control_period_s"):
+        if name in arrays and (arrays[name].shape != () or arrays[name].dtype.kind not in "fi"):
+            raise PolicyFileError(f"{where}: {name} must be one number")
+    period = float(arrays["control_period_s"]) if "control_period_s" in arrays else DEFAULT_CONTROL_PERIOD_S
     return MlpPolicy(weights, biases, strings["activation"], strings["output_activation"],
                      _vector(arrays, "obs_mean", where), _vector(arrays, "obs_std", where),
                      strings["observation_source"], strings["action_unit"], float(arrays["max_pressure_pa"]),
-                     strings["observation_layout"], where=where)
+                     strings["observation_layout"], period, where=where)
 
 
 def _vector(arrays: dict[str, np.ndarray], name: str, where: str) -> np.ndarray:

@@ -28,8 +28,8 @@ from bha_ros.errors import BhaError
 from bha_ros.learn import observation
 from bha_ros.learn.env import action_space, make_episode
 from bha_ros.learn.episode import episode_options
-from bha_ros.learn.sensed_arm import ArmChain
 from bha_ros.learn.tasks import Task
+from bha_ros.sensed_arm import ArmChain
 
 
 class ArmVectorEnv(VectorEnv):

@@ -12,6 +12,12 @@ installed. The law is in bha_ros.control.tip_controller and the action's logic i
 bha_ros.control.move_tip; this node only wires them to topics. It reads the gateway's verdicts
 (`setpoint_status`): when another source takes the arm over it pauses (log, /diagnostics) until
 enabled again, then takes the arm back (bha_ros.command.ownership.YieldToOwner).
+
+With `policy` (a policy file, bha_ros.learn.policy) the control law is that policy instead:
+it also subscribes `string_pots` and the measured pressures (`pressure_topic`), builds the
+observation it was trained on (bha_ros.learn.policy_inputs) and publishes its set-point every
+control period of the file (`control_period_s`; `rate` does not apply), on the same topic,
+as the same source, under the same ownership rules; `move_tip` goals are refused then.
 """
 from __future__ import annotations
 
@@ -28,13 +34,15 @@ from std_msgs.msg import Header
 from std_srvs.srv import SetBool
 from visualization_msgs.msg import MarkerArray
 
-from bha_msgs.msg import BellowsPressures, SetpointStatus
+from bha_msgs.msg import BellowsPressures, SetpointStatus, StringPotReadings
 from bha_ros.command.ownership import CONTROLLER, YieldToOwner
 from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.control.move_tip import MoveTipGoal
 from bha_ros.control.tip_controller import ESTIMATE_FILTER_S, ControllerGains, Feedforward, TipController
 from bha_ros.errors import BhaError
 from bha_ros.frames import ArmFrames
+from bha_ros.learn.policy import PolicyLaw, load_policy
+from bha_ros.learn.policy_inputs import PolicyInputs
 from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.names import DEFAULT_NAMESPACE
@@ -87,6 +95,11 @@ PARAMS = (
               "or a PoseStamped topic name; read-only: the subscription is made at start", read_only=True),
     ParamSpec("feedback_timeout", 0.5, "No feedback for this long stops the output, s", minimum=0.01,
               maximum=10.0),
+    ParamSpec("policy", "", "Policy file (.npz, bha_ros.learn.policy) run as the control law instead of the "
+              "tip controller, at the file's control period; empty = the tip controller; read-only: loaded at "
+              "start", read_only=True),
+    ParamSpec("pressure_topic", "pressure_readback", "With a policy: the measured pressures of its observation "
+              "(pressure_readback in simulation, pressure on the CAN backend); read-only", read_only=True),
     ParamSpec("start_enabled", True, "Start enabled (output only once a target has arrived); read-only: "
               "only the start state (use the enable service after)", read_only=True),
 )
@@ -113,6 +126,11 @@ class ControllerNode(Node):
                                                                                  self.p["model_config"]))),
                                       len(self.names), gains)
         self.enabled = bool(self.p["start_enabled"])
+        self.policy: PolicyInputs | None = None
+        if self.p["policy"]:
+            # A PolicyFileError (one line naming the file) refuses the start.
+            self.policy = PolicyInputs(PolicyLaw(load_policy(self.p["policy"]), "sensors"), len(self.names),
+                                       self.p["feedback_timeout"])
         self.tip: np.ndarray | None = None
         self.tip_time: Time | None = None
         self.feedback_age_max_s = 0.0  # since the last diagnostics
@@ -138,10 +156,52 @@ class ControllerNode(Node):
         self._start_targets()
         self._start_tracking_markers()
         on_change(self, PARAMS, self.p, self._apply_parameters)
-        self.create_timer(1.0 / self.p["rate"], self._control)
+        if self.policy is None:
+            period_s, law = 1.0 / self.p["rate"], f"model {self.p['model']}"
+        else:
+            self._start_policy_inputs()
+            period_s = self.policy.law.policy.control_period_s
+            law = f"policy {self.p['policy']} on {self.p['pressure_topic']}"
+        self.create_timer(period_s, self._control)
         self.create_timer(1.0, self._publish_diagnostics)
-        self.get_logger().info(f"model {self.p['model']}, {self.p['rate']:g} Hz, "
+        self.get_logger().info(f"{law}, {1.0 / period_s:g} Hz, "
                                f"{'enabled' if self.enabled else 'disabled'}: waiting for tip_target")
+
+    # --- a policy's inputs beside the feedback and the target --------------------------------
+    def _start_policy_inputs(self) -> None:
+        newest = QoSProfile(depth=1)
+        self.create_subscription(StringPotReadings, "string_pots", self._on_pots, newest)
+        self.create_subscription(BellowsPressures, self.p["pressure_topic"], self._on_pressures, newest)
+
+    def _in_channel_order(self, topic: str, names: Sequence[str], values: Sequence[float]) -> np.ndarray | None:
+        names = list(names) or list(self.names)
+        if sorted(names) != sorted(self.names) or len(values) != len(names):
+            self.status = (DiagnosticStatus.WARN, f"{topic} refused: need one value per channel {list(self.names)}, "
+                                                  f"got names {names} with {len(values)} values")
+            self.warnings.warn(f"{topic} refused", self.status[1])
+            return None
+        by_name = dict(zip(names, values))
+        return np.array([by_name[n] for n in self.names], float)
+
+    def _on_pots(self, msg: StringPotReadings) -> None:
+        if self.policy is None:
+            return
+        if not msg.lengths:
+            self.status = (DiagnosticStatus.WARN, "string_pots without lengths: the policy needs the pot "
+                                                  "driver's calibrated lengths")
+            self.warnings.warn("string_pots without lengths", self.status[1])
+            return
+        lengths = self._in_channel_order("string_pots", msg.names, msg.lengths)
+        if lengths is not None:
+            self.policy.offer("string_pots", self._now_s(), lengths)
+
+    def _on_pressures(self, msg: BellowsPressures) -> None:
+        pressures = self._in_channel_order(self.p["pressure_topic"], msg.names, msg.pressures)
+        if pressures is not None and self.policy is not None:
+            self.policy.offer("pressures", self._now_s(), pressures)
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
 
     # --- targets: the tip_target topic and the move_tip action ------------------------------
     def _start_targets(self) -> None:
@@ -185,12 +245,18 @@ class ControllerNode(Node):
             return
         self.move_tip.preempt("preempted by a target on tip_target")
         self.target_m = target
+        if self.policy is not None:
+            self.policy.offer("target", self._now_s(), target)
+            self.status = (DiagnosticStatus.OK, f"policy: target {np.round(target, 4).tolist()} m")
+            return
         self._on_target(target)
 
     def _ready_for_goal(self) -> None:
         """Server thread: refuse a goal the controller cannot run now."""
         if not self.enabled:
             raise BhaError("the controller is disabled (call its enable service)")
+        if self.policy is not None:
+            raise BhaError(f"the controller runs the policy {self.p['policy']}: send targets on tip_target")
 
     def _solve_goal(self, goal: MoveTipGoal) -> tuple[Feedforward, np.ndarray]:
         """Solver thread: the goal's feedforward and the Jacobian there, on goal_law's model."""
@@ -240,6 +306,8 @@ class ControllerNode(Node):
     def _on_tip(self, position_m: np.ndarray, stamp) -> None:
         self.tip = position_m
         self.tip_time = self.get_clock().now()
+        if self.policy is not None:
+            self.policy.offer("tip", self.tip_time.nanoseconds * 1e-9, position_m)
         # How old the measurement is when it arrives: sensor, estimator and transport delay
         # (loop latency; docs/validation.md). Unstamped feedback (stamp 0) is not counted.
         if stamp.sec or stamp.nanosec:
@@ -257,6 +325,8 @@ class ControllerNode(Node):
         if self.enabled:
             self.owner.enable(self.get_clock().now().nanoseconds * 1e-9)
         self.law.reset()
+        if self.policy is not None:
+            self.policy.reset()
         self.last_update = None
         response.success, response.message = True, "enabled" if self.enabled else "disabled"
         return response
@@ -264,6 +334,8 @@ class ControllerNode(Node):
     def _control(self) -> None:
         self.move_tip.poll()
         now = self.get_clock().now()
+        if self.policy is not None:
+            return self._control_by_policy(self.policy, now)
         if not self.enabled or self.law.ff is None:
             self.move_tip.preempt("the controller was disabled")
             return
@@ -287,9 +359,26 @@ class ControllerNode(Node):
             return
         u = self.law.update(self.tip, dt)
         self.move_tip.step(dt, self.tip)
-        msg = BellowsPressures(header=Header(stamp=now.to_msg()), names=list(self.names),
-                               pressures=[float(v) for v in u], source=CONTROLLER, take_over=self.owner.take_over)
-        self.pub.publish(msg)
+        self._publish_setpoint(now, u)
+
+    def _control_by_policy(self, policy: PolicyInputs, now: Time) -> None:
+        if not self.enabled or self.target_m is None:
+            return
+        if self.owner.paused_by is not None:
+            policy.reset()  # the owner's set-point is in force now, not ours
+            return
+        why = policy.missing(now.nanoseconds * 1e-9)
+        if why is not None:
+            self.status = (DiagnosticStatus.ERROR, f"policy: {why}: output stopped")
+            return
+        if self.status[0] == DiagnosticStatus.ERROR:
+            self.status = (DiagnosticStatus.OK, f"policy: target {np.round(self.target_m, 4).tolist()} m")
+        self._publish_setpoint(now, policy.setpoint())
+
+    def _publish_setpoint(self, now: Time, pressures_pa: np.ndarray) -> None:
+        self.pub.publish(BellowsPressures(header=Header(stamp=now.to_msg()), names=list(self.names),
+                                          pressures=[float(v) for v in pressures_pa], source=CONTROLLER,
+                                          take_over=self.owner.take_over))
 
     def close(self) -> None:
         self.move_tip.close()
@@ -301,8 +390,12 @@ class ControllerNode(Node):
             level = DiagnosticStatus.WARN
             message = f"paused: {self.owner.paused_by} took the arm over (enable to resume)"
         st = DiagnosticStatus(level=level, name=f"{self.get_namespace().rstrip('/')}/controller", message=message)
-        err = None if self.tip is None or self.law.ff is None else np.linalg.norm(self.law.ff.reference_m - self.tip)
+        reference = self.target_m if self.policy is not None else (
+            None if self.law.ff is None else self.law.ff.reference_m)
+        err = None if self.tip is None or reference is None else np.linalg.norm(reference - self.tip)
         st.values = [KeyValue(key="enabled", value=str(self.enabled)),
+                     KeyValue(key="control_law",
+                              value=f"policy {self.p['policy']}" if self.policy else "tip_controller"),
                      KeyValue(key="paused_by", value=self.owner.paused_by or ""),
                      KeyValue(key="tip_error_m", value="" if err is None else f"{err:.5f}"),
                      KeyValue(key="saturated_channels", value=" ".join(

@@ -1,12 +1,15 @@
-"""One simulated arm as a learning environment sees it: gateway, valves, plant, sensors, estimator.
+"""One simulated arm in one process: gateway, valves, plant, sensors, estimator, on simulated time.
 
-The same chain as bha_ros.control.sampled_loop (and, over DDS, the simulator, the
-pressure_command gateway and the estimator), from the same modules, without the controller:
+What runs over DDS as the simulator, the pressure_command gateway and the estimator, as
+plain calls on one clock, from the same modules; the one chain under the in-process tip loop
+(bha_ros.control.sampled_loop, which adds the controller) and the learning environments
+(bha_ros.learn, which add the task):
 
     set-point (Pa) -> the gateway's check (command/validate.py: a refused set-point leaves
     the last valid one in force, as the gateway does) -> slew limiter (command/slew.py, one
-    update at the start of each model step: the gateway's 100 Hz at the model's 10 ms, so a
-    new set-point starts to move the command one step later, as in sampled_loop)
+    update at the start of every gateway period, `gateway_rate_hz`: at the gateway's 100 Hz
+    and the model's 10 ms every step, so a new set-point starts to move the command one
+    step later)
     -> valves (model/valves.py) -> plant (the full model, one step per dt_s)
     -> pots (sensors/string_pots.py) and pressure read-back (sensors/pressure_readback.py)
     -> estimator (estimation/: pressure-aided length filter, optionally the model correction
@@ -36,7 +39,8 @@ from bha_ros.sensors.string_pots import PotCalibration, PotSensorSpec, StringPot
 @dataclass(frozen=True)
 class ArmChain:
     """Figures of the chain; defaults are the nodes' (config/pressure_command.yaml,
-    bha_ros.control.sampled_loop.LoopTiming) and the sensors'.
+    config/estimator.yaml) and the sensors'. gateway_rate_hz: the gateway's output rate (a
+    whole number of model steps per period).
 
     estimator_correction: the estimator node's model correction at each read-back (a static
     solve of the full model whenever the read-back moved by more than
@@ -45,6 +49,7 @@ class ArmChain:
     """
 
     max_pressure_pa: float = 150_000.0
+    gateway_rate_hz: float = 100.0
     slew_rate_pa_per_s: float = DEFAULT_SLEW_RATE_PA_PER_S
     valve_time_constant_s: float = 0.05
     valve_rate_limit_pa_per_s: float = 1.5e6
@@ -110,6 +115,9 @@ class SensedArm:
         self.time_s = 0.0
         self.last_rejection: Rejection | None = None
         self._setpoint = np.zeros(6)
+        self._gateway_every = steps_per_period(c.gateway_rate_hz, self.dt_s)
+        self._steps = 0
+        self._command = np.zeros(6)
 
     def reset(self, rng: np.random.Generator, plant: FullArmModel | None = None) -> ArmReading:
         """Vented and at rest at t = 0, sensor noise drawn from `rng`; `plant` replaces the
@@ -120,6 +128,8 @@ class SensedArm:
             self.plant = plant
         self.snap = self.plant.reset()
         self.time_s = 0.0
+        self._steps = 0
+        self._command = np.zeros(6)
         self._setpoint = np.zeros(6)
         self.last_rejection = None
         self.valves.reset()
@@ -133,6 +143,7 @@ class SensedArm:
         self.pots.rng, self.readback.rng = (np.random.default_rng(s) for s in rng.integers(0, 2**63, 2))
         self.pots.reset()
         self.readback.reset()
+        self.estimate_time_s = -1.0  # none yet: every sensor reports at reset, in _sense
         self._sense(np.zeros(6))
         return self.reading()
 
@@ -153,10 +164,12 @@ class SensedArm:
         Raises:
             ConvergenceError, NumericalFault: the plant failed (it keeps its previous state).
         """
-        command = self.slew.update(self._setpoint, self.time_s)
-        pressures = self.valves.step(command, self.dt_s)
+        if self._steps % self._gateway_every == 0:
+            self._command = self.slew.update(self._setpoint, self.time_s)
+        pressures = self.valves.step(self._command, self.dt_s)
         self.snap = self.plant.step(pressures)
-        self.time_s += self.dt_s
+        self._steps += 1
+        self.time_s = self._steps * self.dt_s
         self._sense(pressures)
 
     def _sense(self, pressures_pa: np.ndarray) -> None:
@@ -174,6 +187,7 @@ class SensedArm:
             c = self.correction
             filtered = self.filter.update(self.time_s, self.pot_lengths_m, None if c is None else c.lengths_m)
             self.estimated_tip_m = self.tip_from_lengths(filtered, c)
+            self.estimate_time_s = self.time_s  # the newest estimate's (its pot reading's) time
 
     def tip_from_lengths(self, lengths_m: np.ndarray, correction: PlateCorrection | None) -> np.ndarray:
         """The tip (m) of bha_ros.estimation.estimator.estimate for these filtered lengths,
@@ -186,4 +200,16 @@ class SensedArm:
         """The arm now (copies)."""
         return ArmReading(self.pot_lengths_m.copy(), self.readback_pa.copy(), self.estimated_tip_m.copy(),
                           self.snap.bellows_lengths_m.copy(), self.valves.pressure_pa.copy(),
-                          self.snap.tip_position_m.copy(), self.slew.output, self._setpoint.copy())
+                          self.snap.tip_position_m.copy(), self._command.copy(), self._setpoint.copy())
+
+
+def steps_per_period(rate_hz: float, dt_s: float) -> int:
+    """Model steps (dt_s each) per period of `rate_hz`.
+
+    Raises:
+        ValueError: the period is not a whole number of steps.
+    """
+    steps = int(round(1.0 / (rate_hz * dt_s)))
+    if steps < 1 or abs(steps * rate_hz * dt_s - 1.0) > 1e-6:
+        raise ValueError(f"rate {rate_hz} Hz is not a whole number of {dt_s} s plant steps")
+    return steps
