@@ -43,6 +43,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "identify": ("bha_ros.subcommands.identify",
                  "fit the full model's parameters to a recorded bag (nonlinear least squares)"),
     "excite": ("bha_ros.excite", "play the identification excitation through pressure_command and record a bag"),
+    "babble": ("bha_ros.subcommands.babble",
+               "explore the arm with random or goal-babbling set-points, recording a bag and an npz"),
     "calibrate-pots": ("bha_ros.subcommands.calibrate_pots", "calibrate the string pots (vents the arm first)"),
 }
 
