@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,6 +35,7 @@ from bha_ros.model.valves import ValveModel
 from bha_ros.names import BELLOWS_NAMES
 from bha_ros.sensors.pressure_readback import PressureReadback, PressureReadbackSpec
 from bha_ros.sensors.string_pots import PotCalibration, PotSensorSpec, StringPots
+from bha_ros.snapshot import ArmSnapshot
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,14 @@ class ArmChain:
     residual_filter_s: float = 0.5
     correction_tolerance_pa: float = 100.0
     estimator_correction: bool = True
+
+
+class PlantOutput(NamedTuple):
+    """What the chain takes of a plant step when the plant is stepped elsewhere (a batch of
+    arms, bha_ros.model.full.arms): bellows lengths (6,) and tip position (3,), m."""
+
+    bellows_lengths_m: np.ndarray
+    tip_position_m: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -126,7 +136,7 @@ class SensedArm:
             if plant.dt_s != self.dt_s:
                 raise ValueError(f"plant time step {plant.dt_s} s: this arm steps {self.dt_s} s")
             self.plant = plant
-        self.snap = self.plant.reset()
+        self.snap: ArmSnapshot | PlantOutput = self.plant.reset()
         self.time_s = 0.0
         self._steps = 0
         self._command = np.zeros(6)
@@ -164,13 +174,23 @@ class SensedArm:
         Raises:
             ConvergenceError, NumericalFault: the plant failed (it keeps its previous state).
         """
+        pressures = self.begin_step()
+        self.end_step(pressures, self.plant.step(pressures))
+
+    def begin_step(self) -> np.ndarray:
+        """The first half of `step`: the gateway (when due) and the valves; the pressures
+        (Pa, (6,)) the plant is to step at."""
         if self._steps % self._gateway_every == 0:
             self._command = self.slew.update(self._setpoint, self.time_s)
-        pressures = self.valves.step(self._command, self.dt_s)
-        self.snap = self.plant.step(pressures)
+        return self.valves.step(self._command, self.dt_s)
+
+    def end_step(self, pressures_pa: np.ndarray, plant: ArmSnapshot | PlantOutput) -> None:
+        """The second half: the plant stepped at `pressures_pa` (its snapshot, or what a batch
+        gives of it), then the sensors and the estimator."""
+        self.snap = plant
         self._steps += 1
         self.time_s = self._steps * self.dt_s
-        self._sense(pressures)
+        self._sense(pressures_pa)
 
     def _sense(self, pressures_pa: np.ndarray) -> None:
         reading = self.readback.offer(self.time_s, pressures_pa)

@@ -60,3 +60,16 @@ def test_bad_vector_input_is_a_one_line_error():
         envs.step(np.zeros(6))
     with pytest.raises(BhaError, match="num_envs = 0"):
         ArmVectorEnv(0, "reach", **FILES)
+
+
+def test_the_batched_plants_step_as_the_arms_own_and_randomised_plants_step_alone():
+    batched = ArmVectorEnv(3, "track", chain=CHAIN, observation="truth", steps_per_action=2, **FILES)
+    alone = ArmVectorEnv(3, "track", chain=CHAIN, observation="truth", steps_per_action=2, batched=False, **FILES)
+    assert batched.batch is not None and alone.batch is None
+    actions = np.random.default_rng(3).uniform(-1, 1, (6, 3, 6)).astype(np.float32)
+    one, two = [batched.reset(seed=4)[0]], [alone.reset(seed=4)[0]]
+    for a in actions:
+        one.append(batched.step(a)[0])
+        two.append(alone.step(a)[0])
+    np.testing.assert_array_equal(np.array(one), np.array(two))
+    assert ArmVectorEnv(2, "reach", chain=CHAIN, randomise_spread=0.1, **FILES).batch is None

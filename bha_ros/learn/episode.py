@@ -28,6 +28,7 @@ RATE_WEIGHT = 1.0
 # a step the plant cannot take (Newton failure, a state outside the model's bounds) ends
 # the episode with this reward
 FAULT_REWARD = -100.0
+PLANT_FAULTS = (ConvergenceError, NumericalFault)
 
 
 @dataclass(frozen=True)
@@ -98,17 +99,29 @@ class ArmEpisode:
         return self._observe(reading), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        arm = self.arm
-        info: dict = {}
-        rejection = arm.command(setpoint_pa(action, self.options.action_unit, self.max_pressure_pa))
-        if rejection is not None:
-            info["rejected"] = rejection.message
+        info = self.begin(action)
         fault = None
         try:
             for _ in range(self.options.steps_per_action):
-                arm.step()
-        except (ConvergenceError, NumericalFault) as exc:
+                self.arm.step()
+        except PLANT_FAULTS as exc:
             fault = str(exc)
+        return self.finish(info, fault)
+
+    def begin(self, action: np.ndarray) -> dict:
+        """The first part of `step`: the action offered to the gateway's check; the step's
+        info so far. Then the arm's steps_per_action steps, then `finish`."""
+        info: dict = {}
+        rejection = self.arm.command(setpoint_pa(action, self.options.action_unit, self.max_pressure_pa))
+        if rejection is not None:
+            info["rejected"] = rejection.message
+        return info
+
+    def finish(self, info: dict, fault: str | None) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """The last part of `step`, after the arm's steps (`fault`: why the plant could not
+        take one, else None): observation, reward, terminated, truncated, info."""
+        arm = self.arm
+        if fault is not None:
             info["fault"] = fault
         self._steps += 1
         reading = arm.reading()
