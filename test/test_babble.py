@@ -109,3 +109,37 @@ def test_babble_drives_its_own_simulated_arm_through_the_gateway_into_a_bag_and_
         assert topics["/bha/pressure_setpoint"].message_count >= 30  # 4 s re-sent at 10 Hz
         assert topics["/bha/sim/pressure_command"].message_count > 30  # the gateway forwarded them
         assert topics["/bha/tip_pose"].message_count > 100
+
+
+def test_offline_babbling_runs_the_same_arms_here_and_on_a_dask_cluster(tmp_path):
+    """`bha babble --offline`: arms of the sensed chain without ROS; on a local cluster on
+    127.0.0.1 the rows are those of this process, arm by arm."""
+    distributed = pytest.importorskip("distributed")  # pinned in requirements.txt
+    from bha_ros.learn.babble_offline import babble_arms
+
+    args = ("random", 4, 1.0, 0.25, MAX_PA, ROOT / "config/arm.yaml", ROOT / "config/string_pots.yaml")
+    here = babble_arms(2, *args)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        there = babble_arms(2, *args, dask_address=cluster.scheduler_address)
+    here.save(tmp_path / "here.npz")
+    there.save(tmp_path / "there.npz")
+    a, b = load_samples(tmp_path / "here.npz"), load_samples(tmp_path / "there.npz")
+    assert a["arm"].tolist() == [0] * 4 + [1] * 4
+    for name in ("time_s", "arm", *(n for n, _ in ARRAYS)):
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    # the set-points reached the valves through the chain: the read-back ends each hold near them
+    assert np.abs(a["pressure_pa"] - a["setpoint_pa"]).max() < 0.1 * MAX_PA
+    assert not np.array_equal(a["setpoint_pa"][:4], a["setpoint_pa"][4:])  # each arm its own seed
+
+
+def test_offline_options_are_checked(tmp_path):
+    for args, message in ((["--offline", "--out", str(tmp_path / "b")], "--offline records no bag"),
+                          (["--offline"], "--offline needs --samples FILE"),
+                          (["--out", str(tmp_path / "b"), "--arms", "3"], "--dask and --arms need --offline")):
+        run = _bha(["babble", *args], dict(node_env(0)), timeout=60)
+        assert run.returncode == 2 and message in run.stderr and len(run.stderr.strip().splitlines()) == 1, run.stderr
+    run = _bha(["babble", "--offline", "--samples", str(tmp_path / "s.npz"), "--duration", "0.5", "--hold", "0.25",
+                "--arms", "2", "--quiet"], dict(node_env(0)), timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert "4 samples from 2 arm(s)" in run.stdout and load_samples(tmp_path / "s.npz")["arm"].tolist() == [0, 0, 1, 1]

@@ -14,6 +14,8 @@ Format `bha_ros.babble/1` (every array named; `np.load(allow_pickle=False)` read
     tip_estimate_m  (n, 3)    the estimator's tip then, m, base frame (NaN: none heard)
     tip_true_m      (n, 3)    the simulator's tip then (tip_pose; NaN on the real arm)
     goal_m          (n, 3)    the goal babbling aimed at (NaN for random babbling)
+    arm             (n,)      which arm (0 on a suite; `bha babble --offline --arms N`: 0..N-1,
+                              each arm's rows together, its time from its own start)
 
 A pair (setpoint_pa, tip) is an example of the arm's static map after `hold_s`; the inputs
 at the end of one hold and the set-point of the next one are an example of its dynamics.
@@ -41,8 +43,9 @@ class BabbleSamples:
     seed: int
     rows: list[tuple[float, dict[str, np.ndarray]]] = field(default_factory=list)
 
-    def add(self, time_s: float, **values: np.ndarray | None) -> None:
-        """One row: `time_s` and every array of ARRAYS by name (None: not measured, NaN)."""
+    def add(self, time_s: float, arm: int = 0, **values: np.ndarray | None) -> None:
+        """One row: `time_s`, the arm's index and every array of ARRAYS by name (None: not
+        measured, NaN)."""
         unknown = sorted(set(values) - {name for name, _ in ARRAYS})
         if unknown:
             raise ValueError(f"unknown sample array {unknown[0]!r}")
@@ -50,6 +53,7 @@ class BabbleSamples:
         for name, size in ARRAYS:
             v = values.get(name)
             row[name] = np.full(size, np.nan) if v is None else np.asarray(v, dtype=float).reshape(size)
+        row["arm"] = np.array(int(arm))
         self.rows.append((float(time_s), row))
 
     def save(self, path: str | Path) -> None:
@@ -58,6 +62,7 @@ class BabbleSamples:
                                          "time_s": np.array([t for t, _ in self.rows], dtype=float)}
         for name, size in ARRAYS:
             arrays[name] = np.array([r[name] for _, r in self.rows], dtype=float).reshape(-1, size)
+        arrays["arm"] = np.array([int(r["arm"]) for _, r in self.rows], dtype=np.int64)
         with open(path, "wb") as f:
             np.savez(f, **arrays)
 

@@ -8,7 +8,9 @@ estimator and recorder, on simulated time); `--attach` drives a suite that is al
 running (start it with `bha bringup --no-controller`, or pass --take-over to take the arm from
 its controller) and starts only the recorder. One row per hold period goes to the samples
 file (bha_ros.learn.babble_samples): the set-point held and, at the end of the hold, the
-pressures, the pots, the estimated tip and (in simulation) the true tip.
+pressures, the pots, the estimated tip and (in simulation) the true tip. `--offline` babbles
+without ROS (no bag): --arms simulated arms of the same chain in this process, or on the
+workers of a Dask scheduler with `--dask ADDRESS` (bha_ros.learn.babble_offline).
 """
 from __future__ import annotations
 
@@ -33,8 +35,9 @@ def register(subparsers) -> None:
         "babble", help="explore the arm with random or goal-babbling set-points, recording a bag and an npz",
         description=__doc__.split("\n\n")[1].replace("\n", " "),
         epilog="docs/learning.md (Babbling) describes the samples file")
-    p.add_argument("--out", required=True, metavar="BAG", help="bag directory to record (must not exist)")
-    p.add_argument("--samples", metavar="FILE", help="samples file to write (default: BAG.npz; must not exist)")
+    p.add_argument("--out", metavar="BAG", help="bag directory to record (must not exist); not with --offline")
+    p.add_argument("--samples", metavar="FILE",
+                   help="samples file to write (default: BAG.npz; must not exist); needed with --offline")
     p.add_argument("--mode", choices=("random", "goal"), default="random",
                    help="random: uniform random pressures; goal: goal babbling toward the model's workspace "
                         "(default random)")
@@ -54,18 +57,42 @@ def register(subparsers) -> None:
     p.add_argument("--pressure-topic", default="",
                    help="measured pressures to sample (default: pressure_readback on its own simulated arm, "
                         "pressure with --attach: the gateway's read-back)")
+    p.add_argument("--offline", action="store_true",
+                   help="no ROS and no bag: simulated arms of the same chain in this process (or on --dask)")
+    p.add_argument("--arms", type=int, default=1, metavar="N",
+                   help="with --offline: arms babbling, 1..4096 (default 1)")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="with --offline: run the arms on this Dask scheduler (e.g. tcp://127.0.0.1:8786)")
     add_namespace(p, help="namespace of the suite")
     p.add_argument("--log-dir", type=Path, help="write each started node's output to DIR/<node>.log")
     add_quiet(p)
     p.set_defaults(handler=run)
 
 
-def _checked(args) -> tuple[Path, Path, float]:
+def _checked(args) -> tuple[Path | None, Path, float]:
     from bha_ros.units import HARDWARE_MAX_PRESSURE_BAR
 
-    out = Path(args.out).resolve()
-    samples = Path(args.samples).resolve() if args.samples else out.with_name(out.name + ".npz")
+    if args.offline:
+        if args.out or args.attach or args.take_over:
+            raise BhaError("--offline records no bag and drives no suite: drop --out, --attach and --take-over")
+        if not args.samples:
+            raise BhaError("--offline needs --samples FILE (the samples are all it writes)")
+        if not 1 <= args.arms <= 4096:
+            raise BhaError(f"--arms {args.arms} not allowed: 1..4096")
+    else:
+        if args.dask or args.arms != 1:
+            raise BhaError("--dask and --arms need --offline (a suite is one arm)")
+        if not args.out:
+            raise BhaError("--out BAG is needed (or --offline with --samples)")
+    out = Path(args.out).resolve() if args.out else None
+    if args.samples:
+        samples = Path(args.samples).resolve()
+    else:
+        assert out is not None  # --out is given when --samples is not (checked above)
+        samples = out.with_name(out.name + ".npz")
     for what, path in (("--out", out), ("--samples", samples)):
+        if path is None:
+            continue
         if path.exists():
             raise BhaError(f"{what} {path} exists already; nothing is overwritten, choose another name")
         if not path.parent.is_dir():
@@ -90,6 +117,9 @@ def run(args) -> int:
 
     out, samples_path, max_pa = _checked(args)
     config = Path(args.config).resolve() if args.config else share_config("arm.yaml")
+    if args.offline:
+        return _offline(args, config, samples_path, max_pa)
+    assert out is not None
     rng = np.random.default_rng(args.seed)
     goals = _goal_set(config, max_pa, rng, args.quiet) if args.mode == "goal" else None
     babbler = make_babbler(args.mode, rng, max_pa, goals)
@@ -117,6 +147,21 @@ def run(args) -> int:
         raise BhaError(f"babble: the recorder wrote no bag at {out} (see its log, --log-dir)")
     print(f"bha babble: wrote {out} and {samples_path} ({len(samples.rows)} samples, {args.mode} babbling, "
           f"{args.duration:g} s)")
+    return 0
+
+
+def _offline(args, config: Path, samples_path: Path, max_pa: float) -> int:
+    from bha_ros.learn.babble_offline import babble_arms
+    from bha_ros.share import share_config
+
+    where = f"the Dask cluster at {args.dask}" if args.dask else "this process"
+    _say(f"{args.mode} babbling: {args.arms} simulated arm(s), {args.duration:g} s each, on {where}")
+    with bar(args.arms, "bha babble: arms done", "arm", quiet=args.quiet) as arms_done:
+        samples = babble_arms(args.arms, args.mode, args.seed, args.duration, args.hold, max_pa, config,
+                              share_config("string_pots.yaml"), args.dask, lambda: arms_done.update(1))
+    samples.save(samples_path)
+    print(f"bha babble: wrote {samples_path} ({len(samples.rows)} samples from {args.arms} arm(s), {args.mode} "
+          f"babbling, {args.duration:g} s each)")
     return 0
 
 
