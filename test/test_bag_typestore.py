@@ -134,3 +134,34 @@ def test_action_topics_round_trip_through_a_bag(tmp_path):
         ours = {message.topic: obj for message, obj in bag.decoded()}
     assert ours["/bha/move_tip/_action/send_goal/_service_event"].request[0].goal.tolerance == 0.002
     assert ours["/bha/move_tip/_action/feedback"].feedback.error == 0.01
+
+
+def test_end_effector_actions_and_vendor_messages_round_trip_through_a_bag(tmp_path):
+    """What moves the gripper and the rotation (control_msgs' GripperCommand, bha_msgs'
+    Rotate) and the vendor's interface (robotino_msgs) are recordable: their types are in the
+    default typestore, written to a bag and read back with their field values."""
+    store = default_typestore()
+    t = store.types
+    uuid = t["unique_identifier_msgs/msg/UUID"](uuid=np.arange(16, dtype=np.uint8))
+    feedback = t["control_msgs/action/GripperCommand_Feedback"](position=0.031, effort=float("nan"), stalled=True,
+                                                                reached_goal=False)
+    rotate = next(n for n in t if n.startswith("bha_msgs/action/Rotate_Feedback") and "Message" not in n)
+    readings = t["robotino_msgs/msg/BHAReadings"]
+    fields = {f for f, _ in store.fielddefs["robotino_msgs/msg/BHAReadings"][1]}
+    assert {"pressures", "pressureSensor", "stringPots", "foilPot"} <= fields
+    messages = {
+        "/bha/gripper_cmd/_action/feedback": t["control_msgs/action/GripperCommand_FeedbackMessage"](
+            goal_id=uuid, feedback=feedback),
+        "/bha_readings": readings(**{"stamp": t["builtin_interfaces/msg/Time"](sec=7, nanosec=0),
+                                     "pressures": np.full(8, 0.25, np.float32), "pressureSensor": True,
+                                     "stringPots": np.arange(6, dtype=np.float32), "foilPot": 2.5}),
+    }
+    with BagWriter(tmp_path / "bag") as bag:
+        for topic, msg in messages.items():
+            bag.write(topic, msg.__msgtype__, bytes(store.serialize_cdr(msg, msg.__msgtype__)), 7)
+    with BagReader(tmp_path / "bag") as bag:
+        ours = {message.topic: obj for message, obj in bag.decoded()}
+    assert ours["/bha/gripper_cmd/_action/feedback"].feedback.position == 0.031
+    assert ours["/bha/gripper_cmd/_action/feedback"].feedback.stalled
+    assert list(ours["/bha_readings"].pressures) == [0.25] * 8 and ours["/bha_readings"].foilPot == 2.5
+    assert rotate in store.fielddefs

@@ -1,5 +1,6 @@
-"""Message types for serializing and reading bags: ROS 2 Kilted's standard types plus
-bha_msgs, parsed from the package's .msg files (no rclpy, no generated Python code).
+"""Message types for serializing and reading bags: ROS 2 Kilted's standard types plus the
+project's message packages (bha_msgs, and the stand-ins control_msgs and robotino_msgs built
+from msg_defs/), parsed from their .msg and .action files (no rclpy, no generated Python code).
 
 The message definition text embedded in a bag and the RIHS01 type hash both come from
 rosbags' typestore, so they match what rosbag2 writes for the same types.
@@ -20,16 +21,20 @@ from rosbags.typesys.store import Typestore
 from bha_ros.bag.errors import BagError
 
 BHA_MSGS_PACKAGE = "bha_msgs"
+# The message packages this repository builds (msg_defs/) beyond the Kilted standard set
+# (tf2_msgs is a standard type there): every type they define can be recorded and read.
+PROJECT_PACKAGES = (BHA_MSGS_PACKAGE, "control_msgs", "robotino_msgs")
 # The separator rosbag2 puts between the definitions of dependent types in a ros2idl schema.
 _IDL_SEPARATOR = "=" * 80 + "\n"
 
 
-def bha_msgs_dir() -> Path:
-    """Directory holding bha_msgs' .msg files: the installed share/bha_msgs/msg when the ament
-    index knows the package, else msg_defs/bha_msgs/msg in this repository.
+def package_dir(package: str = BHA_MSGS_PACKAGE) -> Path:
+    """Share directory of one of PROJECT_PACKAGES (holding msg/ and, if any, action/): the
+    installed share/<package> when the ament index knows the package, else msg_defs/<package>
+    in this repository.
 
     Raises:
-        BagError: neither place holds the .msg files.
+        BagError: neither place holds its definitions.
     """
     candidates: list[Path] = []
     try:
@@ -38,24 +43,30 @@ def bha_msgs_dir() -> Path:
         pass  # no ament index (plain pip install): the repository copy is the only source
     else:
         try:
-            candidates.append(Path(get_package_share_directory(BHA_MSGS_PACKAGE)) / "msg")
+            candidates.append(Path(get_package_share_directory(package)))
         except PackageNotFoundError:
             pass
-    candidates.append(Path(__file__).resolve().parents[2] / "msg_defs" / BHA_MSGS_PACKAGE / "msg")
+    candidates.append(Path(__file__).resolve().parents[2] / "msg_defs" / package)
     for directory in candidates:
-        if any(directory.glob("*.msg")):
+        if any(directory.glob("msg/*.msg")) or any(directory.glob("msg/*.idl")) \
+                or any(directory.glob("action/*.action")):
             return directory
     raise BagError(
-        "cannot find the bha_msgs .msg files; looked in "
+        f"cannot find the {package} .msg files; looked in "
         + ", ".join(str(d) for d in candidates)
         + " (source install/setup.bash or run from the repository)"
     )
 
 
+def bha_msgs_dir() -> Path:
+    """Directory holding bha_msgs' .msg files (see package_dir)."""
+    return package_dir(BHA_MSGS_PACKAGE) / "msg"
+
+
 @lru_cache(maxsize=1)
 def default_typestore() -> Typestore:
-    """A typestore with every ROS 2 Kilted standard message, every bha_msgs message and the
-    topic types of every bha_msgs action (action_types).
+    """A typestore with every ROS 2 Kilted standard message, every message of the project's
+    packages and the topic types of their actions (bha_msgs_types).
 
     Built once per process and shared; `message_definition` adds to it the types it loads
     from the ament index (types are only ever added, never changed).
@@ -67,14 +78,25 @@ def default_typestore() -> Typestore:
 
 @lru_cache(maxsize=1)
 def bha_msgs_types() -> dict:
-    """Parse trees of every bha_msgs message ("bha_msgs/msg/Name") and of the types every
-    bha_msgs action puts on the graph ("bha_msgs/action/Name_...", see action_types);
-    read-only."""
+    """Parse trees of every message of PROJECT_PACKAGES ("pkg/msg/Name") and of the types
+    every action of theirs puts on the graph ("pkg/action/Name_...", see action_types), e.g.
+    bha_msgs' MoveTip and Rotate, control_msgs' GripperCommand; read-only."""
     types: dict = {}
-    for path in sorted(bha_msgs_dir().glob("*.msg")):
-        types.update(get_types_from_msg(path.read_text(encoding="utf-8"), f"{BHA_MSGS_PACKAGE}/msg/{path.stem}"))
-    for path in sorted((bha_msgs_dir().parent / "action").glob("*.action")):
-        types.update(action_types(path.read_text(encoding="utf-8"), f"{BHA_MSGS_PACKAGE}/action/{path.stem}"))
+    for package in PROJECT_PACKAGES:
+        share = package_dir(package)
+        for path in sorted(share.glob("msg/*.msg")):
+            types.update(get_types_from_msg(path.read_text(encoding="utf-8"), f"{package}/msg/{path.stem}"))
+        # A type whose field names .msg cannot spell (the vendor's camelCase: pressureSensor)
+        # is defined in IDL only.
+        for path in sorted(share.glob("msg/*.idl")):
+            if not path.with_suffix(".msg").exists():
+                # rosbags' IDL grammar has no preprocessor: the #include lines (types it
+                # resolves by their full names) and comments are dropped
+                text = "\n".join(line for line in path.read_text(encoding="utf-8").splitlines()
+                                 if not line.lstrip().startswith(("//", "#")))
+                types.update(get_types_from_idl(text))
+        for path in sorted(share.glob("action/*.action")):
+            types.update(action_types(path.read_text(encoding="utf-8"), f"{package}/action/{path.stem}"))
     types.update(_CANCEL_GOAL_TYPES)
     return types
 
@@ -154,8 +176,8 @@ def _rosidl_hash(msgtype: str) -> str | None:
     if kind not in ("action", "srv"):
         return None
     folders = []
-    if package == BHA_MSGS_PACKAGE:
-        folders.append(bha_msgs_dir().parent / kind)
+    if package in PROJECT_PACKAGES:
+        folders.append(package_dir(package) / kind)
     else:
         try:
             from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
