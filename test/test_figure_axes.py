@@ -166,3 +166,24 @@ def test_bag_report_titles_say_what_is_drawn_not_the_bag(tmp_path):
     assert figures["tracking.png"].axes[3].get_yscale() == "log"
     for name in figures:
         assert (tmp_path / "out" / name).stat().st_size > 0
+
+
+def test_rotation_and_gripper_get_a_panel_of_their_own_with_their_held_set_points():
+    """Eight-channel data: a third panel with the rotation section and the gripper; an
+    end-effector-only set-point leaves the bellows at theirs (bag_series.held)."""
+    from bha_ros.analysis.bag_series import held
+
+    t = np.linspace(0.0, 1.0, 11)
+    measured = np.full((11, 8), 0.3e5)
+    setpoint = np.full((11, 8), np.nan)
+    setpoint[0, :6] = 0.3e5  # the controller's six bellows
+    setpoint[5, 6:] = (0.6e5, 0.9e5)  # then `bha gripper`/`bha rotate`: rotation and gripper only
+    kept = held(setpoint)
+    assert np.all(kept[5:, :6] == 0.3e5) and np.all(np.isnan(kept[:5, 6:])) and np.all(kept[5:, 7] == 0.9e5)
+    fig = pressures_figure((t, measured), (t, kept), "Valve channel pressures")
+    assert [ax.get_title() for ax in fig.axes] == ["section 1", "section 2", "rotation section and gripper"]
+    labels = [line.get_label() for line in fig.axes[2].lines]
+    assert labels == ["rotation measured", "rotation set-point", "gripper measured", "gripper set-point"]
+    assert fig.axes[2].get_ylabel() == "gauge pressure (bar)"
+    six = pressures_figure((t, measured[:, :6]), None, "Bellows pressures")
+    assert len(six.axes) == 2

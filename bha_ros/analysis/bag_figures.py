@@ -13,7 +13,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
-from bha_ros.names import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES
 
 _DPI = 120
 # Below this peak, pressures are drawn in kPa (a tenth of a bar shows as 0.00x bar otherwise).
@@ -36,26 +36,32 @@ def pressure_unit(peak_pa: float) -> tuple[str, float]:
 
 def pressures_figure(measured: tuple[np.ndarray, np.ndarray] | None,
                      setpoint: tuple[np.ndarray, np.ndarray] | None, title: str) -> Figure:
-    """Measured (solid) and commanded (dashed, drawn on top) gauge pressure of each bellows,
-    one panel per section. Each argument is (time_s (n,), pressures_pa (n, 6)) or None."""
+    """Measured (solid) and commanded (dashed, drawn on top) gauge pressure of each channel,
+    one panel per section, and a third for the rotation section and the gripper when the data
+    has them. Each argument is (time_s (n,), pressures_pa (n, 6) bellows order or (n, 8)
+    CHANNEL_NAMES order) or None."""
     present = [d[1] for d in (measured, setpoint) if d is not None and np.any(np.isfinite(d[1]))]
     peak = max((float(np.nanmax(np.abs(p))) for p in present), default=0.0)
     unit, scale = pressure_unit(peak)
-    fig = Figure(figsize=(9.0, 6.0))
+    end_effector = any(d.shape[1] > len(BELLOWS_NAMES) and np.any(np.isfinite(d[:, len(BELLOWS_NAMES):]))
+                       for d in present)
+    names = CHANNEL_NAMES if end_effector else BELLOWS_NAMES
+    panels = 3 if end_effector else 2
+    fig = Figure(figsize=(9.0, 3.0 * panels))
     FigureCanvasAgg(fig)
-    axes = [fig.add_subplot(2, 1, k + 1) for k in range(2)]
+    axes = [fig.add_subplot(panels, 1, k + 1) for k in range(panels)]
     colours = ["tab:blue", "tab:orange", "tab:green"]
-    for channel, name in enumerate(BELLOWS_NAMES):
-        ax = axes[0 if name.startswith("s1") else 1]
-        colour = colours[channel % 3]
+    for channel, name in enumerate(names):
+        ax = axes[0 if name.startswith("s1") else 1 if name.startswith("s2") else 2]
+        colour = colours[channel % 3] if channel < len(BELLOWS_NAMES) else ("tab:purple", "tab:brown")[channel - 6]
         # The set-point after the measured line and above it: where the two agree the dashes
         # stay visible on the solid line.
         for data, style, kind, width, z in ((measured, "-", "measured", 2.2, 2), (setpoint, "--", "set-point", 1.2, 3)):
-            if data is not None and not np.all(np.isnan(data[1][:, channel])):
+            if data is not None and channel < data[1].shape[1] and not np.all(np.isnan(data[1][:, channel])):
                 ax.plot(data[0], data[1][:, channel] / scale, style, color=colour, linewidth=width, zorder=z,
                         alpha=0.45 if kind == "measured" else 1.0, label=f"{name} {kind}")
     for k, ax in enumerate(axes):
-        ax.set_title(f"section {k + 1}", fontsize="medium")
+        ax.set_title(f"section {k + 1}" if k < 2 else "rotation section and gripper", fontsize="medium")
         ax.set_ylabel(f"gauge pressure ({unit})")
         ax.grid(True, alpha=0.3)
         if ax.lines:

@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 
 from bha_ros.analysis.bag_figures import pressures_figure, save_figure, tracking_figure
 from bha_ros.analysis.bag_metrics import forcing, load_steps, response_report, rounded, tip_period, tracking_error
-from bha_ros.analysis.bag_series import backbone_frames, read_series, time_axis
+from bha_ros.analysis.bag_series import backbone_frames, held, read_series, time_axis
 from bha_ros.analysis.bag_topics import find_topics
 from bha_ros.analysis.plots import backbones_figure, tip_response_figure
 from bha_ros.analysis.step_response import DEFAULT_TOLERANCE_M
@@ -99,8 +99,12 @@ def plot_bag(bag: BagReader, out_dir: str | Path, *, namespace: str | None = Non
 
     measured, setpoint = [(t_of[s.topic], np.asarray(s.values)) if s is not None and s.values else None
                           for s in (series.get("pressure"), series.get("pressure_setpoint"))]
+    if setpoint is not None:
+        setpoint = (setpoint[0], held(setpoint[1]))  # a channel a set-point leaves out keeps its value
     if measured is not None or setpoint is not None:
-        save(pressures_figure(measured, setpoint, "Bellows pressures"), "pressures.png")
+        with_end_effector = any(d is not None and np.any(np.isfinite(d[1][:, 6:])) for d in (measured, setpoint))
+        title = "Valve channel pressures" if with_end_effector else "Bellows pressures"
+        save(pressures_figure(measured, setpoint, title), "pressures.png")
     else:
         notes.append("pressures.png not drawn: no .../pressure or .../pressure_setpoint messages")
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from bha_ros.analysis.bag_topics import BagTopics
 from bha_ros.bag.reader import BagReader
-from bha_ros.names import BELLOWS_NAMES
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES
 
 # Number of instants drawn in backbone.png, evenly spread over the recording.
 BACKBONE_FRAMES = 6
@@ -44,13 +44,26 @@ def _position(p: Any) -> tuple[float, float, float]:
 
 
 def _pressures_in_order(obj: Any) -> np.ndarray:
-    """(6,) gauge pressures, Pa, in BELLOWS_NAMES order (NaN for a channel not in the message)."""
+    """(8,) gauge pressures, Pa, in CHANNEL_NAMES order (the six bellows, rotation, gripper),
+    NaN for a channel the message does not give; without names 6 values are the bellows and
+    8 all channels, as the gateway reads them."""
     values = np.asarray(obj.pressures, dtype=float)
-    names = list(obj.names) if len(obj.names) else list(BELLOWS_NAMES[: len(values)])
-    out = np.full(len(BELLOWS_NAMES), np.nan)
+    names = list(obj.names) if len(obj.names) else list((BELLOWS_NAMES if len(values) <= 6 else CHANNEL_NAMES)
+                                                         [: len(values)])
+    out = np.full(len(CHANNEL_NAMES), np.nan)
     for name, value in zip(names, values):
-        if name in BELLOWS_NAMES:
-            out[BELLOWS_NAMES.index(name)] = value
+        if name in CHANNEL_NAMES:
+            out[CHANNEL_NAMES.index(name)] = value
+    return out
+
+
+def held(values: np.ndarray) -> np.ndarray:
+    """Set-points (n, channels) with each channel a set-point does not give (NaN) at the one
+    in force before it (the gateway keeps it), NaN until the channel's first value."""
+    out = np.array(values, dtype=float)
+    for k in range(1, len(out)):
+        missing = np.isnan(out[k])
+        out[k, missing] = out[k - 1, missing]
     return out
 
 
