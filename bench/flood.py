@@ -39,6 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from soak import Witness, missed_periods, out_of_range, rss_kib  # noqa: E402
 
 from bha_msgs.msg import BellowsPressures  # noqa: E402
+from bha_ros.command.gateway import DEFAULT_MAX_SETPOINT_AGE_S  # noqa: E402
 from bha_ros.command.validate import HARDWARE_MAX_PRESSURE_PA  # noqa: E402
 from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES, END_EFFECTOR_NAMES  # noqa: E402
 from ros_harness import NodeProcesses  # noqa: E402
@@ -46,8 +47,13 @@ from waiting import wait_until  # noqa: E402
 
 OUTPUT_RATE_HZ = 100.0  # the gateway's default output_rate
 GATEWAY = "/bha/pressure_command"
-# A forwarded command is explained by a valid set-point sent at most this long before it, s.
-_EXPLAIN_WINDOW_S = 0.5
+# A forwarded command is explained by a valid set-point stamped at most this long before the
+# command's own stamp (both by the system clock: what the gateway stamps with), s: the gateway
+# takes set-points up to max_setpoint_age old, plus its own lateness on a loaded machine. By
+# stamps, not by arrival at the witness: at load 21 the witness, busy publishing, took
+# commands in up to 0.66 s late, and an arrival window counted 5-46 of a short flood's
+# commands as unexplained, none of them a leak.
+_EXPLAIN_WINDOW_S = DEFAULT_MAX_SETPOINT_AGE_S + 0.5
 INVALID_KINDS = ("nan", "inf", "-inf", "negative", "above_max", "huge", "too_few", "too_many",
                  "unknown_name", "duplicate_name", "missing_name", "partial_bellows")
 VALID_KINDS = ("bellows", "bellows_named", "all_eight", "end_effector")
@@ -93,6 +99,11 @@ def make_setpoint(rng: np.random.Generator, valid: bool) -> tuple[list[str], lis
     return names[:5], bad[:5], kind  # missing_name
 
 
+def _stamp_s(msg) -> float:
+    """A message's header stamp, s (system clock)."""
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
 def given_channels(names: list[str], values: list[float]) -> tuple[float, ...]:
     """A valid set-point's value of each channel in CHANNEL_NAMES order, NaN where it gives none
     (the gateway keeps that channel's value)."""
@@ -102,27 +113,30 @@ def given_channels(names: list[str], values: list[float]) -> tuple[float, ...]:
     return tuple(given.get(name, math.nan) for name in CHANNEL_NAMES)
 
 
-def count_invalid(arrivals: list[float], commands: list[np.ndarray],
+def count_invalid(stamps_s: list[float], commands: list[np.ndarray],
                   valid_sent: list[tuple[float, tuple[float, ...]]]) -> int:
     """Forwarded commands no valid set-point explains. A command is explained when every
     value is a pressure the arm may get, none carries the off-grid mark of the invalid
     set-points (500 Pa mod 1 kPa: a slew step that reaches its target copies it), and each
     channel either kept its value or is a valid set-point's value for it, or a slew step from
-    the previous command towards one, sent in the _EXPLAIN_WINDOW_S before the command arrived.
-    `valid_sent`: (sent at, each channel's value, NaN where the set-point gave none). Channel
+    the previous command towards one, stamped in the _EXPLAIN_WINDOW_S before the command's
+    stamp (`stamps_s`). `valid_sent`: (stamp, each channel's value, NaN where the set-point gave
+    none). Channel
     by channel, because a set-point may give some channels only: a valid one that DDS lost on
     a loaded machine must not make the next ones unexplainable."""
     sent_at = np.array([t for t, _ in valid_sent])
     sent = np.array([v for _, v in valid_sent])
     width = sent.shape[1]  # channels per command: those of the set-points
     invalid, previous = 0, np.zeros(width)
-    for arrived, cmd in zip(arrivals, commands):
+    for stamp, cmd in zip(stamps_s, commands):
+        # The mark exactly (no relative tolerance): a slew step that stops short of its target,
+        # which a loaded machine's closely spaced ticks make, is not an invalid set-point's value.
         if (out_of_range(cmd, HARDWARE_MAX_PRESSURE_PA) or cmd.size != width
-                or np.any(np.isclose(np.mod(cmd, 1000.0), 500.0, atol=1e-6))):
+                or np.any(np.isclose(np.mod(cmd, 1000.0), 500.0, rtol=0.0, atol=1e-6))):
             invalid += 1
             previous = cmd if cmd.size == width else previous
             continue
-        recent = sent[(sent_at <= arrived) & (sent_at >= arrived - _EXPLAIN_WINDOW_S)]
+        recent = sent[(sent_at <= stamp) & (sent_at >= stamp - _EXPLAIN_WINDOW_S)]
         recent = np.vstack([recent, np.zeros(width)])  # the start and a vent are all-zero targets
         lo, hi = np.fmin(previous, recent), np.fmax(previous, recent)  # NaN (not given): previous only
         explained = np.any((cmd >= lo - 1e-6) & (cmd <= hi + 1e-6), axis=0)
@@ -147,7 +161,7 @@ def main() -> int:
         witness = Witness(domain)
         try:
             witness.keep(BellowsPressures, "/bha/sim/pressure_command",
-                         lambda m: np.array([dict(zip(m.names, m.pressures))[n] for n in CHANNEL_NAMES]))
+                         lambda m: (_stamp_s(m), np.array([dict(zip(m.names, m.pressures))[n] for n in CHANNEL_NAMES])))
             gateway = nodes.run("pressure_command", "-p", "slew_rate:=1e9")
             pub = witness.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 1000)
             wait_until(lambda: pub.get_subscription_count() > 0 and witness.status.get(GATEWAY), 60,
@@ -167,10 +181,10 @@ def main() -> int:
                 valid = bool(rng.random() < 0.5)
                 names, values, kind = make_setpoint(rng, valid)
                 kinds[kind] = kinds.get(kind, 0) + 1
-                if valid:
-                    valid_sent.append((time.monotonic(), given_channels(names, values)))
                 msg = BellowsPressures(names=names, pressures=values)
                 msg.header.stamp = witness.node.get_clock().now().to_msg()
+                if valid:
+                    valid_sent.append((_stamp_s(msg), given_channels(names, values)))
                 pub.publish(msg)
             elapsed = time.monotonic() - t0
             rss_end = rss_kib(gateway.pid)
@@ -184,7 +198,7 @@ def main() -> int:
 
     arrivals = witness.arrivals("/bha/sim/pressure_command")
     forwarded = witness.messages("/bha/sim/pressure_command")
-    invalid = count_invalid(arrivals, forwarded, valid_sent)
+    invalid = count_invalid([t for t, _ in forwarded], [c for _, c in forwarded], valid_sent)
     during = [t for t in arrivals if t0 + 1.0 <= t <= t0 + elapsed]
     result = {
         "benchmark": "flood",
