@@ -150,8 +150,8 @@ def test_the_adaptive_arm_is_more_accurate_than_the_fixed_step_and_needs_no_pyth
 
 def test_the_adaptive_arm_converges_with_the_tolerance(arm_commands, arm_reference):
     """Whole arm (consistent mass, Rayleigh damping, the instant command included): the tip
-    error against the reference falls with the number of substeps, measured at order 1.57
-    over 92-358 substeps (docs/validation.md: the consistent-mass structures are not in
+    error against the reference falls with the number of substeps, measured at order 1.45
+    over 81-352 substeps (docs/validation.md: the consistent-mass structures are not in
     the asymptotic range of the second-order scheme at these steps; 1.2 is the bound)."""
     counts, errors = [], []
     for tol in (1e-3, 1e-4, 1e-5):

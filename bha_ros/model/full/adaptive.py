@@ -34,6 +34,7 @@ from bha_ros.model.full.structure import KernelInertia, KernelMesh
 _SAFETY = 0.9      # of the step length the error estimate asks for
 _SHRINK = 0.2      # smallest factor a rejected substep's length is cut by
 _ENDS = 1e-9       # relative: a remaining time this small is the step's end (rounding)
+_PI_FROM = 0.1     # of the tolerance: the error above which the PI control steers
 # the largest growth of a substep over the one before: 2 rejected one substep in four on the
 # rod of bench/elastica_compare.py, 1.5 one in five at the same substeps
 GROWTH = 1.5
@@ -152,7 +153,10 @@ def adaptive_step(state, k_prev, h_prev, h_next, inertia, mesh, mat, law, p0, p1
         # what the control asked for (an equal split of a step's rest may have shortened it)
         if err <= 0.0:
             wanted = np.inf
-        elif err_prev > 0.0:  # PI control (Gustafsson): the error's trend damps the length's swings
+        elif err_prev > 0.0 and err > _PI_FROM * control.tolerance:
+            # PI control (Gustafsson) near the tolerance: the error's trend damps the length's
+            # swings; far below it the plain control below (PI grows so slowly there that a
+            # step split in two stays split when one substep would do)
             tol = control.tolerance
             wanted = _SAFETY * h * (tol / err) ** (0.7 / 3.0) * (err_prev / tol) ** (0.4 / 3.0)
         else:
