@@ -10,8 +10,9 @@ as they do for the fixed step. The local error estimate is the one of Zienkiewic
 (beta = (1 - alpha)^2 / 4 here), its size the largest master translation error (m) or
 rotation error times the length scale. A substep is accepted if e <= tolerance; the next
 one is 0.9 h (tolerance / e)^(0.7/3) (e_last / tolerance)^(0.4/3) (Gustafsson's PI
-control, e_last the error of the substep before in the same step; the first of a step
-0.9 h (tolerance / e)^(1/3), e being O(h^3)), growing by at most `growth` per substep and
+control, e_last the error of the substep before in the same step) where e is above a tenth
+of the tolerance, else (and for the first substep of a step) 0.9 h (tolerance / e)^(1/3),
+e being O(h^3), growing by at most `growth` per substep and
 shrinking by at most 5; a rejected substep is cut by 0.9 (tolerance / e)^(1/3), one whose
 Newton does not converge (or turns a master by more than settings.max_rotation) halved.
 The PI control rejects one substep in 40 on bench/elastica_compare.py's rod where the plain
