@@ -10,8 +10,9 @@ as they do for the fixed step. The local error estimate is the one of Zienkiewic
 (beta = (1 - alpha)^2 / 4 here), its size the largest master translation error (m) or
 rotation error times the length scale. A substep is accepted if e <= tolerance; the next
 one is 0.9 h (tolerance / e)^(0.7/3) (e_last / tolerance)^(0.4/3) (Gustafsson's PI
-control, e_last the error of the substep before in the same step; the first of a step
-0.9 h (tolerance / e)^(1/3), e being O(h^3)), growing by at most `growth` per substep and
+control, e_last the error of the substep before in the same step) where e is above a tenth
+of the tolerance, else (and for the first substep of a step) 0.9 h (tolerance / e)^(1/3),
+e being O(h^3), growing by at most `growth` per substep and
 shrinking by at most 5; a rejected substep is cut by 0.9 (tolerance / e)^(1/3), one whose
 Newton does not converge (or turns a master by more than settings.max_rotation) halved.
 The PI control rejects one substep in 40 on bench/elastica_compare.py's rod where the plain
@@ -34,6 +35,7 @@ from bha_ros.model.full.structure import KernelInertia, KernelMesh
 _SAFETY = 0.9      # of the step length the error estimate asks for
 _SHRINK = 0.2      # smallest factor a rejected substep's length is cut by
 _ENDS = 1e-9       # relative: a remaining time this small is the step's end (rounding)
+_PI_FROM = 0.1     # of the tolerance: the error above which the PI control steers
 # the largest growth of a substep over the one before: 2 rejected one substep in four on the
 # rod of bench/elastica_compare.py, 1.5 one in five at the same substeps
 GROWTH = 1.5
@@ -152,7 +154,10 @@ def adaptive_step(state, k_prev, h_prev, h_next, inertia, mesh, mat, law, p0, p1
         # what the control asked for (an equal split of a step's rest may have shortened it)
         if err <= 0.0:
             wanted = np.inf
-        elif err_prev > 0.0:  # PI control (Gustafsson): the error's trend damps the length's swings
+        elif err_prev > 0.0 and err > _PI_FROM * control.tolerance:
+            # PI control (Gustafsson) near the tolerance: the error's trend damps the length's
+            # swings; far below it the plain control below (PI grows so slowly there that a
+            # step split in two stays split when one substep would do)
             tol = control.tolerance
             wanted = _SAFETY * h * (tol / err) ** (0.7 / 3.0) * (err_prev / tol) ** (0.4 / 3.0)
         else:
