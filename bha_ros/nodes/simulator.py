@@ -397,7 +397,9 @@ class SimulatorNode(Node):
         last = self._state_msg
         if last is None or self.failed:
             return
-        lag_off = self.p["valve_time_constant"] == 0 and self.p["valve_rate_limit"] == 0
+        # without supply the valves hold: the command is not the pressure then
+        lag_off = (self.p["valve_time_constant"] == 0 and self.p["valve_rate_limit"] == 0
+                   and self.supply.compressors_enabled)
         pressures = [float(v) for v in (command_pa if lag_off else self.valves.pressure_pa)]
         header = self._header()
         bellows = len(self.bellows_names)
