@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bha_ros.command.validate import Rejection, validate_setpoint
+from bha_ros.command.validate import Rejection, RejectReason, validate_setpoint
 from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES
 
 
@@ -29,7 +29,11 @@ class SimCommand:
 def apply_command(names: Sequence[str], pressures: Sequence[float], current_pa: np.ndarray,
                   model_channels: Sequence[str], max_pressure_pa: float) -> SimCommand | Rejection:
     """`current_pa` (model_channels order) updated by the command, or why it is refused."""
-    addressed = CHANNEL_NAMES if len(names or pressures) == len(CHANNEL_NAMES) else BELLOWS_NAMES
+    count = len(names) if len(names) else len(pressures)
+    if count not in (len(BELLOWS_NAMES), len(CHANNEL_NAMES)):
+        return Rejection(RejectReason.COUNT, f"{count} channels: a command names the {len(BELLOWS_NAMES)} bellows "
+                                             f"or all {len(CHANNEL_NAMES)} channels ({' '.join(CHANNEL_NAMES)})")
+    addressed = CHANNEL_NAMES if count == len(CHANNEL_NAMES) else BELLOWS_NAMES
     values = validate_setpoint(list(names), list(pressures), addressed, max_pressure_pa)
     if isinstance(values, Rejection):
         return values

@@ -14,7 +14,6 @@ from bha_ros import snapshot_msgs
 from bha_ros.frames import FINGER_SIDES
 from bha_ros.robot_model import ROTATION_JOINT, finger_joint
 from bha_ros.snapshot import ArmSnapshot
-from bha_ros.snapshot_msgs import NO_JOINTS, JointValues
 
 # rclpy's classes of the types the snapshot mapping builds.
 _TYPES = dict(zip(snapshot_msgs.ARM_STATE_TYPES, (ArmState, Point, Pose, Quaternion, Twist, Vector3)))
@@ -38,9 +37,8 @@ def pressures_msg(header: Header, names: tuple[str, ...], pressures_pa: np.ndarr
     return msg
 
 
-def arm_state_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot,
-                  joints: JointValues = NO_JOINTS) -> ArmState:
-    return snapshot_msgs.arm_state(_TYPES, header, names, snap, joints)
+def arm_state_msg(header: Header, names: tuple[str, ...], snap: ArmSnapshot) -> ArmState:
+    return snapshot_msgs.arm_state(_TYPES, header, names, snap)
 
 
 def tip_pose_msg(header: Header, snap: ArmSnapshot) -> PoseStamped:

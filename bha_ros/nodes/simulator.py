@@ -47,7 +47,7 @@ from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.model.end_effector import EndEffectorParams
 from bha_ros.model.interface import ArmModel
 from bha_ros.model.valves import ValveModel
-from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES, DEFAULT_NAMESPACE, END_EFFECTOR_NAMES
+from bha_ros.names import BELLOWS_NAMES, CHANNEL_NAMES, DEFAULT_NAMESPACE
 from bha_ros.nodes import arm_driver, convert
 from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
@@ -61,7 +61,6 @@ from bha_ros.scene_object import Grasp, GraspOutput, SceneObject
 from bha_ros.share import model_config_path
 from bha_ros.sim_command import apply_command
 from bha_ros.snapshot import ArmSnapshot
-from bha_ros.snapshot_msgs import NO_JOINTS, JointValues
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA
 
 PARAMS = (
@@ -412,31 +411,26 @@ class SimulatorNode(Node):
         self.pub_state.publish(msg)
         self.pub_pressure.publish(convert.pressures_msg(header, self.names, np.asarray(pressures)))
 
-    def _joints(self) -> JointValues:
-        """The end effector's joints now (none without one): rotation, gripper."""
-        state = self._end_effector_state()
-        if state is None:
-            return NO_JOINTS
-        bellows = len(self.bellows_names)
-        angle, rate, opening, opening_rate = state
-        return JointValues(END_EFFECTOR_NAMES, tuple(float(v) for v in self.valves.pressure_pa[bellows:]),
-                           (angle, opening), (rate, opening_rate))
-
     def _publish_all(self, markers: bool) -> None:
         header = self._header()
         snap = self.snap
-        snap.pressures_pa = self.valves.pressure_pa.copy()
-        joints = self._joints()
-        rotation_opening = (joints.positions[0], joints.positions[1]) if joints.names else None
+        # the valves' output now (after a reset or a pause, not what the model last stepped with)
+        pressures = self.valves.pressure_pa.copy()
+        bellows = len(self.bellows_names)
+        snap.pressures_pa = pressures[:bellows]
+        if self.end_effector is not None:
+            snap.end_effector_pressures_pa = pressures[bellows:]
+        state = self._end_effector_state()
+        rotation_opening = None if state is None else (state[0], state[2])
         object_pose = None if self.grasp is None else self.grasp.pose7
-        self._state_msg = convert.arm_state_msg(header, self.bellows_names, snap, joints)
+        self._state_msg = convert.arm_state_msg(header, self.bellows_names, snap)
         self.pub_state.publish(self._state_msg)
-        self.pub_pressure.publish(convert.pressures_msg(header, self.names, snap.pressures_pa))
+        self.pub_pressure.publish(convert.pressures_msg(header, self.names, pressures))
         self.pub_tip.publish(convert.tip_pose_msg(header, snap))
         self.tf.publish(header.stamp, snap, rotation_opening, object_pose)
         self.pub_joints.publish(convert.joint_state_msg(header, self.bellows_names, snap, rotation_opening))
         # The paper model has no gripper: its foil pot reads a closed one (opening 0 m).
-        self.sensors.offer(header, snap, snap.pressures_pa, rotation_opening[1] if rotation_opening else 0.0,
+        self.sensors.offer(header, snap, pressures, rotation_opening[1] if rotation_opening else 0.0,
                            self.supply)
         if markers:
             msg = convert.markers_msg(header, self.bellows_names, snap, _DRAWN_BELLOWS_RADIUS_M,
