@@ -21,6 +21,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bha_ros import progress
+from bha_ros.channels import bellows_values
 from bha_ros.errors import BhaError
 from bha_ros.processes import Suite, suite_nodes
 from bha_ros.share import share_file
@@ -58,9 +60,8 @@ class _Driver:
         self.pressure: np.ndarray | None = None
         self.node.create_subscription(ArmState, "arm_state", self._on_state, 10)
         self.node.create_subscription(BellowsPressures, "pressure", self._on_pressure, 10)
-        self.forwarded: np.ndarray | None = None
-        self.node.create_subscription(BellowsPressures, "sim/pressure_command",
-                                      lambda m: setattr(self, "forwarded", np.array(m.pressures)), 10)
+        self.forwarded: np.ndarray | None = None  # the bellows of the gateway's last command, Pa
+        self.node.create_subscription(BellowsPressures, "sim/pressure_command", self._on_command, 10)
         self.setpoint = self.node.create_publisher(BellowsPressures, "pressure_setpoint", 10)
         self.target = self.node.create_publisher(PointStamped, "tip_target", TIP_TARGET_QOS)
         self.wrench = self.node.create_publisher(WrenchStamped, "tip_wrench", 10)
@@ -73,14 +74,22 @@ class _Driver:
         self.state = msg
 
     def _on_pressure(self, msg) -> None:
-        self.pressure = np.array(msg.pressures)
+        self.pressure = bellows_values(msg.names, msg.pressures)
 
-    def spin_until(self, condition, timeout_s: float, what: str) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not condition():
-            if time.monotonic() > deadline:
-                raise BhaError(f"demo: timed out after {timeout_s:g} s waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.01)
+    def _on_command(self, msg) -> None:
+        self.forwarded = bellows_values(msg.names, msg.pressures)
+
+    def spin_until(self, condition, timeout_s: float, what: str, shown: bool = False) -> None:
+        """Spin until `condition()`; `shown`: a bar of the seconds waited out of `timeout_s`
+        on a terminal (waits that take seconds: the nodes' start-up)."""
+        start = time.monotonic()
+        with progress.bar(timeout_s, f"[demo] waiting for {what}", "s", quiet=not shown) as waited:
+            while not condition():
+                now = time.monotonic()
+                if now - start > timeout_s:
+                    raise BhaError(f"demo: timed out after {timeout_s:g} s waiting for {what}")
+                progress.advance_to(waited, now - start)
+                self.executor.spin_once(timeout_sec=0.01)
 
     def check_alive(self) -> None:
         dead = self.suite.failed()
@@ -90,8 +99,14 @@ class _Driver:
     def hold(self, seconds: float) -> None:
         """Spin for `seconds` of simulated time (the simulator's stamps)."""
         start = self.sim_time()
-        self.spin_until(lambda: self.sim_time() >= start + seconds, 30 * seconds + 30,
-                        f"{seconds:g} s of simulated time")
+        deadline = time.monotonic() + 30 * seconds + 30
+        with progress.bar(seconds, "[demo] holding (simulated time)", "s") as held:
+            while self.sim_time() < start + seconds:
+                if time.monotonic() > deadline:
+                    raise BhaError(f"demo: timed out after {30 * seconds + 30:g} s waiting for "
+                                   f"{seconds:g} s of simulated time")
+                progress.advance_to(held, self.sim_time() - start)
+                self.executor.spin_once(timeout_sec=0.01)
         self.check_alive()
 
     def spin_for(self, seconds: float) -> None:
@@ -158,7 +173,8 @@ def _running(out: Path, options: SuiteOptions, ready_topics: list[str], inputs: 
             _say(f"waiting for {', '.join(n.name for n in nodes)}")
             publisher = getattr(driver, inputs)
             driver.spin_until(lambda: publisher.get_subscription_count() >= 2 and driver.state is not None
-                              and driver.recorder_ready(ready_topics), 90, "the nodes to come up")
+                              and driver.recorder_ready(ready_topics), 90, "the nodes to come up",
+                              shown=True)
             yield driver
             # What is still in flight reaches the recorder; its stop drains what has arrived.
             driver.spin_for(0.2)
