@@ -109,3 +109,37 @@ def test_joints_frames_and_a_grasped_object(ros_domain_id, tmp_path):
     finally:
         probe.close()
         assert nodes.stop_node("simulator") == 0, nodes.log("simulator")
+
+
+def test_gateway_set_points_for_the_gripper_alone_move_it_and_keep_the_bellows(ros_domain_id, tmp_path):
+    """Through pressure_command (the sim backend forwards all eight channels, named): a
+    set-point naming only the gripper closes it and leaves the bellows' set-points alone."""
+    ee = build_model("config/arm.yaml").params.end_effector
+    nodes = NodeProcesses(ros_domain_id, tmp_path)
+    nodes.run("simulator", "-p", "model:=full")
+    nodes.run("pressure_command", "-p", "watchdog_timeout:=30.0")
+    probe = Probe(ros_domain_id)
+    probe.subscribe(ArmState, "/bha/arm_state")
+    probe.subscribe(BellowsPressures, "/bha/sim/pressure_command")
+    setpoint = probe.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 10)
+    try:
+        wait_until(lambda: setpoint.get_subscription_count() > 0 and probe.messages("/bha/arm_state"), 120,
+                   "suite up")
+        bellows = [0.3e5, 0.0, 0.0, 0.0, 0.0, 0.2e5]
+        setpoint.publish(BellowsPressures(pressures=bellows))
+        wait_until(lambda: np.allclose(probe.last("/bha/arm_state").pressures, bellows, atol=50.0), 30,
+                   "the bellows at their set-points")
+        gripper_pa = ee.gripper_pressure_pa(0.05)
+        setpoint.publish(BellowsPressures(names=["gripper"], pressures=[gripper_pa]))
+        wait_until(lambda: abs(probe.last("/bha/arm_state").joint_positions[1] - 0.05) < 1e-3, 30,
+                   "the gripper at 5 cm")
+        forwarded = probe.last("/bha/sim/pressure_command")
+        assert list(forwarded.names) == list(CHANNEL_NAMES)
+        state = probe.last("/bha/arm_state")
+        assert np.allclose(state.pressures, bellows, atol=50.0)
+        assert state.joint_pressures[1] == pytest.approx(gripper_pa, abs=50.0)
+        assert state.joint_positions[0] == pytest.approx(0.0, abs=1e-6)
+    finally:
+        probe.close()
+        for name in ("pressure_command", "simulator"):
+            assert nodes.stop_node(name) == 0, nodes.log(name)
