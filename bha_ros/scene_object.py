@@ -4,7 +4,7 @@ The rules (no contact mechanics, no gravity on the object):
 - Capture: while the object's centre is within `capture_distance_m` of the gripper's tool
   centre and the fingers are open at least as wide as the object, it is between the fingers:
   the gripper stalls at the object's width (`stall_width_m`), so closing stops there. When the
-  opening has come down to the width (within `WIDTH_TOLERANCE_M`), the object is held: its
+  opening has come down to the width (within `WIDTH_TOLERANCE_M`) while closing, the object is held: its
   mass is the model's payload and it moves rigidly with the gripper from then on.
 - Fingers already closed narrower than the object when it comes near: it is not between
   them, nothing happens.
@@ -74,6 +74,7 @@ class Grasp:
         self.pose7 = np.array([*self.obj.position_m, 0.0, 0.0, 0.0, 1.0])
         self.held = False
         self._in_gripper: tuple[np.ndarray, np.ndarray] | None = None  # object in the grasp frame
+        self._last_opening_m: float | None = None
 
     def update(self, grasp_pose7: np.ndarray, opening_m: float) -> GraspOutput:
         """The gripper's tool centre pose (base frame) and the fingers' opening (m) after a step."""
@@ -90,7 +91,10 @@ class Grasp:
             <= self.obj.capture_distance_m
         # the stall width may not exceed the opening (the fingers must be around the object)
         between_fingers = near and opening_m >= width
-        if between_fingers and opening_m <= width + WIDTH_TOLERANCE_M:
+        # only a closing (or stalled) gripper catches it, not one opening past its width
+        closing = self._last_opening_m is None or opening_m <= self._last_opening_m
+        self._last_opening_m = opening_m
+        if between_fingers and closing and opening_m <= width + WIDTH_TOLERANCE_M:
             self.held = True
             self._in_gripper = relative_pose(grasp_pose7, self.pose7)
             return GraspOutput(True, self.obj.mass_kg, width)

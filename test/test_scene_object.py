@@ -41,6 +41,16 @@ def test_closed_fingers_arriving_at_it_do_not_catch_it():
     assert (out.held, out.stall_width_m) == (False, None)
 
 
+def test_fingers_opening_past_it_do_not_catch_it():
+    grasp = Grasp(OBJ)
+    near = _at(OBJ.position_m)
+    grasp.update(near, 0.01)                                       # closed, next to it
+    out = grasp.update(near, OBJ.width_m + 0.2 * WIDTH_TOLERANCE_M)   # opening through its width
+    assert (out.held, out.stall_width_m) == (False, OBJ.width_m)
+    grasp.update(near, 0.06)                                       # open; then closing catches it
+    assert grasp.update(near, OBJ.width_m).held
+
+
 def test_held_object_moves_rigidly_with_the_gripper_and_stays_where_released():
     grasp = Grasp(OBJ)
     near = _at((0.105, 0.0, 0.3))
