@@ -114,14 +114,9 @@ def graph_with_object(tmp_path, ros_domain_id):
     """The arm at rest (vented) with a 30 mm wide, 100 g object at its gripper's tool centre."""
     import numpy as np
 
-    from bha_ros.frames import EndEffectorGeometry, grasp_pose
     from bha_ros.model.build import build_model
-    from bha_ros.model.end_effector import load_end_effector
 
-    model = build_model("config/arm.yaml")
-    plate = model.static(np.zeros(6)).plate_poses[-1]
-    centre = load_end_effector("config/arm.yaml").gripper_centre_m
-    at = grasp_pose(plate, EndEffectorGeometry(gripper_centre_m=centre), 0.0)[:3]
+    at = build_model("config/arm.yaml").static(np.zeros(6)).gripper_pose[:3]   # the model's tool centre
     nodes = NodeProcesses(ros_domain_id, tmp_path)
     nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true", "-p", "object.enabled:=true",
               "-p", f"object.position:=[{at[0]:.6f}, {at[1]:.6f}, {at[2]:.6f}]", "-p", "object.width:=0.03",
