@@ -722,13 +722,25 @@ class FullArmModel:
         info.update(extra)
         dof = self._tip_dof
         state, pe = (self._ee, self._dyn_pe) if end is None else end
-        offset, turn = ee.gripper_frame(self.end_effector, state.angle_rad)
-        gripper = np.concatenate([poses[-1, :3] + tip_q @ offset, matrix_to_quaternion(tip_q @ turn)])
+        gripper = self._gripper_pose(poses[-1], tip_q, state.angle_rad)
         return ArmSnapshot(
             time_s=time_s, pressures_pa=np.array(p, dtype=float), node_positions_m=list(nodes),
             bellows_lengths_m=lengths, plate_poses=poses, tip_velocity=np.array(v[dof:dof + 6]), extra=info,
             end_effector_state=state.as_array(), end_effector_pressures_pa=np.array(pe, dtype=float),
             gripper_pose=gripper, payload_kg=self._payload_kg)
+
+    def _gripper_pose(self, tip_pose: np.ndarray, tip_rotation: np.ndarray, angle_rad: float) -> np.ndarray:
+        """(7,) the gripper frame in the base frame (x, y, z, qx, qy, qz, qw) from the tip
+        plate's pose and rotation matrix at this joint angle: the plate's quaternion times
+        the joint's turn about the plate's z (a quaternion product: a snapshot per step
+        should not pay for a matrix-to-quaternion conversion)."""
+        offset, _ = ee.gripper_frame(self.end_effector, angle_rad)
+        x, y, z, w = tip_pose[3:].tolist()
+        s, c = math.sin(0.5 * angle_rad), math.cos(0.5 * angle_rad)  # the turn: (0, 0, s, c)
+        quat = (x * c + y * s, y * c - x * s, z * c + w * s, w * c - z * s)
+        if quat[3] < 0.0:  # qw >= 0, as every quaternion of the model
+            quat = (-quat[0], -quat[1], -quat[2], -quat[3])
+        return np.concatenate([tip_pose[:3] + tip_rotation @ offset, quat])
 
     @staticmethod
     def section_arcs(snapshot: ArmSnapshot) -> list[Arc]:
