@@ -2,7 +2,9 @@
 
 Frames and units: SI throughout; base frame with z along the undeformed arm (the seed
 paper's plane of motion is x-z); pressures are gauge, Pa, one per bellows in the order of
-`bha_ros.names.BELLOWS_NAMES` (section 1 at the base first); the snapshot they return is
+`bha_ros.names.BELLOWS_NAMES` (section 1 at the base first), or, for a model with the end
+effector (`channel_names` is `bha_ros.names.CHANNEL_NAMES`: the full model), one per channel
+(the bellows, then the rotation section and the gripper); the snapshot they return is
 bha_ros.snapshot.ArmSnapshot.
 """
 from __future__ import annotations
@@ -45,6 +47,7 @@ class ArmModel(Protocol):
     """A model of the arm that can be solved statically, modally and in time."""
 
     bellows_names: tuple[str, ...]
+    channel_names: tuple[str, ...]  # the pressures it takes at most: its bellows, or all eight channels
     dt_s: float
     pressure_range_pa: tuple[float, float]  # (lowest, highest) gauge pressure it takes, Pa
 

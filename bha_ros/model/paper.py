@@ -159,6 +159,7 @@ class PaperModel:
     """
 
     bellows_names: tuple[str, ...] = BELLOWS_NAMES
+    channel_names: tuple[str, ...] = BELLOWS_NAMES  # two bending sections only: no end effector
     # Any gauge pressure only stiffens this linear model: every value >= 0 is a valid input.
     pressure_range_pa: tuple[float, float] = (0.0, math.inf)
 

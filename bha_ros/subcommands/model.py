@@ -307,7 +307,7 @@ def _with_end_effector(args: argparse.Namespace, model: ArmModel, kind: str, bel
     """The bellows pressures, followed by the rotation and gripper channels' (Pa) if the
     model has them (then always eight, 0 Pa where not given)."""
     given = {"--rotation-bar": args.rotation_bar, "--gripper-bar": args.gripper_bar}
-    if len(getattr(model, "channel_names", ())) != len(CHANNEL_NAMES):
+    if len(model.channel_names) != len(CHANNEL_NAMES):
         for option, value in given.items():
             if value is not None:
                 raise BhaError(f"{option} is not available for the {kind} model: it has only its two bending "
