@@ -230,3 +230,30 @@ def test_free_swing_with_a_payload_matches_the_cantilever_with_tip_mass():
     k_static = force / snap.gripper_pose[0]  # the gripper centre is where the payload sits
     assert 0.0 < m_e < 1.0  # the arm's share of the moving mass: bellows, plates, end bodies
     assert k_dynamic == pytest.approx(k_static, rel=0.02)
+
+
+def test_the_swing_settles_where_statics_put_the_turned_arm():
+    """Dynamics and statics agree on the turned end effector: after the joint has turned
+    and the swing has died out, the tip is where the static solve at the same pressures
+    puts it (the mass distribution followed the joint in the steps)."""
+    params = _with_bodies(_params(), OFF_AXIS, ON_AXIS)
+    pressures = _channels(P_MAX, P_MAX, np.array([0.2, 0.0, 0.0, 0.0, 0.0, 0.1]) * 1e5)
+    moving = FullArmModel(params)
+    moving.reset()
+    moving.run(np.tile(pressures, (1200, 1)))  # 12 s: the joint's lag (0.5 s) and the swing (5 % damping) settle
+    settled = moving.snapshot()
+    static = FullArmModel(params).static(pressures)
+    assert settled.end_effector_state[0] == pytest.approx(static.end_effector_state[0], abs=1e-8)
+    rest = FullArmModel(params).static(_channels(0.0, P_MAX, pressures[:6])).tip_position_m
+    assert np.linalg.norm(static.tip_position_m - rest) > 2e-3  # the turn moved the tip by millimetres
+    # within the time steps' Newton tolerance (1e-6 of the largest pressure force, about
+    # 10 um in the softest mode, model.py), a hundredth of what the turn moved the tip
+    np.testing.assert_allclose(settled.tip_position_m, static.tip_position_m, atol=3e-5)
+
+
+def test_a_block_of_seven_columns_is_refused():
+    model = build_model(CONFIG)
+    with pytest.raises(BhaError, match=r"must be \(steps, 6\) or \(steps, 8\) values in Pa .* shape \(3, 7\)"):
+        model.run(np.zeros((3, 7)))
+    with pytest.raises(BhaError, match="pressure of rotation is -5 Pa"):
+        model.run(np.tile(_channels(-5.0), (3, 1)))
