@@ -156,3 +156,19 @@ def test_config_errors_name_the_key(tmp_path):
                                                                               "unit: ms", 1))
     with pytest.raises(ConfigError, match="close_time_constant.unit"):
         ee.load_end_effector(bad)
+
+
+def test_identify_and_scaling_multiply_both_body_masses():
+    from bha_ros.config_file import Section
+    from bha_ros.identify.parameters import check_names, field_value, with_factors
+    from bha_ros.model.full import params_from_config
+
+    root = Section.from_file(CONFIG)
+    root.string("model")
+    params = params_from_config(root)
+    (fit,) = check_names(["end_effector_mass"])
+    start = field_value(params, fit.fields[0])
+    assert start == (params.end_effector.rotation_body.mass_kg, params.end_effector.gripper_body.mass_kg)
+    for scaled in (with_factors(params, {"end_effector_mass": 1.3}), params.scaled(mass=1.3)):
+        assert field_value(scaled, "end_effector") == pytest.approx((1.3 * start[0], 1.3 * start[1]), rel=1e-12)
+        assert scaled.end_effector.rotation_body.com_m == params.end_effector.rotation_body.com_m
