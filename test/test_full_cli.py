@@ -83,6 +83,14 @@ def test_simulate_records_the_joint_and_the_gripper(tmp_path, capsys):
     assert float(rows[-1]["rotation_angle_rad"]) == pytest.approx(expected, rel=1e-8)
 
 
+def test_modes_take_the_end_effector_pressures(capsys):
+    assert main(["modes", "--config", "config/arm.yaml", "--count", "1", "--gripper-bar", "1.5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["pressures_pa"] == [0.0] * 6 + [0.0, 1.5e5]
+    assert main(["modes", "--config", "config/arm.yaml", "--count", "1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["pressures_pa"] == [0.0] * 6  # six unless either is given
+
+
 @pytest.mark.parametrize("argv, message", [
     (["static", "--config", "config/paper.yaml", "--rotation-bar", "1"],
      "--rotation-bar is not available for the paper model: it has only its two bending sections"),
@@ -90,6 +98,8 @@ def test_simulate_records_the_joint_and_the_gripper(tmp_path, capsys):
      "--gripper-bar is not available for the paper model"),
     (["static", "--config", "config/arm.yaml", "--gripper-bar", "2"],
      "--gripper-bar 2 not allowed: must be 0 to 1.5 bar"),
+    (["modes", "--config", "config/paper.yaml", "--rotation-bar", "1"],
+     "--rotation-bar is not available for the paper model"),
 ])
 def test_end_effector_options_refused_in_one_line(argv, message, capsys, tmp_path):
     assert main(argv + (["--out", str(tmp_path)] if argv[0] == "simulate" else [])) == 2

@@ -51,7 +51,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                "  bha modes --config config/paper.yaml\n"
                "  bha modes --config config/paper.yaml --count 3 --pressure-pa 0 --flow-velocity 0\n"
                "  bha modes --config config/paper.yaml --elements 16 --mass consistent --json\n"
-               "  bha modes --config config/arm.yaml --count 3 --pressures-bar 1 0 0 0 0 0")
+               "  bha modes --config config/arm.yaml --count 3 --pressures-bar 1 0 0 0 0 0\n"
+               "  bha modes --config config/arm.yaml --count 2 --rotation-bar 1.5")
     add_config(modes)
     modes.add_argument("--count", type=int, default=6, metavar="N", help="how many frequencies (default 6)")
     modes.add_argument("--elements", type=int, metavar="N",
@@ -63,6 +64,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     modes.add_argument("--flow-velocity", type=float, metavar="V",
                        help="air flow velocity for every bellows, m/s (replaces the config's values)")
     _add_pressures_option(modes)
+    _add_end_effector_options(modes)
     add_json(modes)
     modes.set_defaults(handler=run_modes)
 
@@ -114,12 +116,16 @@ def _add_pressures_option(parser: argparse.ArgumentParser) -> None:
                              "s2_b3 (default: the model's configured pressures)")
 
 
-def _add_load_options(parser: argparse.ArgumentParser) -> None:
-    _add_pressures_option(parser)
+def _add_end_effector_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rotation-bar", type=float, metavar="P",
                         help="gauge pressure of the rotation section's channel, bar (full model; default 0)")
     parser.add_argument("--gripper-bar", type=float, metavar="P",
                         help="gauge pressure of the gripper's channel, bar (full model; default 0: open)")
+
+
+def _add_load_options(parser: argparse.ArgumentParser) -> None:
+    _add_pressures_option(parser)
+    _add_end_effector_options(parser)
     parser.add_argument("--tip-force", type=float, nargs=3, metavar=("FX", "FY", "FZ"),
                         help="extra force on the tip plate, N, base frame (the paper model is planar: "
                              "FY and FZ must be 0)")
@@ -139,7 +145,7 @@ def run_modes(args: argparse.Namespace) -> int:
         raise BhaError("give either --pressure-pa (one pressure for every bellows) or --pressures-bar "
                        "(six), not both")
     rest = model.reset()
-    pressures = _pressures_pa(args, rest)
+    pressures = _with_end_effector(args, model, kind, _pressures_pa(args, rest))
     freqs = model.modes(args.count, pressures)
     if args.json:
         _print_json({"model": kind, "config": str(args.config), "frequencies_hz": freqs.tolist(),
@@ -304,14 +310,16 @@ def _pressures_pa(args: argparse.Namespace, rest: ArmSnapshot) -> np.ndarray:
 
 
 def _with_end_effector(args: argparse.Namespace, model: ArmModel, kind: str, bellows_pa: np.ndarray) -> np.ndarray:
-    """The bellows pressures, followed by the rotation and gripper channels' (Pa) if the
-    model has them (then always eight, 0 Pa where not given)."""
+    """The bellows pressures, followed by the rotation and gripper channels' (Pa, 0 where
+    not given) if either option is given (six pressures leave both channels at 0 Pa)."""
     given = {"--rotation-bar": args.rotation_bar, "--gripper-bar": args.gripper_bar}
     if len(model.channel_names) != len(CHANNEL_NAMES):
         for option, value in given.items():
             if value is not None:
                 raise BhaError(f"{option} is not available for the {kind} model: it has only its two bending "
                                "sections (the rotation section and the gripper are the full model's, config/arm.yaml)")
+        return bellows_pa
+    if all(value is None for value in given.values()):
         return bellows_pa
     high_bar = model.pressure_range_pa[1] / PA_PER_BAR
     for option, value in given.items():
