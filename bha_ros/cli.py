@@ -36,6 +36,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "view": ("bha_ros.ros_cli",
              "see the arm live in Foxglove: a WebSocket server on the suite's topics (no RViz needed)"),
     "move": ("bha_ros.move_cli", "move the tip to a point (MoveTip action of the controller), printing progress"),
+    "gripper": ("bha_ros.end_effector_cli",
+                "open or close the gripper (GripperCommand action of the controller), printing progress"),
+    "rotate": ("bha_ros.end_effector_cli",
+               "turn the rotation section to an angle (Rotate action of the controller), printing progress"),
     "enable": ("bha_ros.service_cli", "switch the gateway (pressure_command) or the controller on or off"),
     "vent": ("bha_ros.service_cli", "vent the arm through the gateway (slew-limited to 0 bar)"),
     "lifecycle": ("bha_ros.lifecycle_cli", "show or change the lifecycle state of the gateway (pressure_command)"),
@@ -43,6 +47,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "identify": ("bha_ros.subcommands.identify",
                  "fit the full model's parameters to a recorded bag (nonlinear least squares)"),
     "excite": ("bha_ros.excite", "play the identification excitation through pressure_command and record a bag"),
+    "babble": ("bha_ros.subcommands.babble",
+               "explore the arm with random or goal-babbling set-points, recording a bag and an npz"),
     "calibrate-pots": ("bha_ros.subcommands.calibrate_pots", "calibrate the string pots (vents the arm first)"),
 }
 
