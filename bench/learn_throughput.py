@@ -81,7 +81,8 @@ def measure(arms: int, arm_steps: int, correction: bool, seed: int, batched: boo
     floor_us = (time.process_time() - t) / len(sequence) * 1e6
     done = steps * arms
     plant_s, sense_s = totals["plant_s"], totals["sensors_estimator_s"]
-    return {"arms": arms, "batched": batched, "vector_steps": steps, "arm_steps": done, "wall_s": round(wall, 3),
+    return {"arms": arms, "batched": envs.batch is not None, "vector_steps": steps, "arm_steps": done,
+            "wall_s": round(wall, 3),
             "cpu_s": round(cpu, 3), "arm_steps_per_s": round(done / wall, 1),
             "arm_steps_per_cpu_s": round(done / cpu, 1),
             "cpu_per_arm_step_us": {"total": round(cpu / done * 1e6, 1), "plant_step": round(plant_s / done * 1e6, 1),

@@ -12,9 +12,9 @@ autoreset: its reward there is 0, its terminated and truncated False).
 The plants: with one set of parameters for all arms (no `randomise_spread`) the N model
 steps of a vector step are one compiled call (bha_ros.model.full.arms.ArmBatch, bit for bit
 each arm's own `FullArmModel.step`); randomised plants differ, and each steps on its own
-(`batched=False` forces that too). The gateway check, slew limiter, valves, sensors and
-estimator around the plant are each arm's own (numpy on six channels); bench/learn_throughput.py
-measures where the time goes.
+(`batched=False` forces that too; so does a single arm, faster by its model's own call).
+The gateway check, slew limiter, valves, sensors and estimator around the plant are each
+arm's own (numpy on six channels); bench/learn_throughput.py measures where the time goes.
 """
 from __future__ import annotations
 
@@ -61,7 +61,9 @@ class ArmVectorEnv(VectorEnv):
         self._ended = np.zeros(num_envs, dtype=bool)
         self._rngs: list[np.random.Generator] = []
         shared = opts.randomise_spread is None
-        self.batch = ArmBatch([e.arm.plant for e in self.episodes]) if batched and shared else None
+        # one arm alone steps faster by its own model's call (the batch's bookkeeping is per call)
+        use_batch = batched and shared and num_envs > 1
+        self.batch = ArmBatch([e.arm.plant for e in self.episodes]) if use_batch else None
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
