@@ -43,6 +43,9 @@ def register(subparsers) -> None:
     p.add_argument("--record", metavar="BAG", help="also record every topic under the namespace to BAG")
     p.add_argument("--view", action="store_true",
                    help="also start the viewer: Foxglove WebSocket on ws://127.0.0.1:8765 (see `bha view`)")
+    p.add_argument("--robotino-bridge", action="store_true",
+                   help="also start the robotino_bridge: the vendor's robotino_msgs interface on /bha_readings, "
+                        "/set_bha_pressures and /set_compressor_enabled (docs/ros.md)")
     p.add_argument("--policy", type=Path, metavar="FILE",
                    help="the controller runs this policy file (.npz, docs/learning.md) as its control law "
                         "instead of the tip controller: same gateway, same ownership; targets on tip_target")
@@ -69,7 +72,7 @@ def _bringup(args) -> int:
                            feedback=args.tip_pose or "estimate", can_config=args.can_config or "",
                            interface=args.interface or "", channel=args.channel or "", virtual_arm_bus=bus_url,
                            watchdog_port=free_udp_port() if args.backend == "can" else 0, view=args.view,
-                           policy=policy)
+                           robotino_bridge=args.robotino_bridge, policy=policy)
     if not bus_url:
         return _run_suite(options, args.log_dir)
     from bha_ros.can.virtual_arm import running_bus_server

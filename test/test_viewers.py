@@ -17,6 +17,7 @@ from bha_ros.model.build import build_model
 from bha_ros.robot_model import rest_geometry, urdf
 from bha_ros.share import share_file
 from bha_ros.tip_path import TipPath
+from bha_ros.viewer.topics import channel_specs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -58,6 +59,31 @@ def test_urdf_links_and_joints_are_the_tf_chain():
     assert all(0.08 < length < 0.12 for length in geometry.section_lengths_m)
 
 
+def test_urdf_with_the_end_effector_has_its_joints_and_the_tf_tree():
+    from bha_ros.frames import EndEffectorGeometry, end_effector_transforms
+    from bha_ros.robot_model import EndEffectorDrawing
+    rest = build_model("config/arm.yaml").reset()
+    frames = ArmFrames("bha_")
+    geometry = EndEffectorGeometry(gripper_centre_m=(0.0, 0.0, 0.09), finger_length_m=0.04)
+    drawing = EndEffectorDrawing(geometry, rotation_limits_rad=(-1.5, 1.5), opening_limits_m=(0.0, 0.07))
+    text = urdf(frames, rest_geometry(0.075, rest.plate_poses), end_effector=drawing)
+    links, parent_of = urdf_tree(text)
+    tf = [*chain_transforms(frames, rest.plate_poses, rest.plate_poses[-1]),
+          *end_effector_transforms(frames, geometry, 0.3, 0.02)]
+    assert parent_of == {t.child: t.parent for t in tf}
+    joints = {j.get("name"): j for j in ET.fromstring(text).findall("joint")}
+    rotation = joints["rotation"]
+    assert rotation.get("type") == "revolute" and rotation.find("axis").get("xyz") == "0 0 1"
+    assert (rotation.find("limit").get("lower"), rotation.find("limit").get("upper")) == ("-1.5", "1.5")
+    for side, axis in (("left", "1 0 0"), ("right", "-1 0 0")):
+        finger = joints[f"gripper_{side}_finger"]
+        assert finger.get("type") == "prismatic" and finger.find("axis").get("xyz") == axis
+        assert float(finger.find("limit").get("upper")) == pytest.approx(0.035)   # half the opening
+        assert finger.find("child").get("link") == f"bha_gripper_{side}_finger"
+    fixed = joints["bha_gripper_joint"]
+    assert fixed.get("type") == "fixed" and fixed.find("origin").get("xyz") == "0 0 0.09"
+
+
 def test_tip_path_keeps_a_thinned_window():
     path = TipPath(duration_s=2.0, min_step_m=1e-3)
     for i in range(100):                       # 0.1 s apart, 0.4 mm apart: every third kept
@@ -89,10 +115,14 @@ def test_foxglove_layout_loads_and_every_panel_is_placed():
     layout = json.loads((ROOT / "foxglove" / "bha.json").read_text())
     assert sorted(_leaves(layout["layout"])) == sorted(layout["configById"])
     kinds = {panel_id.split("!")[0] for panel_id in layout["configById"]}
-    assert kinds == {"3D", "Plot"}
+    assert kinds == {"3D", "Plot", "DiagnosticSummary"}
     for panel_id, config in layout["configById"].items():
         if panel_id.startswith("Plot!"):
             assert config["paths"] and all(p["value"].startswith("/bha/") for p in config["paths"])
+        if panel_id.startswith("DiagnosticSummary!"):  # every node's /diagnostics, worst first
+            assert config["topicToRender"] == "/diagnostics" and config["sortByLevel"] is True
+    served = {spec.topic for spec in channel_specs("bha")}
+    assert "/diagnostics" in served
 
 
 def test_launch_rviz_true_starts_rviz2_only_where_installed(monkeypatch):

@@ -3,8 +3,8 @@ step can fit them and a controller test can build a deliberately wrong model wit
 
 Geometry: two bending sections in series, each of three bellows at radius
 `bellows_offset_m[s]` from the section axis, bellows i (i = 0, 1, 2) at angle i * 120 deg
-around the base z axis, bellows 0 on +x. A rigid plate closes each section; the end body
-(rotation section and gripper) is a rigid mass on the last plate.
+around the base z axis, bellows 0 on +x. A rigid plate closes each section; the end
+effector (rotation section and gripper, bha_ros.model.end_effector) sits on the last plate.
 """
 from __future__ import annotations
 
@@ -12,8 +12,12 @@ import math
 from dataclasses import dataclass, replace
 
 from bha_ros.errors import BhaError
+from bha_ros.model.end_effector import EndEffectorParams
 
 MASS_MATRICES = ("lumped", "consistent")
+# "hht": one HHT-alpha step per dt_s; "adaptive": HHT substeps under error control within
+# each dt_s (bha_ros/model/full/adaptive.py)
+INTEGRATORS = ("hht", "adaptive")
 
 # Names accepted by FullParams.scaled and the fields they multiply.
 SCALABLE = {
@@ -21,7 +25,7 @@ SCALABLE = {
     "effective_area": ("effective_area_m2",),
     "bending_stiffness": ("bending_stiffness_nm2",),
     "torsional_stiffness": ("torsional_stiffness_nm2",),
-    "mass": ("mass_per_length_kg_m", "plate_mass_kg", "end_body_mass_kg"),
+    "mass": ("mass_per_length_kg_m", "plate_mass_kg", "end_effector"),
     "damping": ("damping_mass_1_s", "damping_stiffness_s"),
 }
 
@@ -47,9 +51,7 @@ class FullParams:
     # rigid bodies
     plate_mass_kg: tuple[float, float]         # end plate of each section
     plate_radius_m: float                      # plates as thin discs, for their inertia
-    end_body_mass_kg: float                    # rotation section + gripper, on plate 2
-    end_body_com_offset_m: float               # its centre of mass along the plate normal
-    end_body_gyration_radius_m: float          # its inertia = m k^2 (isotropic)
+    end_effector: EndEffectorParams            # rotation section + gripper, on plate 2
     # loads, base, damping
     base_rotation_vector_rad: tuple[float, float, float]  # base frame in the world frame
     gravity_m_s2: float                        # world gravity is (0, 0, -g)
@@ -61,6 +63,8 @@ class FullParams:
     dt_s: float
     hht_alpha: float                           # HHT-alpha in [-1/3, 0]; 0 = trapezoidal rule
     max_pressure_pa: float
+    integrator: str = "hht"                    # one of INTEGRATORS
+    error_tolerance_m: float = 1e-5            # adaptive: local error per substep, m
 
     def __post_init__(self) -> None:
         if len(self.flow_velocity_m_s) != 6:
@@ -71,6 +75,10 @@ class FullParams:
             raise BhaError(f"mass matrix {self.mass_matrix!r} not allowed; allowed: {', '.join(MASS_MATRICES)}")
         if self.elements_per_bellows < 1:
             raise BhaError(f"elements per bellows {self.elements_per_bellows} not allowed: must be >= 1")
+        if self.integrator not in INTEGRATORS:
+            raise BhaError(f"integrator {self.integrator!r} not allowed; allowed: {', '.join(INTEGRATORS)}")
+        if not self.error_tolerance_m > 0:
+            raise BhaError(f"error tolerance {self.error_tolerance_m:g} m not allowed: must be > 0")
         if not self.dt_s > 0:
             raise BhaError(f"time step {self.dt_s:g} s not allowed: must be > 0")
 
@@ -87,6 +95,13 @@ class FullParams:
             if not (isinstance(factor, (int, float)) and math.isfinite(factor) and factor > 0):
                 raise BhaError(f"scale factor for {name!r} must be a positive number, got {factor!r}")
             for attr in SCALABLE[name]:
-                value = changes.get(attr, getattr(self, attr))
-                changes[attr] = tuple(v * factor for v in value) if isinstance(value, tuple) else value * factor
+                changes[attr] = scale_value(changes.get(attr, getattr(self, attr)), factor)
         return replace(self, **changes)
+
+
+def scale_value(value, factor: float):
+    """A FullParams field's value multiplied by factor: each entry of a tuple, the masses of
+    the end effector, else the number."""
+    if isinstance(value, EndEffectorParams):
+        return value.scaled_mass(factor)
+    return tuple(v * factor for v in value) if isinstance(value, tuple) else value * factor
