@@ -2,7 +2,8 @@
 
 Stable-Baselines3 and torch are an optional extra, not needed by `make test`:
 
-    pip install stable-baselines3          # pulls torch
+    pip install stable-baselines3          # pulls torch (and setuptools >= 77:
+    pip install setuptools==65.5.0         #  colcon cannot build bha_ros with it; put it back)
     python examples/train_reach_sb3.py --out reach_ppo.npz [--timesteps 200000]
     bha bringup --policy reach_ppo.npz     # then send targets on /bha/tip_target
 
