@@ -50,7 +50,7 @@ from bha_ros.learn.policy_inputs import PolicyInputs
 from bha_ros.log_throttle import LogThrottle
 from bha_ros.model.build import MODEL_KINDS, build_model
 from bha_ros.model.end_effector import load_end_effector
-from bha_ros.names import DEFAULT_NAMESPACE
+from bha_ros.names import CHANNEL_NAMES, DEFAULT_NAMESPACE
 from bha_ros.nodes.end_effector_server import EndEffectorServer, EndEffectorSettings
 from bha_ros.nodes.feedback import feedback_topic, position_of
 from bha_ros.nodes.move_tip_server import MoveTipServer
@@ -187,10 +187,12 @@ class ControllerNode(Node):
         self.create_subscription(BellowsPressures, self.p["pressure_topic"], self._on_pressures, newest)
 
     def _in_channel_order(self, topic: str, names: Sequence[str], values: Sequence[float]) -> np.ndarray | None:
-        names = list(names) or list(self.names)
-        if sorted(names) != sorted(self.names) or len(values) != len(names):
-            self.status = (DiagnosticStatus.WARN, f"{topic} refused: need one value per channel {list(self.names)}, "
-                                                  f"got names {names} with {len(values)} values")
+        """The bellows' values of a per-channel message, in bellows order; other channels
+        (the end effector's) are not part of a policy's observation and are left out."""
+        names = list(names) or list(CHANNEL_NAMES[:len(values)])  # empty: the full channel order
+        if len(values) != len(names) or len(set(names)) != len(names) or not set(self.names) <= set(names):
+            self.status = (DiagnosticStatus.WARN, f"{topic} refused: need one value for each of {list(self.names)} "
+                                                  f"(others are left out), got names {names} with {len(values)} values")
             self.warnings.warn(f"{topic} refused", self.status[1])
             return None
         by_name = dict(zip(names, values))
