@@ -114,14 +114,9 @@ def graph_with_object(tmp_path, ros_domain_id):
     """The arm at rest (vented) with a 30 mm wide, 100 g object at its gripper's tool centre."""
     import numpy as np
 
-    from bha_ros.frames import EndEffectorGeometry, grasp_pose
     from bha_ros.model.build import build_model
-    from bha_ros.model.end_effector import load_end_effector
 
-    model = build_model("config/arm.yaml")
-    plate = model.static(np.zeros(6)).plate_poses[-1]
-    centre = load_end_effector("config/arm.yaml").gripper_centre_m
-    at = grasp_pose(plate, EndEffectorGeometry(gripper_centre_m=centre), 0.0)[:3]
+    at = build_model("config/arm.yaml").static(np.zeros(6)).gripper_pose[:3]  # the tool centre at rest
     nodes = NodeProcesses(ros_domain_id, tmp_path)
     nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true", "-p", "object.enabled:=true",
               "-p", f"object.position:=[{at[0]:.6f}, {at[1]:.6f}, {at[2]:.6f}]", "-p", "object.width:=0.03",
@@ -147,3 +142,24 @@ def test_closing_on_an_object_ends_stalled_at_its_width_and_holds_it(graph_with_
     assert "succeeded: stalled, opening 3" in run.stdout, run.stdout
     assert _joint(probe, "gripper") == pytest.approx(0.03, abs=1e-3)
     wait_until(lambda: "object held (0.1 kg)" in nodes.log("simulator"), 10, "the simulator holding the object")
+
+
+def test_a_value_the_gateway_refuses_ends_the_goal_at_once_with_its_reason(tmp_path, ros_domain_id):
+    nodes = NodeProcesses(ros_domain_id, tmp_path)
+    nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
+    nodes.run("pressure_command", "-p", "use_sim_time:=true", "-p", "max_pressure_rotation:=50000.0")
+    nodes.run("controller", "-p", "use_sim_time:=true", "-p", "feedback:=truth")
+    probe = Probe(ros_domain_id)
+    client = ActionClient(probe.node, GripperCommand, "/bha/gripper_cmd")
+    try:
+        wait_until(client.server_is_ready, 120, "the controller's actions")
+        run = _bha(ros_domain_id, "rotate", "45")  # 0.75 bar on the rotation channel, above its 0.5 bar
+        assert run.returncode == 1, run.stdout + run.stderr
+        last = run.stdout.strip().splitlines()[-1]
+        assert last.startswith("aborted: ") and "the gateway refused the rotation set-point: rotation = " in last
+        assert "above max_pressure" in last
+        assert float(last.split(" after ")[1].split(" s ")[0]) < 2.0  # at once, not at the timeout
+    finally:
+        probe.close()
+        for name in ("controller", "pressure_command", "simulator"):
+            assert nodes.stop_node(name) == 0, nodes.log(name)

@@ -16,7 +16,6 @@ import numpy as np
 
 from bha_ros.control.tip_controller import TipController
 from bha_ros.errors import BhaError
-from bha_ros.frames import EndEffectorGeometry, grasp_pose
 from bha_ros.model.end_effector import EndEffectorParams
 from bha_ros.model.interface import ArmModel
 
@@ -64,6 +63,5 @@ def plan_pick_place(law: TipController, model: ArmModel, params: EndEffectorPara
             raise BhaError(f"pick and place: the {phase.name} target {np.round(phase.tip_m, 4).tolist()} m is "
                            f"{ff.distance_m * 1e3:.1f} mm beyond the model's reach")
         start = solved[phase.name] = ff.pressures_pa
-    plate = model.static(solved["descend"]).plate_poses[-1]
-    tool = grasp_pose(plate, EndEffectorGeometry(gripper_centre_m=params.gripper_centre_m), 0.0)
+    tool = model.static(solved["descend"]).gripper_pose  # the tool centre, joint angle 0 (rotation vented)
     return PickPlacePlan(phases, tool[:3].copy())
