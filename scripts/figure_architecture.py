@@ -36,7 +36,7 @@ _COMMON_EDGES = [
     ("controller", "pressure_command", "pressure_setpoint", "topic"),
     ("pressure_command", "controller", "setpoint_status", "topic"),
     ("pressure_command", "you / bha send", "setpoint_status", "external"),
-    ("you / bha send", "controller", "tip_target, move_tip\n(action: bha move)", "external"),
+    ("you / bha send", "controller", "tip_target; actions move_tip,\ngripper_cmd, rotate", "external"),
 ]
 GRAPH = {
     "sim": _COMMON_EDGES + [
