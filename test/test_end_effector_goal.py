@@ -14,6 +14,7 @@ from bha_ros.control.end_effector_goal import (
     JointProgress,
     Settling,
     gripper_goal,
+    refused_channel,
     rotation_goal,
 )
 from bha_ros.errors import BhaError
@@ -124,3 +125,11 @@ def test_a_goal_without_measurements_is_aborted_at_its_timeout():
     ended = [o for o in outcomes if o is not None]
     assert ended[0].status == ABORTED and ended[0].message == "no rotation measurement within 1 s"
     assert math.isnan(ended[0].position)
+
+
+def test_a_gateway_refusal_names_the_channel_whose_value_it_refuses():
+    assert refused_channel("above_max", "gripper = 150000 Pa: above max_pressure 100000 Pa") == GRIPPER
+    assert refused_channel("unwired", "rotation = 5000 Pa: channel 'rotation' is not wired") == ROTATION
+    # Not a value of an end-effector channel: the bellows', or not about a value at all.
+    assert refused_channel("above_max", "s1_b1 = 160000 Pa: above max_pressure 150000 Pa") is None
+    assert refused_channel("not_owner", "gripper = ...") is None

@@ -77,6 +77,18 @@ class JointOutcome:
     message: str
 
 
+# The gateway's reasons for refusing a channel's value (bha_ros.command.validate): its
+# message then begins with "<channel> = ".
+_VALUE_REASONS = ("not_finite", "negative", "above_max", "unwired")
+
+
+def refused_channel(reason: str, message: str) -> str | None:
+    """The end-effector channel a gateway verdict (reason, message) refuses a value of, or None."""
+    if reason not in _VALUE_REASONS:
+        return None
+    return next((c for c in (GRIPPER, ROTATION) if message.startswith(f"{c} = ")), None)
+
+
 def _check_tolerance(field: str, value: float, unit: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise BhaError(f"{field}: {value} not allowed: must be a finite tolerance > 0 {unit}")

@@ -293,6 +293,8 @@ class ControllerNode(Node):
     def _on_setpoint_status(self, msg: SetpointStatus) -> None:
         paused = self.owner.on_status(msg.source, Time.from_msg(msg.header.stamp).nanoseconds * 1e-9,
                                       msg.accepted, msg.reason, msg.owner)
+        if msg.source == CONTROLLER and not msg.accepted and self.end_effector is not None:
+            self.end_effector.refused(msg.reason, msg.message)
         if paused is not None:
             self.get_logger().warning(paused)
 

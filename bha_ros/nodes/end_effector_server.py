@@ -7,7 +7,8 @@ channel pressure is held: the controller publishes the held end-effector channel
 end-effector-only set-points under its own source name every control period (the gateway
 keeps the bellows' set-point), so the arm keeps one owner and the watchdog stays fed. The
 hold outlives the goal (a closed gripper keeps its object) until the controller is disabled
-or another source takes the arm. One goal per channel: a newer one preempts it (aborted).
+or another source takes the arm, or the gateway refuses its value (the goal then ends aborted
+with the gateway's reason). One goal per channel: a newer one preempts it (aborted).
 
 Measurements: the gripper's opening from the board's sensor (`board_sensors`,
 gripper_opening, as the hardware reports it), else the simulator's `arm_state` joint; the
@@ -49,6 +50,7 @@ from bha_ros.control.end_effector_goal import (
     JointProgress,
     Settling,
     gripper_goal,
+    refused_channel,
     rotation_goal,
 )
 from bha_ros.errors import BhaError
@@ -226,6 +228,20 @@ class EndEffectorServer:
                 if outcome is not None:
                     del self._jobs[channel]
                     job.done.set_result(outcome)
+
+    def refused(self, reason: str, message: str) -> None:
+        """A gateway verdict on the controller's set-points: if it refuses a held channel's value
+        (above its limit, not wired), that goal ends aborted with the gateway's words and the
+        hold is released (sending it again would only be refused again)."""
+        channel = refused_channel(reason, message)
+        if channel is None:
+            return
+        with self._lock:
+            if self._hold.pop(channel, None) is None:
+                return
+            why = f"the gateway refused the {channel} set-point: {message}"
+            self._end_locked(channel, ABORTED, why)
+        self._log.warning(why)
 
     def preempt(self, why: str) -> None:
         """End every goal (aborted, `why`) and release the holds: the controller stopped sending."""
