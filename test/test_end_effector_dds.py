@@ -55,7 +55,10 @@ def test_bha_gripper_succeeds_only_once_the_opening_is_there(graph):
     domain, _, probe, _ = graph
     run = _bha(domain, "gripper", "0.03")
     assert run.returncode == 0, run.stdout + run.stderr
-    assert "succeeded: reached, opening 30." in run.stdout and "opening" in run.stdout.splitlines()[0]
+    last = run.stdout.strip().splitlines()[-1]
+    assert last.startswith("succeeded: reached, opening ") and run.stdout.startswith("opening "), run.stdout
+    # Reached: within the controller's gripper_tolerance (1 mm) of the target, as measured.
+    assert float(last.split("opening ")[1].split(" mm")[0]) == pytest.approx(30.0, abs=1.0)
     assert _joint(probe, "gripper") == pytest.approx(0.03, abs=1.5e-3)
     # Held as an end-effector-only set-point under the controller's name, the bellows untouched.
     held = [m for m in probe.messages("/bha/pressure_setpoint") if m.source == "controller"]

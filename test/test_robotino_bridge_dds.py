@@ -95,3 +95,32 @@ def test_the_compressor_service_switches_the_simulated_compressors(suite):
         wait_until(lambda expected=expected: probe.messages("/bha/board_sensors") and
                    probe.last("/bha/board_sensors").compressors_enabled is expected, 10,
                    f"compressors {state} on board_sensors")
+
+
+def test_the_vendor_client_does_not_take_the_arm_from_its_owner_unless_take_over_is_set(suite):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    domain, nodes, probe = suite
+    other = probe.node.create_publisher(BellowsPressures, "/bha/pressure_setpoint", 10)
+    hold = probe.node.create_timer(0.1, lambda: other.publish(BellowsPressures(
+        names=list(CHANNEL_NAMES), pressures=[10000.0] * 8, source="someone_else")))
+    try:
+        wait_until(lambda: [m for m in probe.messages("/bha/pressure_setpoint") if m.source == "someone_else"], 10,
+                   "the other source's set-points")
+        code, lines = _client(domain, *map(str, COMMAND_BAR), "--timeout", "5")
+        assert code == 1, lines[-1:]  # not reached: the gateway refused every one
+        assert lines[-1]["timeout"]["pressures"] == pytest.approx([0.1] * 8, abs=0.03)  # the owner's
+        wait_until(lambda: "set_bha_pressures refused by the gateway (not_owner)" in nodes.log("robotino_bridge"),
+                   10, "the bridge's log of the gateway's refusal")
+        request = SetParameters.Request(parameters=[Parameter(name="take_over", value=ParameterValue(
+            type=ParameterType.PARAMETER_BOOL, bool_value=True))])
+        assert probe.call(SetParameters, "/bha/robotino_bridge/set_parameters", request).results[0].successful
+        # The other source keeps sending: the bridge's set-points take the arm from it (its own are
+        # refused from then on, as it does not take over).
+        code, lines = _client(domain, *map(str, COMMAND_BAR), "--timeout", "40")
+        assert code == 0, lines[-1:]
+    finally:
+        hold.cancel()
+        probe.node.destroy_timer(hold)
+        probe.node.destroy_publisher(other)

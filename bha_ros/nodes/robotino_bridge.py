@@ -37,7 +37,7 @@ from bha_msgs.msg import BellowsPressures, BoardSensors, SetpointStatus, StringP
 from bha_ros.errors import BhaError
 from bha_ros.log_throttle import LogThrottle
 from bha_ros.names import DEFAULT_NAMESPACE
-from bha_ros.nodes.parameters import ParamSpec, declare_all
+from bha_ros.nodes.parameters import ParamSpec, declare_all, on_change
 from bha_ros.nodes.runner import run_node
 from bha_ros.robotino_interface import (
     BRIDGE_SOURCE,
@@ -79,6 +79,7 @@ class RobotinoBridgeNode(Node):
     def __init__(self) -> None:
         super().__init__("robotino_bridge", namespace=DEFAULT_NAMESPACE)
         self.p = declare_all(self, PARAMS)
+        on_change(self, PARAMS, self.p, lambda _changed: None)  # take_over: read at every command
         self.assembly = ReadingsAssembly()
         self.warnings = LogThrottle(self.get_logger().warning)  # counts are on /diagnostics
         self.counts = {"commands_forwarded": 0, "commands_refused_count": 0, "commands_refused_gateway": 0,
