@@ -44,6 +44,8 @@ class SuiteOptions:
             127.0.0.1:8765 by its params file; `bha view` starts one on its own).
         robotino_bridge: also start the robotino_bridge, the vendor's interface
             (robotino_msgs on /bha_readings, /set_bha_pressures, /set_compressor_enabled).
+        policy: a policy file (bha_ros.learn.policy) the controller runs as its control law
+            instead of the tip controller; empty = the tip controller. Needs the controller.
         overrides: per executable, parameters over the table's (a scenario's tuning); they
             may not change what the table decides (backend, model, topics).
     """
@@ -62,6 +64,7 @@ class SuiteOptions:
     sim_time: bool = False
     view: bool = False
     robotino_bridge: bool = False
+    policy: str = ""
     overrides: Mapping[str, Mapping[str, object]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -84,6 +87,9 @@ class SuiteOptions:
                            "watchdog on a UDP port 1..65535 of 127.0.0.1")
         if self.backend == "sim" and self.watchdog_port:
             raise BhaError("watchdog_port: the independent watchdog guards the CAN backend's terminal only")
+        if self.policy and not self.runs_controller:
+            raise BhaError("--policy runs on the controller: it needs the controller (not --no-controller, "
+                           "not --model paper)")
         unknown = sorted(set(self.overrides) - set(EXECUTABLES))
         if unknown:
             raise BhaError(f"overrides for {', '.join(unknown)}: not a node of the suite "
@@ -139,7 +145,7 @@ EXECUTABLES = ("simulator", "gateway_watchdog", "pressure_command", "estimator",
 # What the table sets from the options: a scenario's overrides may not replace these.
 _DECIDED = {"simulator": ("model", "can_terminal"), "gateway_watchdog": ("port", "interface", "channel", "can_config"),
             "pressure_command": ("backend", "interface", "channel", "can_config", "watchdog_port"),
-            "estimator": ("pressure_topic",), "controller": ("feedback",),
+            "estimator": ("pressure_topic",), "controller": ("feedback", "policy", "pressure_topic"),
             "robotino_bridge": ("backend", "pressure_topic"), "recorder": ("output",), "viewer": ()}
 
 
@@ -171,7 +177,10 @@ def suite_table(options: SuiteOptions) -> list[NodeSpec]:
     pressures = "pressure_readback" if o.backend == "sim" else "pressure"
     if o.runs_controller:
         nodes.append(NodeSpec("estimator", {"pressure_topic": pressures, **clock}))
-        nodes.append(NodeSpec("controller", {"model": "full", "feedback": o.feedback, **clock}))
+        controller: dict[str, object] = {"model": "full", "feedback": o.feedback, **clock}
+        if o.policy:
+            controller.update(policy=o.policy, pressure_topic=pressures)  # its observation's pressures
+        nodes.append(NodeSpec("controller", controller))
     if o.robotino_bridge:
         nodes.append(NodeSpec("robotino_bridge", {"backend": o.backend, "pressure_topic": pressures, **clock}))
     if o.record:

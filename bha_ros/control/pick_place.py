@@ -63,5 +63,6 @@ def plan_pick_place(law: TipController, model: ArmModel, params: EndEffectorPara
             raise BhaError(f"pick and place: the {phase.name} target {np.round(phase.tip_m, 4).tolist()} m is "
                            f"{ff.distance_m * 1e3:.1f} mm beyond the model's reach")
         start = solved[phase.name] = ff.pressures_pa
-    tool = model.static(solved["descend"]).gripper_pose  # the tool centre, joint angle 0 (rotation vented)
+    # The tool centre of the statics at the descend pressures (rotation and gripper at 0 Pa).
+    tool = model.static(solved["descend"]).gripper_pose
     return PickPlacePlan(phases, tool[:3].copy())
