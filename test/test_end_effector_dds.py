@@ -55,7 +55,10 @@ def test_bha_gripper_succeeds_only_once_the_opening_is_there(graph):
     domain, _, probe, _ = graph
     run = _bha(domain, "gripper", "0.03")
     assert run.returncode == 0, run.stdout + run.stderr
-    assert "succeeded: reached, opening 30." in run.stdout and "opening" in run.stdout.splitlines()[0]
+    last = run.stdout.strip().splitlines()[-1]
+    assert last.startswith("succeeded: reached, opening ") and run.stdout.startswith("opening "), run.stdout
+    # Reached: within the controller's gripper_tolerance (1 mm) of the target, as measured.
+    assert float(last.split("opening ")[1].split(" mm")[0]) == pytest.approx(30.0, abs=1.0)
     assert _joint(probe, "gripper") == pytest.approx(0.03, abs=1.5e-3)
     # Held as an end-effector-only set-point under the controller's name, the bellows untouched.
     held = [m for m in probe.messages("/bha/pressure_setpoint") if m.source == "controller"]
@@ -116,7 +119,7 @@ def graph_with_object(tmp_path, ros_domain_id):
 
     from bha_ros.model.build import build_model
 
-    at = build_model("config/arm.yaml").static(np.zeros(6)).gripper_pose[:3]   # the model's tool centre
+    at = build_model("config/arm.yaml").static(np.zeros(6)).gripper_pose[:3]  # the tool centre at rest
     nodes = NodeProcesses(ros_domain_id, tmp_path)
     nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true", "-p", "object.enabled:=true",
               "-p", f"object.position:=[{at[0]:.6f}, {at[1]:.6f}, {at[2]:.6f}]", "-p", "object.width:=0.03",
@@ -142,3 +145,24 @@ def test_closing_on_an_object_ends_stalled_at_its_width_and_holds_it(graph_with_
     assert "succeeded: stalled, opening 3" in run.stdout, run.stdout
     assert _joint(probe, "gripper") == pytest.approx(0.03, abs=1e-3)
     wait_until(lambda: "object held (0.1 kg)" in nodes.log("simulator"), 10, "the simulator holding the object")
+
+
+def test_a_value_the_gateway_refuses_ends_the_goal_at_once_with_its_reason(tmp_path, ros_domain_id):
+    nodes = NodeProcesses(ros_domain_id, tmp_path)
+    nodes.run("simulator", "-p", "model:=full", "-p", "publish_clock:=true")
+    nodes.run("pressure_command", "-p", "use_sim_time:=true", "-p", "max_pressure_rotation:=50000.0")
+    nodes.run("controller", "-p", "use_sim_time:=true", "-p", "feedback:=truth")
+    probe = Probe(ros_domain_id)
+    client = ActionClient(probe.node, GripperCommand, "/bha/gripper_cmd")
+    try:
+        wait_until(client.server_is_ready, 120, "the controller's actions")
+        run = _bha(ros_domain_id, "rotate", "45")  # 0.75 bar on the rotation channel, above its 0.5 bar
+        assert run.returncode == 1, run.stdout + run.stderr
+        last = run.stdout.strip().splitlines()[-1]
+        assert last.startswith("aborted: ") and "the gateway refused the rotation set-point: rotation = " in last
+        assert "above max_pressure" in last
+        assert float(last.split(" after ")[1].split(" s ")[0]) < 2.0  # at once, not at the timeout
+    finally:
+        probe.close()
+        for name in ("controller", "pressure_command", "simulator"):
+            assert nodes.stop_node(name) == 0, nodes.log(name)
