@@ -109,3 +109,51 @@ def test_bad_gains_rejected():
         TipController(LinearArm(), 6, ControllerGains(max_pressure_pa=2e5))
     with pytest.raises(BhaError, match="tip target"):
         TipController(LinearArm(), 6).set_target(np.array([np.nan, 0, 0]))
+
+
+class BentArm(LinearArm):
+    """LinearArm whose tip drops as it moves sideways (z - c r^2, as a bending trunk's):
+    a blend of two targets' pressures takes its tip below the straight line between them."""
+
+    drop_per_m = 2.0  # 1/m: 20 mm lower at 0.1 m sideways
+
+    def static_tip(self, pressures_pa):
+        tip = super().static_tip(pressures_pa)
+        return tip - np.array([0.0, 0.0, self.drop_per_m * (tip[0] ** 2 + tip[1] ** 2)])
+
+    def tip_jacobian(self, pressures_pa):
+        tip = super().static_tip(pressures_pa)
+        jac = self.B.copy()
+        jac[2] -= 2.0 * self.drop_per_m * (tip[0] * self.B[0] + tip[1] * self.B[1])
+        return jac
+
+
+def _off_line_m(points: np.ndarray, start: np.ndarray, end: np.ndarray) -> float:
+    """Largest distance of `points` from the segment start-end, m."""
+    direction = (end - start) / np.linalg.norm(end - start)
+    along = np.clip((points - start) @ direction, 0.0, np.linalg.norm(end - start))
+    return float(np.linalg.norm(points - start - np.outer(along, direction), axis=1).max())
+
+
+def test_the_feedforward_follows_the_straight_line_between_targets():
+    arm = BentArm()
+    # The feedforward alone (ki 0) on the exact model, the plant being the model itself.
+    ctl = TipController(arm, 6, ControllerGains(**{**TOY_GAINS, "ki": 0.0}))
+    a = arm.static_tip(np.array([0.9, 0.0, 0.0, 0.9, 0.0, 0.0]) * 1e5)  # bent towards -x
+    b = arm.static_tip(np.array([0.0, 0.45, 0.45, 0.0, 0.45, 0.45]) * 1e5)  # towards +x
+    tip = a
+    ctl.set_target(a)
+    for _ in range(100):
+        tip = arm.static_tip(ctl.update(tip, 0.02))  # a plant without lag: the model itself
+    start_pa = ctl.output_pa.copy()
+    ff = ctl.set_target(b)
+    path = []
+    for _ in range(int(TOY_GAINS["transition_s"] / 0.02) + 5):
+        tip = arm.static_tip(ctl.update(tip, 0.02))
+        path.append(tip)
+    blended = [arm.static_tip(start_pa + s * (ff.pressures_pa - start_pa)) for s in np.linspace(0, 1, 50)]
+    # The pressure blend dips by centimetres (the reason for the path); the path stays
+    # within a millimetre (one Gauss-Newton step a period, here up to 16 mm a period).
+    assert _off_line_m(np.array(blended), a, b) > 10e-3
+    assert _off_line_m(np.array(path), a, b) < 1e-3
+    assert np.linalg.norm(path[-1] - b) < 0.1e-3

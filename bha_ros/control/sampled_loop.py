@@ -51,6 +51,14 @@ class LoopTiming:
     residual_filter_s: float = 0.5
     correction_tolerance_pa: float = 100.0
     feedback: str = "estimate"  # or "truth": the plant's tip every controller period
+    # A transport between the gateway and the valve terminal (the CAN path: link thread,
+    # bus, terminal): each command reaches the valves `command_latency_s` plus up to
+    # `command_jitter_s` (uniform) after the gateway sent it, each read-back reaches the
+    # estimator that much later (`readback_*`), in the order sent. Zero: the sim backend.
+    command_latency_s: float = 0.0
+    command_jitter_s: float = 0.0
+    readback_latency_s: float = 0.0
+    readback_jitter_s: float = 0.0
 
 
 @dataclass
@@ -115,6 +123,10 @@ class SampledLoop:
         self._controller_every = self._steps_per(t.controller_rate_hz)
         self._gateway_every = self._steps_per(t.gateway_rate_hz)
         self.slew.update(self.setpoint_pa, 0.0)
+        self.valve_command_pa = np.zeros(channels)
+        self._transport_rng = np.random.default_rng(seed + 2)
+        self._commands = _Transport(t.command_latency_s, t.command_jitter_s, self._transport_rng)
+        self._readbacks = _Transport(t.readback_latency_s, t.readback_jitter_s, self._transport_rng)
 
     def _steps_per(self, rate_hz: float) -> int:
         """Plant steps per period of `rate_hz` (must be a whole number)."""
@@ -153,12 +165,17 @@ class SampledLoop:
             self.trace.command_pa.append(self.setpoint_pa.copy())
         if self._step % self._gateway_every == 0:
             self.gateway_command_pa = self.slew.update(self.setpoint_pa, self.time_s)
-        pressures = self.valves.step(self.gateway_command_pa, self.dt_s)
+            self._commands.send(self.time_s, self.gateway_command_pa)
+        for command in self._commands.arrived(self.time_s):
+            self.valve_command_pa = command
+        pressures = self.valves.step(self.valve_command_pa, self.dt_s)
         self.snap = self.plant.advance(pressures[None, :])
         self._step += 1
         now = self.time_s
         reading = self.readback.offer(now, pressures)
         if reading is not None:
+            self._readbacks.send(now, reading)
+        for reading in self._readbacks.arrived(now):
             self._correct(np.clip(reading, 0.0, self.max_pressure_pa))
         counts = self.pots.offer(now, self.snap.bellows_lengths_m)
         if counts is not None and self.timing.feedback == "estimate":
@@ -176,3 +193,25 @@ class SampledLoop:
         filtered = self.filter.update(now_s, lengths_m, None if c is None else c.lengths_m)
         tip = estimate(filtered, self.estimator_config, c).plate_poses[-1, :3]
         self._estimates.append((now_s + self.timing.estimate_latency_s, tip))
+
+
+class _Transport:
+    """Values that arrive `latency_s` plus up to `jitter_s` after they are sent, in order."""
+
+    def __init__(self, latency_s: float, jitter_s: float, rng: np.random.Generator) -> None:
+        self.latency_s, self.jitter_s, self.rng = latency_s, jitter_s, rng
+        self._queue: deque[tuple[float, np.ndarray]] = deque()
+        self._last_arrival_s = -np.inf
+
+    def send(self, now_s: float, value: np.ndarray) -> None:
+        extra = self.rng.uniform(0.0, self.jitter_s) if self.jitter_s > 0 else 0.0
+        # In order: a frame never overtakes the one before it.
+        self._last_arrival_s = max(self._last_arrival_s, now_s + self.latency_s + extra)
+        self._queue.append((self._last_arrival_s, np.array(value, float)))
+
+    def arrived(self, now_s: float) -> list[np.ndarray]:
+        """The values that have arrived by `now_s`, oldest first (removed from the queue)."""
+        out = []
+        while self._queue and self._queue[0][0] <= now_s + 1e-9:
+            out.append(self._queue.popleft()[1])
+        return out

@@ -6,13 +6,23 @@ a nominal pressure (the problem has 6 inputs for 3 outputs; the pull picks a wel
 solution and makes it unique). If the best tip is farther than `reach_tolerance_m` from
 the target, the target is unreachable and the controller goes to that nearest point instead.
 
-A new target does not step the pressures: the feedforward and the reference move from the
-old to the new one along a minimum-jerk profile over `transition_s`, because a pressure
-step makes the lightly damped trunk swing by many centimetres (and, under gravity, can
-fold it over).
+A new target does not step the pressures: the reference moves from the old to the new one
+along the straight line between them, on a minimum-jerk profile over `transition_s`,
+because a pressure step makes the lightly damped trunk swing by many centimetres (and,
+under gravity, can fold it over). The feedforward follows that line: one damped
+Gauss-Newton step of inverse statics a period from the last period's pressures (the path's
+points are a few millimetres apart), with the redundant directions (the Jacobian's null
+space) pulled along the minimum-jerk blend of the old and the new feedforward pressures,
+so the path ends on the target's own solution. (A blend of the pressures alone moves the
+model's tip along a curve: up to 40 mm below the line on a 200 mm sideways move.)
 
 Feedback, every period, on the tip measurement low-pass filtered with `filter_s` (the
-trunk's first modes, about 3 Hz, must not be fed back at full gain): e = reference - tip_f,
+trunk's first modes, about 3 Hz, must not be fed back at full gain): e = reference(t -
+feedback_delay_s) - tip_f, against the reference as it was `feedback_delay_s` ago, the time
+a command takes to show in the measured tip (valves, sensors, estimator, transport): against
+the present reference the integral would gather the measurement's lag over every move and
+give it back as an overshoot of about ki * lag of the step (10-20 % at ki 2 /s and
+0.05-0.1 s of lag); a delay set wrong by d leaves ki * d of the step,
     z <- z + ki dt J+ e,   u = clip(u_ff + kp J+ e + z, 0, u_max),
 with J+ the pseudo-inverse of the model's pressure-to-tip Jacobian restricted to the
 channels that are not pinned at a limit in the direction the correction pushes
@@ -25,7 +35,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, lsq_linear
 
 from bha_ros.errors import BhaError
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA, PA_PER_BAR
@@ -51,7 +61,8 @@ ESTIMATE_FILTER_S = 0.0
 class ControllerGains:
     """Gains and limits. kp is dimensionless (fraction of the error corrected at once),
     ki in 1/s; pressures in Pa; filter_s the low-pass on a measured tip pose (truth, motion
-    capture; use ESTIMATE_FILTER_S on an estimate)."""
+    capture; use ESTIMATE_FILTER_S on an estimate); feedback_delay_s how much later than the
+    command the measured tip shows it, s (the feedback compares with the reference that old)."""
 
     kp: float = 0.0
     ki: float = 2.0
@@ -61,9 +72,11 @@ class ControllerGains:
     reach_tolerance_m: float = 1e-3
     transition_s: float = 1.5
     filter_s: float = 0.1
+    feedback_delay_s: float = 0.1
 
     def validate(self) -> None:
-        for name in ("kp", "ki", "nominal_weight_m_per_bar", "reach_tolerance_m", "transition_s", "filter_s"):
+        for name in ("kp", "ki", "nominal_weight_m_per_bar", "reach_tolerance_m", "transition_s", "filter_s",
+                     "feedback_delay_s"):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise BhaError(f"controller gain {name}: {v} not allowed: must be finite and >= 0")
@@ -106,6 +119,10 @@ class TipController:
         self._from_offset_m: np.ndarray | None = None
         self._elapsed_s = 0.0
         self._transition_s = self.gains.transition_s
+        # The feedforward along the straight path: pressures of the last period (None: not
+        # started) and the model's Jacobian there.
+        self._path_pa: np.ndarray | None = None
+        self.path_jacobian = np.zeros((3, channels))
 
     # --- feedforward --------------------------------------------------------------------
     def inverse_statics(self, target_m: np.ndarray, start_pa: np.ndarray | None = None) -> Feedforward:
@@ -153,10 +170,14 @@ class TipController:
             self._from_pa = self.output_pa.copy()
             self._from_ref_m = None if self.filtered_tip_m is None else self.filtered_tip_m.copy()
         else:
+            # From where the previous move is now: its path's pressures and reference.
             blend = self._blend()
-            self._from_pa = self._from_pa + blend * (previous.pressures_pa - self._from_pa)
-            from_ref = previous.reference_m if self._from_ref_m is None else self._from_ref_m
-            self._from_ref_m = from_ref + blend * (previous.reference_m - from_ref)
+            if blend < 1.0 and self._path_pa is not None:
+                self._from_pa = self._path_pa.copy()
+            else:
+                self._from_pa = self._from_pa + blend * (previous.pressures_pa - self._from_pa)
+            self._from_ref_m = self._line(blend, previous)
+        self._path_pa = None
         self._elapsed_s = 0.0
         self._transition_s = self.gains.transition_s if transition_s is None else float(transition_s)
         self._from_offset_m = None
@@ -165,25 +186,59 @@ class TipController:
         return ff
 
     def _profile(self) -> tuple[np.ndarray, np.ndarray]:
-        """Feedforward pressures and reference tip at this point of the transition.
-
-        During a transition the reference is the model's own tip along the blended
-        pressures (one warm-started static solve a period), shifted by offsets blended from
-        the old reference's to the new one's: the path the feedforward really asks for, so
-        the integral only learns the model error, not the curvature of that path.
-        """
+        """Feedforward pressures and reference tip at this point of the transition (one
+        step of the path's feedforward: call once a period)."""
         ff = self.ff
         if ff is None:
             raise RuntimeError("TipController has no target yet")
         s = self._blend()
-        u = self._from_pa + s * (ff.pressures_pa - self._from_pa)
-        if s >= 1.0:
-            return u, ff.reference_m
-        if self._from_offset_m is None:
-            from_ref = ff.reference_m if self._from_ref_m is None else self._from_ref_m
-            self._from_offset_m = from_ref - self.model.static_tip(self._from_pa)
-        end_offset = ff.reference_m - ff.model_tip_m
-        return u, self.model.static_tip(u) + (1.0 - s) * self._from_offset_m + s * end_offset
+        if s < 1.0:
+            return self._path_step(s, ff, 0.0), self._line(s, ff)
+        after_s = self._elapsed_s - self._transition_s
+        if self._path_pa is not None and after_s < _PATH_FADE_S:
+            return self._path_step(1.0, ff, _min_jerk(after_s / _PATH_FADE_S)), ff.reference_m
+        self._path_pa = None
+        return ff.pressures_pa, ff.reference_m
+
+    def _line(self, s: float, ff: Feedforward) -> np.ndarray:
+        """The reference at blend `s` of the move to `ff`: on the straight line from where
+        the move started (the previous reference, or the measured tip) to ff's reference."""
+        start = ff.reference_m if self._from_ref_m is None else self._from_ref_m
+        return start + s * (ff.reference_m - start)
+
+    def _path_step(self, s: float, ff: Feedforward, fade: float) -> np.ndarray:
+        """The feedforward's next pressures on the straight path (Pa): one bounded
+        Gauss-Newton step from the last ones towards the model tip that puts the reference
+        on the line, the redundant directions pulled to the blend of the old and the new
+        pressures. At the end of the line (s = 1) that step converges on ff's own
+        pressures, where the line stays within the model's reach; `fade` (0..1, over
+        _PATH_FADE_S after the blend) takes the rest, so the path never ends in a step."""
+        g = self.gains
+        u, from_offset = self._path_pa, self._from_offset_m
+        if u is None or from_offset is None:
+            u = self._from_pa.copy()
+            # The model's error at the start (a measured first tip, a model that is off)
+            # blends out along the move, as the reference's offset from the model's tip.
+            from_offset = self._line(0.0, ff) - self.model.static_tip(u)
+            self._from_offset_m = from_offset
+        offset = (1.0 - s) * from_offset + s * (ff.reference_m - ff.model_tip_m)
+        goal = self._line(s, ff) - offset
+        jac_bar = self.model.tip_jacobian(u) * PA_PER_BAR
+        self.path_jacobian = jac_bar / PA_PER_BAR
+        blend_pa = self._from_pa + s * (ff.pressures_pa - self._from_pa)
+        w = _PATH_PULL_M_PER_BAR
+        a = np.vstack([jac_bar, w * np.eye(self.channels)])
+        b = np.concatenate([goal - self.model.static_tip(u), w * (blend_pa - u) / PA_PER_BAR])
+        step_bar = lsq_linear(a, b, bounds=(-u / PA_PER_BAR, (g.max_pressure_pa - u) / PA_PER_BAR),
+                              method="bvls").x
+        path = np.clip(u + step_bar * PA_PER_BAR, 0.0, g.max_pressure_pa)
+        self._path_pa = (1.0 - fade) * path + fade * blend_pa
+        return self._path_pa.copy()
+
+    def _reference_at(self, elapsed_s: float, ff: Feedforward) -> np.ndarray:
+        """The reference `elapsed_s` after the move to `ff` began, m (clipped to the move)."""
+        t = self._transition_s
+        return self._line(_min_jerk(elapsed_s / t if t > 0 else 1.0), ff)
 
     def _blend(self) -> float:
         """How far the current transition is, 0 (old target) to 1 (new one)."""
@@ -200,6 +255,7 @@ class TipController:
         self._from_pa = u.copy()
         self._from_ref_m = reference.copy()
         self._from_offset_m = None
+        self._path_pa = None
         self._transition_s = 0.0
 
     # --- feedback -----------------------------------------------------------------------
@@ -220,8 +276,8 @@ class TipController:
         if self._from_ref_m is None:
             self._from_ref_m = self.filtered_tip_m.copy()
         self._elapsed_s += dt_s
-        u_ff, reference = self._profile()
-        error = reference - self.filtered_tip_m
+        u_ff, _ = self._profile()
+        error = self._reference_at(self._elapsed_s - g.feedback_delay_s, self.ff) - self.filtered_tip_m
         base = u_ff + self.integral_pa
         # Channels pinned at a limit stay out of the correction if it pushes them further.
         free = np.ones(self.channels, bool)
@@ -239,6 +295,15 @@ class TipController:
         self.saturated = (out <= 0.0) | (out >= g.max_pressure_pa)
         self.output_pa = out
         return out.copy()
+
+
+# Weight of the path's pull towards the blended pressures, m of tip error per bar: far below
+# the Jacobian's singular values (about 0.05-0.2 m/bar), so it settles only the redundant
+# directions (and bounds the step near a singular shape).
+_PATH_PULL_M_PER_BAR = 1e-3
+# Time after the blend over which the path's pressures fade into the target's solution, s
+# (a path the model could not follow, at a limit, would otherwise end in a step).
+_PATH_FADE_S = 0.2
 
 
 def _min_jerk(s: float) -> float:
