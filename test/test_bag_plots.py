@@ -177,7 +177,7 @@ def test_step_target_and_push_figures_from_a_bag(tmp_path, bha):
     assert step["at_s"] == 0.0 and step["hold_s"] == 3.0 and step["step_mm"] == 50.0
     assert step["time_to_2mm_s"] == pytest.approx(0.3 * math.log(50 / 2), abs=0.01)
     assert step["settled_error_mm"] == pytest.approx(50 * math.exp(-2.99 / 0.3), abs=0.005)
-    assert step["overshoot_mm"] == 0.0
+    assert step["overshoot_mm"] == 0.0 and step["path_deviation_mm"] == 0.0  # straight along x
     (push,) = summary["tip_loads"]
     assert push["at_s"] == 3.0 and push["force_n"] == [0.0, 1.0, 0.0]
     assert push["peak_deviation_mm"] == pytest.approx(8.0, abs=0.01)

@@ -27,6 +27,7 @@ def test_first_order_approach_settles_at_tau_ln_a_over_tolerance():
     assert m.time_to_tolerance_s == pytest.approx(tau * math.log(a / 2e-3), abs=DT)
     assert m.settled_error_m == pytest.approx(a * math.exp(-(3.0 - DT) / tau), rel=1e-9)
     assert m.overshoot_m == 0.0
+    assert m.path_deviation_m == pytest.approx(0.0, abs=1e-12)  # straight along x
 
 
 def test_underdamped_step_overshoot_is_the_second_order_formula():
@@ -41,6 +42,21 @@ def test_underdamped_step_overshoot_is_the_second_order_formula():
     assert 0 < m.time_to_tolerance_s <= envelope_s + DT
     late = np.abs(x[t >= m.time_to_tolerance_s])
     assert late.max() <= 2e-3 and np.abs(x[t < m.time_to_tolerance_s][-1]) > 2e-3
+
+
+def test_a_sideways_move_that_dips_is_its_dip_off_the_line():
+    """From 100 mm to the left of TARGET to TARGET, dipping by d sin(pi x) in z on the way
+    (x the fraction of the way done, on a minimum-jerk profile): the deviation is d."""
+    t = np.arange(0.0, 2.0, DT)
+    s = np.clip(t / 1.5, 0.0, 1.0)
+    x = s**3 * (10 - 15 * s + 6 * s**2)
+    tip = np.tile(TARGET, (len(t), 1))
+    tip[:, 0] += -0.1 * (1 - x)
+    dip = 0.007
+    tip[:, 2] -= dip * np.sin(np.pi * x)
+    m = step_metrics(t, tip, TARGET, 0.0, 2.0)
+    assert m.path_deviation_m == pytest.approx(dip, rel=1e-4)
+    assert m.overshoot_m == 0.0
 
 
 def test_a_tip_that_stays_3_mm_off_never_settles():

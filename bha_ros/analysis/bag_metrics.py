@@ -110,7 +110,7 @@ def response_report(tip_t: np.ndarray, tip_xyz: np.ndarray, series: dict[str, To
                      "hold_s": rounded(next_event(t) - t, 3),
                      "step_mm": mm(step.step_m), "settled_error_mm": mm(step.settled_error_m),
                      f"time_to_{tolerance_m * 1e3:g}mm_s": rounded(step.time_to_tolerance_s, 3),
-                     "overshoot_mm": mm(step.overshoot_m)})
+                     "overshoot_mm": mm(step.overshoot_m), "path_deviation_mm": mm(step.path_deviation_m)})
     if rows:
         report["targets"] = rows
     rows = []

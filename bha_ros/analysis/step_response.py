@@ -2,7 +2,9 @@
 
 A run of step targets is judged per target, over its hold (from the step to the next
 event): the error left at the end of the hold, the time after which the error stays within
-a tolerance, and the overshoot past the target along the direction of travel. A load step
+a tolerance, the overshoot past the target along the direction of travel, and how far the
+tip strays from the straight segment between where it was at the step and the target (a
+dip of the tip during a sideways move, which a gripper above a table would hit it with). A load step
 (a push on the tip) is judged by the largest deviation from the held target and the time
 until the deviation stays within the tolerance. An RMS over a whole run of steps mostly
 measures the size of the steps, so it is not reported.
@@ -26,6 +28,7 @@ class StepMetrics:
     settled_error_m: float  # |tip - target| at the last sample of the hold
     time_to_tolerance_s: float | None  # error within the tolerance from then to the end; None: not settled
     overshoot_m: float  # largest excursion past the target along the direction of travel, >= 0
+    path_deviation_m: float  # largest distance from the straight segment tip-at-the-step -> target
 
 
 @dataclass(frozen=True)
@@ -77,7 +80,19 @@ def step_metrics(time_s: np.ndarray, tip_xyz_m: np.ndarray, target_xyz_m: np.nda
     # Past the target along the way it came; a step too small to have a direction has none.
     overshoot = max(0.0, float(np.max((tip - target) @ (travel / step)))) if step > 1e-9 else 0.0
     return StepMetrics(step_m=step, settled_error_m=float(error[-1]),
-                       time_to_tolerance_s=_time_within(t, error, start_s, tolerance_m), overshoot_m=overshoot)
+                       time_to_tolerance_s=_time_within(t, error, start_s, tolerance_m), overshoot_m=overshoot,
+                       path_deviation_m=segment_distance_m(tip, tip[0], target))
+
+
+def segment_distance_m(points_m: np.ndarray, start_m: np.ndarray, end_m: np.ndarray) -> float:
+    """Largest distance (m) of `points_m` (n, 3) from the segment start-end (a point if they meet)."""
+    points, start = np.asarray(points_m, float), np.asarray(start_m, float)
+    line = np.asarray(end_m, float) - start
+    length = float(np.linalg.norm(line))
+    if length <= 1e-12:
+        return float(np.linalg.norm(points - start, axis=1).max())
+    along = np.clip((points - start) @ line / length, 0.0, length)
+    return float(np.linalg.norm(points - start - np.outer(along, line / length), axis=1).max())
 
 
 def disturbance_metrics(time_s: np.ndarray, tip_xyz_m: np.ndarray, reference_xyz_m: np.ndarray, start_s: float,

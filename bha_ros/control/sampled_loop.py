@@ -18,6 +18,7 @@ time of a loaded machine where it matters: between the pot reading and the contr
 """
 from __future__ import annotations
 
+import time
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -61,15 +62,26 @@ class LoopTiming:
     readback_jitter_s: float = 0.0
 
 
+# The virtual arm's CAN path (`bha demo --backend can`) against the sim backend, measured on
+# the two demos' bags (docs/validation.md, "The CAN path"): commands reach the valves 0.01 s
+# later (fit residual 123 against 68 Pa rms: a jitter of about one gateway period), and the
+# read-back reaches the estimator 0.04 s old against 0.02 s, at irregular instants (the
+# gateway's 20 Hz poll on the wall clock, not in step with the simulator's read-back).
+CAN_PATH = {"command_latency_s": 0.005, "command_jitter_s": 0.01, "readback_latency_s": 0.0,
+            "readback_jitter_s": 0.04}
+
+
 @dataclass
 class LoopTrace:
     """Per controller period: time (s), true tip, estimated tip (as the controller sees
-    it), reference (m) and the commanded pressures (Pa)."""
+    it), reference (m), the commanded pressures (Pa) and the controller's computing time
+    for the period (s: CPU time of this thread, which the machine's load does not inflate)."""
 
     time_s: list[float] = field(default_factory=list)
     true_tip_m: list[np.ndarray] = field(default_factory=list)
     estimated_tip_m: list[np.ndarray] = field(default_factory=list)
     command_pa: list[np.ndarray] = field(default_factory=list)
+    update_cpu_s: list[float] = field(default_factory=list)
 
     def since(self, time_s: float) -> dict[str, np.ndarray]:
         """Arrays of the samples at or after `time_s`."""
@@ -158,7 +170,9 @@ class SampledLoop:
             while self._estimates and self._estimates[0][0] <= self.time_s + 1e-9:
                 self.seen_tip_m = self._estimates.popleft()[1]
         if self._step % self._controller_every == 0 and self.seen_tip_m is not None and self.controller.ff is not None:
+            cpu_s = time.thread_time()
             self.setpoint_pa = self.controller.update(self.seen_tip_m, self._controller_every * self.dt_s)
+            self.trace.update_cpu_s.append(time.thread_time() - cpu_s)
             self.trace.time_s.append(self.time_s)
             self.trace.true_tip_m.append(self.true_tip_m())
             self.trace.estimated_tip_m.append(self.seen_tip_m.copy())

@@ -37,6 +37,8 @@ from typing import Protocol
 import numpy as np
 from scipy.optimize import least_squares, lsq_linear
 
+from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S
+from bha_ros.control.mpc import PredictiveLaw
 from bha_ros.errors import BhaError
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA, PA_PER_BAR
 
@@ -50,6 +52,10 @@ class TipModel(Protocol):
     def tip_jacobian(self, pressures_pa: np.ndarray) -> np.ndarray:
         """(3, n) derivative of the static tip position by each pressure, m/Pa."""
 
+
+# The feedback laws: "integral" (the Jacobian integral law of this module) or "mpc"
+# (bha_ros.control.mpc: a QP over the coming pressures with the valve lag and the limits).
+CONTROL_LAWS = ("integral", "mpc")
 
 # Low-pass on an estimated tip (the estimator's, which filters the pots already), s: none.
 # Each filter's lag adds to the estimator's and the sensors' (docs/validation.md, "Delays in
@@ -73,8 +79,11 @@ class ControllerGains:
     transition_s: float = 1.5
     filter_s: float = 0.1
     feedback_delay_s: float = 0.1
+    law: str = "integral"
 
     def validate(self) -> None:
+        if self.law not in CONTROL_LAWS:
+            raise BhaError(f"control law {self.law!r} not allowed: choose one of {', '.join(CONTROL_LAWS)}")
         for name in ("kp", "ki", "nominal_weight_m_per_bar", "reach_tolerance_m", "transition_s", "filter_s",
                      "feedback_delay_s"):
             v = getattr(self, name)
@@ -122,7 +131,10 @@ class TipController:
         # The feedforward along the straight path: pressures of the last period (None: not
         # started) and the model's Jacobian there.
         self._path_pa: np.ndarray | None = None
-        self.path_jacobian = np.zeros((3, channels))
+        # Where the model was linearised last on the path: pressures Pa, tip m, Jacobian m/Pa.
+        self._path_lin: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.mpc = PredictiveLaw(channels, self.gains.max_pressure_pa, DEFAULT_SLEW_RATE_PA_PER_S, self.gains.ki,
+                                 self.gains.feedback_delay_s) if self.gains.law == "mpc" else None
 
     # --- feedforward --------------------------------------------------------------------
     def inverse_statics(self, target_m: np.ndarray, start_pa: np.ndarray | None = None) -> Feedforward:
@@ -198,6 +210,7 @@ class TipController:
         if self._path_pa is not None and after_s < _PATH_FADE_S:
             return self._path_step(1.0, ff, _min_jerk(after_s / _PATH_FADE_S)), ff.reference_m
         self._path_pa = None
+        self._path_lin = None
         return ff.pressures_pa, ff.reference_m
 
     def _line(self, s: float, ff: Feedforward) -> np.ndarray:
@@ -223,12 +236,13 @@ class TipController:
             self._from_offset_m = from_offset
         offset = (1.0 - s) * from_offset + s * (ff.reference_m - ff.model_tip_m)
         goal = self._line(s, ff) - offset
-        jac_bar = self.model.tip_jacobian(u) * PA_PER_BAR
-        self.path_jacobian = jac_bar / PA_PER_BAR
+        jacobian, tip = self.model.tip_jacobian(u), self.model.static_tip(u)
+        self._path_lin = (u.copy(), tip, jacobian)
+        jac_bar = jacobian * PA_PER_BAR
         blend_pa = self._from_pa + s * (ff.pressures_pa - self._from_pa)
         w = _PATH_PULL_M_PER_BAR
         a = np.vstack([jac_bar, w * np.eye(self.channels)])
-        b = np.concatenate([goal - self.model.static_tip(u), w * (blend_pa - u) / PA_PER_BAR])
+        b = np.concatenate([goal - tip, w * (blend_pa - u) / PA_PER_BAR])
         step_bar = lsq_linear(a, b, bounds=(-u / PA_PER_BAR, (g.max_pressure_pa - u) / PA_PER_BAR),
                               method="bvls").x
         path = np.clip(u + step_bar * PA_PER_BAR, 0.0, g.max_pressure_pa)
@@ -261,6 +275,9 @@ class TipController:
     # --- feedback -----------------------------------------------------------------------
     def reset(self) -> None:
         self.integral_pa[:] = 0.0
+        if self.mpc is not None:
+            self.mpc.offset_mm = None
+            self.mpc.start_from(self.output_pa)
 
     def update(self, measured_tip_m: np.ndarray, dt_s: float) -> np.ndarray:
         """One control period: returns the pressures to command, Pa, within [0, max]."""
@@ -277,6 +294,8 @@ class TipController:
             self._from_ref_m = self.filtered_tip_m.copy()
         self._elapsed_s += dt_s
         u_ff, _ = self._profile()
+        if self.mpc is not None:
+            return self._predictive_update(u_ff, dt_s)
         error = self._reference_at(self._elapsed_s - g.feedback_delay_s, self.ff) - self.filtered_tip_m
         base = u_ff + self.integral_pa
         # Channels pinned at a limit stay out of the correction if it pushes them further.
@@ -293,6 +312,19 @@ class TipController:
         # Back-calculation: the integral absorbs whatever the limits cut off.
         self.integral_pa += out - raw
         self.saturated = (out <= 0.0) | (out >= g.max_pressure_pa)
+        self.output_pa = out
+        return out.copy()
+
+    def _predictive_update(self, u_ff: np.ndarray, dt_s: float) -> np.ndarray:
+        """The MPC's period: linearised at the path's last point (or the target's solution),
+        the reference's coming points as its horizon."""
+        ff, mpc, tip = self.ff, self.mpc, self.filtered_tip_m
+        if ff is None or mpc is None or tip is None:
+            raise RuntimeError("TipController: the MPC needs a target and a measurement")
+        u_lin, y_lin, jacobian = self._path_lin or (u_ff, ff.model_tip_m, self.jacobian)
+        coming = [self._reference_at(self._elapsed_s + k * dt_s, ff) for k in range(1, mpc.settings.horizon + 1)]
+        out = mpc.update(tip * 1e3, np.array(coming) * 1e3, u_lin, y_lin, jacobian, dt_s)
+        self.saturated = (out <= 0.0) | (out >= self.gains.max_pressure_pa)
         self.output_pa = out
         return out.copy()
 
