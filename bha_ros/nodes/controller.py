@@ -32,7 +32,7 @@ from bha_msgs.msg import BellowsPressures, SetpointStatus
 from bha_ros.command.ownership import CONTROLLER, YieldToOwner
 from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.control.move_tip import MoveTipGoal
-from bha_ros.control.tip_controller import ESTIMATE_FILTER_S, ControllerGains, Feedforward, TipController
+from bha_ros.control.tip_controller import CONTROL_LAWS, ESTIMATE_FILTER_S, ControllerGains, Feedforward, TipController
 from bha_ros.errors import BhaError
 from bha_ros.frames import ArmFrames
 from bha_ros.log_throttle import LogThrottle
@@ -63,9 +63,15 @@ PARAMS = (
               minimum=1.0, maximum=500.0, read_only=True),
     ParamSpec("kp", 0.0, "Proportional gain (fraction of the tip error corrected at once), 1", minimum=0.0,
               maximum=5.0),
-    ParamSpec("ki", 2.0, "Integral gain, 1/s", minimum=0.0, maximum=50.0),
-    ParamSpec("transition", 1.5, "Time over which a new target's pressures are blended in (minimum jerk), s; "
-              "a change applies from the next target", minimum=0.0, maximum=10.0),
+    ParamSpec("ki", 2.0, "Integral gain, 1/s (mpc: its offset observer's bandwidth)", minimum=0.0, maximum=50.0),
+    ParamSpec("transition", 1.5, "Time over which a new target is approached along the straight line (minimum "
+              "jerk), s; a change applies from the next target", minimum=0.0, maximum=10.0),
+    ParamSpec("control_law", "integral", "Feedback law: integral (Jacobian integral law) or mpc (QP over the coming "
+              "pressures with the valve lag, pressure and slew limits); read-only: chosen at start",
+              read_only=True, choices=CONTROL_LAWS),
+    ParamSpec("feedback_delay", 0.1, "How much later than a command the measured tip shows it (valves, sensors, "
+              "estimator, transport), s: the feedback compares with the reference that old; read-only: the mpc's "
+              "history is sized with it", minimum=0.0, maximum=1.0, read_only=True),
     ParamSpec("feedback_filter", 0.1, "Time constant of the low-pass filter on a measured pose (truth, motion "
               "capture), s", minimum=0.0, maximum=2.0),
     ParamSpec("estimate_filter", ESTIMATE_FILTER_S, "Time constant of the low-pass filter on tip_estimate "
@@ -105,7 +111,8 @@ class ControllerNode(Node):
         gains = ControllerGains(kp=self.p["kp"], ki=self.p["ki"], max_pressure_pa=self.p["max_pressure"],
                                 nominal_pressure_pa=self.p["nominal_pressure"],
                                 reach_tolerance_m=self.p["reach_tolerance"], transition_s=self.p["transition"],
-                                filter_s=self.p[self._filter_parameter()])
+                                filter_s=self.p[self._filter_parameter()], law=self.p["control_law"],
+                                feedback_delay_s=self.p["feedback_delay"])
         self.law = TipController(ArmTipModel(model), len(self.names), gains)
         # MoveTip goals are solved off the control thread, on a model of their own (a model
         # keeps warm-start state: one instance per thread); the gains are shared, read-only there.
