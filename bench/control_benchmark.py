@@ -123,6 +123,8 @@ def main() -> int:
                 for seed in track(range(args.seeds), args.seeds, f"{variant} {backend} {law}", "run")]
         entry = summarise(runs)
         entry["wall_s"] = round(time.perf_counter() - t0, 1)
+        print(f"{variant} {backend} {law}: {entry['runs_meeting_goal']} meet the goal, worst {entry['worst']}, "
+              f"cpu {entry['controller_cpu_ms_per_period']} ms", file=sys.stderr, flush=True)
         out["results"].setdefault(variant, {}).setdefault(backend, {})[law] = entry
     print(json.dumps(out, indent=1))
     return 0

@@ -318,8 +318,10 @@ def headline(summary: dict) -> list[str]:
         settle = row["time_to_2mm_s"]
         lines.append(f"target {i} {_mm(row['target_mm'])} (a {row['step_mm']:.1f} mm step): "
                      + (f"within 2 mm after {settle:.3f} s" if settle is not None else "never within 2 mm")
-                     + f", overshoot {row['overshoot_mm']:.2f} mm, error {row['settled_error_mm']:.2f} mm "
-                       f"at the end of its {row['hold_s']:.1f} s hold")
+                     + f", overshoot {row['overshoot_mm']:.2f} mm"
+                     + (f", {row['path_deviation_mm']:.2f} mm off the straight line" if "path_deviation_mm" in row
+                        else "")
+                     + f", error {row['settled_error_mm']:.2f} mm at the end of its {row['hold_s']:.1f} s hold")
     for row in summary.get("tip_loads", []):
         force = row["force_n"]
         what = "load released" if not any(force) else f"push ({', '.join(f'{f:g}' for f in force)}) N"

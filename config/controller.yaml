@@ -8,7 +8,7 @@
     ki: 2.0                    # 1/s
     transition: 1.5            # s: a new target is approached along the straight line over this time (minimum jerk)
     control_law: integral      # integral | mpc (QP over the coming pressures: valve lag, pressure and slew limits)
-    feedback_delay: 0.1        # s: how much later a command shows in the measured tip; the feedback compares with the reference that old
+    feedback_delay: 0.15       # s: how much later a command shows in the measured tip; the feedback compares with the reference that old
     feedback_filter: 0.1       # s: low-pass on a measured pose, truth or motion capture (the trunk rings at about 3 Hz)
     estimate_filter: 0.0       # s: low-pass on tip_estimate (the estimator filters the pots already)
     max_pressure: 120000.0     # Pa; the gateway's limit (at most 1.5 bar) still applies after this

@@ -41,7 +41,8 @@ def test_headline_prints_each_figure_to_its_meaningful_digits():
                "targets": [{"at_s": 1.09, "target_mm": [104.8, -0.0, 233.5], "hold_s": 3.0, "step_mm": 109.49,
                             "settled_error_mm": 0.15, "time_to_2mm_s": 2.17, "overshoot_mm": 14.97},
                            {"at_s": 4.09, "target_mm": [-95.94, 63.57, 226.65], "hold_s": 3.0, "step_mm": 210.58,
-                            "settled_error_mm": 4.17, "time_to_2mm_s": None, "overshoot_mm": 47.55}],
+                            "settled_error_mm": 4.17, "time_to_2mm_s": None, "overshoot_mm": 47.55,
+                            "path_deviation_mm": 3.456}],
                "tip_loads": [{"at_s": 13.1, "force_n": [1.0, 0.0, 0.0], "peak_deviation_mm": 6.95,
                               "recovery_to_2mm_s": 0.88, "final_deviation_mm": 0.09},
                              {"at_s": 16.1, "force_n": [0.0, 0.0, 0.0], "peak_deviation_mm": 6.96,
@@ -51,7 +52,7 @@ def test_headline_prints_each_figure_to_its_meaningful_digits():
         "target 1 [105, 0, 234] mm (a 109.5 mm step): within 2 mm after 2.170 s, overshoot 14.97 mm, "
         "error 0.15 mm at the end of its 3.0 s hold",
         "target 2 [-96, 64, 227] mm (a 210.6 mm step): never within 2 mm, overshoot 47.55 mm, "
-        "error 4.17 mm at the end of its 3.0 s hold",
+        "3.46 mm off the straight line, error 4.17 mm at the end of its 3.0 s hold",
         "push (1, 0, 0) N: peak deviation 6.95 mm, back within 2 mm after 0.880 s, 0.09 mm at the end",
         "load released: peak deviation 6.96 mm, not back within 2 mm, 2.50 mm at the end",
     ]

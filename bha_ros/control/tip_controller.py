@@ -22,7 +22,9 @@ feedback_delay_s) - tip_f, against the reference as it was `feedback_delay_s` ag
 a command takes to show in the measured tip (valves, sensors, estimator, transport): against
 the present reference the integral would gather the measurement's lag over every move and
 give it back as an overshoot of about ki * lag of the step (10-20 % at ki 2 /s and
-0.05-0.1 s of lag); a delay set wrong by d leaves ki * d of the step,
+0.05-0.1 s of lag). A delay too short by d leaves an overshoot of about ki * d of the step;
+one too long only slows the approach, hence the default 0.15 s, above the lag of the pure
+chain (about 0.1 s) and of the graph on a loaded machine (0.12-0.13 s, docs/validation.md),
     z <- z + ki dt J+ e,   u = clip(u_ff + kp J+ e + z, 0, u_max),
 with J+ the pseudo-inverse of the model's pressure-to-tip Jacobian restricted to the
 channels that are not pinned at a limit in the direction the correction pushes
@@ -78,7 +80,7 @@ class ControllerGains:
     reach_tolerance_m: float = 1e-3
     transition_s: float = 1.5
     filter_s: float = 0.1
-    feedback_delay_s: float = 0.1
+    feedback_delay_s: float = 0.15
     law: str = "integral"
 
     def validate(self) -> None:

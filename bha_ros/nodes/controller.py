@@ -69,7 +69,7 @@ PARAMS = (
     ParamSpec("control_law", "integral", "Feedback law: integral (Jacobian integral law) or mpc (QP over the coming "
               "pressures with the valve lag, pressure and slew limits); read-only: chosen at start",
               read_only=True, choices=CONTROL_LAWS),
-    ParamSpec("feedback_delay", 0.1, "How much later than a command the measured tip shows it (valves, sensors, "
+    ParamSpec("feedback_delay", 0.15, "How much later than a command the measured tip shows it (valves, sensors, "
               "estimator, transport), s: the feedback compares with the reference that old; read-only: the mpc's "
               "history is sized with it", minimum=0.0, maximum=1.0, read_only=True),
     ParamSpec("feedback_filter", 0.1, "Time constant of the low-pass filter on a measured pose (truth, motion "
