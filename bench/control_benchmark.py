@@ -37,8 +37,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bha_ros.analysis.step_response import step_metrics  # noqa: E402
+from bha_ros.control.laws import CONTROL_LAWS  # noqa: E402
 from bha_ros.control.sampled_loop import CAN_PATH, LoopTiming, SampledLoop  # noqa: E402
-from bha_ros.control.tip_controller import CONTROL_LAWS, ESTIMATE_FILTER_S, ControllerGains  # noqa: E402
+from bha_ros.control.tip_controller import ESTIMATE_FILTER_S, ControllerGains  # noqa: E402
 from bha_ros.model.build import build_model  # noqa: E402
 from bha_ros.model.full.model import FullArmModel  # noqa: E402
 from bha_ros.progress import track  # noqa: E402

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bha_ros.control.laws import CONTROL_LAWS
 from bha_ros.errors import BhaError
 from bha_ros.processes import Suite, suite_nodes
 from bha_ros.share import share_file
@@ -186,14 +187,16 @@ def paper_options(bag: Path) -> SuiteOptions:
                       "valve_rate_limit": 0.0, "markers_rate": 10.0}})
 
 
-def full_options(backend: str, bag: Path, bus_url: str, real_time_factor: float) -> SuiteOptions:
+def full_options(backend: str, bag: Path, bus_url: str, real_time_factor: float,
+                 control_law: str = "integral") -> SuiteOptions:
     """Scenario (b)'s suite: `bha bringup`'s (backend can: on the virtual arm at `bus_url`),
-    recorded, on simulated time."""
+    recorded, on simulated time, the controller on `control_law`."""
     from bha_ros.supervision.heartbeat import free_udp_port
 
     return SuiteOptions(backend=backend, namespace=NAMESPACE, record=str(bag), virtual_arm_bus=bus_url,
                         watchdog_port=free_udp_port() if backend == "can" else 0, sim_time=True,
-                        overrides={"simulator": {"real_time_factor": real_time_factor}})
+                        overrides={"simulator": {"real_time_factor": real_time_factor},
+                                   "controller": {"control_law": control_law}})
 
 
 def scenario_paper(out: Path) -> dict:
@@ -229,7 +232,8 @@ _HOLD_S = 3.0
 _PUSH_N = (1.0, 0.0, 0.0)
 
 
-def scenario_full(out: Path, backend: str = "sim", real_time_factor: float = 1.0) -> dict:
+def scenario_full(out: Path, backend: str = "sim", real_time_factor: float = 1.0,
+                  control_law: str = "integral") -> dict:
     """The controller steers the full model through reachable targets, then holds one
     against a lateral load step (simulated time from /clock). It closes the loop on the
     estimator's tip estimate (string pots and measured pressures), as on the real arm.
@@ -242,7 +246,7 @@ def scenario_full(out: Path, backend: str = "sim", real_time_factor: float = 1.0
     targets = [model.static(np.array(p) * 1e5).tip_position_m.copy() for p in _TARGET_PRESSURES_BAR]
     bag = out / "bag"
     bus_url = loopback_bus_url(free_loopback_port()) if backend == "can" else ""
-    options = full_options(backend, bag, bus_url, real_time_factor)
+    options = full_options(backend, bag, bus_url, real_time_factor, control_law)
     if bus_url:
         with running_bus_server(bus_url, out / "logs"):
             errors = _drive_full(out, options, targets)
@@ -251,6 +255,7 @@ def scenario_full(out: Path, backend: str = "sim", real_time_factor: float = 1.0
     _say(f"(b) bag written: {bag}; plotting")
     summary = _plot(bag, out)
     summary["backend"] = backend
+    summary["control_law"] = control_law
     summary["settled_errors_mm"] = errors
     summary["settled_errors_note"] = (
         "live: the newest arm_state the demo had received when each hold ended; the figures of "
@@ -283,14 +288,15 @@ def _drive_full(out: Path, options: SuiteOptions, targets: list[np.ndarray]) -> 
     return errors
 
 
-def run(out: Path, scenarios: list[str], backend: str = "sim", real_time_factor: float = 1.0) -> int:
+def run(out: Path, scenarios: list[str], backend: str = "sim", real_time_factor: float = 1.0,
+        control_law: str = "integral") -> int:
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     results = {}
     started = time.monotonic()
-    runners = {"paper": scenario_paper, "full": lambda o: scenario_full(o, backend, real_time_factor)}
+    runners = {"paper": scenario_paper, "full": lambda o: scenario_full(o, backend, real_time_factor, control_law)}
     for name in scenarios:
         t0 = time.monotonic()
         results[name] = runners[name](out / name)
@@ -343,8 +349,10 @@ def register(subparsers) -> None:
     p.add_argument("--real-time-factor", type=_positive_factor, default=1.0, metavar="F",
                    help="scenario (b)'s simulated seconds per wall second (default 1; below 1 gives the "
                         "nodes more wall time per simulated second on a slow or loaded machine)")
+    p.add_argument("--control-law", choices=CONTROL_LAWS, default="integral",
+                   help="scenario (b)'s controller: the integral law or the MPC (the controller's control_law)")
     p.set_defaults(handler=lambda a: run(a.out, [a.only] if a.only else ["paper", "full"], a.backend,
-                                         a.real_time_factor))
+                                         a.real_time_factor, a.control_law))
 
 
 def _positive_factor(text: str) -> float:

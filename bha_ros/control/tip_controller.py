@@ -40,6 +40,7 @@ import numpy as np
 from scipy.optimize import least_squares, lsq_linear
 
 from bha_ros.command.slew import DEFAULT_SLEW_RATE_PA_PER_S
+from bha_ros.control.laws import CONTROL_LAWS
 from bha_ros.control.mpc import PredictiveLaw
 from bha_ros.errors import BhaError
 from bha_ros.units import HARDWARE_MAX_PRESSURE_PA, PA_PER_BAR
@@ -54,10 +55,6 @@ class TipModel(Protocol):
     def tip_jacobian(self, pressures_pa: np.ndarray) -> np.ndarray:
         """(3, n) derivative of the static tip position by each pressure, m/Pa."""
 
-
-# The feedback laws: "integral" (the Jacobian integral law of this module) or "mpc"
-# (bha_ros.control.mpc: a QP over the coming pressures with the valve lag and the limits).
-CONTROL_LAWS = ("integral", "mpc")
 
 # Low-pass on an estimated tip (the estimator's, which filters the pots already), s: none.
 # Each filter's lag adds to the estimator's and the sensors' (docs/validation.md, "Delays in

@@ -30,9 +30,10 @@ from visualization_msgs.msg import MarkerArray
 
 from bha_msgs.msg import BellowsPressures, SetpointStatus
 from bha_ros.command.ownership import CONTROLLER, YieldToOwner
+from bha_ros.control.laws import CONTROL_LAWS
 from bha_ros.control.model_adapter import ArmTipModel
 from bha_ros.control.move_tip import MoveTipGoal
-from bha_ros.control.tip_controller import CONTROL_LAWS, ESTIMATE_FILTER_S, ControllerGains, Feedforward, TipController
+from bha_ros.control.tip_controller import ESTIMATE_FILTER_S, ControllerGains, Feedforward, TipController
 from bha_ros.errors import BhaError
 from bha_ros.frames import ArmFrames
 from bha_ros.log_throttle import LogThrottle
