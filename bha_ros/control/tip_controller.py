@@ -130,6 +130,7 @@ class TipController:
         # The feedforward along the straight path: pressures of the last period (None: not
         # started) and the model's Jacobian there.
         self._path_pa: np.ndarray | None = None
+        self._period_s = 0.02  # the last update's period, s (sizes the path's trust region)
         # Where the model was linearised last on the path: pressures Pa, tip m, Jacobian m/Pa.
         self._path_lin: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.mpc = PredictiveLaw(channels, self.gains.max_pressure_pa, DEFAULT_SLEW_RATE_PA_PER_S, self.gains.ki,
@@ -242,8 +243,16 @@ class TipController:
         w = _PATH_PULL_M_PER_BAR
         a = np.vstack([jac_bar, w * np.eye(self.channels)])
         b = np.concatenate([goal - tip, w * (blend_pa - u) / PA_PER_BAR])
-        step_bar = lsq_linear(a, b, bounds=(-u / PA_PER_BAR, (g.max_pressure_pa - u) / PA_PER_BAR),
-                              method="bvls").x
+        # Trust region: at most _PATH_RATE_FACTOR times the blend's steepest slope a period.
+        # Where the line leaves the model's reach (a move from rest that starts downwards,
+        # below the shortest bellows) an unlimited step jumped 0.9 bar in a period: a kick
+        # that swung the trunk by 100 mm.
+        blend_rate_bar = _MIN_JERK_PEAK_SLOPE * np.max(np.abs(ff.pressures_pa - self._from_pa)) / PA_PER_BAR \
+            / max(self._transition_s, 1e-9)
+        reach_bar = max(_PATH_RATE_FACTOR * blend_rate_bar * self._period_s, _PATH_MIN_STEP_BAR)
+        lower = np.maximum(-u / PA_PER_BAR, -reach_bar)
+        upper = np.minimum((g.max_pressure_pa - u) / PA_PER_BAR, reach_bar)
+        step_bar = lsq_linear(a, b, bounds=(np.minimum(lower, upper - 1e-12), upper), method="bvls").x
         path = np.clip(u + step_bar * PA_PER_BAR, 0.0, g.max_pressure_pa)
         self._path_pa = (1.0 - fade) * path + fade * blend_pa
         return self._path_pa.copy()
@@ -292,6 +301,7 @@ class TipController:
         if self._from_ref_m is None:
             self._from_ref_m = self.filtered_tip_m.copy()
         self._elapsed_s += dt_s
+        self._period_s = dt_s
         u_ff, _ = self._profile()
         if self.mpc is not None:
             return self._predictive_update(u_ff, dt_s)
@@ -332,6 +342,13 @@ class TipController:
 # the Jacobian's singular values (about 0.05-0.2 m/bar), so it settles only the redundant
 # directions (and bounds the step near a singular shape).
 _PATH_PULL_M_PER_BAR = 1e-3
+# Damping of the feedback's pseudo-inverse, m/bar (see _restricted_pinv).
+_FEEDBACK_DAMPING_M_PER_BAR = 0.01
+# The path's trust region: a period's step at most this many times the blend's steepest
+# slope (minimum jerk: 1.875 x the change / the duration), never below _PATH_MIN_STEP_BAR.
+_MIN_JERK_PEAK_SLOPE = 1.875
+_PATH_RATE_FACTOR = 2.0
+_PATH_MIN_STEP_BAR = 0.002
 # Time after the blend over which the path's pressures fade into the target's solution, s
 # (a path the model could not follow, at a limit, would otherwise end in a step).
 _PATH_FADE_S = 0.2
@@ -344,8 +361,16 @@ def _min_jerk(s: float) -> float:
 
 
 def _restricted_pinv(jacobian: np.ndarray, free: np.ndarray) -> np.ndarray:
-    """Pseudo-inverse using only the free columns (zero rows for pinned channels)."""
+    """Damped pseudo-inverse using only the free columns (zero rows for pinned channels).
+
+    Damped (J'(JJ' + l^2 I)^-1, l = _FEEDBACK_DAMPING_M_PER_BAR): with most channels pinned
+    at zero (a move from rest) the free columns can be nearly parallel, and a plain
+    pseudo-inverse turned a 2 mm error into a 2.4 bar step of the integral (the trunk
+    swung by 160 mm); the damping costs the arm's weakest direction (about 0.05 m/bar)
+    4 % of its gain."""
     out = np.zeros((jacobian.shape[1], jacobian.shape[0]))
     if np.any(free):
-        out[free] = np.linalg.pinv(jacobian[:, free], rcond=1e-6)
+        j = jacobian[:, free]
+        damping = (_FEEDBACK_DAMPING_M_PER_BAR / PA_PER_BAR) ** 2
+        out[free] = j.T @ np.linalg.inv(j @ j.T + damping * np.eye(j.shape[0]))
     return out
