@@ -20,6 +20,7 @@ Every sensor reports once at reset (time 0), so an observation exists from the f
 from __future__ import annotations
 
 import copy
+from collections import deque
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -61,6 +62,14 @@ class ArmChain:
     residual_filter_s: float = 0.5
     correction_tolerance_pa: float = 100.0
     estimator_correction: bool = True
+    # A transport between the gateway and the valve terminal (the CAN path: link thread, bus,
+    # terminal): each command reaches the valves `command_latency_s` plus up to
+    # `command_jitter_s` (uniform) after the gateway sent it, each read-back reaches the
+    # estimator that much later (`readback_*`), in the order sent. Zero: the sim backend.
+    command_latency_s: float = 0.0
+    command_jitter_s: float = 0.0
+    readback_latency_s: float = 0.0
+    readback_jitter_s: float = 0.0
 
 
 class PlantOutput(NamedTuple):
@@ -128,6 +137,9 @@ class SensedArm:
         self._gateway_every = steps_per_period(c.gateway_rate_hz, self.dt_s)
         self._steps = 0
         self._command = np.zeros(6)
+        self._valve_command = np.zeros(6)
+        self._commands = DelayLine(c.command_latency_s, c.command_jitter_s)
+        self._readbacks = DelayLine(c.readback_latency_s, c.readback_jitter_s)
 
     def reset(self, rng: np.random.Generator, plant: FullArmModel | None = None) -> ArmReading:
         """Vented and at rest at t = 0, sensor noise drawn from `rng`; `plant` replaces the
@@ -140,6 +152,7 @@ class SensedArm:
         self.time_s = 0.0
         self._steps = 0
         self._command = np.zeros(6)
+        self._valve_command = np.zeros(6)
         self._setpoint = np.zeros(6)
         self.last_rejection = None
         self.valves.reset()
@@ -151,10 +164,15 @@ class SensedArm:
             # independent of the ones before it (the same seed repeats it exactly)
             self.correction_model.model = copy.deepcopy(self._pristine_estimator)
         self.pots.rng, self.readback.rng = (np.random.default_rng(s) for s in rng.integers(0, 2**63, 2))
+        # drawn only with a jitter: the sim backend's episodes stay those of a chain without one
+        jitter = np.random.default_rng(rng.integers(0, 2**63)) if self._commands.jitter_s or self._readbacks.jitter_s \
+            else None
+        self._commands.reset(jitter)
+        self._readbacks.reset(jitter)
         self.pots.reset()
         self.readback.reset()
         self.estimate_time_s = -1.0  # none yet: every sensor reports at reset, in _sense
-        self._sense(np.zeros(6))
+        self._sense(np.zeros(6), at_reset=True)
         return self.reading()
 
     def command(self, setpoint_pa: np.ndarray) -> Rejection | None:
@@ -182,7 +200,10 @@ class SensedArm:
         (Pa, (6,)) the plant is to step at."""
         if self._steps % self._gateway_every == 0:
             self._command = self.slew.update(self._setpoint, self.time_s)
-        return self.valves.step(self._command, self.dt_s)
+            self._commands.send(self.time_s, self._command)
+        for command in self._commands.arrived(self.time_s):
+            self._valve_command = command
+        return self.valves.step(self._valve_command, self.dt_s)
 
     def end_step(self, pressures_pa: np.ndarray, plant: ArmSnapshot | PlantOutput) -> None:
         """The second half: the plant stepped at `pressures_pa` (its snapshot, or what a batch
@@ -192,9 +213,15 @@ class SensedArm:
         self.time_s = self._steps * self.dt_s
         self._sense(pressures_pa)
 
-    def _sense(self, pressures_pa: np.ndarray) -> None:
+    def _sense(self, pressures_pa: np.ndarray, at_reset: bool = False) -> None:
         reading = self.readback.offer(self.time_s, pressures_pa)
-        if reading is not None:
+        if at_reset:  # every sensor reports at once, nothing in transit yet
+            arrived = [] if reading is None else [reading]
+        else:
+            if reading is not None:
+                self._readbacks.send(self.time_s, reading)
+            arrived = self._readbacks.arrived(self.time_s)
+        for reading in arrived:
             self.readback_pa = reading
             if self.correction_model is not None:
                 p = np.clip(reading, 0.0, self.estimator_max_pa)  # the estimator node's clip
@@ -233,3 +260,34 @@ def steps_per_period(rate_hz: float, dt_s: float) -> int:
     if steps < 1 or abs(steps * rate_hz * dt_s - 1.0) > 1e-6:
         raise ValueError(f"rate {rate_hz} Hz is not a whole number of {dt_s} s plant steps")
     return steps
+
+
+class DelayLine:
+    """Values that arrive `latency_s` plus up to `jitter_s` (uniform) after they are sent, in
+    the order sent (a CAN frame never overtakes the one before it)."""
+
+    def __init__(self, latency_s: float, jitter_s: float) -> None:
+        if latency_s < 0 or jitter_s < 0:
+            raise ValueError(f"latency {latency_s} s, jitter {jitter_s} s: both must be >= 0")
+        self.latency_s, self.jitter_s = float(latency_s), float(jitter_s)
+        self.reset(None)
+
+    def reset(self, rng: np.random.Generator | None) -> None:
+        """Empty; `rng` draws the jitter (needed when jitter_s > 0)."""
+        if self.jitter_s > 0 and rng is None:
+            raise ValueError("a delay line with jitter needs a random generator")
+        self.rng = rng
+        self._queue: deque[tuple[float, np.ndarray]] = deque()
+        self._last_arrival_s = -np.inf
+
+    def send(self, now_s: float, value: np.ndarray) -> None:
+        extra = float(self.rng.uniform(0.0, self.jitter_s)) if self.rng is not None and self.jitter_s > 0 else 0.0
+        self._last_arrival_s = max(self._last_arrival_s, now_s + self.latency_s + extra)
+        self._queue.append((self._last_arrival_s, np.array(value, float)))
+
+    def arrived(self, now_s: float) -> list[np.ndarray]:
+        """The values that have arrived by `now_s`, oldest first (taken off the line)."""
+        out = []
+        while self._queue and self._queue[0][0] <= now_s + 1e-9:
+            out.append(self._queue.popleft()[1])
+        return out
