@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from bha_msgs.msg import BellowsPressures
+from bha_ros.channels import bellows_values
 from bha_ros.model.build import build_model
 from bha_ros.processes import find_executable
 from bha_ros.sensors.calibration_file import load_pot_calibration
@@ -66,7 +67,8 @@ def test_refuses_while_the_arm_stays_pressurised(ros_domain_id, tmp_path):
         def pressurised() -> bool:
             pub.publish(BellowsPressures(pressures=[40000.0] * 6))
             msg = probe.last("/bha/pressure")
-            return msg is not None and min(msg.pressures) > 2000.0
+            # the bellows: the read-back also carries rotation and gripper, which stay vented
+            return msg is not None and min(bellows_values(msg.names, msg.pressures)) > 2000.0
 
         wait_until(pressurised, 60, "the arm above 20 mbar")
         out = tmp_path / "pots.yaml"
