@@ -270,17 +270,21 @@ class DelayLine:
         if latency_s < 0 or jitter_s < 0:
             raise ValueError(f"latency {latency_s} s, jitter {jitter_s} s: both must be >= 0")
         self.latency_s, self.jitter_s = float(latency_s), float(jitter_s)
-        self.reset(None)
+        self.rng: np.random.Generator | None = None
+        self._queue: deque[tuple[float, np.ndarray]] = deque()
+        self._last_arrival_s = -np.inf
 
     def reset(self, rng: np.random.Generator | None) -> None:
         """Empty; `rng` draws the jitter (needed when jitter_s > 0)."""
         if self.jitter_s > 0 and rng is None:
             raise ValueError("a delay line with jitter needs a random generator")
         self.rng = rng
-        self._queue: deque[tuple[float, np.ndarray]] = deque()
+        self._queue = deque()
         self._last_arrival_s = -np.inf
 
     def send(self, now_s: float, value: np.ndarray) -> None:
+        if self.jitter_s > 0 and self.rng is None:
+            raise ValueError("a delay line with jitter needs a random generator: reset it with one first")
         extra = float(self.rng.uniform(0.0, self.jitter_s)) if self.rng is not None and self.jitter_s > 0 else 0.0
         self._last_arrival_s = max(self._last_arrival_s, now_s + self.latency_s + extra)
         self._queue.append((self._last_arrival_s, np.array(value, float)))
