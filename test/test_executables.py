@@ -78,7 +78,7 @@ def test_default_namespace_is_bha_and_remappable(remap, expected, ros_domain_id,
 # --- the launch file -----------------------------------------------------------------------
 LAUNCH_DEFAULTS = {"backend": "sim", "model": "full", "namespace": "bha", "controller": "true", "record": "out/bag",
                    "feedback": "estimate", "can_config": "", "interface": "", "channel": "", "rviz": "false",
-                   "view": "true"}
+                   "view": "true", "robotino_bridge": "true", "policy": ""}
 
 
 def test_launch_file_names_installed_executables_and_params(monkeypatch):
