@@ -25,8 +25,10 @@ ROS_MODULES = {"rclpy", "launch", "launch_ros", "ament_index_python", "tf2_ros",
 # The package itself, the test's own reader and the benchmark-only comparison (bench/ is not installed).
 LOCAL = {"bha_ros", "catkin_pkg", "elastica"}
 # Optional extras, imported only when asked for and named in the error when missing; rosdistro
-# has no key for them: the dask extra of `bha identify` (pip install dask distributed).
-OPTIONAL = {"dask", "distributed"}
+# has no key for them: Dask for `--dask` (bha identify, the vector envs, bha babble; pip install
+# dask distributed); Stable-Baselines3 and torch for the training example
+# examples/train_reach_sb3.py (docs/learning.md), not needed by `make test` (its test skips).
+OPTIONAL = {"dask", "distributed", "stable_baselines3", "torch"}
 
 
 def _imports(paths) -> set[str]:
