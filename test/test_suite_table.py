@@ -80,9 +80,11 @@ def test_the_demo_starts_bringups_graph_with_its_own_tuning(tmp_path):
     bringup = SuiteOptions(namespace=full.namespace, record=str(bag))
     assert [s.executable for s in suite_table(full)] == [s.executable for s in suite_table(bringup)]
     for tuned, plain in zip(suite_table(full), suite_table(bringup)):
-        # The demo only adds its clock and pacing to what bringup sets.
+        # The demo only adds its clock and pacing to what bringup sets, and the controller's law
+        # (`bha demo --control-law`, the controller's own parameter: not a wiring the table decides).
         assert plain.parameters.items() <= tuned.parameters.items(), tuned.executable
-        assert set(tuned.parameters) - set(plain.parameters) <= {"use_sim_time", "publish_clock", "real_time_factor"}
+        assert set(tuned.parameters) - set(plain.parameters) <= {"use_sim_time", "publish_clock", "real_time_factor",
+                                                                 "control_law"}
     on_can = suite_table(demo.full_options("can", bag, "ws://127.0.0.1:5000/", 1.0))
     bringup_can = SuiteOptions(backend="can", namespace=full.namespace, record=str(bag),
                                virtual_arm_bus="ws://127.0.0.1:5000/", watchdog_port=on_can[1].parameters["port"])
